@@ -1,0 +1,23 @@
+//! # pneumatic_teleop
+//!
+//! A passive pneumatic teleoperation system (Elmasry & Liermann, FPMC2013) simulated inside the
+//! Rapier physics engine: an operator's hand pushes a master pneumatic cylinder, two long lines
+//! connect it to a slave cylinder, and two proportional valves at the master run a cascaded
+//! position→pressure stiffness controller. When the slave touches an object, the operator feels
+//! it through the air.
+//!
+//! Layers, each importing only from those above it in this list:
+//! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier);
+//! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
+//! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading) and [`scenario`] (TOML scenarios, the
+//!    headless runner, traces and summaries);
+//! 4. the `pneumatic-teleop` CLI (and, behind a feature, the Bevy plugin).
+//!
+//! All quantities are SI; pressures are absolute.
+
+#![warn(missing_docs)]
+
+pub mod coupling;
+pub mod pneumatics;
+pub mod rig;
+pub mod scenario;

@@ -1,0 +1,579 @@
+//! Declarative description of a pneumatic network: reservoirs, nodes, cylinders, valves, lines,
+//! sensors and controllers joined by name.
+//!
+//! This is the *specification* layer (plain data, SI units, no state). A [`CircuitSpec`] is what
+//! the rig loader produces from the URDF extension element `<pneumatic_circuit>`, what scenario
+//! overrides edit by parameter name (see [`CircuitSpec::visit_params`]), and what
+//! [`crate::pneumatics::network::Network::new`] compiles into an integrable model.
+//!
+//! Topology rules (checked by [`CircuitSpec::validate`]):
+//! - every name is unique within its kind;
+//! - a cylinder's two chambers sit on two different [`NodeSpec`]s;
+//! - a valve's port is a node, its supply and exhaust are [`ReservoirSpec`]s, supply above exhaust;
+//! - a line joins two different nodes; its volume `A·L` is lumped at the node named by
+//!   [`LineSpec::lump`] (MODEL.md lumps it at the slave end, i.e. the line's `to` node);
+//! - sensors name an existing cylinder (position) or node (pressure); controllers name sensors and
+//!   valves.
+//!
+//! The paper's one-channel rig is two cylinders, four nodes, two valves, two cross-coupled lines
+//! and one cascaded stiffness controller; a multi-axis rig is the same vocabulary, repeated.
+
+use super::params::{ParamVisitor, Source};
+use super::{Gas, SpoolParams, ValveParams};
+
+/// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReservoirSpec {
+    /// Unique name, referenced by valves.
+    pub name: String,
+    /// Absolute pressure [Pa], > 0.
+    pub pressure: f64,
+    /// Where [`Self::pressure`] came from.
+    pub pressure_source: Source,
+}
+
+/// A lumped gas volume with one pressure. Chambers and lumped line volumes attach to nodes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeSpec {
+    /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
+    pub name: String,
+    /// Fixed extra volume at the node (fittings, manifold) [m³], ≥ 0.
+    pub extra_volume: f64,
+    /// Where [`Self::extra_volume`] came from.
+    pub extra_volume_source: Source,
+}
+
+/// A double-acting cylinder bound to a prismatic joint of the rig.
+///
+/// The cylinder coordinate is `x = q − q_min` where `q` is the joint coordinate and `q_min` the
+/// joint's lower limit; the stroke is `q_max − q_min`. Chamber 1 is at the `x = 0` end, so
+/// chamber-1 pressure pushes towards +x.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CylinderSpec {
+    /// Unique name.
+    pub name: String,
+    /// Name of the prismatic joint the cylinder drives (rod = joint child, barrel = joint parent).
+    pub joint: String,
+    /// Node of chamber 1 (the `x = 0` end).
+    pub chamber1: String,
+    /// Node of chamber 2 (the `x = stroke` end).
+    pub chamber2: String,
+    /// Piston area `A_p` [m²], > 0.
+    pub area: f64,
+    /// Dead volume per chamber `V_d` [m³], > 0.
+    pub dead_volume: f64,
+    /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
+    pub friction: f64,
+    /// Stroke `l_cyl` [m], > 0. Taken from the joint limits by the rig loader.
+    pub stroke: f64,
+    /// Sources of `area`, `dead_volume`, `friction`, `stroke`.
+    pub sources: [Source; 4],
+}
+
+/// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
+/// `x_v < 0` the port node to exhaust.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValveSpec {
+    /// Unique name, driven by controllers.
+    pub name: String,
+    /// Node the valve's working port feeds.
+    pub port: String,
+    /// Reservoir on the supply side.
+    pub supply: String,
+    /// Reservoir on the exhaust side.
+    pub exhaust: String,
+    /// ISO 6358 flow parameters.
+    pub flow: ValveParams,
+    /// Spool dynamics.
+    pub spool: SpoolParams,
+}
+
+/// Where a line's capacitance `A·L` is lumped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineLump {
+    /// At the `from` node.
+    From,
+    /// At the `to` node (MODEL.md: the slave end).
+    To,
+    /// Half at each end.
+    Split,
+}
+
+/// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineSpec {
+    /// Unique name.
+    pub name: String,
+    /// Inlet node (positive mass flow runs from `from` to `to`).
+    pub from: String,
+    /// Outlet node.
+    pub to: String,
+    /// Length `L` [m], > 0.
+    pub length: f64,
+    /// Inner diameter `D` [m], > 0.
+    pub diameter: f64,
+    /// Where the line volume is lumped.
+    pub lump: LineLump,
+    /// Sources of `length`, `diameter`.
+    pub sources: [Source; 2],
+}
+
+/// What a sensor measures.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SensorKind {
+    /// Cylinder coordinate `x` [m] of the named cylinder.
+    Position {
+        /// Cylinder name.
+        cylinder: String,
+    },
+    /// Absolute pressure [Pa] of the named node.
+    Pressure {
+        /// Node name.
+        node: String,
+    },
+}
+
+/// A named, ideal (noise-free, instantaneous) sensor read by controllers at their sample instants.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SensorSpec {
+    /// Unique name.
+    pub name: String,
+    /// What is measured.
+    pub kind: SensorKind,
+}
+
+/// The cascaded position→pressure stiffness controller of the paper (section 4–5, Fig. 5/6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StiffnessControllerSpec {
+    /// Unique name.
+    pub name: String,
+    /// Position sensor on the master cylinder.
+    pub master_position: String,
+    /// Position sensor on the slave cylinder.
+    pub slave_position: String,
+    /// Pressure sensors of line 1 and line 2 at the master (`P_m1`, `P_m2`).
+    pub pressures: [String; 2],
+    /// Valves of line 1 and line 2.
+    pub valves: [String; 2],
+    /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
+    pub kp: f64,
+    /// Outer stiffness gain `K_s` [N/m], ≥ 0.
+    pub ks: f64,
+    /// Sampling period of the zero-order-hold controller [s], > 0.
+    pub period: f64,
+    /// Bias pressure `P_eq` [Pa]; `None` = solve paper eq. 17 from valve 1's parameters.
+    pub p_eq: Option<f64>,
+    /// Area used to turn force into pressure difference [m²]; `None` = the master cylinder's.
+    pub area: Option<f64>,
+    /// `false` = spools commanded to centre (the passive, safety-fallback mode).
+    pub enabled: bool,
+    /// Sources of `kp`, `ks`, `period`, `p_eq`.
+    pub sources: [Source; 4],
+}
+
+/// A complete pneumatic circuit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CircuitSpec {
+    /// Working gas.
+    pub gas: Gas,
+    /// Fixed-pressure boundaries.
+    pub reservoirs: Vec<ReservoirSpec>,
+    /// Lumped volumes.
+    pub nodes: Vec<NodeSpec>,
+    /// Cylinders bound to joints.
+    pub cylinders: Vec<CylinderSpec>,
+    /// Proportional valves.
+    pub valves: Vec<ValveSpec>,
+    /// Transmission lines.
+    pub lines: Vec<LineSpec>,
+    /// Sensors.
+    pub sensors: Vec<SensorSpec>,
+    /// Controllers.
+    pub controllers: Vec<StiffnessControllerSpec>,
+    /// Initial pressure of every node [Pa]; `None` = the first controller's `P_eq`
+    /// (the linearisation equilibrium of MODEL.md), or the first exhaust pressure without one.
+    pub initial_pressure: Option<f64>,
+}
+
+/// A topology or value problem found by [`CircuitSpec::validate`].
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CircuitError {
+    /// Two elements of the same kind share a name.
+    #[error("duplicate {kind} name `{name}`")]
+    Duplicate {
+        /// Element kind (`node`, `valve`, …).
+        kind: &'static str,
+        /// The repeated name.
+        name: String,
+    },
+    /// A reference to a name that does not exist.
+    #[error("{kind} `{element}`: attribute `{field}` names unknown {target} `{name}`")]
+    UnknownReference {
+        /// Kind of the referring element.
+        kind: &'static str,
+        /// Name of the referring element.
+        element: String,
+        /// Attribute holding the reference.
+        field: &'static str,
+        /// Kind of the referenced element.
+        target: &'static str,
+        /// The unknown name.
+        name: String,
+    },
+    /// A parameter outside its physical bounds (non-finite, non-positive, …).
+    #[error("parameter `{name}` = {value} [{unit}] is out of bounds: {bound}")]
+    OutOfBounds {
+        /// Dotted parameter name.
+        name: String,
+        /// Offending value.
+        value: f64,
+        /// Unit of the value.
+        unit: &'static str,
+        /// The violated bound, in words.
+        bound: String,
+    },
+    /// A structural inconsistency that is not a single bad value.
+    #[error("{kind} `{element}`: {message}")]
+    Inconsistent {
+        /// Element kind.
+        kind: &'static str,
+        /// Element name.
+        element: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn check_unique<'a>(
+    kind: &'static str,
+    names: impl Iterator<Item = &'a str>,
+) -> Result<(), CircuitError> {
+    let mut seen = std::collections::HashSet::new();
+    for n in names {
+        if !seen.insert(n) {
+            return Err(CircuitError::Duplicate {
+                kind,
+                name: n.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl CircuitSpec {
+    /// Index of the node called `name`.
+    pub fn node_index(&self, name: &str) -> Option<usize> {
+        self.nodes.iter().position(|n| n.name == name)
+    }
+    /// Index of the reservoir called `name`.
+    pub fn reservoir_index(&self, name: &str) -> Option<usize> {
+        self.reservoirs.iter().position(|n| n.name == name)
+    }
+    /// Index of the cylinder called `name`.
+    pub fn cylinder_index(&self, name: &str) -> Option<usize> {
+        self.cylinders.iter().position(|n| n.name == name)
+    }
+    /// Index of the valve called `name`.
+    pub fn valve_index(&self, name: &str) -> Option<usize> {
+        self.valves.iter().position(|n| n.name == name)
+    }
+    /// Index of the sensor called `name`.
+    pub fn sensor_index(&self, name: &str) -> Option<usize> {
+        self.sensors.iter().position(|n| n.name == name)
+    }
+    /// Index of the cylinder bound to joint `joint`.
+    pub fn cylinder_on_joint(&self, joint: &str) -> Option<usize> {
+        self.cylinders.iter().position(|c| c.joint == joint)
+    }
+
+    /// Visits every numeric parameter with its dotted name, unit, bounds and source.
+    ///
+    /// Names: `gas.temperature`, `reservoir.<name>.pressure`, `node.<name>.extra_volume`,
+    /// `cylinder.<name>.{area,dead_volume,friction,stroke}`,
+    /// `valve.<name>.{sonic_conductance,critical_ratio,laminar_ratio,natural_frequency,damping_ratio,gain,max_voltage}`,
+    /// `line.<name>.{length,diameter}`, `controller.<name>.{kp,ks,period,p_eq}`, and the
+    /// `gas.*` constants.
+    pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
+        self.gas.visit_params(v);
+        for r in &mut self.reservoirs {
+            v.visit(
+                &format!("reservoir.{}.pressure", r.name),
+                "Pa",
+                super::params::Bound::Positive,
+                &mut r.pressure,
+                &mut r.pressure_source,
+            );
+        }
+        for n in &mut self.nodes {
+            v.visit(
+                &format!("node.{}.extra_volume", n.name),
+                "m^3",
+                super::params::Bound::NonNegative,
+                &mut n.extra_volume,
+                &mut n.extra_volume_source,
+            );
+        }
+        for c in &mut self.cylinders {
+            let [s0, s1, s2, s3] = &mut c.sources;
+            use super::params::Bound::*;
+            v.visit(
+                &format!("cylinder.{}.area", c.name),
+                "m^2",
+                Positive,
+                &mut c.area,
+                s0,
+            );
+            v.visit(
+                &format!("cylinder.{}.dead_volume", c.name),
+                "m^3",
+                Positive,
+                &mut c.dead_volume,
+                s1,
+            );
+            v.visit(
+                &format!("cylinder.{}.friction", c.name),
+                "N*s/m",
+                NonNegative,
+                &mut c.friction,
+                s2,
+            );
+            v.visit(
+                &format!("cylinder.{}.stroke", c.name),
+                "m",
+                Positive,
+                &mut c.stroke,
+                s3,
+            );
+        }
+        for va in &mut self.valves {
+            va.flow.visit_params(&format!("valve.{}", va.name), v);
+            va.spool.visit_params(&format!("valve.{}", va.name), v);
+        }
+        for l in &mut self.lines {
+            use super::params::Bound::*;
+            let [s0, s1] = &mut l.sources;
+            v.visit(
+                &format!("line.{}.length", l.name),
+                "m",
+                Positive,
+                &mut l.length,
+                s0,
+            );
+            v.visit(
+                &format!("line.{}.diameter", l.name),
+                "m",
+                Positive,
+                &mut l.diameter,
+                s1,
+            );
+        }
+        for c in &mut self.controllers {
+            use super::params::Bound::*;
+            let [s0, s1, s2, s3] = &mut c.sources;
+            v.visit(
+                &format!("controller.{}.kp", c.name),
+                "V/Pa",
+                Positive,
+                &mut c.kp,
+                s0,
+            );
+            v.visit(
+                &format!("controller.{}.ks", c.name),
+                "N/m",
+                NonNegative,
+                &mut c.ks,
+                s1,
+            );
+            v.visit(
+                &format!("controller.{}.period", c.name),
+                "s",
+                Positive,
+                &mut c.period,
+                s2,
+            );
+            if let Some(p) = c.p_eq.as_mut() {
+                v.visit(
+                    &format!("controller.{}.p_eq", c.name),
+                    "Pa",
+                    Positive,
+                    p,
+                    s3,
+                );
+            }
+        }
+    }
+
+    /// Checks names, references and parameter bounds. Never panics.
+    pub fn validate(&self) -> Result<(), CircuitError> {
+        check_unique("reservoir", self.reservoirs.iter().map(|x| x.name.as_str()))?;
+        check_unique("node", self.nodes.iter().map(|x| x.name.as_str()))?;
+        check_unique("cylinder", self.cylinders.iter().map(|x| x.name.as_str()))?;
+        check_unique("valve", self.valves.iter().map(|x| x.name.as_str()))?;
+        check_unique("line", self.lines.iter().map(|x| x.name.as_str()))?;
+        check_unique("sensor", self.sensors.iter().map(|x| x.name.as_str()))?;
+        check_unique(
+            "controller",
+            self.controllers.iter().map(|x| x.name.as_str()),
+        )?;
+        check_unique(
+            "cylinder joint",
+            self.cylinders.iter().map(|x| x.joint.as_str()),
+        )?;
+        // Names are unique across nodes and reservoirs too, so that a port cannot be ambiguous.
+        check_unique(
+            "node/reservoir",
+            self.nodes
+                .iter()
+                .map(|x| x.name.as_str())
+                .chain(self.reservoirs.iter().map(|x| x.name.as_str())),
+        )?;
+
+        let node = |kind, element: &str, field, name: &str| {
+            self.node_index(name)
+                .map(|_| ())
+                .ok_or_else(|| CircuitError::UnknownReference {
+                    kind,
+                    element: element.to_string(),
+                    field,
+                    target: "node",
+                    name: name.to_string(),
+                })
+        };
+        for c in &self.cylinders {
+            node("cylinder", &c.name, "chamber1", &c.chamber1)?;
+            node("cylinder", &c.name, "chamber2", &c.chamber2)?;
+            if c.chamber1 == c.chamber2 {
+                return Err(CircuitError::Inconsistent {
+                    kind: "cylinder",
+                    element: c.name.clone(),
+                    message: format!("both chambers on node `{}`", c.chamber1),
+                });
+            }
+        }
+        for va in &self.valves {
+            node("valve", &va.name, "port", &va.port)?;
+            for (field, r) in [("supply", &va.supply), ("exhaust", &va.exhaust)] {
+                if self.reservoir_index(r).is_none() {
+                    return Err(CircuitError::UnknownReference {
+                        kind: "valve",
+                        element: va.name.clone(),
+                        field,
+                        target: "reservoir",
+                        name: r.clone(),
+                    });
+                }
+            }
+        }
+        for l in &self.lines {
+            node("line", &l.name, "from", &l.from)?;
+            node("line", &l.name, "to", &l.to)?;
+            if l.from == l.to {
+                return Err(CircuitError::Inconsistent {
+                    kind: "line",
+                    element: l.name.clone(),
+                    message: format!("joins node `{}` to itself", l.from),
+                });
+            }
+        }
+        for s in &self.sensors {
+            match &s.kind {
+                SensorKind::Position { cylinder } => {
+                    if self.cylinder_index(cylinder).is_none() {
+                        return Err(CircuitError::UnknownReference {
+                            kind: "sensor",
+                            element: s.name.clone(),
+                            field: "cylinder",
+                            target: "cylinder",
+                            name: cylinder.clone(),
+                        });
+                    }
+                }
+                SensorKind::Pressure { node: n } => node("sensor", &s.name, "node", n)?,
+            }
+        }
+        for c in &self.controllers {
+            let sensor = |field, name: &str, want_position: bool| {
+                let i = self
+                    .sensor_index(name)
+                    .ok_or_else(|| CircuitError::UnknownReference {
+                        kind: "controller",
+                        element: c.name.clone(),
+                        field,
+                        target: "sensor",
+                        name: name.to_string(),
+                    })?;
+                let is_pos = matches!(self.sensors[i].kind, SensorKind::Position { .. });
+                if is_pos != want_position {
+                    return Err(CircuitError::Inconsistent {
+                        kind: "controller",
+                        element: c.name.clone(),
+                        message: format!(
+                            "`{field}` must name a {} sensor, `{name}` is not",
+                            if want_position {
+                                "position"
+                            } else {
+                                "pressure"
+                            }
+                        ),
+                    });
+                }
+                Ok(())
+            };
+            sensor("master_position", &c.master_position, true)?;
+            sensor("slave_position", &c.slave_position, true)?;
+            sensor("pressure1", &c.pressures[0], false)?;
+            sensor("pressure2", &c.pressures[1], false)?;
+            for (field, va) in [("valve1", &c.valves[0]), ("valve2", &c.valves[1])] {
+                if self.valve_index(va).is_none() {
+                    return Err(CircuitError::UnknownReference {
+                        kind: "controller",
+                        element: c.name.clone(),
+                        field,
+                        target: "valve",
+                        name: va.clone(),
+                    });
+                }
+            }
+            if c.area.is_some_and(|a| !(a.is_finite() && a > 0.0)) {
+                return Err(CircuitError::OutOfBounds {
+                    name: format!("controller.{}.area", c.name),
+                    value: c.area.unwrap_or(f64::NAN),
+                    unit: "m^2",
+                    bound: "finite and > 0".into(),
+                });
+            }
+        }
+
+        // Bounds on every parameter.
+        let mut checker = super::params::BoundChecker::default();
+        self.clone().visit_params(&mut checker);
+        if let Some(e) = checker.first_error {
+            return Err(e);
+        }
+        for va in &self.valves {
+            let s = &self.reservoirs[self.reservoir_index(&va.supply).unwrap_or(0)];
+            let e = &self.reservoirs[self.reservoir_index(&va.exhaust).unwrap_or(0)];
+            if s.pressure <= e.pressure {
+                return Err(CircuitError::Inconsistent {
+                    kind: "valve",
+                    element: va.name.clone(),
+                    message: format!(
+                        "supply `{}` ({} Pa) is not above exhaust `{}` ({} Pa)",
+                        s.name, s.pressure, e.name, e.pressure
+                    ),
+                });
+            }
+        }
+        if let Some(p) = self.initial_pressure {
+            if !(p.is_finite() && p > 0.0) {
+                return Err(CircuitError::OutOfBounds {
+                    name: "circuit.initial_pressure".into(),
+                    value: p,
+                    unit: "Pa",
+                    bound: "finite and > 0".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,85 @@
+//! Operator hand: a mass–spring–damper rigidly gripping the master rod.
+//!
+//! # Equations (paper eq. 1, MODEL.md)
+//! `m_h·ẍ_h = F_h − B_h·(ẋ_h − ẋ_m) − k_h·(x_h − x_m)`; the force the hand puts on the master
+//! rod (what the operator feels) is `F_hand = k_h·(x_h − x_m) + B_h·(ẋ_h − ẋ_m)` [N].
+//! Two drives: a prescribed hand position `x_h(t)` (then `m_h` drops out), or a prescribed
+//! muscle force `F_h(t)` [N] acting on the hand mass.
+//!
+//! # Source
+//! Paper eq. 1–2 (after Speich, Shao & Goldfarb 2005). Default `m_h`, `B_h`, `k_h` are
+//! assumptions (see [`super::params`]).
+//!
+//! # Limitations
+//! Linear, time-invariant hand; real grip stiffness and damping rise with grip force.
+//! In the Rapier coupling the hand force is applied explicitly once per physics step; with the
+//! default values this is stable for steps up to ≈ 2·sqrt(m_p/k_h) (≈ 40 ms).
+
+use super::params::{Bound, ParamVisitor, Source};
+
+/// Hand parameters. All SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandParams {
+    /// Hand mass `m_h` [kg], > 0.
+    pub mass: f64,
+    /// Hand damping `B_h` [N·s/m], ≥ 0.
+    pub damping: f64,
+    /// Hand stiffness `k_h` [N/m], > 0.
+    pub stiffness: f64,
+    /// Sources of `mass`, `damping`, `stiffness`.
+    pub sources: [Source; 3],
+}
+
+impl HandParams {
+    /// Visits `hand.{mass,damping,stiffness}`.
+    pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
+        let [s0, s1, s2] = &mut self.sources;
+        v.visit("hand.mass", "kg", Bound::Positive, &mut self.mass, s0);
+        v.visit(
+            "hand.damping",
+            "N*s/m",
+            Bound::NonNegative,
+            &mut self.damping,
+            s1,
+        );
+        v.visit(
+            "hand.stiffness",
+            "N/m",
+            Bound::Positive,
+            &mut self.stiffness,
+            s2,
+        );
+    }
+
+    /// Force [N] the hand at `(x_h, v_h)` exerts on the master rod at `(x_m, v_m)`.
+    pub fn force_on_master(&self, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
+        self.stiffness * (x_h - x_m) + self.damping * (v_h - v_m)
+    }
+
+    /// Hand acceleration [m/s²] under muscle force `f_h` [N].
+    pub fn acceleration(&self, f_h: f64, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
+        (f_h - self.force_on_master(x_h, v_h, x_m, v_m)) / self.mass
+    }
+
+    /// Advances a force-driven hand by `h` [s] with classical RK4, the master moving linearly
+    /// from `(x_m0)` at velocity `v_m` over the interval. Returns the new `(x_h, v_h)`.
+    pub fn step_force_driven(
+        &self,
+        f_h: f64,
+        x_h: f64,
+        v_h: f64,
+        x_m0: f64,
+        v_m: f64,
+        h: f64,
+    ) -> (f64, f64) {
+        let f = |t: f64, x: f64, v: f64| (v, self.acceleration(f_h, x, v, x_m0 + v_m * t, v_m));
+        let (k1x, k1v) = f(0.0, x_h, v_h);
+        let (k2x, k2v) = f(0.5 * h, x_h + 0.5 * h * k1x, v_h + 0.5 * h * k1v);
+        let (k3x, k3v) = f(0.5 * h, x_h + 0.5 * h * k2x, v_h + 0.5 * h * k2v);
+        let (k4x, k4v) = f(h, x_h + h * k3x, v_h + h * k3v);
+        (
+            x_h + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
+            v_h + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
+        )
+    }
+}

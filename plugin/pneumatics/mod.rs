@@ -1,0 +1,28 @@
+//! Pure pneumatic component models (f64, SI, no Rapier).
+//!
+//! One file per physical component, each with its equation, source and limitations:
+//! [`gas`], [`chamber`], [`valve`], [`spool`], [`line`], [`hand`], [`controller`]. The circuit
+//! description is [`circuit`], parameter provenance and the `fpmc2013` set are [`params`], and
+//! [`network`] compiles a circuit into an integrable model.
+
+pub mod chamber;
+pub mod circuit;
+pub mod controller;
+pub mod gas;
+pub mod hand;
+pub mod line;
+pub mod network;
+pub mod params;
+pub mod spool;
+pub mod valve;
+
+pub use circuit::{
+    CircuitError, CircuitSpec, CylinderSpec, LineLump, LineSpec, NodeSpec, ReservoirSpec,
+    SensorKind, SensorSpec, StiffnessControllerSpec, ValveSpec,
+};
+pub use gas::Gas;
+pub use hand::HandParams;
+pub use network::{CylinderMotion, Network, NetworkState};
+pub use params::{fpmc2013, Source};
+pub use spool::{SpoolParams, SpoolState};
+pub use valve::ValveParams;

@@ -1,0 +1,182 @@
+//! Proportional valve orifice flow after ISO 6358, with flow reversal and a smooth laminar region.
+//!
+//! # Equations (paper eq. 8, MODEL.md)
+//! Mass flow [kg/s] through an orifice from upstream `P_u` to downstream `P_d` (absolute Pa), at
+//! relative opening `|x_v| ≤ 1`, sonic conductance `C` [m³/(Pa·s)], critical ratio `b`:
+//!
+//! ```text
+//! ṁ = |x_v|·C·ρ_0·P_u·sqrt(T_0/T_u)·ψ(r),      r = P_d/P_u
+//! ψ(r) = 1                                     r ≤ b        (choked)
+//! ψ(r) = sqrt(1 − ((r − b)/(1 − b))²)          b < r ≤ r_l  (subsonic)
+//! ψ(r) = laminar cubic (below)                 r_l < r ≤ 1
+//! ```
+//!
+//! With `s = (1 − r)/(1 − b) ∈ [0, 1]` the subsonic branch is `ψ = sqrt(s·(2 − s))`, whose slope
+//! `dψ/ds` is unbounded as `s → 0` (`P_d → P_u`). Below `s_l = (1 − r_l)/(1 − b)` it is replaced by
+//! the odd cubic `ψ_lam(s) = a·s + c·s³` that matches value and slope at `s_l`:
+//! `c = (ψ'(s_l) − ψ(s_l)/s_l)/(2·s_l²)`, `a = ψ(s_l)/s_l − c·s_l²`. So value and first
+//! derivative are continuous at `s_l`; the flow is linear in `Δp` near `Δp = 0` (laminar, as
+//! ISO 6358-3 models low pressure drops), with slope
+//! `∂ṁ/∂Δp|₀ = |x_v|·C·ρ_0·sqrt(T_0/T)·a/(1 − b)`, the same on both sides of the reversal, so the
+//! flow is C¹ through `Δp = 0` too. The cubic is monotone on `[0, s_l]` (its slope decreases from
+//! `a` to `ψ'(s_l) > 0`).
+//!
+//! Flow reversal: when `P_d > P_u` the roles swap and the flow is negative.
+//! Valve port mapping (3/2-way): `x_v > 0` connects supply → chamber, `x_v < 0` chamber → exhaust.
+//!
+//! # Regularisation error
+//! For small `s_l`, `ψ ≈ sqrt(2s)` and the cubic is `ψ(s_l)·(5t − t³)/4` with `t = s/s_l`. The
+//! largest difference, at `t ≈ 0.15`, is `0.20·ψ(s_l)`; with the default `r_l = 0.999`
+//! (`s_l = 1.43e-3` at `b = 0.3`), that is at most `0.20·0.053 = 1.1 %` of the choked flow, and
+//! only for pressure drops below `(1 − r_l)·P_u` (≈ 0.7 kPa at 7 bar). Outside the laminar
+//! region the flow is the ISO 6358 formula exactly.
+//!
+//! # Source
+//! ISO 6358-1:2013 (choked/subsonic flow with conductance `C` and critical ratio `b`); paper
+//! eq. 8; reference conditions ISO 8778. Regularisation in the spirit of Modelica MSL's
+//! `regRoot` / ISO 6358-3 laminar region.
+//!
+//! # Limitations
+//! No spool overlap, leakage or dead band; `C` and `b` are taken as independent of opening; the
+//! subsonic index is fixed at 0.5 (the original ISO 6358 ellipse). Isothermal upstream
+//! temperature.
+
+use super::params::{Bound, ParamVisitor, Source};
+
+/// ISO 6358 flow parameters of one valve path (same for supply and exhaust paths).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValveParams {
+    /// Sonic conductance `C` at full opening [m³/(Pa·s)], > 0.
+    pub sonic_conductance: f64,
+    /// Critical pressure ratio `b` [-], in (0, 1).
+    pub critical_ratio: f64,
+    /// Pressure ratio `r_l` above which the laminar cubic is used [-], in (b, 1).
+    pub laminar_ratio: f64,
+    /// Sources of `sonic_conductance`, `critical_ratio`, `laminar_ratio`.
+    pub sources: [Source; 3],
+}
+
+impl ValveParams {
+    /// Visits `prefix.{sonic_conductance,critical_ratio,laminar_ratio}`.
+    pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
+        let [s0, s1, s2] = &mut self.sources;
+        v.visit(
+            &format!("{prefix}.sonic_conductance"),
+            "m^3/(Pa*s)",
+            Bound::Positive,
+            &mut self.sonic_conductance,
+            s0,
+        );
+        v.visit(
+            &format!("{prefix}.critical_ratio"),
+            "1",
+            Bound::Open(0.0, 1.0),
+            &mut self.critical_ratio,
+            s1,
+        );
+        v.visit(
+            &format!("{prefix}.laminar_ratio"),
+            "1",
+            Bound::Open(0.0, 1.0),
+            &mut self.laminar_ratio,
+            s2,
+        );
+    }
+
+    /// Precomputes the laminar-region coefficients. Requires `b < r_l < 1` (else the laminar
+    /// region is clamped to a sensible width).
+    pub fn flow_law(&self) -> FlowLaw {
+        FlowLaw::new(
+            self.sonic_conductance,
+            self.critical_ratio,
+            self.laminar_ratio,
+        )
+    }
+}
+
+/// ISO 6358 flow function with precomputed regularisation coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowLaw {
+    /// Sonic conductance `C` [m³/(Pa·s)].
+    pub c: f64,
+    /// Critical ratio `b` [-].
+    pub b: f64,
+    /// Laminar boundary in `s` units [-].
+    pub s_l: f64,
+    /// Linear coefficient of the laminar cubic [-].
+    pub a: f64,
+    /// Cubic coefficient of the laminar cubic [-].
+    pub c3: f64,
+}
+
+/// The unregularised subsonic/choked flow function `ψ(r)` of ISO 6358 (`r = P_d/P_u ∈ [0, 1]`).
+pub fn psi_iso(r: f64, b: f64) -> f64 {
+    if r <= b {
+        1.0
+    } else {
+        let z = (r - b) / (1.0 - b);
+        (1.0 - z * z).max(0.0).sqrt()
+    }
+}
+
+impl FlowLaw {
+    /// Builds the law. `r_l` is forced into `[b + (1−b)/2, 1 − 1e-9]`-ish bounds if outside `(b, 1)`.
+    pub fn new(c: f64, b: f64, r_l: f64) -> Self {
+        let s_l = ((1.0 - r_l) / (1.0 - b)).clamp(1e-12, 1.0);
+        // ψ(s) = sqrt(s(2-s)), ψ'(s) = (1-s)/sqrt(s(2-s)).
+        let v = (s_l * (2.0 - s_l)).sqrt();
+        let d = (1.0 - s_l) / v;
+        let c3 = (d - v / s_l) / (2.0 * s_l * s_l);
+        let a = v / s_l - c3 * s_l * s_l;
+        Self { c, b, s_l, a, c3 }
+    }
+
+    /// Regularised `ψ` as a function of `s = (1 − r)/(1 − b) ≥ 0` (choked, 1, for `s ≥ 1`).
+    pub fn psi_s(&self, s: f64) -> f64 {
+        if s >= 1.0 {
+            1.0
+        } else if s >= self.s_l {
+            (s * (2.0 - s)).sqrt()
+        } else {
+            s * (self.a + self.c3 * s * s)
+        }
+    }
+
+    /// Signed mass flow [kg/s] from `p_a` to `p_b` (absolute Pa) at full opening, gas at
+    /// temperature `t` [K], reference `rho0` [kg/m³], `t0` [K]. Negative when `p_b > p_a`.
+    pub fn mass_flow(&self, p_a: f64, p_b: f64, rho0: f64, t0: f64, t: f64) -> f64 {
+        let (pu, pd, sign) = if p_a >= p_b {
+            (p_a, p_b, 1.0)
+        } else {
+            (p_b, p_a, -1.0)
+        };
+        if pu <= 0.0 {
+            return 0.0;
+        }
+        let s = (1.0 - pd / pu) / (1.0 - self.b);
+        sign * self.c * rho0 * pu * (t0 / t).sqrt() * self.psi_s(s)
+    }
+}
+
+/// Mass flow [kg/s] *into* the port node of a 3/2-way valve at spool `x_v ∈ [−1, 1]`:
+/// `x_v ≥ 0` supply → port, `x_v < 0` port → exhaust (negative). Reversal is handled by the
+/// orifice law (e.g. a port above supply pressure vents into the supply).
+#[allow(clippy::too_many_arguments)]
+pub fn port_mass_flow(
+    law: &FlowLaw,
+    x_v: f64,
+    p_supply: f64,
+    p_port: f64,
+    p_exhaust: f64,
+    rho0: f64,
+    t0: f64,
+    t: f64,
+) -> f64 {
+    let x = x_v.clamp(-1.0, 1.0);
+    if x >= 0.0 {
+        x * law.mass_flow(p_supply, p_port, rho0, t0, t)
+    } else {
+        // −|x|·ṁ(port → exhaust)
+        x * law.mass_flow(p_port, p_exhaust, rho0, t0, t)
+    }
+}
