@@ -1,1 +1,14 @@
-//! Rapier coupling.
+//! Rapier coupling: force generators on prismatic joints and contact-force sensing.
+//!
+//! - [`prismatic`]: one pneumatic cylinder as a force generator on an impulse or multibody
+//!   prismatic joint (explicit pressure force + implicit gas-spring stiffness);
+//! - [`system`]: a whole network coupled to its joints, stepped around Rapier's step;
+//! - [`contact`]: the end effector's contact force, corrected for this Rapier's impulse bias.
+
+pub mod contact;
+pub mod prismatic;
+pub mod system;
+
+pub use contact::ContactSensor;
+pub use prismatic::{CouplingError, JointSample, PrismaticForceGenerator, PrismaticJointHandle};
+pub use system::{CouplingScheme, PneumaticSystem};

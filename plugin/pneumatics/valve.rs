@@ -26,8 +26,8 @@
 //!
 //! # Regularisation error
 //! For small `s_l`, `ψ ≈ sqrt(2s)` and the cubic is `ψ(s_l)·(5t − t³)/4` with `t = s/s_l`. The
-//! largest difference, at `t ≈ 0.15`, is `0.20·ψ(s_l)`; with the default `r_l = 0.999`
-//! (`s_l = 1.43e-3` at `b = 0.3`), that is at most `0.20·0.053 = 1.1 %` of the choked flow, and
+//! largest difference, at `t ≈ 0.165`, is `0.201·ψ(s_l)`; with the default `r_l = 0.999`
+//! (`s_l = 1.43e-3` at `b = 0.3`), that is at most `0.201·0.053 = 1.1 %` of the choked flow, and
 //! only for pressure drops below `(1 − r_l)·P_u` (≈ 0.7 kPa at 7 bar). Outside the laminar
 //! region the flow is the ISO 6358 formula exactly.
 //!

@@ -1,1 +1,22 @@
-//! Rig loading.
+//! Rig loading: a URDF file describing the master and slave cylinders as prismatic joints, plus
+//! the `<pneumatic_circuit>` extension element describing the pneumatic network and the
+//! teleoperation channels.
+//!
+//! This module parses and validates only ([`urdf::load_rig_str`], [`urdf::load_rig_file`]); it
+//! does not touch Rapier. A [`RigDescription`] that loads here is safe to hand to
+//! `rapier3d_urdf::UrdfRobot::from_str` (its text has passed `urdf_rs::read_from_string`, and
+//! every joint references existing links), and its [`RigDescription::circuit`] passes
+//! [`crate::pneumatics::CircuitSpec::validate`].
+//!
+//! Shipped rigs: `urdf/teleop_5m.urdf` (the paper's rig, embedded as
+//! [`urdf::DEFAULT_RIG_URDF`]) and `urdf/teleop_15m.urdf` (the same with 15 m lines).
+
+pub mod build;
+pub mod error;
+pub mod urdf;
+
+pub use error::RigError;
+pub use urdf::{
+    load_rig_file, load_rig_str, ChannelSpec, JointInfo, JointKind, LinkInfo, RigDescription,
+    DEFAULT_RIG_LABEL, DEFAULT_RIG_URDF, MAX_DEPTH,
+};

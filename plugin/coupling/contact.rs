@@ -1,0 +1,76 @@
+//! Contact force between an end effector and its environment, from Rapier's contact impulses.
+//!
+//! # Measurement
+//! For every contact pair involving one of the end effector's colliders (and a collider that is
+//! not), the solver's accumulated normal impulse `Σλ·n` (Rapier: the impulse pushing collider 2
+//! away from collider 1 along the manifold normal `n`) is turned into the force the end effector
+//! exerts on the environment, `F = ±Σλ·n / Δt` [N], and projected on the slave axis.
+//!
+//! # Correction of the steady-load bias
+//! This Rapier (TGS-soft with `n = num_solver_iterations` substeps, warm-started) reports the
+//! accumulated impulse of a steady load `(n + 1)/n` times too high: the warm-start impulse is
+//! counted on top of the `n` substeps' own. The reading is therefore scaled by `n/(n + 1)`
+//! ([`impulse_bias_correction`]); `tests/contact_calibration.rs` checks the corrected reading
+//! against a resting body of known weight `m·g`.
+//!
+//! # Limitations
+//! Normal impulses only (friction impulses on the end-effector face are not included); during
+//! impacts the impulse per step is an average over the step.
+
+use rapier3d::prelude::*;
+
+/// Factor that turns Rapier's reported steady contact impulse into the physical one:
+/// `n/(n + 1)` with `n` = `num_solver_iterations`.
+pub fn impulse_bias_correction(params: &IntegrationParameters) -> f64 {
+    let n = params.num_solver_iterations.max(1) as f64;
+    n / (n + 1.0)
+}
+
+/// Reads the contact force an end effector exerts on everything it touches.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactSensor {
+    /// Colliders of the end effector.
+    pub colliders: Vec<ColliderHandle>,
+}
+
+impl ContactSensor {
+    /// Net force [N] (world frame) the end effector exerts on the environment during the last
+    /// step of length `params.dt`, bias-corrected.
+    pub fn force(&self, narrow_phase: &NarrowPhase, params: &IntegrationParameters) -> Vector {
+        let mut total = Vector::ZERO;
+        for &c in &self.colliders {
+            for pair in narrow_phase.contact_pairs_with(c) {
+                let c1_ours = self.colliders.contains(&pair.collider1);
+                let c2_ours = self.colliders.contains(&pair.collider2);
+                if c1_ours == c2_ours {
+                    continue; // internal pair (or not ours): no force on the environment
+                }
+                // Impulse on collider 2 is +Σλn; on collider 1 it is −Σλn.
+                let imp = pair.total_impulse();
+                total += if c1_ours { imp } else { -imp };
+            }
+        }
+        let k = impulse_bias_correction(params) / params.dt as f64;
+        total * k as Real
+    }
+
+    /// [`Self::force`] projected on `axis` (unit, world frame) [N].
+    pub fn axial_force(
+        &self,
+        narrow_phase: &NarrowPhase,
+        params: &IntegrationParameters,
+        axis: Vector,
+    ) -> f64 {
+        self.force(narrow_phase, params).dot(axis) as f64
+    }
+
+    /// Whether any end-effector collider has an active contact with the environment.
+    pub fn in_contact(&self, narrow_phase: &NarrowPhase) -> bool {
+        self.colliders.iter().any(|&c| {
+            narrow_phase.contact_pairs_with(c).any(|p| {
+                self.colliders.contains(&p.collider1) != self.colliders.contains(&p.collider2)
+                    && p.has_any_active_contact()
+            })
+        })
+    }
+}

@@ -1,0 +1,227 @@
+//! Force generator on one Rapier prismatic joint (impulse or multibody).
+//!
+//! # What it applies
+//! A pneumatic cylinder bound to a prismatic joint pushes the joint's child body (the rod) along
+//! the joint axis with `F = A_p·(P_1 − P_2) − β·ẋ` [N] and the parent body (the barrel) with
+//! `−F` (action = reaction), both along the same line of action through the rod's joint anchor,
+//! so a barrel carried by a moving body feels exactly the reaction and no spurious torque.
+//!
+//! # Scheme (semi-implicit split)
+//! Over one physics step `Δt` starting at joint coordinate `q_0`:
+//!
+//! ```text
+//! F(q⁺, v⁺) ≈ F_p(q_0)  −  K·(q⁺ − q_0)  −  β·v⁺
+//!             explicit      implicit (joint spring/damper solved by Rapier)
+//! ```
+//!
+//! `F_p(q_0)` is the pressure force at the start of the step (applied as a user force pair),
+//! `K = A_p²·(P_1/V_1 + P_2/V_2)` the local isothermal gas-spring stiffness at constant gas mass
+//! and `β` the viscous friction. `K` and `β` are handed to Rapier's implicit joint spring: for an
+//! [`ImpulseJoint`] the `LinX` motor in [`MotorModel::ForceBased`] mode with target `q_0` and
+//! zero target velocity; for a multibody joint [`MultibodyJoint::set_spring`] plus the
+//! multibody's per-DoF damping. Both are backward-Euler in Rapier, so the stiff part of the
+//! pneumatic force (the gas spring, stiff near the end stops) is unconditionally stable even at
+//! Bevy's 1/60 s frame step, while the slow parts (flow through valves and lines, which change
+//! the pressure at constant position) lag by one step.
+//!
+//! Error: the force differs from the exact pressure force at the end of the step by
+//! `O(K''·Δq²) + O(Ṗ_flow·Δt)`; the second term dominates and is first order in `Δt`
+//! (≈ `A_p·Ṗ·Δt`, e.g. 0.04 N for a 100 kPa/s pressure slope at `Δt` = 1 ms). The pneumatic
+//! states themselves are integrated afterwards along the actual piston path
+//! ([`crate::pneumatics::network`]), so gas mass is conserved exactly whatever `Δt`.
+//!
+//! # Limitations
+//! The joint must have a translational `LinX` degree of freedom (URDF prismatic as built by
+//! rapier3d-urdf). User forces on the rod and barrel are reset by the owning
+//! [`super::PneumaticSystem`] each step; game code that adds its own forces to these bodies must
+//! do so after [`super::PneumaticSystem::pre_step`].
+
+use rapier3d::prelude::*;
+
+/// Which joint set a prismatic joint lives in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PrismaticJointHandle {
+    /// A joint of the [`ImpulseJointSet`].
+    Impulse(ImpulseJointHandle),
+    /// A joint of the [`MultibodyJointSet`].
+    Multibody(MultibodyJointHandle),
+}
+
+/// Joint coordinate and rate read from Rapier.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointSample {
+    /// Joint coordinate `q` [m] along the joint axis (URDF convention: 0 at the joint origin).
+    pub q: f64,
+    /// Joint rate `q̇` [m/s].
+    pub q_dot: f64,
+    /// Joint axis in world coordinates (unit).
+    pub axis: Vector,
+    /// World position of the rod's joint anchor [m].
+    pub anchor: Vector,
+}
+
+/// Binds one network cylinder to one prismatic joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrismaticForceGenerator {
+    /// The joint.
+    pub joint: PrismaticJointHandle,
+    /// Parent body of the joint (carries the barrel).
+    pub barrel: RigidBodyHandle,
+    /// Child body of the joint (the rod).
+    pub rod: RigidBodyHandle,
+    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) [m].
+    pub q_min: f64,
+}
+
+/// Errors when binding or reading a joint.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CouplingError {
+    /// The joint handle does not resolve.
+    #[error("joint handle {0:?} not found in the joint sets")]
+    MissingJoint(PrismaticJointHandle),
+    /// A body handle does not resolve.
+    #[error("body {0:?} not found")]
+    MissingBody(RigidBodyHandle),
+    /// The joint has no free linear X axis.
+    #[error("joint {0:?} is not prismatic along its local X axis")]
+    NotPrismatic(PrismaticJointHandle),
+}
+
+impl PrismaticForceGenerator {
+    /// Creates a generator, checking the joint exists and is prismatic along `LinX`.
+    pub fn new(
+        joint: PrismaticJointHandle,
+        q_min: f64,
+        bodies: &RigidBodySet,
+        impulse_joints: &ImpulseJointSet,
+        multibody_joints: &MultibodyJointSet,
+    ) -> Result<Self, CouplingError> {
+        let (data, barrel, rod) = match joint {
+            PrismaticJointHandle::Impulse(h) => {
+                let j = impulse_joints
+                    .get(h)
+                    .ok_or(CouplingError::MissingJoint(joint))?;
+                (j.data, j.body1(), j.body2())
+            }
+            PrismaticJointHandle::Multibody(h) => {
+                let (mb, link_id) = multibody_joints
+                    .get(h)
+                    .ok_or(CouplingError::MissingJoint(joint))?;
+                let link = mb.link(link_id).ok_or(CouplingError::MissingJoint(joint))?;
+                let parent = link
+                    .parent_id()
+                    .and_then(|p| mb.link(p))
+                    .ok_or(CouplingError::MissingJoint(joint))?;
+                (
+                    link.joint.data,
+                    parent.rigid_body_handle(),
+                    link.rigid_body_handle(),
+                )
+            }
+        };
+        if data.locked_axes.contains(JointAxesMask::LIN_X) {
+            return Err(CouplingError::NotPrismatic(joint));
+        }
+        for b in [barrel, rod] {
+            if bodies.get(b).is_none() {
+                return Err(CouplingError::MissingBody(b));
+            }
+        }
+        Ok(Self {
+            joint,
+            barrel,
+            rod,
+            q_min,
+        })
+    }
+
+    /// Reads the joint coordinate, rate, axis and anchor.
+    pub fn sample(
+        &self,
+        bodies: &RigidBodySet,
+        impulse_joints: &ImpulseJointSet,
+        multibody_joints: &MultibodyJointSet,
+    ) -> Option<JointSample> {
+        let rb1 = bodies.get(self.barrel)?;
+        let rb2 = bodies.get(self.rod)?;
+        let data = match self.joint {
+            PrismaticJointHandle::Impulse(h) => impulse_joints.get(h)?.data,
+            PrismaticJointHandle::Multibody(h) => {
+                let (mb, id) = multibody_joints.get(h)?;
+                mb.link(id)?.joint.data
+            }
+        };
+        let f1 = *rb1.position() * data.local_frame1;
+        let f2 = *rb2.position() * data.local_frame2;
+        let axis = f1.rotation * Vector::X;
+        let anchor = f2.translation;
+        let (q, q_dot) = match self.joint {
+            PrismaticJointHandle::Impulse(_) => {
+                let q = (f2.translation - f1.translation).dot(axis) as f64;
+                let v = (rb2.velocity_at_point(anchor) - rb1.velocity_at_point(anchor)).dot(axis);
+                (q, v as f64)
+            }
+            PrismaticJointHandle::Multibody(h) => {
+                let (mb, id) = multibody_joints.get(h)?;
+                let link = mb.link(id)?;
+                let q = link.joint.coords()[0] as f64;
+                let v = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0) as f64;
+                (q, v)
+            }
+        };
+        Some(JointSample {
+            q,
+            q_dot,
+            axis,
+            anchor,
+        })
+    }
+
+    /// Applies the explicit force `f` [N] along the axis to the rod and `−f` to the barrel, on
+    /// the line through the rod's joint anchor. Adds to the bodies' user forces.
+    pub fn apply_explicit(&self, bodies: &mut RigidBodySet, s: &JointSample, f: f64) {
+        let force = s.axis * f as Real;
+        if let Some(rb) = bodies.get_mut(self.rod) {
+            rb.add_force_at_point(force, s.anchor, true);
+        }
+        if let Some(rb) = bodies.get_mut(self.barrel) {
+            rb.add_force_at_point(-force, s.anchor, true);
+        }
+    }
+
+    /// Hands the implicit part `−k·(q⁺ − q_rest) − c·q̇⁺` to Rapier's joint spring.
+    /// `k` [N/m], `c` [N·s/m], `q_rest` [m] in joint coordinates.
+    pub fn set_implicit(
+        &self,
+        impulse_joints: &mut ImpulseJointSet,
+        multibody_joints: &mut MultibodyJointSet,
+        q_rest: f64,
+        k: f64,
+        c: f64,
+    ) {
+        match self.joint {
+            PrismaticJointHandle::Impulse(h) => {
+                if let Some(j) = impulse_joints.get_mut(h, false) {
+                    j.data
+                        .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
+                        .set_motor(JointAxis::LinX, q_rest as Real, 0.0, k as Real, c as Real)
+                        .set_motor_max_force(JointAxis::LinX, Real::MAX);
+                }
+            }
+            PrismaticJointHandle::Multibody(h) => {
+                if let Some((mb, id)) = multibody_joints.get_mut(h) {
+                    let dof = match mb.link(id) {
+                        Some(l) => l.assembly_id(),
+                        None => return,
+                    };
+                    if let Some(link) = mb.link_mut(id) {
+                        link.joint.set_spring(0, k as Real, q_rest as Real);
+                    }
+                    if let Some(d) = mb.damping_mut().get_mut(dof) {
+                        *d = c as Real;
+                    }
+                }
+            }
+        }
+    }
+}

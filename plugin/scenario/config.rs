@@ -1,0 +1,354 @@
+//! Scenario files (TOML): which rig, parameter overrides, controller, operator, slave and
+//! obstacles, timing. Unknown keys are errors.
+//!
+//! ```toml
+//! rig = "../../urdf/teleop_5m.urdf"   # relative to this file; "builtin:teleop_5m" = embedded
+//! duration = 5.0                      # [s]
+//! physics_step = 0.001                # [s]
+//! output_period = 0.001               # [s]
+//! joints = "impulse"                  # or "multibody"
+//!
+//! [parameters]                        # any model parameter by dotted name, SI
+//! "line.*.length" = 10.0
+//!
+//! [controller]
+//! enabled = true
+//! kp_v_per_pa = 2.9e-5
+//! ks_n_per_m = 2400.0
+//! period_s = 0.001
+//! switch_off_at_s = 3.0               # passive mode from then on
+//!
+//! [operator]                          # drive: hand_position | hand_force | rod_force
+//! drive = "hand_position"
+//! profile = { kind = "sine", amplitude = 0.0125, frequency = 0.4, offset = 0.1375 }
+//!
+//! [slave]                             # free | held | obstacles
+//! mode = "obstacles"
+//! obstacles = [ { kind = "wall", position = 0.2 } ]
+//! ```
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// A time profile `y(t)` (units of the quantity it drives: m for hand positions, N for forces).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Profile {
+    /// Constant `value` (default: the initial master position for hand positions, 0 for forces).
+    Hold {
+        /// Held value.
+        value: Option<f64>,
+    },
+    /// Linear from `from` to `to` over `[start, start + duration]`, constant outside.
+    Ramp {
+        /// Value before the ramp (default: as for `hold`).
+        from: Option<f64>,
+        /// Value after the ramp.
+        to: f64,
+        /// Ramp start [s].
+        #[serde(default)]
+        start: f64,
+        /// Ramp duration [s] (> 0).
+        duration: f64,
+    },
+    /// `offset + amplitude·sin(2π·frequency·(t − start))` for `t ≥ start`, `offset` before.
+    Sine {
+        /// Amplitude.
+        amplitude: f64,
+        /// Frequency [Hz].
+        frequency: f64,
+        /// Offset (default: as for `hold`).
+        offset: Option<f64>,
+        /// Start [s].
+        #[serde(default)]
+        start: f64,
+    },
+    /// `from` before `at`, `to` from `at` on.
+    Step {
+        /// Value before the step (default: as for `hold`).
+        from: Option<f64>,
+        /// Value after the step.
+        to: f64,
+        /// Step time [s].
+        at: f64,
+    },
+    /// Piecewise-linear table of `[t, y]` points (strictly increasing `t`), constant outside.
+    Table {
+        /// The points.
+        points: Vec<[f64; 2]>,
+    },
+}
+
+impl Profile {
+    /// Value and time derivative at `t` [s], with `default` for unspecified base values.
+    pub fn eval(&self, t: f64, default: f64) -> (f64, f64) {
+        match self {
+            Profile::Hold { value } => (value.unwrap_or(default), 0.0),
+            Profile::Ramp {
+                from,
+                to,
+                start,
+                duration,
+            } => {
+                let a = from.unwrap_or(default);
+                if t <= *start {
+                    (a, 0.0)
+                } else if t >= start + duration {
+                    (*to, 0.0)
+                } else {
+                    let r = (to - a) / duration;
+                    (a + r * (t - start), r)
+                }
+            }
+            Profile::Sine {
+                amplitude,
+                frequency,
+                offset,
+                start,
+            } => {
+                let o = offset.unwrap_or(default);
+                if t < *start {
+                    (o, 0.0)
+                } else {
+                    let w = 2.0 * std::f64::consts::PI * frequency;
+                    let ph = w * (t - start);
+                    (o + amplitude * ph.sin(), amplitude * w * ph.cos())
+                }
+            }
+            Profile::Step { from, to, at } => {
+                if t < *at {
+                    (from.unwrap_or(default), 0.0)
+                } else {
+                    (*to, 0.0)
+                }
+            }
+            Profile::Table { points } => {
+                let Some(first) = points.first() else {
+                    return (default, 0.0);
+                };
+                if t <= first[0] {
+                    return (first[1], 0.0);
+                }
+                for w in points.windows(2) {
+                    let (p, q) = (w[0], w[1]);
+                    if t <= q[0] {
+                        let r = (q[1] - p[1]) / (q[0] - p[0]);
+                        return (p[1] + r * (t - p[0]), r);
+                    }
+                }
+                (points[points.len() - 1][1], 0.0)
+            }
+        }
+    }
+
+    /// Checks durations, frequencies and table ordering; returns the offending field.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let finite = |name: &'static str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err((name, format!("{v} is not finite")))
+            }
+        };
+        match self {
+            Profile::Hold { value } => value.map_or(Ok(()), |v| finite("value", v)),
+            Profile::Ramp {
+                from,
+                to,
+                start,
+                duration,
+            } => {
+                from.map_or(Ok(()), |v| finite("from", v))?;
+                finite("to", *to)?;
+                finite("start", *start)?;
+                if !(duration.is_finite() && *duration > 0.0) {
+                    return Err(("duration", format!("{duration} must be finite and > 0")));
+                }
+                Ok(())
+            }
+            Profile::Sine {
+                amplitude,
+                frequency,
+                offset,
+                start,
+            } => {
+                finite("amplitude", *amplitude)?;
+                offset.map_or(Ok(()), |v| finite("offset", v))?;
+                finite("start", *start)?;
+                if !(frequency.is_finite() && *frequency >= 0.0) {
+                    return Err(("frequency", format!("{frequency} must be finite and >= 0")));
+                }
+                Ok(())
+            }
+            Profile::Step { from, to, at } => {
+                from.map_or(Ok(()), |v| finite("from", v))?;
+                finite("to", *to)?;
+                finite("at", *at)
+            }
+            Profile::Table { points } => {
+                if points.is_empty() {
+                    return Err(("points", "table has no points".into()));
+                }
+                for p in points {
+                    finite("points", p[0])?;
+                    finite("points", p[1])?;
+                }
+                for w in points.windows(2) {
+                    if w[1][0] <= w[0][0] {
+                        return Err(("points", format!("times not increasing at t = {}", w[1][0])));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// How the operator drives the master.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Drive {
+    /// Prescribed hand position `x_h(t)` [m] through the hand spring–damper.
+    HandPosition,
+    /// Prescribed muscle force `F_h(t)` [N] on the hand mass.
+    HandForce,
+    /// Prescribed force [N] directly on the master rod (paper Fig. 11).
+    RodForce,
+}
+
+/// The operator section.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorConfig {
+    /// Drive type.
+    pub drive: Drive,
+    /// Time profile of the driven quantity.
+    pub profile: Profile,
+}
+
+/// An obstacle on the slave axis. `position` is the slave cylinder coordinate [m] at which the
+/// end effector's front face (+x side) just touches the obstacle.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Obstacle {
+    /// A fixed rigid wall.
+    Wall {
+        /// Contact position [m].
+        position: f64,
+    },
+    /// A box resting on a floor with Coulomb friction.
+    Box {
+        /// Contact position [m].
+        position: f64,
+        /// Box mass [kg] (> 0).
+        mass: f64,
+        /// Friction coefficient box–floor [-] (≥ 0).
+        friction: f64,
+        /// Edge length of the cubic box [m] (default 0.1).
+        size: Option<f64>,
+    },
+    /// A plate on a spring–damper along the slave axis.
+    SpringPlate {
+        /// Contact position [m] (spring at rest).
+        position: f64,
+        /// Spring stiffness [N/m] (> 0).
+        stiffness: f64,
+        /// Damping [N·s/m] (≥ 0).
+        #[serde(default)]
+        damping: f64,
+        /// Plate mass [kg] (default 0.1).
+        mass: Option<f64>,
+    },
+}
+
+/// What the slave does.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SlaveMode {
+    /// No contact.
+    #[default]
+    Free,
+    /// Held at `hold_position` between two fixed walls.
+    Held,
+    /// Obstacles on the slave axis.
+    Obstacles,
+}
+
+/// The slave section.
+#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SlaveConfig {
+    /// Mode.
+    #[serde(default)]
+    pub mode: SlaveMode,
+    /// Hold position [m] (held mode; default: initial slave position).
+    pub hold_position: Option<f64>,
+    /// Obstacles (obstacles mode).
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// The controller section (all optional: rig values otherwise).
+#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// On/off.
+    pub enabled: Option<bool>,
+    /// Inner gain [V/Pa].
+    pub kp_v_per_pa: Option<f64>,
+    /// Outer gain [N/m].
+    pub ks_n_per_m: Option<f64>,
+    /// Control period [s].
+    pub period_s: Option<f64>,
+    /// Switch the controller off (passive mode) at this time [s].
+    pub switch_off_at_s: Option<f64>,
+}
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Rig: a URDF path relative to the scenario file, or `builtin:teleop_5m`.
+    #[serde(default = "default_rig")]
+    pub rig: String,
+    /// Channel name (default: the rig's first).
+    pub channel: Option<String>,
+    /// Simulated duration [s].
+    pub duration: f64,
+    /// Physics step [s] (default 1 ms).
+    #[serde(default = "default_step")]
+    pub physics_step: f64,
+    /// Trace output period [s] (default: every physics step).
+    pub output_period: Option<f64>,
+    /// Pneumatic RK4 sub-step bound [s] (default 0.1 ms).
+    pub pneumatic_substep: Option<f64>,
+    /// Rapier joint representation.
+    #[serde(default)]
+    pub joints: super::super::rig::build::JointMode,
+    /// Rapier solver iterations (default: Rapier's).
+    pub solver_iterations: Option<usize>,
+    /// Initial master cylinder coordinate [m] (default mid-stroke).
+    pub initial_master: Option<f64>,
+    /// Initial slave cylinder coordinate [m] (default mid-stroke).
+    pub initial_slave: Option<f64>,
+    /// Parameter overrides by dotted name (SI). `*` matches one name segment.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, f64>,
+    /// Controller settings.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    /// Operator.
+    pub operator: OperatorConfig,
+    /// Slave.
+    #[serde(default)]
+    pub slave: SlaveConfig,
+    /// Free-text description.
+    pub description: Option<String>,
+}
+
+fn default_rig() -> String {
+    "builtin:teleop_5m".into()
+}
+fn default_step() -> f64 {
+    1e-3
+}

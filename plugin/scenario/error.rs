@@ -1,0 +1,48 @@
+//! Scenario errors: every error names the file and the key.
+
+use crate::rig::error::RigError;
+
+/// A scenario could not be loaded or run.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {message}")]
+    Io {
+        /// File.
+        file: String,
+        /// OS message.
+        message: String,
+    },
+    /// Malformed TOML, unknown key, wrong type (the message names the key and line).
+    #[error("{file}: {message}")]
+    Toml {
+        /// File.
+        file: String,
+        /// Parser message.
+        message: String,
+    },
+    /// A value that parses but is not acceptable.
+    #[error("{file}: key `{key}`: {message}")]
+    Invalid {
+        /// File.
+        file: String,
+        /// Dotted key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The rig failed to load.
+    #[error(transparent)]
+    Rig(#[from] RigError),
+}
+
+impl ScenarioError {
+    /// Shorthand for [`ScenarioError::Invalid`].
+    pub fn invalid(file: &str, key: &str, message: String) -> Self {
+        Self::Invalid {
+            file: file.to_string(),
+            key: key.to_string(),
+            message,
+        }
+    }
+}

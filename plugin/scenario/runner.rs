@@ -1,0 +1,736 @@
+//! The headless scenario runner: builds the Rapier world, the rig, the obstacles and the
+//! operator from a [`Scenario`], steps them, and records a [`TraceRow`] per output period.
+//!
+//! Per physics step `Δt`:
+//! 1. [`PneumaticSystem::pre_step`] (explicit pressure forces, implicit gas spring);
+//! 2. the operator's force on the master rod (hand spring–damper or direct rod force), explicit;
+//! 3. Rapier's step;
+//! 4. [`PneumaticSystem::post_step`] (network integrated along the piston path), the
+//!    force-driven hand mass advanced along the master's path, and the end effector's contact
+//!    force read from the contact impulses ([`crate::coupling::contact`]).
+
+use super::config::{Drive, Obstacle, ScenarioConfig, SlaveMode};
+use super::error::ScenarioError;
+use super::trace::TraceRow;
+use crate::coupling::PneumaticSystem;
+use crate::pneumatics::params::{ParamLister, ParamRow, ParamSetter, ParamVisitor, Source};
+use crate::pneumatics::{CircuitSpec, HandParams};
+use crate::rig::build::{build_rig, ChannelInstance, RigInstance};
+use crate::rig::urdf::{load_rig_file, load_rig_str, RigDescription, DEFAULT_RIG_URDF};
+use rapier3d::prelude::*;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The default scenario (5 m rig, slave pushed against a wall), embedded.
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../assets/scenarios/wall_5m.toml");
+
+/// A loaded scenario: configuration, rig and resolved parameters.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// File label used in errors and reports.
+    pub file: String,
+    /// Parsed configuration.
+    pub config: ScenarioConfig,
+    /// The rig description (circuit *before* overrides).
+    pub rig: RigDescription,
+    /// The circuit with the scenario's overrides applied.
+    pub circuit: CircuitSpec,
+    /// Hand parameters with overrides applied.
+    pub hand: HandParams,
+}
+
+fn default_hand() -> HandParams {
+    let p = crate::pneumatics::params::fpmc2013();
+    HandParams {
+        mass: p.hand_mass.0,
+        damping: p.hand_damping.0,
+        stiffness: p.hand_stiffness.0,
+        sources: [p.hand_mass.1, p.hand_damping.1, p.hand_stiffness.1],
+    }
+}
+
+struct Both<'a>(&'a mut CircuitSpec, &'a mut HandParams);
+impl Both<'_> {
+    fn visit(&mut self, v: &mut dyn ParamVisitor) {
+        self.0.visit_params(v);
+        self.1.visit_params(v);
+    }
+}
+
+impl Scenario {
+    /// Loads a scenario file; a relative rig path is resolved against the file's folder.
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_str(&text, &file, &base)
+    }
+
+    /// The embedded default scenario on the embedded default rig.
+    pub fn default_wall() -> Result<Self, ScenarioError> {
+        let text = DEFAULT_SCENARIO_TOML.replace(
+            "rig = \"../../urdf/teleop_5m.urdf\"",
+            "rig = \"builtin:teleop_5m\"",
+        );
+        Self::from_str(&text, "builtin:wall_5m.toml", Path::new("."))
+    }
+
+    /// Parses scenario text. `base` resolves a relative rig path.
+    pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Self, ScenarioError> {
+        let config: ScenarioConfig = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let rig = if let Some(name) = config.rig.strip_prefix("builtin:") {
+            match name {
+                "teleop_5m" => load_rig_str(DEFAULT_RIG_URDF, "builtin:teleop_5m.urdf")?,
+                other => {
+                    return Err(ScenarioError::invalid(
+                        file,
+                        "rig",
+                        format!("unknown builtin rig `{other}` (known: teleop_5m)"),
+                    ))
+                }
+            }
+        } else {
+            let p: PathBuf = base.join(&config.rig);
+            load_rig_file(&p)?
+        };
+        let mut s = Self {
+            file: file.to_string(),
+            circuit: rig.circuit.clone(),
+            rig,
+            config,
+            hand: default_hand(),
+        };
+        s.apply_overrides()?;
+        s.check()?;
+        Ok(s)
+    }
+
+    fn channel_spec(&self) -> Result<&crate::rig::urdf::ChannelSpec, ScenarioError> {
+        match &self.config.channel {
+            Some(n) => self
+                .rig
+                .channels
+                .iter()
+                .find(|c| &c.name == n)
+                .ok_or_else(|| {
+                    ScenarioError::invalid(
+                        &self.file,
+                        "channel",
+                        format!("rig has no channel `{n}`"),
+                    )
+                }),
+            None => self.rig.channels.first().ok_or_else(|| {
+                ScenarioError::invalid(&self.file, "channel", "rig declares no channel".into())
+            }),
+        }
+    }
+
+    fn apply_overrides(&mut self) -> Result<(), ScenarioError> {
+        let file = self.file.clone();
+        let mut both = Both(&mut self.circuit, &mut self.hand);
+        for (name, value) in &self.config.parameters {
+            let mut setter = ParamSetter {
+                pattern: name,
+                value: *value,
+                source: Source::Scenario(file.clone()),
+                hits: 0,
+            };
+            both.visit(&mut setter);
+            if setter.hits == 0 {
+                return Err(ScenarioError::invalid(
+                    &file,
+                    &format!("parameters.\"{name}\""),
+                    "matches no model parameter (see `pneumatic-teleop params`)".into(),
+                ));
+            }
+        }
+        // Controller section: the channel's controller.
+        let ctrl_name = self.channel_spec()?.controller.clone();
+        let c = &self.config.controller;
+        let any = c.enabled.is_some()
+            || c.kp_v_per_pa.is_some()
+            || c.ks_n_per_m.is_some()
+            || c.period_s.is_some();
+        if let Some(cn) = ctrl_name {
+            if let Some(ctrl) = self.circuit.controllers.iter_mut().find(|x| x.name == cn) {
+                let src = Source::Scenario(file.clone());
+                if let Some(e) = c.enabled {
+                    ctrl.enabled = e;
+                }
+                if let Some(v) = c.kp_v_per_pa {
+                    ctrl.kp = v;
+                    ctrl.sources[0] = src.clone();
+                }
+                if let Some(v) = c.ks_n_per_m {
+                    ctrl.ks = v;
+                    ctrl.sources[1] = src.clone();
+                }
+                if let Some(v) = c.period_s {
+                    ctrl.period = v;
+                    ctrl.sources[2] = src;
+                }
+            }
+        } else if any {
+            return Err(ScenarioError::invalid(
+                &file,
+                "controller",
+                "the rig's channel has no controller".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let c = &self.config;
+        let pos = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::invalid(
+                    f,
+                    key,
+                    format!("{v} must be finite and > 0"),
+                ))
+            }
+        };
+        pos("duration", c.duration)?;
+        pos("physics_step", c.physics_step)?;
+        if c.duration / c.physics_step > 1e8 {
+            return Err(ScenarioError::invalid(
+                f,
+                "duration",
+                "more than 1e8 physics steps".into(),
+            ));
+        }
+        if let Some(v) = c.output_period {
+            pos("output_period", v)?;
+        }
+        if let Some(v) = c.pneumatic_substep {
+            pos("pneumatic_substep", v)?;
+        }
+        if let Some(v) = c.controller.switch_off_at_s {
+            if !v.is_finite() {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "controller.switch_off_at_s",
+                    format!("{v} is not finite"),
+                ));
+            }
+        }
+        if c.solver_iterations == Some(0) {
+            return Err(ScenarioError::invalid(
+                f,
+                "solver_iterations",
+                "must be >= 1".into(),
+            ));
+        }
+        c.operator
+            .profile
+            .check()
+            .map_err(|(k, m)| ScenarioError::invalid(f, &format!("operator.profile.{k}"), m))?;
+        for (i, o) in c.slave.obstacles.iter().enumerate() {
+            let key = |k: &str| format!("slave.obstacles[{i}].{k}");
+            let fin = |k: &str, v: f64| {
+                if v.is_finite() {
+                    Ok(())
+                } else {
+                    Err(ScenarioError::invalid(
+                        f,
+                        &key(k),
+                        format!("{v} is not finite"),
+                    ))
+                }
+            };
+            let posv = |k: &str, v: f64| {
+                if v.is_finite() && v > 0.0 {
+                    Ok(())
+                } else {
+                    Err(ScenarioError::invalid(
+                        f,
+                        &key(k),
+                        format!("{v} must be finite and > 0"),
+                    ))
+                }
+            };
+            match o {
+                Obstacle::Wall { position } => fin("position", *position)?,
+                Obstacle::Box {
+                    position,
+                    mass,
+                    friction,
+                    size,
+                } => {
+                    fin("position", *position)?;
+                    posv("mass", *mass)?;
+                    if !(friction.is_finite() && *friction >= 0.0) {
+                        return Err(ScenarioError::invalid(
+                            f,
+                            &key("friction"),
+                            format!("{friction} must be >= 0"),
+                        ));
+                    }
+                    if let Some(s) = size {
+                        posv("size", *s)?;
+                    }
+                }
+                Obstacle::SpringPlate {
+                    position,
+                    stiffness,
+                    damping,
+                    mass,
+                } => {
+                    fin("position", *position)?;
+                    posv("stiffness", *stiffness)?;
+                    if !(damping.is_finite() && *damping >= 0.0) {
+                        return Err(ScenarioError::invalid(
+                            f,
+                            &key("damping"),
+                            format!("{damping} must be >= 0"),
+                        ));
+                    }
+                    if let Some(m) = mass {
+                        posv("mass", *m)?;
+                    }
+                }
+            }
+        }
+        if c.slave.mode != SlaveMode::Obstacles && !c.slave.obstacles.is_empty() {
+            return Err(ScenarioError::invalid(
+                f,
+                "slave.obstacles",
+                "obstacles need slave.mode = \"obstacles\"".into(),
+            ));
+        }
+        self.channel_spec()?;
+        let mut circuit = self.circuit.clone();
+        circuit
+            .validate()
+            .map_err(|e| ScenarioError::invalid(f, "parameters", e.to_string()))?;
+        let mut hand = self.hand.clone();
+        let mut checker = crate::pneumatics::params::BoundChecker::default();
+        Both(&mut circuit, &mut hand).visit(&mut checker);
+        if let Some(e) = checker.first_error {
+            return Err(ScenarioError::invalid(f, "parameters", e.to_string()));
+        }
+        Ok(())
+    }
+
+    /// Every resolved parameter (circuit and hand) with its unit and source.
+    pub fn param_rows(&self) -> Vec<ParamRow> {
+        let mut circuit = self.circuit.clone();
+        let mut hand = self.hand.clone();
+        let mut lister = ParamLister::default();
+        Both(&mut circuit, &mut hand).visit(&mut lister);
+        lister.rows
+    }
+}
+
+/// What the slave end effector touches, as built.
+#[derive(Clone, Debug, Default)]
+struct Built {
+    bodies: Vec<RigidBodyHandle>,
+}
+
+/// Collision groups: obstacles interact only with the end effector (and the floor with boxes).
+const G_RIG: Group = Group::GROUP_1;
+const G_OBSTACLE: Group = Group::GROUP_2;
+const G_FLOOR: Group = Group::GROUP_3;
+
+/// A running simulation.
+pub struct Simulation {
+    /// The Rapier world.
+    pub world: PhysicsWorld,
+    /// The rig in it.
+    pub rig: RigInstance,
+    /// Index of the channel being driven.
+    pub channel: usize,
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    hand_x: f64,
+    hand_v: f64,
+    x_m_initial: f64,
+    last_hand_force: f64,
+    last_hand_pos: f64,
+    controller_switched: bool,
+    _built: Built,
+}
+
+impl Simulation {
+    /// Builds the world for `scenario`.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        let cfg = &scenario.config;
+        let f = &scenario.file;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = cfg.physics_step as Real;
+        if let Some(n) = cfg.solver_iterations {
+            world.integration_parameters.num_solver_iterations = n;
+        }
+        let ch = scenario.channel_spec()?.clone();
+        let mut initial = HashMap::new();
+        if let Some(x) = cfg.initial_master {
+            initial.insert(ch.master.clone(), x);
+        }
+        if let Some(x) = cfg.initial_slave {
+            initial.insert(ch.slave.clone(), x);
+        }
+        let mut rig = build_rig(
+            &scenario.rig,
+            &scenario.circuit,
+            cfg.joints,
+            &initial,
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.impulse_joints,
+            &mut world.multibody_joints,
+        )?;
+        if let Some(h) = cfg.pneumatic_substep {
+            rig.system.network.h_max = h;
+        }
+        let channel = rig
+            .channels
+            .iter()
+            .position(|c| c.name == ch.name)
+            .unwrap_or(0);
+        let chi = rig.channels[channel].clone();
+        // Rig colliders: group 1; end effector: groups 1 and 2 (touches obstacles).
+        for (link, cols) in &rig.colliders {
+            let ee = *link == ch.end_effector;
+            for c in cols {
+                if let Some(co) = world.colliders.get_mut(*c) {
+                    let m = if ee { G_RIG | G_OBSTACLE } else { G_RIG };
+                    co.set_collision_groups(InteractionGroups::new(
+                        m,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    ));
+                }
+            }
+        }
+        let x_m0 = rig.system.positions()[chi.master];
+        let x_s0 = rig.system.positions()[chi.slave];
+        let built = build_obstacles(scenario, &mut world, &rig, &chi, x_s0)
+            .map_err(|m| ScenarioError::invalid(f, "slave", m))?;
+        // Initial hand at the master.
+        Ok(Self {
+            world,
+            rig,
+            channel,
+            scenario: scenario.clone(),
+            time: 0.0,
+            steps: 0,
+            hand_x: x_m0,
+            hand_v: 0.0,
+            x_m_initial: x_m0,
+            last_hand_force: 0.0,
+            last_hand_pos: x_m0,
+            controller_switched: false,
+            _built: built,
+        })
+    }
+
+    /// The coupled pneumatic system.
+    pub fn system(&self) -> &PneumaticSystem {
+        &self.rig.system
+    }
+
+    /// The driven channel.
+    pub fn channel(&self) -> &ChannelInstance {
+        &self.rig.channels[self.channel]
+    }
+
+    /// Advances one physics step and returns the state at its end.
+    pub fn step(&mut self) -> TraceRow {
+        let cfg = &self.scenario.config;
+        let dt = cfg.physics_step;
+        let t = self.time;
+        let ch = self.rig.channels[self.channel].clone();
+        if let (Some(ts), Some(ci)) = (cfg.controller.switch_off_at_s, ch.controller) {
+            if !self.controller_switched && t >= ts - 1e-12 {
+                self.rig.system.network.set_controller_enabled(ci, false);
+                self.controller_switched = true;
+            }
+        }
+        let w = &mut self.world;
+        self.rig.system.pre_step(
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+        );
+        let sm = self.rig.system.start[ch.master];
+        let x_m = sm.q - self.rig.system.generators[ch.master].q_min;
+        let v_m = sm.q_dot;
+        let hand = &self.scenario.hand;
+        let (f_hand, x_hand) = match cfg.operator.drive {
+            Drive::HandPosition => {
+                let (xh, vh) = cfg.operator.profile.eval(t, self.x_m_initial);
+                (hand.force_on_master(xh, vh, x_m, v_m), xh)
+            }
+            Drive::HandForce => (
+                hand.force_on_master(self.hand_x, self.hand_v, x_m, v_m),
+                self.hand_x,
+            ),
+            Drive::RodForce => (cfg.operator.profile.eval(t, 0.0).0, x_m),
+        };
+        self.rig
+            .system
+            .add_rod_force(&mut w.bodies, ch.master, f_hand);
+        w.step();
+        self.rig
+            .system
+            .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+        if cfg.operator.drive == Drive::HandForce {
+            let x_m1 = self.rig.system.positions()[ch.master];
+            let v_path = (x_m1 - x_m) / dt;
+            let f_h = cfg.operator.profile.eval(t + 0.5 * dt, 0.0).0;
+            let (x, v) = hand.step_force_driven(f_h, self.hand_x, self.hand_v, x_m, v_path, dt);
+            self.hand_x = x;
+            self.hand_v = v;
+        }
+        self.last_hand_force = f_hand;
+        self.last_hand_pos = x_hand;
+        self.time = (self.steps + 1) as f64 * dt;
+        self.steps += 1;
+        self.row()
+    }
+
+    /// The trace row for the current state (forces: those of the last step).
+    pub fn row(&self) -> TraceRow {
+        let ch = &self.rig.channels[self.channel];
+        let sys = &self.rig.system;
+        let axis = sys.end[ch.slave].axis;
+        let f_contact = ch.sensor.axial_force(
+            &self.world.narrow_phase,
+            &self.world.integration_parameters,
+            axis,
+        );
+        let p = |n: usize| sys.node_pressure(n);
+        let line = |l: Option<usize>| l.map_or(f64::NAN, |i| sys.state.line_flow[i]);
+        let spool = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.spools[i].x);
+        let volt = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.voltage[i]);
+        // Line flow sign: positive from master towards slave.
+        let line_dir = |l: Option<usize>, node: usize| {
+            l.map_or(f64::NAN, |i| {
+                let spec = &sys.network.spec().lines[i];
+                let from_master = spec.from == sys.network.spec().nodes[node].name;
+                if from_master {
+                    line(Some(i))
+                } else {
+                    -line(Some(i))
+                }
+            })
+        };
+        let _ = line;
+        TraceRow {
+            t_s: self.time,
+            x_hand_m: self.last_hand_pos,
+            x_master_m: sys.positions()[ch.master],
+            x_slave_m: sys.positions()[ch.slave],
+            v_master_m_s: sys.velocity(ch.master),
+            v_slave_m_s: sys.velocity(ch.slave),
+            f_hand_n: self.last_hand_force,
+            f_contact_n: f_contact,
+            p_m1_pa: p(ch.nodes[0]),
+            p_m2_pa: p(ch.nodes[1]),
+            p_s1_pa: p(ch.nodes[2]),
+            p_s2_pa: p(ch.nodes[3]),
+            mdot_l1_kg_s: line_dir(ch.lines[0], ch.nodes[0]),
+            mdot_l2_kg_s: line_dir(ch.lines[1], ch.nodes[1]),
+            spool_1: spool(ch.valves[0]),
+            spool_2: spool(ch.valves[1]),
+            u_1_v: volt(ch.valves[0]),
+            u_2_v: volt(ch.valves[1]),
+        }
+    }
+
+    /// Total gas mass in the rig's network [kg].
+    pub fn gas_mass(&self) -> f64 {
+        self.rig.system.network.total_mass(&self.rig.system.state)
+    }
+}
+
+/// World-frame front (+axis) and back (−axis) face positions of the end effector, along `axis`,
+/// and its lateral centre.
+fn ee_extent(
+    world: &PhysicsWorld,
+    ch: &ChannelInstance,
+    axis: Vector,
+) -> Option<(f64, f64, Vector, Vector)> {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let mut mins = Vector::splat(Real::MAX);
+    let mut maxs = Vector::splat(-Real::MAX);
+    for &c in &ch.sensor.colliders {
+        let co = world.colliders.get(c)?;
+        // Collider poses are only synced from their bodies during a step; the rig was just
+        // moved to its initial positions, so compose the body pose with the local pose.
+        let pose = match (co.parent(), co.position_wrt_parent()) {
+            (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
+            _ => *co.position(),
+        };
+        let aabb = co.shape().compute_aabb(&pose);
+        mins = mins.min(aabb.mins);
+        maxs = maxs.max(aabb.maxs);
+        for i in 0..8 {
+            let p = Vector::new(
+                if i & 1 == 0 { aabb.mins.x } else { aabb.maxs.x },
+                if i & 2 == 0 { aabb.mins.y } else { aabb.maxs.y },
+                if i & 4 == 0 { aabb.mins.z } else { aabb.maxs.z },
+            );
+            let d = p.dot(axis) as f64;
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+    }
+    if !lo.is_finite() {
+        return None;
+    }
+    let centre = (mins + maxs) * 0.5;
+    let lateral = centre - axis * centre.dot(axis);
+    Some((hi, lo, lateral, (maxs - mins) * 0.5))
+}
+
+fn build_obstacles(
+    scenario: &Scenario,
+    world: &mut PhysicsWorld,
+    rig: &RigInstance,
+    ch: &ChannelInstance,
+    x_s0: f64,
+) -> Result<Built, String> {
+    let cfg = &scenario.config;
+    let axis = rig.system.start[ch.slave].axis;
+    let rot = Rotation::from_rotation_arc(Vector::X, axis);
+    let (front, back, lateral, half) =
+        ee_extent(world, ch, axis).ok_or("the end effector has no collider")?;
+    let face_at = |x: f64| front + (x - x_s0);
+    let back_at = |x: f64| back + (x - x_s0);
+    let lat_half = half.y.max(half.z).max(0.05) * 2.0;
+    let obstacle_groups = InteractionGroups::new(G_OBSTACLE, G_OBSTACLE, InteractionTestMode::And);
+    let mut built = Built::default();
+    let wall = |world: &mut PhysicsWorld, face: f64, facing_back: bool| {
+        let t = 0.05 as Real;
+        let c = if facing_back {
+            lateral + axis * (face as Real + t)
+        } else {
+            lateral + axis * (face as Real - t)
+        };
+        let body = world.insert_body(RigidBodyBuilder::fixed().pose(Pose::from_parts(c, rot)));
+        world.insert_collider(
+            ColliderBuilder::cuboid(t, lat_half, lat_half).collision_groups(obstacle_groups),
+            Some(body),
+        );
+        body
+    };
+    match cfg.slave.mode {
+        SlaveMode::Free => {}
+        SlaveMode::Held => {
+            let x = cfg.slave.hold_position.unwrap_or(x_s0);
+            let stroke = rig.system.network.cylinder_stroke(ch.slave);
+            if !(x.is_finite() && (0.0..=stroke).contains(&x)) {
+                return Err(format!(
+                    "hold_position {x} m outside the stroke [0, {stroke}] m"
+                ));
+            }
+            built.bodies.push(wall(world, face_at(x), true));
+            built.bodies.push(wall(world, back_at(x), false));
+        }
+        SlaveMode::Obstacles => {
+            for o in &cfg.slave.obstacles {
+                match o {
+                    Obstacle::Wall { position } => {
+                        built.bodies.push(wall(world, face_at(*position), true))
+                    }
+                    Obstacle::Box {
+                        position,
+                        mass,
+                        friction,
+                        size,
+                    } => {
+                        let s = size.unwrap_or(0.1) as Real;
+                        let face = face_at(*position) as Real;
+                        let c = lateral + axis * (face + 0.5 * s);
+                        let g = InteractionGroups::new(
+                            G_OBSTACLE | G_FLOOR,
+                            G_OBSTACLE | G_FLOOR,
+                            InteractionTestMode::And,
+                        );
+                        let vol = s * s * s;
+                        let body = world.insert_body(
+                            RigidBodyBuilder::dynamic()
+                                .pose(Pose::from_parts(c, rot))
+                                .can_sleep(false),
+                        );
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(0.5 * s, 0.5 * s, 0.5 * s)
+                                .density(*mass as Real / vol)
+                                .friction(*friction as Real)
+                                .friction_combine_rule(CoefficientCombineRule::Average)
+                                .collision_groups(g),
+                            Some(body),
+                        );
+                        // Floor under the box: top face at the box's bottom (gravity is −z).
+                        let floor_top = c.z - 0.5 * s;
+                        let fc = Vector::new(c.x, c.y, floor_top - 0.05);
+                        let floor = world.insert_body(RigidBodyBuilder::fixed().translation(fc));
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(5.0, 5.0, 0.05)
+                                .friction(*friction as Real)
+                                .friction_combine_rule(CoefficientCombineRule::Average)
+                                .collision_groups(InteractionGroups::new(
+                                    G_FLOOR,
+                                    G_FLOOR,
+                                    InteractionTestMode::And,
+                                )),
+                            Some(floor),
+                        );
+                        built.bodies.push(body);
+                    }
+                    Obstacle::SpringPlate {
+                        position,
+                        stiffness,
+                        damping,
+                        mass,
+                    } => {
+                        let t = 0.01 as Real;
+                        let face = face_at(*position) as Real;
+                        let c = lateral + axis * (face + t);
+                        let m = mass.unwrap_or(0.1) as Real;
+                        let anchor = world
+                            .insert_body(RigidBodyBuilder::fixed().pose(Pose::from_parts(c, rot)));
+                        let plate = world.insert_body(
+                            RigidBodyBuilder::dynamic()
+                                .pose(Pose::from_parts(c, rot))
+                                .can_sleep(false),
+                        );
+                        let vol = 2.0 * t * (2.0 * lat_half) * (2.0 * lat_half);
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(t, lat_half, lat_half)
+                                .density(m / vol)
+                                .collision_groups(obstacle_groups),
+                            Some(plate),
+                        );
+                        let joint = PrismaticJointBuilder::new(Vector::X)
+                            .motor_model(MotorModel::ForceBased)
+                            .motor_position(0.0, *stiffness as Real, *damping as Real)
+                            .motor_max_force(Real::MAX)
+                            .build();
+                        world.impulse_joints.insert(anchor, plate, joint, true);
+                        built.bodies.push(plate);
+                    }
+                }
+            }
+        }
+    }
+    Ok(built)
+}
