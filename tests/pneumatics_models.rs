@@ -426,8 +426,9 @@ fn regularised_flow_slope_at_zero_is_finite_equal_on_both_sides_and_documented()
     // Documented: ∂ṁ/∂Δp|0 = C·ρ0·sqrt(T0/T)·a/(1 − b).
     let k = law.c * rho0 * (t0 / t).sqrt();
     let slope0 = k * law.a / (1.0 - law.b);
-    // Independently, a must be 5ψ(s_l)/(4 s_l) (the cubic that matches value and slope of
-    // sqrt(s(2−s)) at s_l, written out: a·s_l + c3·s_l³ = ψ, a + 3c3·s_l² = ψ').
+    // Independently, a and c3 solve the matching conditions of the cubic to sqrt(s(2−s)) at s_l,
+    // written out here: a·s_l + c3·s_l³ = ψ(s_l), a + 3c3·s_l² = ψ'(s_l) (a ≈ 5ψ(s_l)/(4s_l)).
+    // Both are rounding-level computations of the same two-by-two solve: 1e-12.
     let (psi_l, d1_l, _) = iso_s(law.s_l);
     let c3 = (d1_l - psi_l / law.s_l) / (2.0 * law.s_l * law.s_l);
     let a = psi_l / law.s_l - c3 * law.s_l * law.s_l;
@@ -449,7 +450,7 @@ fn regularised_flow_slope_at_zero_is_finite_equal_on_both_sides_and_documented()
             rel(left, slope0) <= 1e-7,
             "p={p}: left {left:e} vs {slope0:e}"
         );
-        // Same from the other port (downstream fixed instead of upstream).
+        // Same with the upstream pressure fixed at p instead of the downstream one.
         let right2 = law.mass_flow(p, p - h, rho0, t0, t) / h;
         assert!(rel(right2, slope0) <= 1e-7);
     }
@@ -1042,8 +1043,9 @@ fn closed_loop_with_held_slave_transmits_ks() {
     let f_master = net.cylinder_pressure_force(&state, 0, &x);
     let f_slave = net.cylinder_pressure_force(&state, 1, &x);
     // Tolerance: the pressure loop's rate is K_p·K_v·∂ṁ/∂x_v·R·T/V ≈ 2.9e-5·0.2·2.8e-3·8.4e4/1.3e-4
-    // ≈ 10 1/s, the line and spool modes are faster, so after 6 s the transient is ~e^{−60}; what
-    // is left is rounding in P (5e5 Pa, eps) seen through A_p: ~1e-10 N. 1e-6 relative of 24 N.
+    // ≈ 10 1/s in order of magnitude (the line and spool modes are faster); even at half that
+    // rate the transient left after 6 s is e^{−30} ≈ 1e-13, and the rounding in P (5e5 Pa, eps)
+    // seen through A_p is ~1e-10 N. 1e-6 relative of 24 N covers both with a wide margin.
     assert!(
         rel(f_master, -ks * dx) <= 1e-6,
         "master force {f_master} vs {}",

@@ -47,6 +47,7 @@ pub struct PneumaticSystem {
     pub pressure_force: Vec<f64>,
     /// Implicit stiffness handed to Rapier this step [N/m].
     pub stiffness: Vec<f64>,
+    stepped: bool,
     ws: Workspace,
     x_buf: Vec<f64>,
     motion: Vec<CylinderMotion>,
@@ -88,6 +89,7 @@ impl PneumaticSystem {
         }
         let n = generators.len();
         Some(Self {
+            stepped: false,
             ws: Workspace::new(&network),
             network,
             state,
@@ -126,7 +128,11 @@ impl PneumaticSystem {
         multibody_joints: &mut MultibodyJointSet,
     ) {
         for (i, g) in self.generators.iter().enumerate() {
-            if let Some(s) = g.sample(bodies, impulse_joints, multibody_joints) {
+            if let Some(mut s) = g.sample(bodies, impulse_joints, multibody_joints) {
+                if self.stepped {
+                    // The mean joint rate over the last step (see `post_step`).
+                    s.q_dot = self.end[i].q_dot;
+                }
                 self.start[i] = s;
             }
             self.x_buf[i] = self.start[i].q - g.q_min;
@@ -183,13 +189,17 @@ impl PneumaticSystem {
             }
             let x0 = self.start[i].q - g.q_min;
             let x1 = self.end[i].q - g.q_min;
-            self.motion[i] = CylinderMotion {
-                x0,
-                v: (x1 - x0) / dt,
-            };
+            let v = (x1 - x0) / dt;
+            self.motion[i] = CylinderMotion { x0, v };
+            // Report the mean joint rate over the step, the rate the network was integrated
+            // with. (Rapier's post-solve body velocities can carry a constant offset from
+            // constraint stabilisation at large steps: seen as ~1e-2 m/s at 1/60 s with the
+            // rig at rest, while the joint coordinate did not move.)
+            self.end[i].q_dot = v;
         }
         self.network
             .advance_with(&mut self.state, &self.motion, dt, &mut self.ws);
+        self.stepped = true;
         for (i, g) in self.generators.iter().enumerate() {
             self.x_buf[i] = self.end[i].q - g.q_min;
         }

@@ -933,7 +933,10 @@ fn check_topology(
             match state[cur] {
                 2 => break,
                 1 => {
-                    let (_, ji) = parent_of[cur].unwrap_or((cur, 0));
+                    // `cur` is on the current path, so it has a parent joint.
+                    let Some((_, ji)) = parent_of[cur] else {
+                        break;
+                    };
                     let j = &joints[ji];
                     let pos = path.iter().position(|&x| x == cur).unwrap_or(0);
                     let cycle: Vec<&str> = path[pos..]
@@ -1737,5 +1740,90 @@ fn split_param_name(dotted: &str) -> (String, String, String) {
             (kind.into(), name.into(), attr.into())
         }
         _ => ("pneumatic_circuit".into(), String::new(), dotted.into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn depth_scan_counts_only_open_elements() {
+        let ok = format!("{}{}", "<a>".repeat(MAX_DEPTH), "</a>".repeat(MAX_DEPTH));
+        assert!(check_depth(&ok, "f").is_ok());
+        let flat = "<a/>".repeat(10 * MAX_DEPTH);
+        assert!(check_depth(&flat, "f").is_ok());
+        let siblings = "<a></a>".repeat(10 * MAX_DEPTH);
+        assert!(check_depth(&siblings, "f").is_ok());
+        let deep = format!("\n  {}", "<b x='>'>".repeat(MAX_DEPTH + 1));
+        match check_depth(&deep, "f") {
+            Err(RigError::TooDeep {
+                line,
+                column,
+                element,
+                ..
+            }) => {
+                assert_eq!((line, element.as_str()), (2, "b"));
+                assert_eq!(column as usize, 3 + MAX_DEPTH * "<b x='>'>".len());
+            }
+            other => panic!("{other:?}"),
+        }
+        // Unterminated constructs end the scan without panicking.
+        for t in [
+            "<",
+            "<!--",
+            "<![CDATA[",
+            "<?",
+            "<!DOCTYPE [",
+            "</",
+            "<a \"",
+            "<a/",
+        ] {
+            assert!(check_depth(t, "f").is_ok(), "{t}");
+        }
+    }
+
+    #[test]
+    fn vectors_need_exactly_n_finite_numbers() {
+        assert_eq!(parse_vec::<3>(" 1  2\t3 "), Ok([1.0, 2.0, 3.0]));
+        assert!(parse_vec::<3>("1 2").is_err());
+        assert!(parse_vec::<3>("1 2 3 4").is_err());
+        assert!(parse_vec::<3>("1 2 x").is_err());
+        assert!(parse_vec::<3>("1 2 inf").is_err());
+        assert!(parse_vec::<3>("").is_err());
+        assert!(parse_number("NaN").is_err());
+        assert_eq!(parse_number(" -1e-3 "), Ok(-1e-3));
+    }
+
+    #[test]
+    fn dotted_parameter_names_split_into_element_name_attribute() {
+        let s = |d: &str| {
+            let (a, b, c) = split_param_name(d);
+            (a, b, c)
+        };
+        assert_eq!(
+            s("valve.v1.sonic_conductance"),
+            ("valve".into(), "v1".into(), "sonic_conductance".into())
+        );
+        assert_eq!(
+            s("gas.temperature"),
+            ("gas".into(), String::new(), "temperature".into())
+        );
+        assert_eq!(
+            s("circuit.initial_pressure"),
+            ("initial_pressure".into(), String::new(), "value".into())
+        );
+        assert_eq!(
+            s("node.a.b.extra_volume"),
+            ("node".into(), "a.b".into(), "extra_volume".into())
+        );
+    }
+
+    #[test]
+    fn joint_kinds_round_trip() {
+        for k in JointKind::ALL {
+            assert_eq!(JointKind::from_urdf(k.as_str()), Some(k));
+        }
+        assert_eq!(JointKind::from_urdf("spherical"), None);
     }
 }

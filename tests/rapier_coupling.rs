@@ -1,0 +1,346 @@
+//! The pneumatic rig inside Rapier: stiffness, transparency, action = reaction, mass
+//! conservation, joint representations and large steps. Expected values come from the model's
+//! closed-form steady states (MODEL.md), not from earlier runs.
+
+use pneumatic_teleop::coupling::contact::impulse_bias_correction;
+use pneumatic_teleop::coupling::{
+    ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
+};
+use pneumatic_teleop::pneumatics::line;
+use pneumatic_teleop::pneumatics::Network;
+use pneumatic_teleop::scenario::{self, Scenario};
+use rapier3d::prelude::*;
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::from_file(&root().join("assets/scenarios").join(name))
+        .expect("shipped scenario loads")
+}
+
+/// A shipped scenario with extra TOML lines spliced in before the first table.
+fn scenario_with(name: &str, top: &str, extra_tables: &str) -> Scenario {
+    let path = root().join("assets/scenarios").join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (head, tail) = text.split_at(text.find("\n[").unwrap());
+    let text = format!("{head}\n{top}\n{tail}\n{extra_tables}\n");
+    Scenario::from_str(&text, &path.display().to_string(), path.parent().unwrap())
+        .expect("variant loads")
+}
+
+#[test]
+fn held_slave_closed_loop_stiffness_is_ks() {
+    // Slave held, 10 N ramp on the master rod (paper Fig. 11). The inner loop is proportional
+    // and there is no leakage, so in steady state the spools are centred, P_mn = P_ref,n exactly
+    // and F = A_p·ΔP_ref = K_s·(x_m − x_s). Issue floor: 2 %. The residual is the unsettled
+    // transient in the averaging window (last 10 % of the run) plus the slave's contact slop,
+    // which the measured x_s already includes.
+    let sc = scenario("held_ramp_5m.toml");
+    let ks = sc.circuit.controllers[0].ks;
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let k = r.summary.steady_stiffness_n_per_m.unwrap();
+    assert!(
+        (k - ks).abs() / ks < 0.02,
+        "stiffness {k} N/m vs K_s {ks} N/m"
+    );
+    // The hold reacts the full force: what the slave pushes on the vise equals the hand force.
+    let s = &r.summary.steady;
+    assert!(
+        (s.f_contact_n - s.f_hand_n).abs() < 0.01 * s.f_hand_n,
+        "{s:?}"
+    );
+}
+
+#[test]
+fn passive_stiffness_is_the_isothermal_gas_spring() {
+    // Controller off: each side (master chamber + line + slave chamber) is a closed isothermal
+    // gas volume at P_eq. A relative displacement e compresses one side and expands the other by
+    // A_p·e, so F = 2·P_eq·A_p²·e/V_side for small e. With e ≈ 10 mm the second-order term is
+    // (A_p·e/V_side)² ≈ 5e-4, far inside the issue's 3 %.
+    let sc = scenario("held_ramp_passive_5m.toml");
+    let net = Network::new(&sc.circuit).unwrap();
+    let p_eq = net.controllers()[0].p_eq;
+    let m = &sc.circuit.cylinders[0];
+    let l = &sc.circuit.lines[0];
+    let v_side =
+        2.0 * (m.dead_volume + m.area * 0.5 * m.stroke) + line::volume(l.diameter, l.length);
+    let k_gas = 2.0 * p_eq * m.area * m.area / v_side;
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let k = r.summary.steady_stiffness_n_per_m.unwrap();
+    assert!(
+        (k - k_gas).abs() / k_gas < 0.03,
+        "passive stiffness {k} N/m vs gas spring {k_gas} N/m"
+    );
+    // Valves shut: no gas enters or leaves.
+    assert!(
+        r.summary.gas_mass_drift_rel.abs() < 1e-9,
+        "{}",
+        r.summary.gas_mass_drift_rel
+    );
+}
+
+#[test]
+fn rigid_wall_steady_contact_is_transparent() {
+    // Steady contact: no flow, spools centred, the same pressure difference on both pistons and
+    // no velocity-dependent friction, so f_hand = f_contact. Issue floor: 1 %. The contact
+    // reading is independently calibrated in `contact_sensor_reads_resting_weight`.
+    let sc = scenario("wall_5m.toml");
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let s = &r.summary.steady;
+    assert!(s.f_contact_n > 5.0, "slave must press the wall: {s:?}");
+    assert!(
+        (s.f_hand_n - s.f_contact_n).abs() < 0.01 * s.f_contact_n,
+        "{s:?}"
+    );
+    // Series springs: the hand spring k_h and the transmission K_s carry the same force,
+    // F = (x_h − x_s)/(1/k_h + 1/K_s) with the slave stopped at the wall.
+    let kh = sc.hand.stiffness;
+    let ks = sc.circuit.controllers[0].ks;
+    let x_h = r.trace.last().unwrap().x_hand_m;
+    let f = (x_h - s.x_slave_m) / (1.0 / kh + 1.0 / ks);
+    assert!(
+        (s.f_hand_n - f).abs() < 0.01 * f,
+        "hand {} N vs series-spring {f} N",
+        s.f_hand_n
+    );
+}
+
+#[test]
+fn valves_shut_conserve_gas_mass_over_ten_seconds() {
+    // Controller off, pistons moving: gas moves between nodes only through the lines, whose
+    // flow leaves one node and enters another with identical weights, so total mass is
+    // conserved to round-off (issue floor 1e-9 relative).
+    let sc = scenario_with("tracking_5m.toml", "", "[controller]\nenabled = false\n");
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.duration_s >= 10.0);
+    assert!(
+        r.summary.gas_mass_drift_rel.abs() < 1e-9,
+        "{}",
+        r.summary.gas_mass_drift_rel
+    );
+    assert!(
+        r.summary.tracking_error_max_m > 1e-4,
+        "the pistons must actually move"
+    );
+}
+
+#[test]
+fn impulse_and_multibody_rigs_agree() {
+    // Same rig, two Rapier joint representations. The pneumatic side is identical; only the
+    // constraint solvers differ, so the steady stiffness must agree closely (0.5 %) and the
+    // transient master trajectories within 0.2 mm (a few % of the 4 mm deflection).
+    let a = scenario::run(&scenario("held_ramp_5m.toml"), |_| {}).unwrap();
+    let b = scenario::run(
+        &scenario_with("held_ramp_5m.toml", "joints = \"multibody\"", ""),
+        |_| {},
+    )
+    .unwrap();
+    let (ka, kb) = (
+        a.summary.steady_stiffness_n_per_m.unwrap(),
+        b.summary.steady_stiffness_n_per_m.unwrap(),
+    );
+    assert!(
+        (ka - kb).abs() / ka < 0.005,
+        "impulse {ka} vs multibody {kb}"
+    );
+    let max_dx = a
+        .trace
+        .iter()
+        .zip(&b.trace)
+        .map(|(p, q)| (p.x_master_m - q.x_master_m).abs())
+        .fold(0.0, f64::max);
+    assert!(max_dx < 2e-4, "master trajectories differ by {max_dx} m");
+    // Free tracking too.
+    let a = scenario::run(&scenario("tracking_5m.toml"), |_| {}).unwrap();
+    let b = scenario::run(
+        &scenario_with("tracking_5m.toml", "joints = \"multibody\"", ""),
+        |_| {},
+    )
+    .unwrap();
+    let d = (a.summary.tracking_error_rms_m - b.summary.tracking_error_rms_m).abs();
+    assert!(
+        d < 0.1 * a.summary.tracking_error_rms_m,
+        "{} vs {}",
+        a.summary.tracking_error_rms_m,
+        b.summary.tracking_error_rms_m
+    );
+}
+
+#[test]
+fn bevy_frame_step_stays_bounded() {
+    // 1/60 s physics step (Bevy's default frame): the gas spring is implicit, so the rig must
+    // stay bounded and still settle on the physical steady state against the wall.
+    for joints in ["impulse", "multibody"] {
+        let top = format!("physics_step = 0.016666666666666666\njoints = \"{joints}\"");
+        let text = std::fs::read_to_string(root().join("assets/scenarios/wall_5m.toml")).unwrap();
+        let text = text
+            .replace("physics_step = 0.001\n", "")
+            .replace("output_period = 0.001\n", "");
+        let (head, tail) = text.split_at(text.find("\n[").unwrap());
+        let text = format!("{head}\n{top}\nduration = 8.0\n{tail}").replace("duration = 5.0\n", "");
+        let sc = Scenario::from_str(&text, "wall_60hz", &root().join("assets/scenarios")).unwrap();
+        let r = scenario::run(&sc, |_| {}).unwrap();
+        assert!(r.summary.bounded, "{joints}: not bounded");
+        let s = &r.summary.steady;
+        // Bounded energy: velocities at the end are at rest-level, pressures stay in the band
+        // between exhaust and supply.
+        let last = r.trace.last().unwrap();
+        assert!(
+            last.v_master_m_s.abs() < 1e-3 && last.v_slave_m_s.abs() < 1e-3,
+            "{joints}: {last:?}"
+        );
+        assert!(r.summary.min_pressure_pa > 101_325.0 && r.summary.max_pressure_pa < 701_325.0);
+        // The steady state does not depend on the step (no flow, spools centred): 2 %, the
+        // extra allowance over 1 ms covering the coarser contact slop.
+        assert!(
+            (s.f_hand_n - s.f_contact_n).abs() < 0.02 * s.f_contact_n,
+            "{joints}: {s:?}"
+        );
+    }
+}
+
+#[test]
+fn contact_sensor_reads_resting_weight() {
+    // Independent measure for the contact reading: a box of known mass resting on a fixed
+    // floor under gravity. The floor pushes up with m·g; the box pushes down with m·g. Rapier
+    // reports the accumulated impulse (n+1)/n too high for steady loads; the sensor's
+    // correction must bring it to m·g within 0.5 % (solver slop on a settled stack is far
+    // smaller). Checked for several iteration counts so the correction is not a tuned constant.
+    for iters in [1usize, 2, 4, 8] {
+        let mut w = PhysicsWorld::new();
+        w.gravity = Vector::new(0.0, 0.0, -9.81);
+        w.integration_parameters.dt = 1e-3;
+        w.integration_parameters.num_solver_iterations = iters;
+        let (_, _) = w.insert(
+            RigidBodyBuilder::fixed(),
+            ColliderBuilder::cuboid(1.0, 1.0, 0.1),
+        );
+        let m = 2.5f32;
+        let (_, c) = w.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(0.0, 0.0, 0.2))
+                .can_sleep(false),
+            ColliderBuilder::cuboid(0.1, 0.1, 0.1).density(m / 0.008),
+        );
+        for _ in 0..2000 {
+            w.step();
+        }
+        let sensor = ContactSensor { colliders: vec![c] };
+        let f = sensor.axial_force(&w.narrow_phase, &w.integration_parameters, Vector::Z);
+        let expect = -(m as f64) * 9.81; // the box pushes the floor down
+        assert!(
+            (f - expect).abs() < 0.005 * expect.abs(),
+            "iters {iters}: {f} N vs {expect} N (corr {})",
+            impulse_bias_correction(&w.integration_parameters)
+        );
+    }
+}
+
+#[test]
+fn action_equals_reaction_on_a_free_floating_cylinder() {
+    // Barrel and rod both free (no gravity, no world anchor), joined by the prismatic joint
+    // that carries the pneumatic force. Chamber 1 starts above chamber 2, so the force pushes
+    // them apart. Internal forces only: total linear momentum stays zero (to f32 round-off of
+    // the bodies' velocities), and the rod and barrel move in opposite directions.
+    use pneumatic_teleop::pneumatics::circuit::*;
+    use pneumatic_teleop::pneumatics::params::Source;
+    let mut w = PhysicsWorld::new();
+    w.gravity = Vector::ZERO;
+    w.integration_parameters.dt = 1e-3;
+    let barrel = w.insert_body(
+        RigidBodyBuilder::dynamic()
+            .can_sleep(false)
+            .additional_mass(1.5),
+    );
+    let rod = w.insert_body(
+        RigidBodyBuilder::dynamic()
+            .can_sleep(false)
+            .additional_mass(0.2),
+    );
+    let joint = PrismaticJointBuilder::new(Vector::X)
+        .limits([0.0, 0.275])
+        .build();
+    let jh = w.impulse_joints.insert(barrel, rod, joint, true);
+    // Move the rod to mid-stroke.
+    w.bodies[rod].set_translation(Vector::new(0.1375, 0.0, 0.0), true);
+    let src = || Source::Derived("test");
+    let p = pneumatic_teleop::pneumatics::params::fpmc2013();
+    let spec = CircuitSpec {
+        gas: Default::default(),
+        reservoirs: vec![],
+        nodes: vec![
+            NodeSpec {
+                name: "a".into(),
+                extra_volume: 0.0,
+                extra_volume_source: src(),
+            },
+            NodeSpec {
+                name: "b".into(),
+                extra_volume: 0.0,
+                extra_volume_source: src(),
+            },
+        ],
+        cylinders: vec![CylinderSpec {
+            name: "c".into(),
+            joint: "j".into(),
+            chamber1: "a".into(),
+            chamber2: "b".into(),
+            area: p.area.0,
+            dead_volume: p.dead_volume.0,
+            friction: p.friction.0,
+            stroke: 0.275,
+            sources: [src(), src(), src(), src()],
+        }],
+        valves: vec![],
+        lines: vec![],
+        sensors: vec![],
+        controllers: vec![],
+        initial_pressure: Some(3e5),
+    };
+    let net = Network::new(&spec).unwrap();
+    let g = PrismaticForceGenerator::new(
+        PrismaticJointHandle::Impulse(jh),
+        0.0,
+        &w.bodies,
+        &w.impulse_joints,
+        &w.multibody_joints,
+    )
+    .unwrap();
+    let mut sys = PneumaticSystem::new(
+        net,
+        vec![g],
+        &w.bodies,
+        &w.impulse_joints,
+        &w.multibody_joints,
+    )
+    .unwrap();
+    // Raise chamber 1: double its gas mass.
+    sys.state.node_mass[0] *= 2.0;
+    for _ in 0..200 {
+        sys.pre_step(
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+        );
+        // Explicit part: the rod's and barrel's user forces cancel exactly.
+        let net_user = w.bodies[rod].user_force() + w.bodies[barrel].user_force();
+        assert!(
+            net_user.length() < 1e-4 * sys.pressure_force[0].abs() as f32,
+            "{net_user:?}"
+        );
+        w.step();
+        sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, 1e-3);
+    }
+    let p_tot = w.bodies[rod].linvel() * w.bodies[rod].mass()
+        + w.bodies[barrel].linvel() * w.bodies[barrel].mass();
+    let p_rod = (w.bodies[rod].linvel() * w.bodies[rod].mass()).length();
+    assert!(p_rod > 0.01, "the force must act: rod momentum {p_rod}");
+    assert!(
+        p_tot.length() < 1e-3 * p_rod,
+        "net momentum {p_tot:?} vs rod {p_rod}"
+    );
+    assert!(w.bodies[rod].linvel().x > 0.0 && w.bodies[barrel].linvel().x < 0.0);
+}
