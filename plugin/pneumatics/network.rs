@@ -417,9 +417,8 @@ impl Network {
             } else {
                 [0.0, 0.0]
             };
-            for k in 0..2 {
-                let vi = c.valves[k];
-                state.voltage[vi] = self.valves[vi].spool.clamp_voltage(u[k]);
+            for (&vi, &uk) in c.valves.iter().zip(&u) {
+                state.voltage[vi] = self.valves[vi].spool.clamp_voltage(uk);
             }
             // Next sample strictly after now.
             let next = ((state.time + 1e-12) / c.period).floor() as u64 + 1;

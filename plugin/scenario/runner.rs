@@ -619,7 +619,7 @@ fn build_obstacles(
     let obstacle_groups = InteractionGroups::new(G_OBSTACLE, G_OBSTACLE, InteractionTestMode::And);
     let mut built = Built::default();
     let wall = |world: &mut PhysicsWorld, face: f64, facing_back: bool| {
-        let t = 0.05 as Real;
+        let t: Real = 0.05;
         let c = if facing_back {
             lateral + axis * (face as Real + t)
         } else {
@@ -702,7 +702,7 @@ fn build_obstacles(
                         damping,
                         mass,
                     } => {
-                        let t = 0.01 as Real;
+                        let t: Real = 0.01;
                         let face = face_at(*position) as Real;
                         let c = lateral + axis * (face + t);
                         let m = mass.unwrap_or(0.1) as Real;
