@@ -328,7 +328,33 @@ impl Scenario {
         let mut hand = self.hand.clone();
         let mut lister = ParamLister::default();
         Both(&mut circuit, &mut hand).visit(&mut lister);
-        lister.rows
+        let mut rows = lister.rows;
+        // Derived values the solver uses: bias pressures (eq. 17) and rigid-body masses.
+        if let Ok(net) = crate::pneumatics::Network::new(&self.circuit) {
+            for (c, r) in self.circuit.controllers.iter().zip(net.controllers()) {
+                if c.p_eq.is_none() {
+                    rows.push(ParamRow {
+                        name: format!("controller.{}.p_eq", c.name),
+                        value: r.p_eq,
+                        unit: "Pa",
+                        source: Source::Derived("paper eq. 17 from valve 1, supply and exhaust")
+                            .to_string(),
+                    });
+                }
+            }
+        }
+        for l in &self.rig.links {
+            if let Some(m) = l.mass {
+                rows.push(ParamRow {
+                    name: format!("link.{}.mass", l.name),
+                    value: m,
+                    unit: "kg",
+                    source: Source::Rig(format!("{}: <link name=\"{}\"> inertial mass", self.rig.file, l.name))
+                        .to_string(),
+                });
+            }
+        }
+        rows
     }
 }
 
