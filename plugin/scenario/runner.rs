@@ -349,8 +349,11 @@ impl Scenario {
                     name: format!("link.{}.mass", l.name),
                     value: m,
                     unit: "kg",
-                    source: Source::Rig(format!("{}: <link name=\"{}\"> inertial mass", self.rig.file, l.name))
-                        .to_string(),
+                    source: Source::Rig(format!(
+                        "{}: <link name=\"{}\"> inertial mass",
+                        self.rig.file, l.name
+                    ))
+                    .to_string(),
                 });
             }
         }
