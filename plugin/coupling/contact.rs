@@ -7,11 +7,11 @@
 //! exerts on the environment, `F = ±Σλ·n / Δt` [N], and projected on the slave axis.
 //!
 //! # Correction of the steady-load bias
-//! This Rapier (TGS-soft with `n = num_solver_iterations` substeps, warm-started) reports the
-//! accumulated impulse of a steady load `(n + 1)/n` times too high: the warm-start impulse is
-//! counted on top of the `n` substeps' own. The reading is therefore scaled by `n/(n + 1)`
-//! ([`impulse_bias_correction`]); `tests/contact_calibration.rs` checks the corrected reading
-//! against a resting body of known weight `m·g`.
+//! This Rapier (TGS-soft with `n = num_solver_iterations` substeps) reports the accumulated
+//! impulse of a steady load `(n + 1)/n` times too high. The reading is therefore scaled by
+//! `n/(n + 1)` ([`impulse_bias_correction`]);
+//! `tests/rapier_coupling.rs::contact_sensor_reads_resting_weight` checks the corrected reading
+//! against a resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
 //!
 //! # Limitations
 //! Normal impulses only (friction impulses on the end-effector face are not included); during
