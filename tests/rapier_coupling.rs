@@ -344,3 +344,107 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
     );
     assert!(w.bodies[rod].linvel().x > 0.0 && w.bodies[barrel].linvel().x < 0.0);
 }
+
+const OBSTACLE_BASE: &str = r#"
+rig = "../../urdf/teleop_5m.urdf"
+duration = 6.0
+physics_step = 0.001
+"#;
+
+fn run_text(text: &str) -> scenario::RunResult {
+    let sc = Scenario::from_str(text, "inline.toml", &root().join("assets/scenarios")).unwrap();
+    scenario::run(&sc, |_| {}).unwrap()
+}
+
+#[test]
+fn spring_plate_steady_force_is_k_times_deflection() {
+    // A plate on a spring k = 2000 N/m, pushed by the slave with a 6 N rod force. Steady: the
+    // plate spring carries exactly the contact force, F = k·Δx_plate (Rapier's force-based
+    // prismatic motor is an exact implicit spring at rest), and the operator feels F. The
+    // plate's own displacement is used, not x_s: Rapier's contact compliance between the light
+    // plate and the end effector sits in series and is not part of the spring. 1 %: the
+    // contact-reading accuracy (see `contact_sensor_reads_resting_weight`) plus unsettled
+    // transient in the averaging window.
+    use pneumatic_teleop::scenario::Simulation;
+    let k = 2000.0;
+    let text = format!(
+        "{OBSTACLE_BASE}[operator]\ndrive = \"rod_force\"\nprofile = {{ kind = \"ramp\", to = 6.0, duration = 2.0 }}\n[slave]\nmode = \"obstacles\"\nobstacles = [{{ kind = \"spring_plate\", position = 0.15, stiffness = {k}, damping = 20.0 }}]\n"
+    );
+    let sc = Scenario::from_str(&text, "inline.toml", &root().join("assets/scenarios")).unwrap();
+    let mut sim = Simulation::new(&sc).unwrap();
+    let plate = sim.obstacle_bodies()[0];
+    let x0 = sim.world.bodies[plate].translation().x as f64;
+    let mut row = sim.row();
+    while sim.time < 6.0 {
+        row = sim.step();
+    }
+    let dx = sim.world.bodies[plate].translation().x as f64 - x0;
+    assert!(row.all_finite());
+    assert!(
+        (row.f_contact_n - 6.0).abs() < 0.01 * 6.0,
+        "contact {} N",
+        row.f_contact_n
+    );
+    assert!(
+        (k * dx - row.f_contact_n).abs() < 0.01 * 6.0,
+        "spring {} N from {dx} m vs contact {} N",
+        k * dx,
+        row.f_contact_n
+    );
+    assert!((row.f_hand_n - row.f_contact_n).abs() < 0.01 * 6.0);
+}
+
+#[test]
+fn pushed_box_feels_coulomb_friction() {
+    // A 2 kg box with μ = 0.3 on the floor, pushed by the slave while the hand moves at
+    // constant speed. While sliding steadily the box needs μ·m·g = 5.886 N; the mean contact
+    // force over the sliding phase must match it within 5 % (box acceleration is zero on
+    // average; the rig friction β·v ≈ 0.007 N is negligible).
+    let (m, mu) = (2.0, 0.3);
+    let text = format!(
+        "{OBSTACLE_BASE}[operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"ramp\", to = 0.25, start = 0.0, duration = 5.0 }}\n[slave]\nmode = \"obstacles\"\nobstacles = [{{ kind = \"box\", position = 0.15, mass = {m}, friction = {mu} }}]\n"
+    );
+    let r = run_text(&text);
+    assert!(r.summary.bounded);
+    let sliding: Vec<f64> = r
+        .trace
+        .iter()
+        .filter(|row| row.t_s > 3.0 && row.t_s < 4.8 && row.v_slave_m_s > 1e-3)
+        .map(|row| row.f_contact_n)
+        .collect();
+    assert!(
+        sliding.len() > 500,
+        "box must be pushed for a while ({} rows)",
+        sliding.len()
+    );
+    let mean = sliding.iter().sum::<f64>() / sliding.len() as f64;
+    let expect = mu * m * 9.81;
+    assert!(
+        (mean - expect).abs() < 0.05 * expect,
+        "mean push {mean} N vs μmg {expect} N"
+    );
+}
+
+#[test]
+fn force_driven_hand_settles_on_its_muscle_force() {
+    // Muscle force F_h = 5 N on the hand mass, slave against a wall, passive coupling
+    // (controller off). Static equilibrium of the hand: it passes all of F_h to the master, and
+    // the slave passes it to the wall (no flow, no velocity). 1 %: unsettled transient.
+    // (With the controller on, this hand–master mode is lightly damped; see the closing note of
+    // issue 2 — the inner loop's lag acts as negative damping on the floating hand mass.)
+    let text = format!(
+        "{OBSTACLE_BASE}[controller]\nenabled = false\n[operator]\ndrive = \"hand_force\"\nprofile = {{ kind = \"ramp\", to = 5.0, duration = 1.0 }}\n[slave]\nmode = \"obstacles\"\nobstacles = [{{ kind = \"wall\", position = 0.145 }}]\n"
+    );
+    let r = run_text(&text);
+    let s = &r.summary.steady;
+    assert!(
+        (s.f_hand_n - 5.0).abs() < 0.01 * 5.0,
+        "hand {} N",
+        s.f_hand_n
+    );
+    assert!(
+        (s.f_contact_n - 5.0).abs() < 0.01 * 5.0,
+        "wall {} N",
+        s.f_contact_n
+    );
+}

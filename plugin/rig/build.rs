@@ -81,6 +81,22 @@ fn invalid(
     }
 }
 
+/// Records the body and collider handles of every link by name.
+fn map_links(
+    desc: &RigDescription,
+    handles: &[rapier3d_urdf::UrdfLinkHandle],
+    links: &mut HashMap<String, RigidBodyHandle>,
+    colliders: &mut HashMap<String, Vec<ColliderHandle>>,
+) {
+    for (l, lh) in desc.links.iter().zip(handles) {
+        links.insert(l.name.clone(), lh.body);
+        colliders.insert(
+            l.name.clone(),
+            lh.colliders.iter().map(|c| c.handle).collect(),
+        );
+    }
+}
+
 /// Inserts `desc` into the given Rapier sets, with the pneumatic circuit `circuit` (normally
 /// `desc.circuit`, possibly with scenario overrides applied), and sets every cylinder to the
 /// coordinate `initial_x[name]` [m] (default: mid-stroke).
@@ -128,13 +144,7 @@ pub fn build_rig(
     match mode {
         JointMode::Impulse => {
             let h = robot.insert_using_impulse_joints(bodies, colliders, impulse_joints);
-            for (l, lh) in desc.links.iter().zip(&h.links) {
-                links.insert(l.name.clone(), lh.body);
-                link_colliders.insert(
-                    l.name.clone(),
-                    lh.colliders.iter().map(|c| c.handle).collect(),
-                );
-            }
+            map_links(desc, &h.links, &mut links, &mut link_colliders);
             for (j, jh) in desc.joints.iter().zip(&h.joints) {
                 joint_handles.insert(j.name.clone(), PrismaticJointHandle::Impulse(jh.joint));
             }
@@ -146,13 +156,7 @@ pub fn build_rig(
                 multibody_joints,
                 UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
             );
-            for (l, lh) in desc.links.iter().zip(&h.links) {
-                links.insert(l.name.clone(), lh.body);
-                link_colliders.insert(
-                    l.name.clone(),
-                    lh.colliders.iter().map(|c| c.handle).collect(),
-                );
-            }
+            map_links(desc, &h.links, &mut links, &mut link_colliders);
             for (j, jh) in desc.joints.iter().zip(&h.joints) {
                 if let Some(handle) = jh.joint {
                     joint_handles.insert(j.name.clone(), PrismaticJointHandle::Multibody(handle));

@@ -469,6 +469,12 @@ impl Simulation {
         })
     }
 
+    /// Dynamic or fixed bodies created for the slave's obstacles, in scenario order (held mode:
+    /// the two vise walls; a box or plate: its moving body).
+    pub fn obstacle_bodies(&self) -> &[RigidBodyHandle] {
+        &self._built.bodies
+    }
+
     /// The coupled pneumatic system.
     pub fn system(&self) -> &PneumaticSystem {
         &self.rig.system
