@@ -259,6 +259,17 @@ impl Scenario {
                     ))
                 }
             };
+            let nonneg = |k: &str, v: f64| {
+                if v.is_finite() && v >= 0.0 {
+                    Ok(())
+                } else {
+                    Err(ScenarioError::invalid(
+                        f,
+                        &key(k),
+                        format!("{v} must be finite and >= 0"),
+                    ))
+                }
+            };
             match o {
                 Obstacle::Wall { position } => fin("position", *position)?,
                 Obstacle::Box {
@@ -269,13 +280,7 @@ impl Scenario {
                 } => {
                     fin("position", *position)?;
                     posv("mass", *mass)?;
-                    if !(friction.is_finite() && *friction >= 0.0) {
-                        return Err(ScenarioError::invalid(
-                            f,
-                            &key("friction"),
-                            format!("{friction} must be >= 0"),
-                        ));
-                    }
+                    nonneg("friction", *friction)?;
                     if let Some(s) = size {
                         posv("size", *s)?;
                     }
@@ -288,13 +293,7 @@ impl Scenario {
                 } => {
                     fin("position", *position)?;
                     posv("stiffness", *stiffness)?;
-                    if !(damping.is_finite() && *damping >= 0.0) {
-                        return Err(ScenarioError::invalid(
-                            f,
-                            &key("damping"),
-                            format!("{damping} must be >= 0"),
-                        ));
-                    }
+                    nonneg("damping", *damping)?;
                     if let Some(m) = mass {
                         posv("mass", *m)?;
                     }
