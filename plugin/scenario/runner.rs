@@ -237,39 +237,23 @@ impl Scenario {
             .map_err(|(k, m)| ScenarioError::invalid(f, &format!("operator.profile.{k}"), m))?;
         for (i, o) in c.slave.obstacles.iter().enumerate() {
             let key = |k: &str| format!("slave.obstacles[{i}].{k}");
-            let fin = |k: &str, v: f64| {
-                if v.is_finite() {
+            // One check for every obstacle field, using the parameters' shared bounds.
+            use crate::pneumatics::params::Bound;
+            let check = |k: &str, v: f64, b: Bound| {
+                if b.admits(v) {
                     Ok(())
                 } else {
                     Err(ScenarioError::invalid(
                         f,
                         &key(k),
-                        format!("{v} is not finite"),
+                        format!("{v} must be {}", b.describe()),
                     ))
                 }
             };
-            let posv = |k: &str, v: f64| {
-                if v.is_finite() && v > 0.0 {
-                    Ok(())
-                } else {
-                    Err(ScenarioError::invalid(
-                        f,
-                        &key(k),
-                        format!("{v} must be finite and > 0"),
-                    ))
-                }
-            };
-            let nonneg = |k: &str, v: f64| {
-                if v.is_finite() && v >= 0.0 {
-                    Ok(())
-                } else {
-                    Err(ScenarioError::invalid(
-                        f,
-                        &key(k),
-                        format!("{v} must be finite and >= 0"),
-                    ))
-                }
-            };
+            let finite = Bound::Open(f64::NEG_INFINITY, f64::INFINITY);
+            let fin = |k: &str, v: f64| check(k, v, finite);
+            let posv = |k: &str, v: f64| check(k, v, Bound::Positive);
+            let nonneg = |k: &str, v: f64| check(k, v, Bound::NonNegative);
             match o {
                 Obstacle::Wall { position } => fin("position", *position)?,
                 Obstacle::Box {
