@@ -24,3 +24,4 @@ pub mod pneumatics;
 pub mod report;
 pub mod rig;
 pub mod scenario;
+pub mod transparency;

@@ -321,3 +321,40 @@ fn linear_step_response_matches_nonlinear_f64_model() {
         .fold(0.0f64, f64::max);
     assert!(worst < 0.005 * peak, "worst {worst:e} vs peak {peak:e}");
 }
+
+#[test]
+fn prescribed_master_reaction_was_dropped_from_the_inner_loop() {
+    // Regression (found in issue 4): `StiffnessLoop::inner` added the controller's reaction to a
+    // prescribed master motion (through the pressure sensors' feed-through, −K_p·B_u·D_P) and
+    // then overwrote those input columns with the plant's own, so the valves ignored how the
+    // motion compresses the master chambers. Symptoms: a free slave followed a slow master motion
+    // 2.24× too far, and the felt stiffness on a rigid slave read K_s plus the master's gas
+    // spring. Closed-form quasi-static answers (MODEL.md steady state): free slave x_s/X = 1;
+    // slave on a spring K_e: F/X = K_s·K_e/(K_s + K_e); held slave: F/X = K_s. 1e-3: the
+    // residual dynamics at 10 mHz (the slowest closed-loop pole is ≈ 100× faster).
+    use pneumatic_teleop::analysis::plant::Load;
+    use pneumatic_teleop::transparency::impedance::predicted_zt;
+    use pneumatic_teleop::transparency::steady::series;
+    use pneumatic_teleop::transparency::zwidth::{environment_loop, Environment};
+    let sc = rig_scenario("", "");
+    let l = analysis::stiffness_loop(&sc).unwrap();
+    let (kp, ks) = (sc.circuit.controllers[0].kp, sc.circuit.controllers[0].ks);
+    let f = 0.01;
+    let free = environment_loop(&l, Load::Fixed, &Environment::FREE).unwrap();
+    let g = free.closed(kp, ks, Timing::Continuous);
+    let v = g.freq_var(f);
+    let w = 2.0 * std::f64::consts::PI * f;
+    let xs = g.eval_at(v, 2, 2) + g.eval_at(v, 2, 3) * nalgebra::Complex::new(0.0, w);
+    assert!((xs.re - 1.0).abs() < 1e-3, "free slave x_s/X = {xs}");
+    for ke in [100.0, 2000.0, f64::INFINITY] {
+        let env = Environment::spring(ke);
+        let z = predicted_zt(&l, &env, kp, ks, Timing::Continuous, &[f])[0];
+        // Quasi-statically Z_t = K/(jω): K = −Im(Z_t)·ω.
+        let k = -z.im * w;
+        let expect = series(ks, ke);
+        assert!(
+            (k - expect).abs() < 1e-3 * expect,
+            "K_e = {ke}: {k} vs {expect}"
+        );
+    }
+}

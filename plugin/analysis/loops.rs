@@ -119,6 +119,14 @@ impl StiffnessLoop {
         let mut b = DMatrix::zeros(n, 4);
         let signs = [-0.5, 0.5];
         let motion = p.input_motion(self.master);
+        // The plant's own input columns first; the controller's reaction to the prescribed
+        // motion (through the pressure sensors' feed-through) is added to them below.
+        b.column_mut(1)
+            .copy_from(&g.b.column(p.input_force(self.master)));
+        if let Some(m) = motion {
+            b.column_mut(2).copy_from(&g.b.column(m));
+            b.column_mut(3).copy_from(&g.b.column(m + 1));
+        }
         for (k, &sign) in signs.iter().enumerate() {
             let bu = g.b.column(p.input_valve(self.valves[k]));
             let cp = g.c.row(self.p_out[k]);
@@ -134,12 +142,6 @@ impl StiffnessLoop {
                     }
                 }
             }
-        }
-        let fcol = g.b.column(p.input_force(self.master));
-        b.column_mut(1).copy_from(&fcol);
-        if let Some(m) = motion {
-            b.column_mut(2).copy_from(&g.b.column(m));
-            b.column_mut(3).copy_from(&g.b.column(m + 1));
         }
         let (om, os) = (
             p.output_position(self.master),

@@ -72,6 +72,23 @@ pub enum Profile {
         /// Step time [s].
         at: f64,
     },
+    /// A sum of sines for impedance measurements:
+    /// `offset + w(t)·Σ_k a_k·sin(2π·f_k·(t − start) + φ_k)` for `t ≥ start`, `offset` before,
+    /// with Schroeder phases `φ_k = −π·k·(k − 1)/N` (k = 1..N; a low crest factor, so every line
+    /// gets energy without a large peak) and a raised-cosine fade-in
+    /// `w = (1 − cos(π·(t − start)/fade))/2` over the first `fade` seconds (no velocity step).
+    Multisine {
+        /// Components `[frequency [Hz] (> 0), amplitude]`.
+        components: Vec<[f64; 2]>,
+        /// Offset (default: as for `hold`).
+        offset: Option<f64>,
+        /// Start [s].
+        #[serde(default)]
+        start: f64,
+        /// Fade-in duration [s] (≥ 0).
+        #[serde(default)]
+        fade: f64,
+    },
     /// Piecewise-linear table of `[t, y]` points (strictly increasing `t`), constant outside.
     Table {
         /// The points.
@@ -114,6 +131,34 @@ impl Profile {
                     let ph = w * (t - start);
                     (o + amplitude * ph.sin(), amplitude * w * ph.cos())
                 }
+            }
+            Profile::Multisine {
+                components,
+                offset,
+                start,
+                fade,
+            } => {
+                let o = offset.unwrap_or(default);
+                if t < *start {
+                    return (o, 0.0);
+                }
+                let tau = t - start;
+                let n = components.len() as f64;
+                let (mut y, mut dy) = (0.0, 0.0);
+                for (k, c) in components.iter().enumerate() {
+                    let k = (k + 1) as f64;
+                    let phi = -std::f64::consts::PI * k * (k - 1.0) / n;
+                    let w = 2.0 * std::f64::consts::PI * c[0];
+                    y += c[1] * (w * tau + phi).sin();
+                    dy += c[1] * w * (w * tau + phi).cos();
+                }
+                let (env, denv) = if *fade > 0.0 && tau < *fade {
+                    let a = std::f64::consts::PI / fade;
+                    (0.5 * (1.0 - (a * tau).cos()), 0.5 * a * (a * tau).sin())
+                } else {
+                    (1.0, 0.0)
+                };
+                (o + env * y, env * dy + denv * y)
             }
             Profile::Step { from, to, at } => {
                 if t < *at {
@@ -177,6 +222,28 @@ impl Profile {
                 finite("start", *start)?;
                 if !(frequency.is_finite() && *frequency >= 0.0) {
                     return Err(("frequency", format!("{frequency} must be finite and >= 0")));
+                }
+                Ok(())
+            }
+            Profile::Multisine {
+                components,
+                offset,
+                start,
+                fade,
+            } => {
+                offset.map_or(Ok(()), |v| finite("offset", v))?;
+                finite("start", *start)?;
+                if !(fade.is_finite() && *fade >= 0.0) {
+                    return Err(("fade", format!("{fade} must be finite and >= 0")));
+                }
+                if components.is_empty() {
+                    return Err(("components", "no components".into()));
+                }
+                for c in components {
+                    if !(c[0].is_finite() && c[0] > 0.0) {
+                        return Err(("components", format!("frequency {} must be > 0", c[0])));
+                    }
+                    finite("components", c[1])?;
                 }
                 Ok(())
             }
@@ -330,6 +397,13 @@ pub struct ScenarioConfig {
     pub joints: super::super::rig::build::JointMode,
     /// Rapier solver iterations (default: Rapier's).
     pub solver_iterations: Option<usize>,
+    /// Natural frequency of Rapier's soft contact constraints [Hz] (default: Rapier's, 30 Hz
+    /// between two moving bodies and 60 Hz against a fixed one). The contact behaves as a spring
+    /// of about `m_eff·(2π·f)²` in series with what the slave touches; raise it (e.g. 300 Hz) where
+    /// that compliance would distort a stiffness or impedance measurement. Applied to both.
+    pub contact_frequency: Option<f64>,
+    /// Damping ratio of the soft contact constraints [-] (default: Rapier's, 10).
+    pub contact_damping_ratio: Option<f64>,
     /// Initial master cylinder coordinate [m] (default mid-stroke).
     pub initial_master: Option<f64>,
     /// Initial slave cylinder coordinate [m] (default mid-stroke).

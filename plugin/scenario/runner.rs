@@ -234,6 +234,12 @@ impl Scenario {
         if let Some(v) = c.pneumatic_substep {
             pos("pneumatic_substep", v)?;
         }
+        if let Some(v) = c.contact_frequency {
+            pos("contact_frequency", v)?;
+        }
+        if let Some(v) = c.contact_damping_ratio {
+            pos("contact_damping_ratio", v)?;
+        }
         if let Some(v) = c.controller.switch_off_at_s {
             if !v.is_finite() {
                 return Err(ScenarioError::invalid(
@@ -402,6 +408,15 @@ impl Simulation {
         world.integration_parameters.dt = cfg.physics_step as Real;
         if let Some(n) = cfg.solver_iterations {
             world.integration_parameters.num_solver_iterations = n;
+        }
+        let ip = &mut world.integration_parameters;
+        if let Some(f) = cfg.contact_frequency {
+            ip.contact_softness.natural_frequency = f as Real;
+            ip.static_contact_softness.natural_frequency = f as Real;
+        }
+        if let Some(z) = cfg.contact_damping_ratio {
+            ip.contact_softness.damping_ratio = z as Real;
+            ip.static_contact_softness.damping_ratio = z as Real;
         }
         let ch = scenario.channel_spec()?.clone();
         let mut initial = HashMap::new();

@@ -1,0 +1,168 @@
+//! Transmitted impedance `Z_t/Z_e` over frequency (Lawrence 1993): measured from a multisine run
+//! and predicted by the linear model.
+//!
+//! # Definitions (SI, +x along each cylinder axis)
+//! - `Z_t(jω) = F_hand/V_m` [N·s/m]: what the operator feels at the master port;
+//! - `Z_e(jω) = F_e/V_s` [N·s/m]: the environment the slave touches (`F_e` the force the end
+//!   effector exerts on it, `V_s` the slave velocity). For a spring–damper–mass plate
+//!   `Z_e = K_e/(jω) + b_e + jω·m_e`.
+//!
+//! Perfect transparency is `Z_t/Z_e = 1` (magnitude 0 dB, phase 0°).
+//!
+//! # Measurement
+//! The operator drives a multisine (components at integer multiples of a base frequency, see
+//! [`crate::scenario::config::Profile::Multisine`]). Over a window of whole base periods after
+//! the transient, each signal's Fourier coefficient at each excitation frequency is
+//! `Y(ω) = Σ_n y_n·e^{−jω t_n}·Δt` (the DFT line, no leakage for whole periods), and
+//! `Z_t = F̂_hand/V̂_m`, `Z_e = F̂_contact/V̂_s`. Forces in the trace are step-interval values and
+//! velocities are the step-end velocities of Rapier's symplectic Euler, i.e. the mean velocity
+//! over the same step: both refer to the same interval, so no lag correction is applied.
+//!
+//! # Prediction
+//! The master motion is prescribed (`X_m`, `V_m = jω·X_m`), the slave touches the linear
+//! environment ([`super::zwidth::Environment`]) and the controller's loops are closed
+//! ([`crate::analysis::loops`]). From the master rod's equation (paper eq. 2),
+//! `F_hand = m_p·jω·V_m + β·V_m − A_p·(P_m1 − P_m2)`, so
+//! `Z_t = m_p·jω + β − A_p·G_ΔP,X(jω)/(jω)` with `G_ΔP,X` the closed-loop response of the master
+//! pressure difference to the master coordinate.
+//!
+//! # Source
+//! D. A. Lawrence, "Stability and transparency in bilateral teleoperation", IEEE Trans. Robot.
+//! Autom. 9(5), 1993; paper eq. 2; MODEL.md.
+//!
+//! # Limitations
+//! The prediction is linear about MODEL.md's equilibrium (persistent contact, small motion);
+//! the measurement needs persistent contact over the window (a preload larger than the
+//! excitation's force amplitude) and a uniform output period.
+
+use super::zwidth::{environment_loop, Environment};
+use crate::analysis::loops::Timing;
+use crate::analysis::lti::Domain;
+use crate::analysis::plant::Load;
+use crate::analysis::StiffnessLoop;
+use crate::scenario::TraceRow;
+use nalgebra::Complex;
+use std::f64::consts::PI;
+
+/// The linear prediction of `Z_t(jω)` [N·s/m] at each of `freqs` [Hz] for the slave on `env`,
+/// gains `kp` [V/Pa], `ks` [N/m]. NaN where the closed loop has a pole on the axis.
+pub fn predicted_zt(
+    template: &StiffnessLoop,
+    env: &Environment,
+    kp: f64,
+    ks: f64,
+    timing: Timing,
+    freqs: &[f64],
+) -> Vec<Complex<f64>> {
+    let nan = Complex::new(f64::NAN, f64::NAN);
+    let Some(l) = environment_loop(template, Load::Fixed, env) else {
+        return vec![nan; freqs.len()];
+    };
+    let cl = l.closed(kp, ks, timing);
+    let m = l.plant.masses[l.master];
+    let beta = l.plant.network.cylinder_friction(l.master);
+    let area = l.plant.network.cylinder_area(l.master);
+    freqs
+        .iter()
+        .map(|&f| {
+            let w = 2.0 * PI * f;
+            let jw = Complex::new(0.0, w);
+            let v = cl.freq_var(f);
+            // The velocity input as the model sees it: V = s·X, or for the sampled model the
+            // backward difference of the held samples, V = (1 − z⁻¹)/T·X.
+            let sv = match cl.domain {
+                Domain::Continuous => jw,
+                Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
+            };
+            let dp = (cl.eval_at(v, 3, 2) - cl.eval_at(v, 4, 2))
+                + (cl.eval_at(v, 3, 3) - cl.eval_at(v, 4, 3)) * sv;
+            jw * m + beta - dp * area / jw
+        })
+        .collect()
+}
+
+/// One excitation line of a measurement.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ImpedancePoint {
+    /// Frequency [Hz].
+    pub freq_hz: f64,
+    /// `Z_t = F_hand/V_m` [N·s/m] (real, imaginary).
+    pub zt: (f64, f64),
+    /// `Z_e = F_contact/V_s` [N·s/m] (real, imaginary).
+    pub ze: (f64, f64),
+    /// `|Z_t/Z_e|` [dB].
+    pub ratio_db: f64,
+    /// `arg(Z_t/Z_e)` [deg], in (−180, 180].
+    pub ratio_phase_deg: f64,
+    /// `|V̂_m|` [m/s]: excitation level of the line (a small value flags a weak line).
+    pub master_velocity_amplitude: f64,
+}
+
+impl ImpedancePoint {
+    /// `Z_t` as a complex number [N·s/m].
+    pub fn zt(&self) -> Complex<f64> {
+        Complex::new(self.zt.0, self.zt.1)
+    }
+    /// `Z_e` as a complex number [N·s/m].
+    pub fn ze(&self) -> Complex<f64> {
+        Complex::new(self.ze.0, self.ze.1)
+    }
+}
+
+/// A measured `Z_t/Z_e`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ImpedanceEstimate {
+    /// Window start [s].
+    pub t0_s: f64,
+    /// Window end [s].
+    pub t1_s: f64,
+    /// One point per excitation frequency.
+    pub points: Vec<ImpedancePoint>,
+}
+
+/// The Fourier coefficient `Σ (y_n − ȳ)·e^{−jω t_n}·Δt` of `y` over the rows in `[t0, t1)`.
+fn line(rows: &[&TraceRow], y: impl Fn(&TraceRow) -> f64, freq_hz: f64, dt: f64) -> Complex<f64> {
+    let n = rows.len() as f64;
+    let mean = rows.iter().map(|r| y(r)).sum::<f64>() / n;
+    let w = 2.0 * PI * freq_hz;
+    rows.iter()
+        .map(|r| Complex::from_polar((y(r) - mean) * dt, -w * r.t_s))
+        .sum()
+}
+
+impl ImpedanceEstimate {
+    /// Estimates `Z_t`, `Z_e` at `freqs` [Hz] from the rows in `[t0, t1)` [s], which should span
+    /// whole periods of every frequency. Returns `None` with fewer than 8 rows in the window.
+    pub fn from_trace(rows: &[TraceRow], t0: f64, t1: f64, freqs: &[f64]) -> Option<Self> {
+        let w: Vec<&TraceRow> = rows.iter().filter(|r| r.t_s >= t0 && r.t_s < t1).collect();
+        if w.len() < 8 {
+            return None;
+        }
+        let dt = (w[w.len() - 1].t_s - w[0].t_s) / (w.len() - 1) as f64;
+        let points = freqs
+            .iter()
+            .map(|&f| {
+                let fh = line(&w, |r| r.f_hand_n, f, dt);
+                let vm = line(&w, |r| r.v_master_m_s, f, dt);
+                let fc = line(&w, |r| r.f_contact_n, f, dt);
+                let vs = line(&w, |r| r.v_slave_m_s, f, dt);
+                let zt = fh / vm;
+                let ze = fc / vs;
+                let r = zt / ze;
+                ImpedancePoint {
+                    freq_hz: f,
+                    zt: (zt.re, zt.im),
+                    ze: (ze.re, ze.im),
+                    ratio_db: 20.0 * r.norm().log10(),
+                    ratio_phase_deg: r.arg().to_degrees(),
+                    master_velocity_amplitude: 2.0 * vm.norm() / (t1 - t0),
+                }
+            })
+            .collect();
+        Some(Self {
+            t0_s: t0,
+            t1_s: t1,
+            points,
+        })
+    }
+}
