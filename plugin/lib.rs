@@ -10,8 +10,9 @@
 //! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier);
 //! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
-//!    headless runner, traces and summaries) and [`analysis`] (linearisation, margins, the
-//!    phase-margin map);
+//!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
+//!    phase-margin map), [`transparency`] (force-transparency metrics, `Z_t/Z_e`, Z-width) and
+//!    [`report`] (figures, the reproduction report, the contact-scenario suite);
 //! 4. the `pneumatic-teleop` CLI (and, behind a feature, the Bevy plugin).
 //!
 //! All quantities are SI; pressures are absolute.

@@ -142,3 +142,44 @@ fn trace_has_exactly_the_documented_columns() {
         assert_eq!(line.split(',').count(), 18);
     }
 }
+
+#[test]
+fn multisine_profile_value_and_derivative_are_consistent() {
+    // The derivative returned with the value drives the hand's velocity (B_h term); it must be
+    // the time derivative of the value: central differences with h = 1e-6 s agree to
+    // O(h²·y''') ≈ 1e-9 of the largest component's ω²·a, so 1e-6 relative is safe. The fade-in
+    // must start from the offset with zero slope (no velocity step).
+    use pneumatic_teleop::scenario::config::Profile;
+    let comps: Vec<[f64; 2]> = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0]
+        .iter()
+        .map(|&f| [f, 0.25])
+        .collect();
+    let p = Profile::Multisine {
+        components: comps,
+        offset: Some(3.0),
+        start: 1.0,
+        fade: 1.0,
+    };
+    assert!(p.check().is_ok());
+    let h = 1e-6;
+    let scale = 0.25 * (2.0 * std::f64::consts::PI * 8.0f64);
+    for i in 0..400 {
+        let t = 0.9 + i as f64 * 0.0277;
+        let (_, dy) = p.eval(t, 0.0);
+        let fd = (p.eval(t + h, 0.0).0 - p.eval(t - h, 0.0).0) / (2.0 * h);
+        assert!(
+            (dy - fd).abs() < 1e-6 * scale * 8.0,
+            "t = {t}: {dy} vs {fd}"
+        );
+    }
+    assert_eq!(p.eval(0.5, 0.0), (3.0, 0.0));
+    let (y, dy) = p.eval(1.0 + 1e-9, 0.0);
+    assert!((y - 3.0).abs() < 1e-9 && dy.abs() < 1e-6);
+    let bad = Profile::Multisine {
+        components: vec![[0.0, 1.0]],
+        offset: None,
+        start: 0.0,
+        fade: 0.0,
+    };
+    assert_eq!(bad.check().unwrap_err().0, "components");
+}

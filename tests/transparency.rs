@@ -172,9 +172,9 @@ fn soft_object_felt_stiffness_is_transmission_and_environment_in_series() {
 
 #[test]
 fn impact_penetration_is_bounded_and_the_felt_force_peaks_then_settles() {
-    // The slave meets the wall at about 0.2 m/s. Rapier's contact against a fixed body is a
-    // spring of natural frequency 60 Hz: an undamped rebound would penetrate v/ω ≈ 0.5 mm; the
-    // bound 2 mm (4×) only excludes tunnelling or a soft blow-through. The felt force must peak
+    // The slave meets the wall at about 0.4 m/s. Rapier's contact against a fixed body is a
+    // spring of natural frequency 60 Hz: an undamped one would penetrate v/ω ≈ 1 mm; the bound
+    // 2 mm only excludes tunnelling or a soft blow-through (measured: 0.23 mm, it is damped). The felt force must peak
     // above its steady value (the impact) and settle to the contact force within 1 % (steady
     // transparency) before the release, and the slave must leave the wall after it.
     let sc = scenario("wall_impact_5m.toml");
@@ -483,4 +483,48 @@ fn measured_transmitted_impedance_matches_the_linear_model() {
             p.ze()
         );
     }
+}
+
+#[test]
+fn suite_writes_its_report_figures_and_json() {
+    // The suite on a folder with one short wall scenario (sweeps off): the report, the summary
+    // JSON and the figure must exist, the figure must be a PNG, and the table must carry the
+    // scenario's steady transparency (felt = contact: the same physics as the wall test).
+    use pneumatic_teleop::report::suite::{run_suite, SuiteOptions};
+    let tmp = std::env::temp_dir().join(format!("pt_suite_{}", std::process::id()));
+    let dir = tmp.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig = root().join("urdf/teleop_5m.urdf");
+    let text = std::fs::read_to_string(root().join("assets/scenarios/wall_5m.toml"))
+        .unwrap()
+        .replace(
+            "../../urdf/teleop_5m.urdf",
+            &rig.display().to_string().replace('\\', "/"),
+        )
+        .replace("duration = 5.0", "duration = 2.5");
+    std::fs::write(dir.join("wall_short.toml"), text).unwrap();
+    let opts = SuiteOptions {
+        dir: dir.clone(),
+        out: tmp.join("out"),
+        traces: true,
+        sweeps: false,
+    };
+    let r = run_suite(&opts, &|_, _, _| {}).unwrap();
+    assert_eq!(r.scenarios.len(), 1);
+    let s = &r.scenarios[0];
+    assert!(
+        (s.steady_ratio.unwrap() - 1.0).abs() < 0.01,
+        "{:?}",
+        s.steady_ratio
+    );
+    let md = std::fs::read_to_string(opts.out.join("suite.md")).unwrap();
+    assert!(md.contains("| `wall_short` | yes |"), "{md}");
+    let png = std::fs::read(opts.out.join("figures/wall_short.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(opts.out.join("wall_short/trace.csv").exists());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(opts.out.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["scenarios"][0]["name"], "wall_short");
+    let _ = std::fs::remove_dir_all(&tmp);
 }

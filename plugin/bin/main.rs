@@ -68,6 +68,22 @@ enum Command {
         #[arg(long, default_value = "docs")]
         out: PathBuf,
     },
+    /// Run every scenario of a folder with the transparency metrics, the felt-stiffness sweep
+    /// and the Z-width analysis; write suite.md with PNG figures and summary.json.
+    Suite {
+        /// Folder of scenario TOML files.
+        #[arg(long, default_value = "assets/scenarios")]
+        dir: PathBuf,
+        /// Output folder: suite.md, summary.json, figures/, and NAME/trace.csv per scenario.
+        #[arg(long, default_value = "out/suite")]
+        out: PathBuf,
+        /// Do not write per-scenario traces.
+        #[arg(long)]
+        no_traces: bool,
+        /// Skip the felt-stiffness sweep and the Z-width analysis.
+        #[arg(long)]
+        no_sweeps: bool,
+    },
     /// Phase-margin map over (K_p, K_s): stability.csv and stability.png.
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
@@ -137,6 +153,12 @@ fn main() -> ExitCode {
         Some(Command::Params { file, json }) => params(&file, json),
         Some(Command::Reproduce { out }) => reproduce(&out),
         Some(Command::Linearize { file, json, timing }) => linearize(&file, json, timing.into()),
+        Some(Command::Suite {
+            dir,
+            out,
+            no_traces,
+            no_sweeps,
+        }) => suite(&dir, &out, !no_traces, !no_sweeps),
         Some(Command::Stability {
             file,
             kp,
@@ -187,6 +209,46 @@ fn progress_bar() -> impl FnMut(f64) {
             let _ = std::io::stderr().flush();
         }
     }
+}
+
+fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool) -> Res {
+    use pneumatic_teleop::report::suite::{run_suite, SuiteOptions};
+    let opts = SuiteOptions {
+        dir: dir.to_path_buf(),
+        out: out.to_path_buf(),
+        traces,
+        sweeps,
+    };
+    let t0 = std::time::Instant::now();
+    let bar = |done: usize, total: usize, what: &str| {
+        let n = done * 30 / total.max(1);
+        eprintln!(
+            "[{}{}] {done:2}/{total} {:6.1} s  {what}",
+            "#".repeat(n),
+            " ".repeat(30 - n),
+            t0.elapsed().as_secs_f64()
+        );
+    };
+    let r = run_suite(&opts, &bar).map_err(|e| e.to_string())?;
+    println!(
+        "{:<26} {:>7} {:>10} {:>10} {:>9} {:>10} {:>10} {:>6}",
+        "scenario", "bounded", "felt [N]", "contact[N]", "ratio", "|e| [mm]", "E_min [J]", "RTF"
+    );
+    for s in &r.scenarios {
+        println!(
+            "{:<26} {:>7} {:>10.4} {:>10.4} {:>9} {:>10.4} {:>10.2e} {:>6.1}",
+            s.name,
+            s.summary.bounded,
+            s.summary.steady.f_hand_n,
+            s.summary.steady.f_contact_n,
+            s.steady_ratio.map_or("-".into(), |x| format!("{x:.5}")),
+            s.tracking.mean_abs_m * 1e3,
+            s.master_port.min_energy_j,
+            s.summary.real_time_factor
+        );
+    }
+    println!("report: {}", out.join("suite.md").display());
+    Ok(())
 }
 
 fn print_summary(s: &Summary) {

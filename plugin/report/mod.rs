@@ -32,9 +32,11 @@
 
 mod plot;
 pub mod reproduce;
+pub mod suite;
 
 pub use plot::{
-    contour_plot, iso_segments, line_plot, panels, ContourPlot, LinePlot, PlotError, Series,
+    bode_plot, contour_plot, iso_segments, line_plot, panels, BodeCurve, ContourPlot, LinePlot,
+    PlotError, Series,
 };
 
 use std::sync::OnceLock;

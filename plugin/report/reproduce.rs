@@ -9,7 +9,7 @@
 //! [`crate::analysis`], the simulated ones from headless Rapier runs of scenarios built here on
 //! the embedded 5 m rig (10 m and 15 m by overriding `line.*.length`).
 
-use super::{line_plot, panels, LinePlot, Series};
+use super::{bode_plot, line_plot, panels, LinePlot, Series};
 use crate::analysis::loops::{held_stiffness, tracking_bandwidth};
 use crate::analysis::lti::log_grid;
 use crate::analysis::map::{linspace, phase_margin_map};
@@ -159,35 +159,17 @@ pub fn compute(
     };
     let (ms, ps) = bode(Timing::Sampled);
     let (mc, pc) = bode(Timing::Continuous);
-    panels(
+    bode_plot(
         &fig_dir.join(format!("{prefix}bode_loop_gain.png")),
-        &[
-            LinePlot {
-                title: format!(
-                    "Loop gain L = -(K_s/A_p)·H at K_p = {:.1} V/bar, K_s = {:.1} N/mm ({name})",
-                    c.kp * 1e5,
-                    c.ks * 1e-3
-                ),
-                x_label: "frequency [Hz]".into(),
-                y_label: "|L| [dB]".into(),
-                series: vec![
-                    Series::new("sampled 1 kHz (ZOH)", ms),
-                    Series::dashed("continuous", mc),
-                ],
-                log_x: true,
-                log_y: false,
-            },
-            LinePlot {
-                title: String::new(),
-                x_label: "frequency [Hz]".into(),
-                y_label: "phase [deg]".into(),
-                series: vec![
-                    Series::new("sampled 1 kHz (ZOH)", ps),
-                    Series::dashed("continuous", pc),
-                ],
-                log_x: true,
-                log_y: false,
-            },
+        &format!(
+            "Loop gain L = -(K_s/A_p)·H at K_p = {:.1} V/bar, K_s = {:.1} N/mm ({name})",
+            c.kp * 1e5,
+            c.ks * 1e-3
+        ),
+        "|L| [dB]",
+        vec![
+            ("sampled 1 kHz (ZOH)".into(), ms, ps, false),
+            ("continuous".into(), mc, pc, true),
         ],
         (1000, 800),
     )?;

@@ -7,6 +7,7 @@
 //! physics_step = 0.001                # [s]
 //! output_period = 0.001               # [s]
 //! joints = "impulse"                  # or "multibody"
+//! contact_frequency = 300.0           # [Hz] Rapier contact softness (default 30/60 Hz)
 //!
 //! [parameters]                        # any model parameter by dotted name, SI
 //! "line.*.length" = 10.0
@@ -21,6 +22,7 @@
 //! [operator]                          # drive: hand_position | hand_force | rod_force
 //! drive = "hand_position"
 //! profile = { kind = "sine", amplitude = 0.0125, frequency = 0.4, offset = 0.1375 }
+//! # kinds: hold, ramp, sine, step, table, multisine (components = [[f_Hz, amplitude], ..])
 //!
 //! [slave]                             # free | held | obstacles
 //! mode = "obstacles"
@@ -74,8 +76,9 @@ pub enum Profile {
     },
     /// A sum of sines for impedance measurements:
     /// `offset + w(t)·Σ_k a_k·sin(2π·f_k·(t − start) + φ_k)` for `t ≥ start`, `offset` before,
-    /// with Schroeder phases `φ_k = −π·k·(k − 1)/N` (k = 1..N; a low crest factor, so every line
-    /// gets energy without a large peak) and a raised-cosine fade-in
+    /// with Schroeder phases `φ_k = −π·k·(k − 1)/N` (k = 1..N; they minimise the crest factor for
+    /// equally spaced lines and keep the components out of phase otherwise) and a raised-cosine
+    /// fade-in
     /// `w = (1 − cos(π·(t − start)/fade))/2` over the first `fade` seconds (no velocity step).
     Multisine {
         /// Components `[frequency [Hz] (> 0), amplitude]`.

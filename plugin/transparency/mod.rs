@@ -11,8 +11,9 @@
 //! - [`zwidth`] — the Z-width (Colgate & Brown 1994): which environment stiffnesses stay stable
 //!   at given gains, the largest stable `K_s` per environment, and the range of impedances
 //!   rendered;
-//! - [`suite`] — the contact-scenario suite: every scenario of a folder run with its metrics,
-//!   the sweeps, and a markdown report with PNG plots.
+//!
+//! The contact-scenario suite that runs every scenario with these metrics and writes a report is
+//! [`crate::report::suite`].
 //!
 //! Layer: uses [`crate::scenario`] (traces, the headless runner) and [`crate::analysis`] (the
 //! linear model); nothing here talks to Rapier directly.
@@ -20,7 +21,6 @@
 pub mod impedance;
 pub mod passivity;
 pub mod steady;
-pub mod suite;
 pub mod zwidth;
 
 pub use impedance::{ImpedanceEstimate, ImpedancePoint};

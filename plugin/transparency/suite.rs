@@ -1,1 +1,0 @@
-//! The contact-scenario suite (in progress).
