@@ -650,6 +650,15 @@ pub fn markdown(r: &SuiteReport) -> String {
             s.summary.min_pressure_pa * 1e-5,
             s.summary.max_pressure_pa * 1e-5
         );
+        if s.master_port.min_energy_j < -1e-3 * s.master_port.throughput_j {
+            let _ = writeln!(
+                m,
+                "The master port returned more energy than it received (E_min < 0): the port \
+                 is active here, or energy was stored in the gas by the controller before it \
+                 was switched off and is returned to the hand (a passive port only guarantees \
+                 E ≥ −E_stored).\n"
+            );
+        }
         let _ = writeln!(m, "![{}](figures/{})\n", s.name, s.figure);
         if let Some(est) = &s.impedance {
             let _ = writeln!(
