@@ -1168,3 +1168,57 @@ fn hand_force_and_static_equilibrium() {
     assert!((x - x_m - x_ss).abs() <= 1e-9 * x_ss + 1e-12, "{}", x - x_m);
     assert!((v - v_m).abs() <= 1e-9);
 }
+
+#[test]
+fn default_substep_resolves_the_stiffest_chamber_mode() {
+    // The stiffest mode of the network: master chamber 1 at its dead volume (x_m = 0), valve 1
+    // fully open, the chamber just below supply pressure (inside the laminar region, where the
+    // flow is linear in Δp with the largest slope). Closed form of its rate:
+    //   λ = R·T·C·ρ_0·sqrt(T_0/T)·a/((1 − b)·V_d)
+    // with `a` the laminar slope. The default RK4 sub-step must keep λ·h inside RK4's real-axis
+    // stability limit (2.785) with a margin, and reproduce a run at h = 1 µs: 1e-3 of the
+    // pressure change over 2 ms (the fast mode decays like e^{−λt}; RK4's amplification at
+    // λ·h ≈ 1.5 is 0.27 per step vs the exact 0.22, a difference that dies out in a few steps,
+    // while the slower line and spool dynamics set the change).
+    let spec = paper_circuit(false);
+    let net = Network::new(&spec).unwrap();
+    let cyl = &spec.cylinders[0];
+    let a = spec.valves[0].flow.flow_law().a;
+    let g = &spec.gas;
+    let lambda =
+        g.rt() * spec.valves[0].flow.sonic_conductance * g.rho0 * (g.t0 / g.temperature).sqrt() * a
+            / ((1.0 - spec.valves[0].flow.critical_ratio) * cyl.dead_volume);
+    let h = net.h_max;
+    assert!(
+        lambda * h < 2.785 * 0.6,
+        "λ·h = {} (λ = {lambda} 1/s)",
+        lambda * h
+    );
+    let x = vec![0.0, 0.5 * spec.cylinders[1].stroke];
+    let mut s0 = net.initial_state(None, &x);
+    let m1 = net.cylinder_nodes(0)[0];
+    let v1 = net.node_volume(m1, &x);
+    s0.node_mass[m1] = P_S * (1.0 - 5e-4) * v1 / g.rt();
+    let port = (0..net.num_valves())
+        .find(|&i| net.valve_port(i) == m1)
+        .unwrap();
+    s0.spools[port].x = 1.0;
+    s0.voltage[port] = 1.0 / spec.valves[0].spool.gain;
+    let motion = vec![
+        CylinderMotion { x0: 0.0, v: 0.0 },
+        CylinderMotion { x0: x[1], v: 0.0 },
+    ];
+    let run = |h_max: f64| {
+        let mut n2 = net.clone();
+        n2.h_max = h_max;
+        let mut s = s0.clone();
+        n2.advance(&mut s, &motion, 2e-3);
+        net.node_pressure(&s, m1, &x)
+    };
+    let (p_def, p_ref) = (run(h), run(1e-6));
+    let p0 = net.node_pressure(&s0, m1, &x);
+    assert!(
+        (p_def - p_ref).abs() < 1e-3 * (p_ref - p0).abs(),
+        "default {p_def} Pa vs reference {p_ref} Pa (start {p0} Pa)"
+    );
+}

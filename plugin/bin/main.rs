@@ -84,6 +84,16 @@ enum Command {
         #[arg(long)]
         no_sweeps: bool,
     },
+    /// Accuracy per cost: tracking and wall scenarios at physics steps 0.25 ms … 1/60 s and
+    /// several pneumatic sub-steps against a converged run; accuracy.csv, PNGs, a table.
+    Accuracy {
+        /// Folder of the scenario files (tracking_5m.toml, wall_5m.toml).
+        #[arg(long, default_value = "assets/scenarios")]
+        dir: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out/performance")]
+        out: PathBuf,
+    },
     /// Phase-margin map over (K_p, K_s): stability.csv and stability.png.
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
@@ -153,6 +163,7 @@ fn main() -> ExitCode {
         Some(Command::Params { file, json }) => params(&file, json),
         Some(Command::Reproduce { out }) => reproduce(&out),
         Some(Command::Linearize { file, json, timing }) => linearize(&file, json, timing.into()),
+        Some(Command::Accuracy { dir, out }) => accuracy(&dir, &out),
         Some(Command::Suite {
             dir,
             out,
@@ -209,6 +220,32 @@ fn progress_bar() -> impl FnMut(f64) {
             let _ = std::io::stderr().flush();
         }
     }
+}
+
+fn accuracy(dir: &Path, out: &Path) -> Res {
+    use pneumatic_teleop::report::performance::{accuracy_per_cost, write_accuracy};
+    let steps = [2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1.0 / 120.0, 1.0 / 60.0];
+    let subs = [5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3];
+    let mut all = Vec::new();
+    for name in ["tracking_5m", "wall_5m"] {
+        eprintln!(
+            "{name}: reference run and {} candidates ...",
+            steps.len() * subs.len()
+        );
+        let sc = Scenario::from_file(&dir.join(format!("{name}.toml")))?;
+        all.extend(accuracy_per_cost(&sc, name, &steps, &subs).map_err(|e| e.to_string())?);
+        // The same scenario on multibody joints (Rapier's cheaper representation), default
+        // sub-step, against its own multibody reference.
+        let mut mb = sc.clone();
+        mb.config.joints = pneumatic_teleop::rig::build::JointMode::Multibody;
+        let label = format!("{name}_multibody");
+        eprintln!("{label}: reference run and {} candidates ...", steps.len());
+        all.extend(accuracy_per_cost(&mb, &label, &steps, &[2.5e-4]).map_err(|e| e.to_string())?);
+    }
+    let md = write_accuracy(&all, out).map_err(|e| e.to_string())?;
+    println!("{md}");
+    println!("wrote {}", out.join("accuracy.csv").display());
+    Ok(())
 }
 
 fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool) -> Res {

@@ -19,8 +19,12 @@
 //!
 //! # Integration scheme
 //! [`Network::advance`] integrates over one physics step `Δt` with classical RK4 sub-steps of at
-//! most `h_max` (default 0.1 ms; RK4 local error `O(h⁵)`, and `ω_spool·h ≈ 0.06` keeps the
-//! fastest mode, the spool, resolved). Sub-steps are split at controller sample instants
+//! most `h_max` (default 0.25 ms). The stiffest mode is a chamber at its dead volume with its
+//! valve fully open inside the laminar region: `λ = R·T·C·ρ_0·a/((1 − b)·V_d) ≈ 6000 1/s` for
+//! the shipped rig (`a` the laminar slope of [`crate::pneumatics::valve`]), so `λ·h ≈ 1.5`, inside
+//! RK4's real-axis stability limit 2.79; the spool (`ω = 628 1/s`) has `ω·h ≈ 0.16`. The
+//! accuracy-per-cost study (`docs/performance.md`) finds the scenario error unchanged from
+//! 0.05 ms to 1 ms sub-steps (it is set by the physics step). Sub-steps are split at controller sample instants
 //! (multiples of each controller's period, counted in integers so there is no drift), where the
 //! controller reads its sensors and holds its voltages (zero-order hold). Spool end stops are
 //! enforced after every sub-step (no windup). The cylinders move linearly across the step
@@ -267,7 +271,7 @@ impl Network {
             controllers,
             node_fixed_volume,
             node_chambers,
-            h_max: 1e-4,
+            h_max: 2.5e-4,
         })
     }
 

@@ -23,7 +23,9 @@ pub enum JointMode {
     /// Maximal coordinates, constraint impulses (`ImpulseJointSet`).
     #[default]
     Impulse,
-    /// Reduced coordinates (`MultibodyJointSet`).
+    /// Reduced coordinates (`MultibodyJointSet`): 4–7× cheaper per step and as accurate on the
+    /// scenario metrics, but 25 % off the linear model's small-signal response where impulse
+    /// joints are within 2 % (`docs/performance.md`), so not the default.
     Multibody,
 }
 

@@ -393,7 +393,7 @@ pub struct ScenarioConfig {
     pub physics_step: f64,
     /// Trace output period [s] (default: every physics step).
     pub output_period: Option<f64>,
-    /// Pneumatic RK4 sub-step bound [s] (default 0.1 ms).
+    /// Pneumatic RK4 sub-step bound [s] (default 0.25 ms; see `docs/performance.md`).
     pub pneumatic_substep: Option<f64>,
     /// Rapier joint representation.
     #[serde(default)]

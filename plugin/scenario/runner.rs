@@ -502,8 +502,12 @@ impl Simulation {
         let cfg = &self.scenario.config;
         let dt = cfg.physics_step;
         let t = self.time;
-        let ch = self.rig.channels[self.channel].clone();
-        if let (Some(ts), Some(ci)) = (cfg.controller.switch_off_at_s, ch.controller) {
+        // Indices only (no clone of the channel: the steady loop must not allocate).
+        let (ch_master, ch_controller) = {
+            let c = &self.rig.channels[self.channel];
+            (c.master, c.controller)
+        };
+        if let (Some(ts), Some(ci)) = (cfg.controller.switch_off_at_s, ch_controller) {
             if !self.controller_switched && t >= ts - 1e-12 {
                 self.rig.system.network.set_controller_enabled(ci, false);
                 self.controller_switched = true;
@@ -515,8 +519,8 @@ impl Simulation {
             &mut w.impulse_joints,
             &mut w.multibody_joints,
         );
-        let sm = self.rig.system.start[ch.master];
-        let x_m = sm.q - self.rig.system.generators[ch.master].q_min;
+        let sm = self.rig.system.start[ch_master];
+        let x_m = sm.q - self.rig.system.generators[ch_master].q_min;
         let v_m = sm.q_dot;
         let hand = &self.scenario.hand;
         let (f_hand, x_hand) = match cfg.operator.drive {
@@ -537,13 +541,13 @@ impl Simulation {
             .map_or(0.0, |p| p.eval(t, 0.0).0);
         self.rig
             .system
-            .add_rod_force(&mut w.bodies, ch.master, f_hand + f_dist);
+            .add_rod_force(&mut w.bodies, ch_master, f_hand + f_dist);
         w.step();
         self.rig
             .system
             .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
         if cfg.operator.drive == Drive::HandForce {
-            let x_m1 = self.rig.system.positions()[ch.master];
+            let x_m1 = self.rig.system.positions()[ch_master];
             let v_path = (x_m1 - x_m) / dt;
             let f_h = cfg.operator.profile.eval(t + 0.5 * dt, 0.0).0;
             let (x, v) = hand.step_force_driven(f_h, self.hand_x, self.hand_v, x_m, v_path, dt);

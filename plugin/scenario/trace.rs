@@ -99,19 +99,18 @@ impl TraceRow {
     }
 }
 
-/// Writes rows as CSV with the [`TRACE_COLUMNS`] header.
+/// Writes rows as CSV with the [`TRACE_COLUMNS`] header (formatted straight into the writer: no
+/// per-value string).
 pub fn write_csv<W: Write>(mut w: W, rows: &[TraceRow]) -> std::io::Result<()> {
     writeln!(w, "{}", TRACE_COLUMNS.join(","))?;
     for r in rows {
-        let v = r.values();
-        let mut line = String::with_capacity(256);
-        for (i, x) in v.iter().enumerate() {
+        for (i, x) in r.values().iter().enumerate() {
             if i > 0 {
-                line.push(',');
+                w.write_all(b",")?;
             }
-            line.push_str(&format!("{x:.9e}"));
+            write!(w, "{x:.9e}")?;
         }
-        writeln!(w, "{line}")?;
+        w.write_all(b"\n")?;
     }
-    Ok(())
+    w.flush()
 }

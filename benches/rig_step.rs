@@ -1,0 +1,195 @@
+//! Benchmarks (criterion): the rig's step against the bare Rapier step it rides on, the
+//! pneumatic post-step alone, the 50×50 phase-margin map, and a parallel nonlinear sweep on one
+//! and two threads.
+//!
+//! `cargo bench --bench rig_step` runs them and, after criterion's report, prints the two
+//! ratios the goals are stated in: the pneumatic overhead over the bare step (goal ≤ 25 %) and
+//! the sweep's speed-up on two threads (goal ≥ 1.8×), measured by interleaved batches so that
+//! both sides see the same machine state. Method and results: `docs/performance.md`.
+
+use criterion::{black_box, Criterion};
+use pneumatic_teleop::analysis::map::{linspace, phase_margin_map};
+use pneumatic_teleop::analysis::{stiffness_loop, Timing};
+use pneumatic_teleop::rig::build::JointMode;
+use pneumatic_teleop::scenario::{self, Scenario, Simulation};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The default wall scenario advanced into steady contact (the hand has stopped at 2.2 s),
+/// with impulse joints (the default) or multibody joints.
+fn settled_wall_with(joints: JointMode) -> Simulation {
+    let mut sc = Scenario::default_wall().expect("embedded scenario");
+    sc.config.joints = joints;
+    let mut sim = Simulation::new(&sc).expect("world builds");
+    while sim.time < 2.5 {
+        sim.step();
+    }
+    sim
+}
+
+fn settled_wall() -> Simulation {
+    settled_wall_with(JointMode::Impulse)
+}
+
+fn bench_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rig_step_1khz_wall_contact");
+    // Bare: the same world (bodies, joints, the slave's contact with the wall), the forces and
+    // implicit joint springs of the last full step still applied (Rapier keeps user forces until
+    // they are reset), no pneumatics, no operator, no contact read-out.
+    let mut bare = settled_wall();
+    g.bench_function("bare_rapier_step", |b| b.iter(|| bare.world.step()));
+    let mut full = settled_wall();
+    g.bench_function("full_rig_step", |b| b.iter(|| black_box(full.step())));
+    let mut bare_mb = settled_wall_with(JointMode::Multibody);
+    g.bench_function("bare_rapier_step_multibody", |b| {
+        b.iter(|| bare_mb.world.step())
+    });
+    let mut full_mb = settled_wall_with(JointMode::Multibody);
+    g.bench_function("full_rig_step_multibody", |b| {
+        b.iter(|| black_box(full_mb.step()))
+    });
+    let mut post = settled_wall();
+    g.bench_function("pneumatic_post_step_only", |b| {
+        b.iter(|| {
+            let w = &post.world;
+            post.rig
+                .system
+                .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, 1e-3)
+        })
+    });
+    g.finish();
+}
+
+fn kp_ks_grid(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let kps = linspace(0.5, 6.0, n).iter().map(|v| v * 1e-5).collect();
+    let kss = linspace(0.2, 6.0, n).iter().map(|v| v * 1e3).collect();
+    (kps, kss)
+}
+
+fn bench_map(c: &mut Criterion) {
+    let sc = Scenario::default_wall().unwrap();
+    let l = stiffness_loop(&sc).unwrap();
+    let (kps, kss) = kp_ks_grid(50);
+    let mut g = c.benchmark_group("phase_margin_map");
+    g.sample_size(10);
+    g.bench_function("50x50_sampled", |b| {
+        b.iter(|| black_box(phase_margin_map(&l, &kps, &kss, Timing::Sampled, &|_| {})))
+    });
+    g.finish();
+}
+
+/// Four 1 s wall runs with different K_s, in a pool of `threads`.
+fn sweep(threads: usize) -> f64 {
+    let base = Scenario::default_wall().unwrap();
+    let cases: Vec<Scenario> = (0..4)
+        .map(|i| {
+            let mut s = base.clone();
+            s.config.duration = 1.0;
+            s.circuit.controllers[0].ks = 1500.0 + 500.0 * i as f64;
+            s
+        })
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        cases
+            .par_iter()
+            .map(|s| scenario::run(s, |_| {}).unwrap().summary.steady.f_hand_n)
+            .sum()
+    })
+}
+
+fn bench_sweep(c: &mut Criterion) {
+    let mut g = c.benchmark_group("nonlinear_sweep_4_runs");
+    g.sample_size(10);
+    for t in [1, 2] {
+        g.bench_function(format!("threads_{t}"), |b| b.iter(|| black_box(sweep(t))));
+    }
+    g.finish();
+}
+
+/// Median over `rounds` of the per-call time [s] of `f` in batches of `n`, interleaved with
+/// `g` (same count) so that both see the same machine state.
+fn interleaved(rounds: usize, n: usize, mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        let t = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        a.push(t.elapsed().as_secs_f64() / n as f64);
+        let t = Instant::now();
+        for _ in 0..n {
+            g();
+        }
+        b.push(t.elapsed().as_secs_f64() / n as f64);
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(|x, y| x.total_cmp(y));
+        v[v.len() / 2]
+    };
+    (med(&mut a), med(&mut b))
+}
+
+fn ratios() {
+    println!();
+    for joints in [JointMode::Impulse, JointMode::Multibody] {
+        let mut bare = settled_wall_with(joints);
+        let mut full = settled_wall_with(joints);
+        let (tb, tf) = interleaved(
+            31,
+            500,
+            || bare.world.step(),
+            || {
+                black_box(full.step());
+            },
+        );
+        println!(
+            "rig step at 1 kHz in wall contact, {joints:?} joints: bare Rapier {:.2} µs, full rig \
+             {:.2} µs, pneumatic overhead {:+.1} % (goal ≤ +25 %)",
+            tb * 1e6,
+            tf * 1e6,
+            100.0 * (tf / tb - 1.0)
+        );
+    }
+    let sim = settled_wall();
+    let st = &sim.system().state;
+    let bytes = std::mem::size_of_val(st)
+        + 8 * (st.node_mass.len() + st.line_flow.len() + st.voltage.len() + st.next_sample.len())
+        + std::mem::size_of_val(&st.spools[..]);
+    println!(
+        "pneumatic state per rig: {bytes} bytes ({} nodes, {} lines, {} valves)",
+        st.node_mass.len(),
+        st.line_flow.len(),
+        st.spools.len()
+    );
+    let (t1, t2) = interleaved(
+        5,
+        1,
+        || {
+            black_box(sweep(1));
+        },
+        || {
+            black_box(sweep(2));
+        },
+    );
+    println!(
+        "nonlinear sweep (4 runs): 1 thread {:.3} s, 2 threads {:.3} s, speed-up {:.2}x on {} \
+         cores (goal ≥ 1.8x)",
+        t1,
+        t2,
+        t1 / t2,
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench_step(&mut c);
+    bench_map(&mut c);
+    bench_sweep(&mut c);
+    c.final_summary();
+    ratios();
+}
