@@ -133,13 +133,13 @@ fn trace_has_exactly_the_documented_columns() {
     let header = text.lines().next().unwrap();
     assert_eq!(
         header,
-        "t_s,x_hand_m,x_master_m,x_slave_m,v_master_m_s,v_slave_m_s,f_hand_n,f_contact_n,p_m1_pa,p_m2_pa,p_s1_pa,p_s2_pa,mdot_l1_kg_s,mdot_l2_kg_s,spool_1,spool_2,u_1_v,u_2_v"
+        "t_s,x_hand_m,x_master_m,x_slave_m,v_master_m_s,v_slave_m_s,f_hand_n,f_contact_n,p_m1_pa,p_m2_pa,p_s1_pa,p_s2_pa,mdot_l1_kg_s,mdot_l2_kg_s,spool_1,spool_2,u_1_v,u_2_v,faults_active"
     );
-    assert_eq!(TRACE_COLUMNS.len(), 18);
+    assert_eq!(TRACE_COLUMNS.len(), 19);
     // 0.05 s at 1 ms: the initial row plus 50.
     assert_eq!(text.lines().count(), 1 + 51);
     for line in text.lines().skip(1) {
-        assert_eq!(line.split(',').count(), 18);
+        assert_eq!(line.split(',').count(), 19);
     }
 }
 

@@ -334,6 +334,16 @@ fn print_summary(s: &Summary) {
         "gas mass drift        {:.3e} (relative)",
         s.gas_mass_drift_rel
     );
+    for f in &s.faults {
+        println!(
+            "fault                 {} {} from {:.3} s to {}",
+            f.kind,
+            f.target,
+            f.start_s,
+            f.end_s
+                .map_or("the end".to_string(), |e| format!("{e:.3} s"))
+        );
+    }
     println!("bounded               {}", s.bounded);
 }
 

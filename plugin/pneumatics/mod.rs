@@ -9,6 +9,7 @@ pub mod chamber;
 pub mod circuit;
 pub mod controller;
 pub mod dual;
+pub mod fault;
 pub mod gas;
 pub mod hand;
 pub mod line;

@@ -38,6 +38,7 @@ use super::chamber::{self, ChamberSide};
 use super::circuit::{CircuitError, CircuitSpec, LineLump, SensorKind};
 use super::controller;
 use super::dual::Scalar;
+use super::fault::NetworkFaults;
 use super::spool::{SpoolParams, SpoolState};
 use super::valve::{self, FlowLaw};
 use super::{line, Gas};
@@ -55,6 +56,7 @@ struct CylRes {
 struct ValveRes {
     port: usize,
     p_supply: f64,
+    p_supply_nominal: f64,
     p_exhaust: f64,
     law: FlowLaw,
     spool: SpoolParams,
@@ -115,6 +117,8 @@ pub struct Network {
     node_chambers: Vec<Vec<(usize, ChamberSide)>>,
     /// Maximum RK4 sub-step [s].
     pub h_max: f64,
+    /// Faults currently acting ([`super::fault`]); none after [`Network::new`].
+    pub faults: NetworkFaults,
 }
 
 /// Time-varying state of a [`Network`].
@@ -132,6 +136,10 @@ pub struct NetworkState {
     pub time: f64,
     /// Index of the next sample per controller (sample `k` is at `k·period`).
     pub next_sample: Vec<u64>,
+    /// Per sensor: the value the controllers last read (what a dropout holds) [m or Pa].
+    pub sensor_held: Vec<f64>,
+    /// State of the sensor-noise generator ([`super::fault::normal`]).
+    pub rng: u64,
 }
 
 /// Motion of one cylinder across an interval: `x(τ) = x0 + v·τ`.
@@ -198,6 +206,8 @@ impl Network {
             .map(|v| ValveRes {
                 port: idx(&v.port),
                 p_supply: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)].pressure,
+                p_supply_nominal: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)]
+                    .pressure,
                 p_exhaust: spec.reservoirs[spec.reservoir_index(&v.exhaust).unwrap_or(0)].pressure,
                 law: v.flow.flow_law(),
                 spool: v.spool.clone(),
@@ -260,6 +270,7 @@ impl Network {
                 });
             }
         }
+        let faults = NetworkFaults::none(valves.len(), sensors.len());
         Ok(Self {
             spec: spec.clone(),
             gas,
@@ -272,6 +283,7 @@ impl Network {
             node_fixed_volume,
             node_chambers,
             h_max: 2.5e-4,
+            faults,
         })
     }
 
@@ -362,7 +374,7 @@ impl Network {
             .or(self.controllers.first().map(|c| c.p_eq))
             .or(self.spec.reservoirs.first().map(|r| r.pressure))
             .unwrap_or(101_325.0);
-        NetworkState {
+        let mut st = NetworkState {
             node_mass: (0..self.node_fixed_volume.len())
                 .map(|n| chamber::mass(p, self.node_volume(n, x), self.rt))
                 .collect(),
@@ -371,7 +383,35 @@ impl Network {
             voltage: vec![0.0; self.valves.len()],
             time: 0.0,
             next_sample: vec![0; self.controllers.len()],
-        }
+            sensor_held: Vec::new(),
+            rng: 0x9E37_79B9_7F4A_7C15,
+        };
+        st.sensor_held = (0..self.sensors.len())
+            .map(|s| self.sensor_value(s, &st.node_mass, x))
+            .collect();
+        st
+    }
+
+    /// Sets valve `i`'s supply pressure [Pa] (a supply-loss fault); `None` restores the
+    /// circuit's value.
+    pub fn set_valve_supply(&mut self, i: usize, p: Option<f64>) {
+        let v = &mut self.valves[i];
+        v.p_supply = p.unwrap_or(v.p_supply_nominal);
+    }
+
+    /// Valve `i`'s current supply pressure [Pa].
+    pub fn valve_supply(&self, i: usize) -> f64 {
+        self.valves[i].p_supply
+    }
+
+    /// Valve `i`'s exhaust pressure [Pa].
+    pub fn valve_exhaust(&self, i: usize) -> f64 {
+        self.valves[i].p_exhaust
+    }
+
+    /// Number of sensors.
+    pub fn num_sensors(&self) -> usize {
+        self.sensors.len()
     }
 
     /// Total gas mass in the network [kg].
@@ -402,6 +442,26 @@ impl Network {
         }
     }
 
+    /// What a controller reads from sensor `s` now: the true value with the active sensor faults
+    /// (bias, noise, dropout hold; [`super::fault`]); remembered in `state.sensor_held`.
+    fn read_sensor(&self, s: usize, state: &mut NetworkState, x: &[f64]) -> f64 {
+        let f = &self.faults;
+        if f.sensor_dropout.get(s).copied().unwrap_or(false) {
+            return state.sensor_held[s];
+        }
+        let mut v = self.sensor_value(s, &state.node_mass, x);
+        if let Some(&b) = f.sensor_bias.get(s) {
+            v += b;
+        }
+        if let Some(&sd) = f.sensor_noise.get(s) {
+            if sd != 0.0 {
+                v += sd * super::fault::normal(&mut state.rng);
+            }
+        }
+        state.sensor_held[s] = v;
+        v
+    }
+
     /// Runs every controller whose sample instant is due at `state.time` (within 1e-12 s).
     fn sample_controllers(&self, state: &mut NetworkState, x: &[f64]) {
         for (ci, c) in self.controllers.iter().enumerate() {
@@ -411,18 +471,14 @@ impl Network {
             }
             let u = if c.enabled {
                 let p = [
-                    self.sensor_value(c.p[0], &state.node_mass, x),
-                    self.sensor_value(c.p[1], &state.node_mass, x),
+                    self.read_sensor(c.p[0], state, x),
+                    self.read_sensor(c.p[1], state, x),
                 ];
-                controller::stiffness_law(
-                    self.sensor_value(c.xm, &state.node_mass, x),
-                    self.sensor_value(c.xs, &state.node_mass, x),
-                    p,
-                    c.area,
-                    c.kp,
-                    c.ks,
-                    c.p_eq,
-                )
+                let (xm, xs) = (
+                    self.read_sensor(c.xm, state, x),
+                    self.read_sensor(c.xs, state, x),
+                );
+                controller::stiffness_law(xm, xs, p, c.area, c.kp, c.ks, c.p_eq)
             } else {
                 [0.0, 0.0]
             };
@@ -475,8 +531,27 @@ impl Network {
                     self.gas.t0,
                     self.gas.temperature,
                 );
-            dxv[i] = vv[i];
-            dvv[i] = v.spool.acceleration(xv[i], vv[i], voltage[i]);
+            if self.faults.stuck.get(i).copied().unwrap_or(false) {
+                dxv[i] = S::cst(0.0);
+                dvv[i] = S::cst(0.0);
+            } else {
+                dxv[i] = vv[i];
+                dvv[i] = v.spool.acceleration(xv[i], vv[i], voltage[i]);
+            }
+        }
+        for leak in &self.faults.leaks {
+            // An always-open orifice venting the node to ambient (x_v = −1: node → "exhaust").
+            dm[leak.node] = dm[leak.node]
+                + valve::port_mass_flow(
+                    &leak.law,
+                    S::cst(-1.0),
+                    leak.p_ambient,
+                    p[leak.node],
+                    leak.p_ambient,
+                    self.gas.rho0,
+                    self.gas.t0,
+                    self.gas.temperature,
+                );
         }
         for (i, l) in self.lines.iter().enumerate() {
             dm[l.from] = dm[l.from] - q[i];

@@ -334,6 +334,127 @@ pub enum Obstacle {
     },
 }
 
+/// A fault switched on at `at` [s] and, with a `duration` [s], off again (recovery). Names refer
+/// to the rig's circuit (`pneumatic-teleop params` lists them). Equations:
+/// [`crate::pneumatics::fault`].
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Fault {
+    /// The channel's controller fails: voltages to zero, spools centre, gas trapped (passive).
+    ControllerFailure {
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+    },
+    /// The supply of every valve of the channel drops to `pressure` [Pa abs] (default: the
+    /// exhaust pressure, a vented supply line).
+    SupplyLoss {
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+        /// Remaining supply pressure [Pa abs].
+        pressure: Option<f64>,
+    },
+    /// An orifice from node `node` to ambient (the exhaust pressure).
+    Leak {
+        /// Node name (a chamber node, e.g. `m1`, `s2`).
+        node: String,
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+        /// Sonic conductance of the leak [m³/(Pa·s)] (> 0; the valves have 4.5e-9).
+        conductance: f64,
+        /// Critical pressure ratio [-] (default 0.3).
+        critical_ratio: Option<f64>,
+    },
+    /// Valve `valve`'s spool sticks where it is, or at `position`.
+    StuckSpool {
+        /// Valve name.
+        valve: String,
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+        /// Relative spool position it sticks at [-] in [−1, 1] (default: where it is).
+        position: Option<f64>,
+    },
+    /// Sensor `sensor` reads `bias` [m or Pa] too high.
+    SensorBias {
+        /// Sensor name.
+        sensor: String,
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+        /// Bias [sensor unit].
+        bias: f64,
+    },
+    /// Sensor `sensor` gets white noise of standard deviation `std` [m or Pa] per sample.
+    SensorNoise {
+        /// Sensor name.
+        sensor: String,
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+        /// Standard deviation [sensor unit] (≥ 0).
+        std: f64,
+        /// Seed of the noise generator (default: fixed).
+        seed: Option<u64>,
+    },
+    /// Sensor `sensor` drops out: the controller holds its last reading.
+    SensorDropout {
+        /// Sensor name.
+        sensor: String,
+        /// Start [s].
+        at: f64,
+        /// Duration [s] (default: for good).
+        duration: Option<f64>,
+    },
+}
+
+impl Fault {
+    /// `(kind, target, start [s], end [s] or ∞)`.
+    pub fn span(&self) -> (&'static str, &str, f64, f64) {
+        let end = |at: f64, d: &Option<f64>| d.map_or(f64::INFINITY, |d| at + d);
+        match self {
+            Fault::ControllerFailure { at, duration } => {
+                ("controller_failure", "", *at, end(*at, duration))
+            }
+            Fault::SupplyLoss { at, duration, .. } => ("supply_loss", "", *at, end(*at, duration)),
+            Fault::Leak {
+                node, at, duration, ..
+            } => ("leak", node, *at, end(*at, duration)),
+            Fault::StuckSpool {
+                valve,
+                at,
+                duration,
+                ..
+            } => ("stuck_spool", valve, *at, end(*at, duration)),
+            Fault::SensorBias {
+                sensor,
+                at,
+                duration,
+                ..
+            } => ("sensor_bias", sensor, *at, end(*at, duration)),
+            Fault::SensorNoise {
+                sensor,
+                at,
+                duration,
+                ..
+            } => ("sensor_noise", sensor, *at, end(*at, duration)),
+            Fault::SensorDropout {
+                sensor,
+                at,
+                duration,
+            } => ("sensor_dropout", sensor, *at, end(*at, duration)),
+        }
+    }
+}
+
 /// What the slave does.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
@@ -422,6 +543,9 @@ pub struct ScenarioConfig {
     /// Slave.
     #[serde(default)]
     pub slave: SlaveConfig,
+    /// Faults switched on and off in time (`[[faults]]` tables).
+    #[serde(default)]
+    pub faults: Vec<Fault>,
     /// Free-text description.
     pub description: Option<String>,
 }

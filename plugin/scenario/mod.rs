@@ -58,6 +58,19 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         f64::INFINITY
     };
     summary.gas_mass_drift_rel = (sim.gas_mass() - m0) / m0;
+    summary.faults = cfg
+        .faults
+        .iter()
+        .map(|f| {
+            let (kind, target, start, end) = f.span();
+            summary::FaultRecord {
+                kind: kind.into(),
+                target: target.into(),
+                start_s: start,
+                end_s: end.is_finite().then_some(end),
+            }
+        })
+        .collect();
     summary.p_eq_pa = sim
         .channel()
         .controller

@@ -26,6 +26,19 @@ pub struct Steady {
     pub error_m: f64,
 }
 
+/// A fault of the run, as scheduled (the trace's `faults_active` column counts the active ones).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FaultRecord {
+    /// Fault kind (`leak`, `supply_loss`, …).
+    pub kind: String,
+    /// Node, valve or sensor name (empty for channel-wide faults).
+    pub target: String,
+    /// Start [s].
+    pub start_s: f64,
+    /// End [s] (null: to the end of the run).
+    pub end_s: Option<f64>,
+}
+
 /// Metrics of one run.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Summary {
@@ -71,6 +84,8 @@ pub struct Summary {
     pub bounded: bool,
     /// Bias pressure of the channel's controller [Pa].
     pub p_eq_pa: Option<f64>,
+    /// The scenario's faults.
+    pub faults: Vec<FaultRecord>,
 }
 
 /// Computes the metrics from the trace.

@@ -7,7 +7,7 @@
 use std::io::Write;
 
 /// Column names of `trace.csv`, in order.
-pub const TRACE_COLUMNS: [&str; 18] = [
+pub const TRACE_COLUMNS: [&str; 19] = [
     "t_s",
     "x_hand_m",
     "x_master_m",
@@ -26,6 +26,7 @@ pub const TRACE_COLUMNS: [&str; 18] = [
     "spool_2",
     "u_1_v",
     "u_2_v",
+    "faults_active",
 ];
 
 /// One trace row.
@@ -67,11 +68,13 @@ pub struct TraceRow {
     pub u_1_v: f64,
     /// Valve 2 voltage [V].
     pub u_2_v: f64,
+    /// Number of faults active during the step [-].
+    pub faults_active: f64,
 }
 
 impl TraceRow {
     /// Values in [`TRACE_COLUMNS`] order.
-    pub fn values(&self) -> [f64; 18] {
+    pub fn values(&self) -> [f64; 19] {
         [
             self.t_s,
             self.x_hand_m,
@@ -91,6 +94,7 @@ impl TraceRow {
             self.spool_2,
             self.u_1_v,
             self.u_2_v,
+            self.faults_active,
         ]
     }
     /// Whether every value is finite (unset optional columns are NaN and excluded by callers).
