@@ -12,13 +12,17 @@
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
 //!    headless runner, traces and summaries) and [`analysis`] (linearisation, margins, the
 //!    phase-margin map);
-//! 4. the `pneumatic-teleop` CLI (and, behind a feature, the Bevy plugin).
+//! 4. the `pneumatic-teleop` CLI and, behind the cargo feature `bevy`, the Bevy plugin
+//!    (`bevy_plugin`, on bevy_rapier3d).
 //!
 //! All quantities are SI; pressures are absolute.
 
 #![warn(missing_docs)]
 
 pub mod analysis;
+#[cfg(feature = "bevy")]
+#[path = "bevy/mod.rs"]
+pub mod bevy_plugin;
 pub mod coupling;
 pub mod pneumatics;
 pub mod report;

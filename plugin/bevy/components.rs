@@ -1,0 +1,359 @@
+//! Components and their reflected state: the rig, the operator's input, the hand parameters and
+//! the read-only mirrors of the pneumatic state (cylinders, valves, lines, controllers) and of
+//! the transparency figures ([`TeleopReadout`]).
+//!
+//! All quantities are SI; pressures are absolute [Pa]. Cylinder coordinates follow MODEL.md:
+//! `x ∈ [0, l_cyl]` [m] from the chamber-1 end; forces are positive along the cylinder's +x axis.
+
+use crate::coupling::PneumaticSystem;
+use crate::pneumatics::Network;
+use crate::scenario::config::{Drive, Profile};
+use bevy::prelude::*;
+
+/// One cylinder of a spawned rig: the network cylinder index, the entity carrying its prismatic
+/// joint (the rod link) and the joint coordinate at `x = 0`.
+#[derive(Clone, Debug, PartialEq, Reflect)]
+pub struct RigCylinder {
+    /// Cylinder name in the circuit.
+    pub name: String,
+    /// Rod link entity; it carries the bevy_rapier [`bevy_rapier3d::prelude::ImpulseJoint`].
+    pub joint_entity: Entity,
+    /// Barrel link entity (the joint's parent).
+    pub barrel_entity: Entity,
+    /// Stroke `l_cyl` [m].
+    pub stroke: f64,
+    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) [m].
+    pub q_min: f64,
+}
+
+/// Indices of the driven teleoperation channel in the network.
+#[derive(Clone, Debug, PartialEq, Reflect)]
+pub struct RigChannel {
+    /// Channel name.
+    pub name: String,
+    /// Master cylinder index.
+    pub master: usize,
+    /// Slave cylinder index.
+    pub slave: usize,
+    /// Controller index, if any.
+    pub controller: Option<usize>,
+    /// Node indices `[master 1, master 2, slave 1, slave 2]`.
+    pub nodes: [usize; 4],
+    /// End-effector link entity.
+    pub end_effector: Entity,
+    /// Collider entities of the end effector (children of [`Self::end_effector`]).
+    pub end_effector_colliders: Vec<Entity>,
+}
+
+/// A pneumatic teleoperation rig spawned by [`super::spawn_teleop_rig`]: lives on the rig's root
+/// entity. The link entities are separate top-level entities owned by bevy_rapier (one per URDF
+/// link, see [`RigLink`]).
+///
+/// The pneumatic system is bound to bevy_rapier's bodies and joints by the plugin at the first
+/// fixed step after bevy_rapier has created them ([`Self::system`] is `None` until then).
+#[derive(Component)]
+pub struct TeleopRig {
+    /// Robot name from the URDF.
+    pub robot_name: String,
+    /// Link entities in URDF order, with their names.
+    pub links: Vec<(String, Entity)>,
+    /// Cylinders in network order.
+    pub cylinders: Vec<RigCylinder>,
+    /// The driven channel.
+    pub channel: RigChannel,
+    /// The coupled system, once bound (the same [`PneumaticSystem`] as the headless runner).
+    pub system: Option<PneumaticSystem>,
+    /// Why binding failed, if it did (a joint bevy_rapier created is not prismatic along `LinX`).
+    pub bind_error: Option<String>,
+    /// Contact sensor on the end effector's colliders (handles filled at binding).
+    pub sensor: crate::coupling::ContactSensor,
+    /// The compiled network waiting to be bound (taken at binding).
+    pub(crate) pending_network: Option<Network>,
+    /// Maximum RK4 sub-step of the network integrator [s] (applied at binding), if overridden.
+    pub pneumatic_substep: Option<f64>,
+    /// Simulated time since binding [s] (sum of the Rapier step lengths).
+    pub time: f64,
+    /// Fixed steps taken since binding.
+    pub steps: u64,
+    /// Master cylinder coordinate at binding [m]: the default base of hand-position scripts.
+    pub x_master_initial: f64,
+    /// Force-driven hand state `(x_h [m], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
+    pub(crate) hand_state: (f64, f64),
+    /// Force applied to the master rod this step and the hand position used for it.
+    pub(crate) applied: (f64, f64),
+    /// Master coordinate at the start of this step [m].
+    pub(crate) x_master_start: f64,
+}
+
+impl TeleopRig {
+    /// Whether the pneumatic system is bound to bevy_rapier's joints.
+    pub fn is_bound(&self) -> bool {
+        self.system.is_some()
+    }
+
+    /// Entity of the link named `name`.
+    pub fn link(&self, name: &str) -> Option<Entity> {
+        self.links.iter().find(|(n, _)| n == name).map(|(_, e)| *e)
+    }
+}
+
+/// Marks an entity as one link of a rig.
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct RigLink {
+    /// The rig's root entity (carrying [`TeleopRig`]).
+    pub rig: Entity,
+    /// URDF link name.
+    pub name: String,
+}
+
+/// Marks a collider entity of a rig link (a child of the link entity).
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct RigCollider {
+    /// The rig's root entity.
+    pub rig: Entity,
+    /// Whether this collider belongs to the end effector (its contacts are measured).
+    pub end_effector: bool,
+}
+
+/// What the operator does to the master, set by game code, input handling or
+/// [`ScriptedOperator`]. Read once per fixed step, before Rapier's step.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub enum OperatorInput {
+    /// The hand is at `x_h` [m] (cylinder coordinate of the master) moving at `v_h` [m/s]; the
+    /// master feels `F = k_h·(x_h − x_m) + B_h·(v_h − v_m)` (MODEL.md eq. 1).
+    HandPosition {
+        /// Hand position [m], master cylinder coordinate.
+        x_h: f64,
+        /// Hand velocity [m/s].
+        v_h: f64,
+    },
+    /// A muscle force [N] on the hand mass `m_h`, which grips the master through the hand
+    /// spring–damper.
+    HandForce {
+        /// Muscle force [N] along +x.
+        force: f64,
+    },
+    /// A force [N] directly on the master rod (no hand dynamics; paper Fig. 11).
+    RodForce {
+        /// Force [N] along +x.
+        force: f64,
+    },
+    /// Hands off: no force on the master (the default).
+    #[default]
+    Released,
+}
+
+/// Hand model parameters (MODEL.md eq. 1); defaults are the `fpmc2013` assumptions.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct HandParameters {
+    /// Hand mass `m_h` [kg] (force drive only).
+    pub mass: f64,
+    /// Hand damping `B_h` [N·s/m].
+    pub damping: f64,
+    /// Hand stiffness `k_h` [N/m].
+    pub stiffness: f64,
+}
+
+impl Default for HandParameters {
+    fn default() -> Self {
+        let p = crate::pneumatics::params::fpmc2013();
+        Self {
+            mass: p.hand_mass.0,
+            damping: p.hand_damping.0,
+            stiffness: p.hand_stiffness.0,
+        }
+    }
+}
+
+impl HandParameters {
+    /// The core model with these values.
+    pub fn to_model(&self) -> crate::pneumatics::HandParams {
+        let s = || crate::pneumatics::params::Source::Assumption("bevy HandParameters");
+        crate::pneumatics::HandParams {
+            mass: self.mass,
+            damping: self.damping,
+            stiffness: self.stiffness,
+            sources: [s(), s(), s()],
+        }
+    }
+}
+
+/// A scripted operator for headless use: drives [`OperatorInput`] from a scenario
+/// [`Profile`] (same semantics as the headless runner: `drive` picks what the profile is, hand
+/// position profiles default to the master position at binding, force profiles to 0).
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct ScriptedOperator {
+    /// What the profile drives.
+    pub drive: Drive,
+    /// The time profile (m or N).
+    pub profile: Profile,
+    /// Optional extra force profile [N] on the master rod (added to whatever `drive` gives).
+    pub disturbance: Option<Profile>,
+}
+
+/// What the operator feels and what the slave touches, updated after every fixed step.
+/// Forces [N] along each cylinder's +x; positions are cylinder coordinates [m].
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct TeleopReadout {
+    /// Simulated time since binding [s].
+    pub time: f64,
+    /// Force the operator's hand (or the rod-force drive) put on the master rod during the last
+    /// step: what the operator feels [N].
+    pub felt_force: f64,
+    /// Force the slave end effector exerts on the environment [N], from the contact impulses
+    /// (bias-corrected, see [`crate::coupling::contact`]).
+    pub contact_force: f64,
+    /// Whether the end effector touches anything.
+    pub in_contact: bool,
+    /// Hand position used for the last step [m].
+    pub x_hand: f64,
+    /// Master position [m].
+    pub x_master: f64,
+    /// Slave position [m].
+    pub x_slave: f64,
+    /// Master velocity [m/s].
+    pub v_master: f64,
+    /// Slave velocity [m/s].
+    pub v_slave: f64,
+    /// Master chamber 1 pressure [Pa abs].
+    pub p_master_1: f64,
+    /// Master chamber 2 pressure [Pa abs].
+    pub p_master_2: f64,
+    /// Slave chamber 1 pressure [Pa abs].
+    pub p_slave_1: f64,
+    /// Slave chamber 2 pressure [Pa abs].
+    pub p_slave_2: f64,
+    /// Pneumatic force on the slave rod during the last step [N].
+    pub slave_rod_force: f64,
+    /// Total gas mass in the network [kg].
+    pub gas_mass: f64,
+}
+
+/// State of one cylinder.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct CylinderState {
+    /// Name.
+    pub name: String,
+    /// Coordinate `x` [m].
+    pub x: f64,
+    /// Velocity [m/s].
+    pub v: f64,
+    /// Chamber 1 pressure [Pa abs].
+    pub p1: f64,
+    /// Chamber 2 pressure [Pa abs].
+    pub p2: f64,
+    /// Pneumatic force on the rod during the last step (explicit + implicit) [N].
+    pub force: f64,
+    /// Gas-spring stiffness handed to Rapier this step [N/m].
+    pub stiffness: f64,
+}
+
+/// State of one valve.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct ValveState {
+    /// Name.
+    pub name: String,
+    /// Relative spool position `x_v ∈ [−1, 1]` (> 0: supply → chamber).
+    pub spool: f64,
+    /// Held input voltage [V].
+    pub voltage: f64,
+    /// Mass flow into the port [kg/s].
+    pub mass_flow: f64,
+}
+
+/// State of one line.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct LineState {
+    /// Name.
+    pub name: String,
+    /// Mass flow `from → to` [kg/s].
+    pub mass_flow: f64,
+    /// Pressure at the `from` end [Pa abs].
+    pub p_from: f64,
+    /// Pressure at the `to` end [Pa abs].
+    pub p_to: f64,
+}
+
+/// State of one stiffness controller.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct ControllerState {
+    /// Name.
+    pub name: String,
+    /// Whether it drives its valves.
+    pub enabled: bool,
+    /// Inner gain `K_p` [V/Pa].
+    pub kp: f64,
+    /// Outer gain `K_s` [N/m].
+    pub ks: f64,
+    /// Bias pressure `P_eq` [Pa abs].
+    pub p_eq: f64,
+    /// Sample period [s].
+    pub period: f64,
+}
+
+/// Read-only mirror of every cylinder's state, on the rig entity, updated after every step.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct Cylinders(pub Vec<CylinderState>);
+
+/// Read-only mirror of every valve's state.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct Valves(pub Vec<ValveState>);
+
+/// Read-only mirror of every line's state.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct Lines(pub Vec<LineState>);
+
+/// Read-only mirror of every controller's state. To switch a controller, use
+/// [`TeleopRig::system`]'s `network.set_controller_enabled`.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct Controllers(pub Vec<ControllerState>);
+
+/// Shape of one URDF `<visual>` element (URDF conventions: a cylinder's axis is its local z).
+#[derive(Clone, Copy, Debug, PartialEq, Reflect)]
+pub enum VisualShape {
+    /// Box with full side lengths [m].
+    Box {
+        /// Side lengths along local x, y, z [m].
+        size: Vec3,
+    },
+    /// Cylinder along local z.
+    Cylinder {
+        /// Radius [m].
+        radius: f32,
+        /// Length [m].
+        length: f32,
+    },
+    /// Sphere.
+    Sphere {
+        /// Radius [m].
+        radius: f32,
+    },
+}
+
+/// One visual element of a link.
+#[derive(Clone, Debug, PartialEq, Reflect)]
+pub struct LinkVisual {
+    /// The link entity it belongs to.
+    pub link: Entity,
+    /// Pose relative to the link frame.
+    pub origin: Transform,
+    /// The shape.
+    pub shape: VisualShape,
+    /// Linear RGBA colour from the URDF material (grey if none).
+    pub rgba: [f32; 4],
+}
+
+/// The rig's URDF visuals (boxes, cylinders, spheres; meshes are skipped), resolved to link
+/// entities. Render-agnostic: the `bevy_render` feature's visuals plugin turns them into meshes.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct RigVisuals(pub Vec<LinkVisual>);

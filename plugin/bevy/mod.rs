@@ -1,0 +1,175 @@
+//! Bevy plugin (cargo feature `bevy`): the pneumatic teleoperation rig as a drop-in beside
+//! bevy_rapier3d's `RapierPhysicsPlugin`.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_rapier3d::prelude::*;
+//! use pneumatic_teleop::bevy_plugin::{spawn_teleop_rig, PneumaticTeleopPlugin, TeleopRigSpec};
+//!
+//! App::new()
+//!     .add_plugins(MinimalPlugins)
+//!     .add_plugins(TransformPlugin)
+//!     .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
+//!     .add_plugins(PneumaticTeleopPlugin::default()) // 1 kHz fixed step
+//!     .add_systems(Startup, |mut commands: Commands| {
+//!         let spec = TeleopRigSpec::default_rig().unwrap();
+//!         spawn_teleop_rig(&mut commands, &spec).unwrap();
+//!     })
+//!     .run();
+//! ```
+//!
+//! - [`spawn::spawn_teleop_rig`] spawns a URDF rig as one bevy_rapier entity per link (bodies,
+//!   child colliders, impulse joints), so bevy_rapier writes the transforms back and the slave
+//!   collides with whatever colliders the game spawns;
+//! - [`systems`] runs the library's [`crate::coupling::PneumaticSystem`] around bevy_rapier's
+//!   step in the fixed schedule, in the sets [`PneumaticTeleopSystems`];
+//! - [`components`] holds the operator input ([`OperatorInput`], [`ScriptedOperator`]), hand
+//!   parameters and the readable figures ([`TeleopReadout`], [`Cylinders`], [`Valves`],
+//!   [`Lines`], [`Controllers`]);
+//! - `visuals` (feature `bevy_render`): meshes from the URDF visuals, force arrows and
+//!   pressure-coloured lines.
+//!
+//! # Schedule
+//! bevy_rapier's sets run chained in the physics schedule (`FixedUpdate` with
+//! `in_fixed_schedule()`): `SyncBackend → StepSimulation → Writeback`. This plugin puts
+//! [`PneumaticTeleopSystems::PreStep`] after `SyncBackend` (bodies and joints exist and game
+//! changes are applied) and before `StepSimulation`, and [`PneumaticTeleopSystems::PostStep`]
+//! after `StepSimulation` and before `Writeback`. It sets `Time<Fixed>` to
+//! [`PneumaticTeleopPlugin::fixed_hz`] (1 kHz by default) and bevy_rapier's
+//! `TimestepMode::Fixed { dt: 1/fixed_hz, substeps: 1 }`: one Rapier step per fixed step, which
+//! the bracket requires (the network is integrated over exactly the step Rapier took).
+//!
+//! # bevy_rapier's messages
+//! bevy_rapier3d 0.36 inserts the `Messages<CollisionEvent>` and `Messages<ContactForceEvent>`
+//! resources without registering them, so Bevy never clears them (they grow without bound)
+//! unless `add_message` ran *before* `RapierPhysicsPlugin` was added. This plugin registers
+//! both with Bevy's message registry in its `build`, whichever order the two plugins are added
+//! in (`tests/bevy_plugin.rs` checks both orders). Do not also call `add_message` for them
+//! yourself *after* adding `RapierPhysicsPlugin` (it would be a no-op anyway); calling it
+//! *before* both plugins makes them cleared twice per frame (readers see them for one frame).
+//!
+//! # Limitations
+//! Impulse joints only (no multibody representation); one Rapier step per fixed step
+//! (substeps = 1; the contact force reading and the network step need it); the rig's links must
+//! not be moved by game code while it runs (move the whole rig by respawning).
+
+pub mod components;
+pub mod spawn;
+pub mod systems;
+#[cfg(feature = "bevy_render")]
+pub mod visuals;
+
+pub use components::*;
+pub use spawn::{spawn_teleop_rig, TeleopRigSpec, END_EFFECTOR_GROUP, RIG_GROUP};
+
+use bevy::app::{App, FixedUpdate, Plugin};
+use bevy::ecs::intern::Interned;
+use bevy::ecs::message::{MessageRegistry, Messages};
+use bevy::ecs::schedule::{IntoScheduleConfigs, ScheduleLabel, SystemSet};
+use bevy::prelude::{Fixed, Time};
+use bevy_rapier3d::pipeline::{CollisionEvent, ContactForceEvent};
+use bevy_rapier3d::plugin::{PhysicsSet, TimestepMode};
+
+/// The plugin's system sets, in the physics schedule.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PneumaticTeleopSystems {
+    /// Binding, scripted operators and [`crate::coupling::PneumaticSystem::pre_step`] with the
+    /// operator's force: after `PhysicsSet::SyncBackend`, before `PhysicsSet::StepSimulation`.
+    PreStep,
+    /// [`crate::coupling::PneumaticSystem::post_step`], contact force and readouts: after
+    /// `PhysicsSet::StepSimulation`, before `PhysicsSet::Writeback`.
+    PostStep,
+}
+
+/// Adds the pneumatic teleoperation systems beside bevy_rapier's `RapierPhysicsPlugin` (which
+/// must run in the same schedule, normally `in_fixed_schedule()`).
+pub struct PneumaticTeleopPlugin {
+    /// Fixed-step rate [Hz]; sets `Time<Fixed>` and bevy_rapier's `TimestepMode::Fixed`.
+    /// `None` leaves both as the app configured them (then the app must use
+    /// `TimestepMode::Fixed` with one substep).
+    pub fixed_hz: Option<f64>,
+    /// Schedule bevy_rapier runs in (default `FixedUpdate`).
+    pub schedule: Interned<dyn ScheduleLabel>,
+}
+
+impl Default for PneumaticTeleopPlugin {
+    fn default() -> Self {
+        Self {
+            fixed_hz: Some(1000.0),
+            schedule: FixedUpdate.intern(),
+        }
+    }
+}
+
+impl PneumaticTeleopPlugin {
+    /// The plugin at `hz` [Hz] fixed steps.
+    pub fn with_rate(hz: f64) -> Self {
+        Self {
+            fixed_hz: Some(hz),
+            ..Default::default()
+        }
+    }
+}
+
+/// Registers `Messages<M>` with Bevy's message registry (so that it is cleared every frame),
+/// unless it is already there because `add_message` ran before bevy_rapier inserted it.
+fn register_rapier_message<M: bevy::ecs::message::Message>(app: &mut App) {
+    if app.world().contains_resource::<Messages<M>>() {
+        // Inserted by RapierPhysicsPlugin::build with `insert_resource`: never registered.
+        MessageRegistry::register_message::<M>(app.world_mut());
+    } else {
+        // RapierPhysicsPlugin comes later: its `insert_resource` replaces the value of this
+        // registered resource, which stays registered.
+        app.add_message::<M>();
+    }
+}
+
+impl Plugin for PneumaticTeleopPlugin {
+    fn build(&self, app: &mut App) {
+        register_rapier_message::<ContactForceEvent>(app);
+        register_rapier_message::<CollisionEvent>(app);
+        if let Some(hz) = self.fixed_hz {
+            app.insert_resource(Time::<Fixed>::from_hz(hz));
+            app.insert_resource(TimestepMode::Fixed {
+                dt: (1.0 / hz) as f32,
+                substeps: 1,
+            });
+        }
+        app.register_type::<RigLink>()
+            .register_type::<RigCollider>()
+            .register_type::<OperatorInput>()
+            .register_type::<HandParameters>()
+            .register_type::<TeleopReadout>()
+            .register_type::<Cylinders>()
+            .register_type::<Valves>()
+            .register_type::<Lines>()
+            .register_type::<Controllers>()
+            .register_type::<RigVisuals>();
+        app.configure_sets(
+            self.schedule,
+            PneumaticTeleopSystems::PreStep
+                .after(PhysicsSet::SyncBackend)
+                .before(PhysicsSet::StepSimulation),
+        );
+        app.configure_sets(
+            self.schedule,
+            PneumaticTeleopSystems::PostStep
+                .after(PhysicsSet::StepSimulation)
+                .before(PhysicsSet::Writeback),
+        );
+        app.add_systems(
+            self.schedule,
+            (
+                systems::bind_rigs,
+                systems::drive_scripts,
+                systems::pre_step,
+            )
+                .chain()
+                .in_set(PneumaticTeleopSystems::PreStep),
+        );
+        app.add_systems(
+            self.schedule,
+            systems::post_step.in_set(PneumaticTeleopSystems::PostStep),
+        );
+    }
+}

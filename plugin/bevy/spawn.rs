@@ -1,0 +1,409 @@
+//! Spawning a URDF rig as bevy_rapier entities.
+//!
+//! [`spawn_teleop_rig`] builds the rig once into scratch Rapier sets with the library's own
+//! [`build_rig`] (so validation, the rapier3d-urdf options, mass properties and the initial
+//! cylinder positions are exactly those of the headless runner) and then re-creates every body,
+//! collider and joint as ordinary bevy_rapier components:
+//!
+//! - one top-level entity per URDF link: [`RigidBody`] (`Fixed` for the root, `Dynamic`
+//!   otherwise), [`Transform`], [`AdditionalMassProperties`] from the URDF inertial, sleeping
+//!   disabled, and the [`ImpulseJoint`] to its parent link (the URDF joint's axes, limits and
+//!   frames, contacts between the two links disabled);
+//! - one child entity per URDF collision element: [`Collider`] (the shape rapier3d-urdf built),
+//!   its pose relative to the link, zero density, zero friction (combine rule `Min`, as in
+//!   [`build_rig`]) and [`CollisionGroups`];
+//! - the rig's root entity with [`TeleopRig`], [`OperatorInput`], [`HandParameters`],
+//!   [`TeleopReadout`] and the state mirrors.
+//!
+//! bevy_rapier then owns the bodies and joints (it writes the link transforms back each step and
+//! lets them collide with any game collider); the plugin binds the pneumatic system to the
+//! joints bevy_rapier created (see [`super::systems`]). Only impulse joints are spawned.
+
+use super::components::*;
+use crate::pneumatics::{CircuitSpec, Network};
+use crate::rig::build::{build_rig, JointMode};
+use crate::rig::urdf::{load_rig_file, load_rig_str, RigDescription, DEFAULT_RIG_URDF};
+use crate::rig::RigError;
+use crate::scenario::Scenario;
+use bevy::prelude::*;
+use bevy_rapier3d::prelude::*;
+use rapier3d::dynamics::RigidBodyAdditionalMassProps;
+use rapier3d::prelude as rp;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Collision group of every rig collider (memberships).
+pub const RIG_GROUP: Group = Group::GROUP_1;
+/// Extra collision group of the slave end effector's colliders (memberships).
+pub const END_EFFECTOR_GROUP: Group = Group::GROUP_2;
+
+/// Everything needed to spawn a rig.
+#[derive(Clone, Debug)]
+pub struct TeleopRigSpec {
+    /// The validated rig description (URDF + `<pneumatic_circuit>`).
+    pub rig: RigDescription,
+    /// The circuit to simulate (normally `rig.circuit`, possibly with overrides).
+    pub circuit: CircuitSpec,
+    /// Channel to drive (default: the rig's first channel).
+    pub channel: Option<String>,
+    /// Initial cylinder coordinates [m] by cylinder name (default: mid-stroke).
+    pub initial_x: HashMap<String, f64>,
+    /// Pose of the rig's world frame (the URDF root link) in the Bevy world. The shipped rigs are
+    /// z-up; a Y-up game rotates them with `Transform::from_rotation(Quat::from_rotation_x(-FRAC_PI_2))`.
+    pub transform: Transform,
+    /// Hand parameters.
+    pub hand: HandParameters,
+    /// Maximum RK4 sub-step of the network integrator [s] (default: the network's 0.1 ms).
+    pub pneumatic_substep: Option<f64>,
+    /// Collision groups of the rig's colliders (default: memberships [`RIG_GROUP`], filters all).
+    pub rig_groups: CollisionGroups,
+    /// Collision groups of the end effector (default: memberships
+    /// [`RIG_GROUP`] | [`END_EFFECTOR_GROUP`], filters all).
+    pub end_effector_groups: CollisionGroups,
+    /// Whether the end effector's colliders emit bevy_rapier `ContactForceEvent`s (threshold 0).
+    pub contact_force_events: bool,
+}
+
+impl TeleopRigSpec {
+    /// A spec for `rig` with its own circuit and default options.
+    pub fn new(rig: RigDescription) -> Self {
+        Self {
+            circuit: rig.circuit.clone(),
+            rig,
+            channel: None,
+            initial_x: HashMap::new(),
+            transform: Transform::IDENTITY,
+            hand: HandParameters::default(),
+            pneumatic_substep: None,
+            rig_groups: CollisionGroups::new(RIG_GROUP, Group::ALL),
+            end_effector_groups: CollisionGroups::new(RIG_GROUP | END_EFFECTOR_GROUP, Group::ALL),
+            contact_force_events: true,
+        }
+    }
+
+    /// The embedded default rig (`urdf/teleop_5m.urdf`, the paper's 5 m rig).
+    pub fn default_rig() -> Result<Self, RigError> {
+        Ok(Self::new(load_rig_str(
+            DEFAULT_RIG_URDF,
+            "builtin:teleop_5m.urdf",
+        )?))
+    }
+
+    /// A rig from a URDF file.
+    pub fn from_file(path: &Path) -> Result<Self, RigError> {
+        Ok(Self::new(load_rig_file(path)?))
+    }
+
+    /// A rig from URDF text; `label` names it in errors.
+    pub fn from_urdf_str(text: &str, label: &str) -> Result<Self, RigError> {
+        Ok(Self::new(load_rig_str(text, label)?))
+    }
+
+    /// The rig of a scenario with its parameter and controller overrides, channel, initial
+    /// positions, hand parameters and network sub-step (not its operator, obstacles or timing:
+    /// those are game code; see [`ScriptedOperator`] and the tests).
+    pub fn from_scenario(s: &Scenario) -> Self {
+        let mut spec = Self::new(s.rig.clone());
+        spec.circuit = s.circuit.clone();
+        spec.channel = s.config.channel.clone();
+        let ch = spec
+            .channel
+            .as_ref()
+            .and_then(|n| s.rig.channel(n))
+            .or(s.rig.channels.first());
+        if let Some(ch) = ch {
+            if let Some(x) = s.config.initial_master {
+                spec.initial_x.insert(ch.master.clone(), x);
+            }
+            if let Some(x) = s.config.initial_slave {
+                spec.initial_x.insert(ch.slave.clone(), x);
+            }
+        }
+        spec.hand = HandParameters {
+            mass: s.hand.mass,
+            damping: s.hand.damping,
+            stiffness: s.hand.stiffness,
+        };
+        spec.pneumatic_substep = s.config.pneumatic_substep;
+        spec
+    }
+}
+
+fn invalid(spec: &TeleopRigSpec, element: &str, name: &str, msg: String) -> RigError {
+    RigError::Invalid {
+        file: spec.rig.file.clone(),
+        element: element.into(),
+        name: name.into(),
+        attribute: String::new(),
+        message: msg,
+    }
+}
+
+/// bevy_rapier's combine rule for Rapier's (the two rules bevy_rapier lacks map to `Average`,
+/// which is what they reduce to for equal coefficients; the shipped rigs use `Min`).
+fn combine_rule(r: rp::CoefficientCombineRule) -> CoefficientCombineRule {
+    match r {
+        rp::CoefficientCombineRule::Min => CoefficientCombineRule::Min,
+        rp::CoefficientCombineRule::Multiply => CoefficientCombineRule::Multiply,
+        rp::CoefficientCombineRule::Max => CoefficientCombineRule::Max,
+        _ => CoefficientCombineRule::Average,
+    }
+}
+
+fn transform_of(p: &rp::Pose) -> Transform {
+    Transform::from_translation(p.translation).with_rotation(p.rotation)
+}
+
+/// Spawns the rig described by `spec`; returns the rig's root entity (carrying [`TeleopRig`]).
+/// The pneumatic system is bound at the next fixed step, once bevy_rapier has created the
+/// bodies and joints.
+pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result<Entity, RigError> {
+    // Scratch build: validation, rapier3d-urdf import and initial positions, as the runner does.
+    let mut bodies = rp::RigidBodySet::new();
+    let mut colliders = rp::ColliderSet::new();
+    let mut impulse_joints = rp::ImpulseJointSet::new();
+    let mut multibody_joints = rp::MultibodyJointSet::new();
+    let inst = build_rig(
+        &spec.rig,
+        &spec.circuit,
+        JointMode::Impulse,
+        &spec.initial_x,
+        &mut bodies,
+        &mut colliders,
+        &mut impulse_joints,
+        &mut multibody_joints,
+    )?;
+    let ch = match &spec.channel {
+        Some(n) => inst
+            .channels
+            .iter()
+            .find(|c| &c.name == n)
+            .ok_or_else(|| invalid(spec, "channel", n, format!("rig has no channel `{n}`")))?,
+        None => inst
+            .channels
+            .first()
+            .ok_or_else(|| invalid(spec, "robot", "", "rig declares no channel".into()))?,
+    };
+    let ee_link = spec
+        .rig
+        .channel(&ch.name)
+        .map(|c| c.end_effector.clone())
+        .unwrap_or_default();
+
+    let root = commands
+        .spawn((
+            Name::new(format!("rig {}", spec.rig.robot_name)),
+            spec.transform,
+        ))
+        .id();
+    let root_pose = spec.transform;
+    let mut link_entities: Vec<(String, Entity)> = Vec::new();
+    let mut by_handle: HashMap<rp::RigidBodyHandle, Entity> = HashMap::new();
+    let mut ee_colliders = Vec::new();
+    for link in &spec.rig.links {
+        let h = inst.links[&link.name];
+        let rb = &bodies[h];
+        let pose = root_pose * transform_of(rb.position());
+        let body = if rb.is_fixed() {
+            RigidBody::Fixed
+        } else {
+            RigidBody::Dynamic
+        };
+        let mut e = commands.spawn((
+            Name::new(link.name.clone()),
+            RigLink {
+                rig: root,
+                name: link.name.clone(),
+            },
+            body,
+            pose,
+            Sleeping::disabled(),
+        ));
+        match rb.mass_properties().additional_local_mprops.as_deref() {
+            Some(RigidBodyAdditionalMassProps::MassProps(m)) => {
+                e.insert(AdditionalMassProperties::MassProperties(
+                    MassProperties::from_rapier(*m),
+                ));
+            }
+            Some(RigidBodyAdditionalMassProps::Mass(m)) => {
+                e.insert(AdditionalMassProperties::Mass(*m));
+            }
+            None => {}
+        }
+        let link_entity = e.id();
+        let is_ee = link.name == ee_link;
+        for ch_handle in inst.colliders.get(&link.name).into_iter().flatten() {
+            let co = &colliders[*ch_handle];
+            let local = co
+                .position_wrt_parent()
+                .copied()
+                .unwrap_or(rp::Pose::IDENTITY);
+            let mut c = commands.spawn((
+                Name::new(format!("{} collider", link.name)),
+                RigCollider {
+                    rig: root,
+                    end_effector: is_ee,
+                },
+                Collider::from(co.shared_shape().clone()),
+                transform_of(&local),
+                ColliderMassProperties::Density(co.density()),
+                Friction {
+                    coefficient: co.friction(),
+                    combine_rule: combine_rule(co.friction_combine_rule()),
+                },
+                Restitution {
+                    coefficient: co.restitution(),
+                    combine_rule: combine_rule(co.restitution_combine_rule()),
+                },
+                if is_ee {
+                    spec.end_effector_groups
+                } else {
+                    spec.rig_groups
+                },
+                ChildOf(link_entity),
+            ));
+            if is_ee {
+                if spec.contact_force_events {
+                    c.insert((
+                        ActiveEvents::CONTACT_FORCE_EVENTS,
+                        ContactForceEventThreshold(0.0),
+                    ));
+                }
+                ee_colliders.push(c.id());
+            }
+        }
+        by_handle.insert(h, link_entity);
+        link_entities.push((link.name.clone(), link_entity));
+    }
+    // Joints: each URDF joint as an ImpulseJoint on its child link, parent = the parent link.
+    for (_, j) in impulse_joints.iter() {
+        let (Some(&parent), Some(&child)) = (by_handle.get(&j.body1()), by_handle.get(&j.body2()))
+        else {
+            return Err(invalid(
+                spec,
+                "joint",
+                "",
+                "joint between unknown bodies".into(),
+            ));
+        };
+        let data = GenericJoint { raw: j.data };
+        commands
+            .entity(child)
+            .insert(ImpulseJoint::new(parent, TypedJoint::GenericJoint(data)));
+    }
+
+    let mut cylinders = Vec::new();
+    for (c, g) in spec.circuit.cylinders.iter().zip(&inst.system.generators) {
+        let rod = by_handle
+            .get(&g.rod)
+            .copied()
+            .ok_or_else(|| invalid(spec, "cylinder", &c.name, "rod body not spawned".into()))?;
+        let barrel = by_handle
+            .get(&g.barrel)
+            .copied()
+            .ok_or_else(|| invalid(spec, "cylinder", &c.name, "barrel body not spawned".into()))?;
+        cylinders.push(RigCylinder {
+            name: c.name.clone(),
+            joint_entity: rod,
+            barrel_entity: barrel,
+            stroke: c.stroke,
+            q_min: g.q_min,
+        });
+    }
+    let end_effector = by_handle
+        .get(&ch.end_effector)
+        .copied()
+        .ok_or_else(|| invalid(spec, "channel", &ch.name, "end effector not spawned".into()))?;
+    let visuals = RigVisuals(link_visuals(&spec.rig.urdf_text, &link_entities));
+    let network: Network = inst.system.network.clone();
+    let x_m = inst.system.positions()[ch.master];
+    commands.entity(root).insert((
+        TeleopRig {
+            robot_name: spec.rig.robot_name.clone(),
+            links: link_entities,
+            cylinders,
+            channel: RigChannel {
+                name: ch.name.clone(),
+                master: ch.master,
+                slave: ch.slave,
+                controller: ch.controller,
+                nodes: ch.nodes,
+                end_effector,
+                end_effector_colliders: ee_colliders,
+            },
+            system: None,
+            sensor: Default::default(),
+            bind_error: None,
+            pending_network: Some(network),
+            pneumatic_substep: spec.pneumatic_substep,
+            time: 0.0,
+            steps: 0,
+            x_master_initial: x_m,
+            hand_state: (x_m, 0.0),
+            applied: (0.0, x_m),
+            x_master_start: x_m,
+        },
+        OperatorInput::default(),
+        spec.hand,
+        TeleopReadout::default(),
+        Cylinders::default(),
+        Valves::default(),
+        Lines::default(),
+        Controllers::default(),
+        visuals,
+    ));
+    Ok(root)
+}
+
+/// The URDF's `<visual>` elements of every link (boxes, cylinders, spheres).
+fn link_visuals(urdf_text: &str, links: &[(String, Entity)]) -> Vec<LinkVisual> {
+    let Ok(robot) = urdf_rs::read_from_string(urdf_text) else {
+        return Vec::new();
+    };
+    let colour = |m: &Option<urdf_rs::Material>| -> [f32; 4] {
+        let m = match m {
+            Some(m) => m,
+            None => return [0.6, 0.6, 0.6, 1.0],
+        };
+        let c = m.color.clone().or_else(|| {
+            robot
+                .materials
+                .iter()
+                .find(|r| r.name == m.name)
+                .and_then(|r| r.color.clone())
+        });
+        c.map_or([0.6, 0.6, 0.6, 1.0], |c| c.rgba.map(|v| v as f32))
+    };
+    let mut out = Vec::new();
+    for l in &robot.links {
+        let Some(&(_, entity)) = links.iter().find(|(n, _)| *n == l.name) else {
+            continue;
+        };
+        for v in &l.visual {
+            let shape = match &v.geometry {
+                urdf_rs::Geometry::Box { size } => VisualShape::Box {
+                    size: Vec3::new(size[0] as f32, size[1] as f32, size[2] as f32),
+                },
+                urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
+                    radius: *radius as f32,
+                    length: *length as f32,
+                },
+                urdf_rs::Geometry::Sphere { radius } => VisualShape::Sphere {
+                    radius: *radius as f32,
+                },
+                _ => continue,
+            };
+            let [x, y, z] = *v.origin.xyz;
+            let [r, p, yaw] = *v.origin.rpy;
+            // URDF rpy: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+            let rot = Quat::from_euler(EulerRot::ZYX, yaw as f32, p as f32, r as f32);
+            out.push(LinkVisual {
+                link: entity,
+                origin: Transform::from_xyz(x as f32, y as f32, z as f32).with_rotation(rot),
+                shape,
+                rgba: colour(&v.material),
+            });
+        }
+    }
+    out
+}

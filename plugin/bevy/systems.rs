@@ -1,0 +1,358 @@
+//! The plugin's fixed-step systems, in order (see [`super::PneumaticTeleopSystems`]):
+//!
+//! 1. [`bind_rigs`] — once per rig, after bevy_rapier has created its bodies, colliders and
+//!    joints: maps the link and collider entities to Rapier handles and builds the
+//!    [`PrismaticForceGenerator`]s and the [`PneumaticSystem`] (library code, unchanged);
+//! 2. [`drive_scripts`] — [`ScriptedOperator`] → [`OperatorInput`];
+//! 3. [`pre_step`] — [`PneumaticSystem::pre_step`] (explicit pressure forces, implicit gas
+//!    spring on the joint motor) and the operator's force on the master rod
+//!    ([`PneumaticSystem::add_rod_force`]);
+//! 4. bevy_rapier's `StepSimulation`;
+//! 5. [`post_step`] — [`PneumaticSystem::post_step`] (network integrated along the piston path
+//!    over the step bevy_rapier just took), the force-driven hand, the contact force
+//!    ([`ContactSensor`]) and the reflected mirrors ([`TeleopReadout`], [`Cylinders`], …).
+//!
+//! This is the headless runner's step ([`crate::scenario::runner`]) with bevy_rapier's context
+//! components in place of a `PhysicsWorld`.
+
+use super::components::*;
+use crate::coupling::{
+    ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
+};
+use crate::scenario::config::Drive;
+use bevy::prelude::*;
+use bevy_rapier3d::plugin::context::{
+    DefaultRapierContext, RapierContextColliders, RapierContextEntityLink, RapierContextJoints,
+    RapierContextSimulation, RapierRigidBodySet,
+};
+use bevy_rapier3d::plugin::RapierConfiguration;
+
+/// Which Rapier context a rig lives in: the one its first link is linked to, else the default.
+fn context_of(
+    rig: &TeleopRig,
+    links: &Query<&RapierContextEntityLink>,
+    default: &Query<Entity, With<DefaultRapierContext>>,
+) -> Option<Entity> {
+    rig.links
+        .iter()
+        .find_map(|(_, e)| links.get(*e).ok().map(|l| l.0))
+        .or_else(|| default.single().ok())
+}
+
+/// Binds every not-yet-bound rig whose bodies, colliders and joints bevy_rapier has created.
+pub fn bind_rigs(
+    mut rigs: Query<&mut TeleopRig>,
+    ctx_links: Query<&RapierContextEntityLink>,
+    default_ctx: Query<Entity, With<DefaultRapierContext>>,
+    contexts: Query<(
+        &RapierRigidBodySet,
+        &RapierContextJoints,
+        &RapierContextColliders,
+    )>,
+) {
+    for mut rig in &mut rigs {
+        if rig.system.is_some() || rig.pending_network.is_none() {
+            continue;
+        }
+        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+            continue;
+        };
+        let Ok((bodies, joints, colliders)) = contexts.get(ctx) else {
+            continue;
+        };
+        let mut generators = Vec::new();
+        let mut bind_error = None;
+        for c in &rig.cylinders {
+            let Some(&jh) = joints.entity2impulse_joint().get(&c.joint_entity) else {
+                break;
+            };
+            match PrismaticForceGenerator::new(
+                PrismaticJointHandle::Impulse(jh),
+                c.q_min,
+                &bodies.bodies,
+                &joints.impulse_joints,
+                &joints.multibody_joints,
+            ) {
+                Ok(g) => generators.push(g),
+                Err(e) => {
+                    bind_error = Some(format!("cylinder `{}`: {e}", c.name));
+                    break;
+                }
+            }
+        }
+        if bind_error.is_some() {
+            rig.bind_error = bind_error;
+            continue;
+        }
+        let sensor: Option<Vec<_>> = rig
+            .channel
+            .end_effector_colliders
+            .iter()
+            .map(|e| colliders.entity2collider().get(e).copied())
+            .collect();
+        let (Some(sensor), true) = (sensor, generators.len() == rig.cylinders.len()) else {
+            continue; // not created yet: try again next step
+        };
+        let Some(mut network) = rig.pending_network.take() else {
+            continue;
+        };
+        if let Some(h) = rig.pneumatic_substep {
+            network.h_max = h;
+        }
+        match PneumaticSystem::new(
+            network.clone(),
+            generators,
+            &bodies.bodies,
+            &joints.impulse_joints,
+            &joints.multibody_joints,
+        ) {
+            Some(sys) => {
+                let x_m = sys.positions()[rig.channel.master];
+                rig.x_master_initial = x_m;
+                rig.hand_state = (x_m, 0.0);
+                rig.applied = (0.0, x_m);
+                rig.system = Some(sys);
+                rig.sensor = ContactSensor { colliders: sensor };
+            }
+            None => {
+                rig.pending_network = Some(network);
+            }
+        }
+    }
+}
+
+/// Evaluates each [`ScriptedOperator`] at the rig's time and writes [`OperatorInput`].
+pub fn drive_scripts(mut rigs: Query<(&TeleopRig, &ScriptedOperator, &mut OperatorInput)>) {
+    for (rig, script, mut input) in &mut rigs {
+        if !rig.is_bound() {
+            continue;
+        }
+        let t = rig.time;
+        *input = match script.drive {
+            Drive::HandPosition => {
+                let (x_h, v_h) = script.profile.eval(t, rig.x_master_initial);
+                OperatorInput::HandPosition { x_h, v_h }
+            }
+            Drive::HandForce => OperatorInput::HandForce {
+                force: script.profile.eval(t, 0.0).0,
+            },
+            Drive::RodForce => OperatorInput::RodForce {
+                force: script.profile.eval(t, 0.0).0,
+            },
+        };
+    }
+}
+
+/// Step 1 of the bracket: [`PneumaticSystem::pre_step`] and the operator's force.
+pub fn pre_step(
+    mut rigs: Query<(
+        &mut TeleopRig,
+        &OperatorInput,
+        &HandParameters,
+        Option<&ScriptedOperator>,
+    )>,
+    ctx_links: Query<&RapierContextEntityLink>,
+    default_ctx: Query<Entity, With<DefaultRapierContext>>,
+    mut contexts: Query<(
+        &mut RapierRigidBodySet,
+        &mut RapierContextJoints,
+        &RapierConfiguration,
+    )>,
+) {
+    for (mut rig, input, hand, script) in &mut rigs {
+        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+            continue;
+        };
+        let Ok((mut bodies, mut joints, config)) = contexts.get_mut(ctx) else {
+            continue;
+        };
+        if !config.physics_pipeline_active {
+            continue;
+        }
+        let rig = &mut *rig;
+        let Some(sys) = rig.system.as_mut() else {
+            continue;
+        };
+        let joints = &mut *joints;
+        sys.pre_step(
+            &mut bodies.bodies,
+            &mut joints.impulse_joints,
+            &mut joints.multibody_joints,
+        );
+        let m = rig.channel.master;
+        let s = sys.start[m];
+        let x_m = s.q - sys.generators[m].q_min;
+        let v_m = s.q_dot;
+        rig.x_master_start = x_m;
+        let model = hand.to_model();
+        let (f, x_h) = match *input {
+            OperatorInput::HandPosition { x_h, v_h } => {
+                (model.force_on_master(x_h, v_h, x_m, v_m), x_h)
+            }
+            OperatorInput::HandForce { .. } => {
+                let (xh, vh) = rig.hand_state;
+                (model.force_on_master(xh, vh, x_m, v_m), xh)
+            }
+            OperatorInput::RodForce { force } => (force, x_m),
+            OperatorInput::Released => (0.0, x_m),
+        };
+        if !matches!(input, OperatorInput::HandForce { .. }) {
+            // Keep the force-driven hand where the master is, ready for a switch of drive.
+            rig.hand_state = (x_h, 0.0);
+        }
+        let f_dist = script
+            .and_then(|s| s.disturbance.as_ref())
+            .map_or(0.0, |p| p.eval(rig.time, 0.0).0);
+        sys.add_rod_force(&mut bodies.bodies, m, f + f_dist);
+        rig.applied = (f, x_h);
+    }
+}
+
+/// Step 3 of the bracket: [`PneumaticSystem::post_step`], the force-driven hand, the contact
+/// force and the reflected mirrors.
+#[allow(clippy::type_complexity)]
+pub fn post_step(
+    mut rigs: Query<(
+        &mut TeleopRig,
+        &OperatorInput,
+        &HandParameters,
+        &mut TeleopReadout,
+        &mut Cylinders,
+        &mut Valves,
+        &mut Lines,
+        &mut Controllers,
+    )>,
+    ctx_links: Query<&RapierContextEntityLink>,
+    default_ctx: Query<Entity, With<DefaultRapierContext>>,
+    contexts: Query<(
+        &RapierRigidBodySet,
+        &RapierContextJoints,
+        &RapierContextSimulation,
+        &RapierConfiguration,
+    )>,
+) {
+    for (mut rig, input, hand, mut readout, mut cyl, mut valves, mut lines, mut ctrls) in &mut rigs
+    {
+        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+            continue;
+        };
+        let Ok((bodies, joints, sim, config)) = contexts.get(ctx) else {
+            continue;
+        };
+        if !config.physics_pipeline_active {
+            continue;
+        }
+        let rig = &mut *rig;
+        let Some(sys) = rig.system.as_mut() else {
+            continue;
+        };
+        // The step bevy_rapier just took (TimestepMode::Fixed with one substep).
+        let params = &sim.integration_parameters;
+        let dt = params.dt as f64;
+        sys.post_step(
+            &bodies.bodies,
+            &joints.impulse_joints,
+            &joints.multibody_joints,
+            dt,
+        );
+        let m = rig.channel.master;
+        if let OperatorInput::HandForce { force } = *input {
+            let x_m0 = rig.x_master_start;
+            let v_path = (sys.positions()[m] - x_m0) / dt;
+            let (xh, vh) = rig.hand_state;
+            rig.hand_state = hand
+                .to_model()
+                .step_force_driven(force, xh, vh, x_m0, v_path, dt);
+        }
+        rig.time += dt;
+        rig.steps += 1;
+        let sl = rig.channel.slave;
+        let axis = sys.end[sl].axis;
+        let n = rig.channel.nodes;
+        let p = |i: usize| sys.node_pressure(i);
+        *readout = TeleopReadout {
+            time: rig.time,
+            felt_force: rig.applied.0,
+            contact_force: rig.sensor.axial_force(&sim.narrow_phase, params, axis),
+            in_contact: rig.sensor.in_contact(&sim.narrow_phase),
+            x_hand: rig.applied.1,
+            x_master: sys.positions()[m],
+            x_slave: sys.positions()[sl],
+            v_master: sys.velocity(m),
+            v_slave: sys.velocity(sl),
+            p_master_1: p(n[0]),
+            p_master_2: p(n[1]),
+            p_slave_1: p(n[2]),
+            p_slave_2: p(n[3]),
+            slave_rod_force: sys.rod_force(sl),
+            gas_mass: sys.network.total_mass(&sys.state),
+        };
+        mirror(sys, &mut cyl, &mut valves, &mut lines, &mut ctrls);
+    }
+}
+
+/// Copies the network state into the reflected mirror components.
+fn mirror(
+    sys: &PneumaticSystem,
+    cyl: &mut Cylinders,
+    valves: &mut Valves,
+    lines: &mut Lines,
+    ctrls: &mut Controllers,
+) {
+    let net = &sys.network;
+    let spec = net.spec();
+    let x = sys.positions();
+    cyl.0 = spec
+        .cylinders
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let [n1, n2] = net.cylinder_nodes(i);
+            CylinderState {
+                name: c.name.clone(),
+                x: x[i],
+                v: sys.velocity(i),
+                p1: sys.node_pressure(n1),
+                p2: sys.node_pressure(n2),
+                force: sys.rod_force(i),
+                stiffness: sys.stiffness[i],
+            }
+        })
+        .collect();
+    valves.0 = spec
+        .valves
+        .iter()
+        .enumerate()
+        .map(|(i, v)| ValveState {
+            name: v.name.clone(),
+            spool: sys.state.spools[i].x,
+            voltage: sys.state.voltage[i],
+            mass_flow: net.valve_flow(&sys.state, i, x),
+        })
+        .collect();
+    let node = |name: &str| spec.nodes.iter().position(|n| n.name == name);
+    lines.0 = spec
+        .lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| LineState {
+            name: l.name.clone(),
+            mass_flow: sys.state.line_flow[i],
+            p_from: node(&l.from).map_or(f64::NAN, |n| sys.node_pressure(n)),
+            p_to: node(&l.to).map_or(f64::NAN, |n| sys.node_pressure(n)),
+        })
+        .collect();
+    ctrls.0 = spec
+        .controllers
+        .iter()
+        .zip(net.controllers())
+        .map(|(c, r)| ControllerState {
+            name: c.name.clone(),
+            enabled: r.enabled,
+            kp: r.kp,
+            ks: r.ks,
+            p_eq: r.p_eq,
+            period: r.period,
+        })
+        .collect();
+}

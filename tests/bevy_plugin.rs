@@ -1,0 +1,365 @@
+//! The Bevy plugin in a headless Bevy app (`MinimalPlugins` + `TransformPlugin` + bevy_rapier in
+//! the fixed schedule, stepped by hand with `TimeUpdateStrategy::ManualDuration` of one fixed
+//! period per `app.update()`): held-slave stiffness, wall transparency against the headless
+//! runner, contact with a collider spawned as ordinary game code, the schedule's ambiguities,
+//! and the clearing of bevy_rapier's contact-force messages.
+#![cfg(feature = "bevy")]
+
+use bevy::ecs::message::Messages;
+use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings};
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::*;
+use pneumatic_teleop::bevy_plugin::{
+    spawn_teleop_rig, Cylinders, OperatorInput, PneumaticTeleopPlugin, ScriptedOperator,
+    TeleopReadout, TeleopRig, TeleopRigSpec,
+};
+use pneumatic_teleop::scenario::{self, Scenario};
+use std::path::Path;
+use std::time::Duration;
+
+/// Fixed step [s] of these tests and of the shipped scenarios.
+const DT: f64 = 0.001;
+/// Slave barrel frame (chamber-1 end of the bore) in world x [m] (urdf/teleop_5m.urdf).
+const SLAVE_BARREL_X: f32 = -0.3375;
+/// End-effector front face in the rod frame [m]; its back face is 0.03 m behind.
+const EE_FRONT: f32 = 0.43;
+/// Slave axis lateral position (y, z) [m].
+const SLAVE_YZ: (f32, f32) = (-0.25, 0.3);
+
+fn scenario(name: &str) -> Scenario {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios")
+        .join(name);
+    Scenario::from_file(&p).expect("shipped scenario loads")
+}
+
+/// A headless app; `teleop_first` adds the plugin before `RapierPhysicsPlugin`.
+fn app(teleop_first: bool) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin));
+    // The runner's world: gravity −z (the rig is z-up), default integration parameters.
+    let rapier = RapierPhysicsPlugin::<NoUserData>::default()
+        .in_fixed_schedule()
+        .with_custom_initialization(
+            RapierContextInitialization::InitializeDefaultRapierContext {
+                integration_parameters: Default::default(),
+                rapier_configuration: RapierConfiguration {
+                    gravity: Vec3::new(0.0, 0.0, -9.81),
+                    ..RapierConfiguration::new(1.0)
+                },
+            },
+        );
+    let teleop = PneumaticTeleopPlugin::with_rate(1.0 / DT);
+    if teleop_first {
+        app.add_plugins(teleop).add_plugins(rapier);
+    } else {
+        app.add_plugins(rapier).add_plugins(teleop);
+    }
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        DT,
+    )));
+    app
+}
+
+fn spawn(app: &mut App, spec: &TeleopRigSpec, script: Option<ScriptedOperator>) -> Entity {
+    let world = app.world_mut();
+    let rig = {
+        let mut commands = world.commands();
+        spawn_teleop_rig(&mut commands, spec).expect("rig spawns")
+    };
+    world.flush();
+    if let Some(s) = script {
+        world.entity_mut(rig).insert(s);
+    }
+    rig
+}
+
+fn script_of(s: &Scenario) -> ScriptedOperator {
+    ScriptedOperator {
+        drive: s.config.operator.drive,
+        profile: s.config.operator.profile.clone(),
+        disturbance: s.config.operator.disturbance.clone(),
+    }
+}
+
+/// A fixed wall as plain game code, its `+x` (or `−x`) face at world x `face` [m].
+fn spawn_wall(app: &mut App, face: f32, facing_back: bool) -> Entity {
+    let t = 0.05;
+    let cx = if facing_back { face + t } else { face - t };
+    app.world_mut()
+        .spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(t, 0.1, 0.1),
+            Transform::from_xyz(cx, SLAVE_YZ.0, SLAVE_YZ.1),
+        ))
+        .id()
+}
+
+/// World x of the end effector's front face with the slave at cylinder coordinate `x` [m].
+fn ee_face(x: f64) -> f32 {
+    SLAVE_BARREL_X + x as f32 + EE_FRONT
+}
+
+/// Steps until the rig has taken `steps` fixed steps; returns the readout after each step.
+fn run(app: &mut App, rig: Entity, steps: u64) -> Vec<TeleopReadout> {
+    let mut out = Vec::with_capacity(steps as usize);
+    let mut taken = 0;
+    let mut updates = 0;
+    while taken < steps {
+        app.update();
+        updates += 1;
+        assert!(updates < steps + 10, "fixed steps stalled at {taken}");
+        let r = app.world().get::<TeleopRig>(rig).unwrap();
+        if r.steps > taken {
+            assert_eq!(r.steps, taken + 1, "one fixed step per update");
+            taken = r.steps;
+            out.push(*app.world().get::<TeleopReadout>(rig).unwrap());
+        }
+    }
+    out
+}
+
+/// Mean of `f` over the last 10 % of `rows` (the runner's steady-state window).
+fn steady(rows: &[TeleopReadout], f: impl Fn(&TeleopReadout) -> f64) -> f64 {
+    let n = (rows.len() / 10).max(1);
+    rows[rows.len() - n..].iter().map(f).sum::<f64>() / n as f64
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// (a) Slave held at mid-stroke between two fixed walls (game colliders), 10 N ramp on the
+/// master rod (assets/scenarios/held_ramp_5m.toml). In steady state the controller's outer loop
+/// gives `F = K_s·(x_m − x_s)`: the held stiffness is `K_s` = 2.4 N/mm.
+#[test]
+fn held_slave_stiffness_is_ks() {
+    let s = scenario("held_ramp_5m.toml");
+    let mut app = app(true);
+    let rig = spawn(
+        &mut app,
+        &TeleopRigSpec::from_scenario(&s),
+        Some(script_of(&s)),
+    );
+    let x_s0 = 0.5 * 0.275; // mid-stroke
+    spawn_wall(&mut app, ee_face(x_s0), true);
+    spawn_wall(&mut app, ee_face(x_s0) - 0.03, false);
+    let steps = (s.config.duration / DT).round() as u64;
+    let rows = run(&mut app, rig, steps);
+    let f = steady(&rows, |r| r.felt_force);
+    let dx = steady(&rows, |r| r.x_master - r.x_slave);
+    let k = f / dx;
+    let ks = s.circuit.controllers[0].ks;
+    assert!((ks - 2400.0).abs() < 1e-9, "scenario uses the paper's K_s");
+    // The rod force is the prescribed 10 N after the ramp; exact up to f64 rounding.
+    assert!((f - 10.0).abs() < 1e-9, "rod force {f}");
+    // 1 %: the closed loop's steady state is exactly F = K_s·Δx only if the inner pressure loop
+    // settles without error; the spools centre (no flow into the held, closed volumes) so its
+    // residual is set by the integrator's time constant at t = 4 s (the headless runner gives
+    // 2.400 N/mm).
+    assert!(rel(k, ks) < 0.01, "held stiffness {k} N/m vs K_s {ks} N/m");
+    // The slave stays between the walls, within Rapier's default allowed penetration (1 mm).
+    let xs = steady(&rows, |r| r.x_slave);
+    assert!((xs - x_s0).abs() < 1e-3, "slave held at {xs} m");
+    // The same bracket as the headless runner: same stiffness within 1 %.
+    let head = scenario::run(&s, |_| {}).unwrap();
+    let hk = head.summary.steady_stiffness_n_per_m.unwrap();
+    assert!(rel(k, hk) < 0.01, "bevy {k} N/m vs headless {hk} N/m");
+}
+
+/// (b) Wall transparency (assets/scenarios/wall_5m.toml): the hand ramps 62.5 mm, the slave
+/// meets a fixed wall (game collider) 22.5 mm ahead of mid-stroke. In steady contact there is no
+/// flow and the spools are centred, so the same pressure difference acts on both pistons: the
+/// operator feels exactly what the wall pushes back with.
+#[test]
+fn wall_transparency_matches_contact_and_headless_runner() {
+    let s = scenario("wall_5m.toml");
+    let mut app = app(false);
+    let rig = spawn(
+        &mut app,
+        &TeleopRigSpec::from_scenario(&s),
+        Some(script_of(&s)),
+    );
+    let wall_x = match &s.config.slave.obstacles[0] {
+        pneumatic_teleop::scenario::config::Obstacle::Wall { position } => *position,
+        o => panic!("unexpected obstacle {o:?}"),
+    };
+    spawn_wall(&mut app, ee_face(wall_x), true);
+    let steps = (s.config.duration / DT).round() as u64;
+    let rows = run(&mut app, rig, steps);
+    let felt = steady(&rows, |r| r.felt_force);
+    let contact = steady(&rows, |r| r.contact_force);
+    assert!(rows.last().unwrap().in_contact);
+    // 1 %: felt = contact in steady contact (above); the reading's only corrections are the
+    // solver-iteration bias (corrected exactly, see coupling/contact.rs) and f32 positions.
+    assert!(
+        rel(felt, contact) < 0.01,
+        "felt {felt} N vs contact {contact} N"
+    );
+    // Against the headless runner on the same scenario: both drive the same PneumaticSystem
+    // around the same Rapier step, so they agree to rounding; 1 % as the task's bound.
+    let head = scenario::run(&s, |_| {}).unwrap();
+    let hf = head.summary.steady.f_hand_n;
+    let hc = head.summary.steady.f_contact_n;
+    assert!(
+        rel(felt, hf) < 0.01,
+        "bevy felt {felt} N vs headless {hf} N"
+    );
+    assert!(
+        rel(contact, hc) < 0.01,
+        "bevy contact {contact} N vs headless {hc} N"
+    );
+    // And the value is the series stiffness of hand and closed loop:
+    // F = k_h·K_s/(k_h + K_s)·(x_h − x_wall) = 16.55 N; 2 %: the inner loop's finite gain and
+    // the gas spring's contribution shift it by 0.4 % in the headless runs.
+    let (kh, ks) = (s.hand.stiffness, s.circuit.controllers[0].ks);
+    let series = kh * ks / (kh + ks) * (0.2 - wall_x);
+    assert!(
+        rel(felt, series) < 0.02,
+        "felt {felt} N vs series {series} N"
+    );
+}
+
+/// (c) A collider spawned by game code (plain `Collider` + `RigidBody::Fixed`, default
+/// collision groups) stops the slave: a contact is reported, bevy_rapier emits contact-force
+/// messages naming the game's entity, and the felt force rises from the free-motion value to
+/// the contact force.
+#[test]
+fn game_collider_is_felt() {
+    let spec = TeleopRigSpec::default_rig().unwrap();
+    let x_box = 0.17; // slave coordinate where its face meets the box [m]
+    let x_h = 0.2; // hand target [m]
+    let script = ScriptedOperator {
+        drive: pneumatic_teleop::scenario::config::Drive::HandPosition,
+        profile: pneumatic_teleop::scenario::config::Profile::Ramp {
+            from: None,
+            to: x_h,
+            start: 0.1,
+            duration: 1.0,
+        },
+        disturbance: None,
+    };
+    // Free run (no box) for the comparison value.
+    let mut free = app(true);
+    let rig_free = spawn(&mut free, &spec, Some(script.clone()));
+    let free_rows = run(&mut free, rig_free, 3000);
+    let felt_free = steady(&free_rows, |r| r.felt_force);
+
+    let mut game = app(true);
+    let rig = spawn(&mut game, &spec, Some(script));
+    let size = 0.05;
+    let obstacle = game
+        .world_mut()
+        .spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(size, size, size),
+            Transform::from_xyz(ee_face(x_box) + size, SLAVE_YZ.0, SLAVE_YZ.1),
+        ))
+        .id();
+    let rows = run(&mut game, rig, 3000);
+    let last = rows.last().unwrap();
+    assert!(last.in_contact, "slave touches the game's box");
+    // The slave stops at the box face, within Rapier's default allowed penetration
+    // (`IntegrationParameters::normalized_allowed_linear_error` = 1 mm at length unit 1 m).
+    assert!(
+        (last.x_slave - x_box).abs() < 1e-3,
+        "slave at {} m",
+        last.x_slave
+    );
+    assert!(
+        free_rows.last().unwrap().x_slave > x_h - 0.005,
+        "free slave follows"
+    );
+    let felt = steady(&rows, |r| r.felt_force);
+    let contact = steady(&rows, |r| r.contact_force);
+    // Expected from the series spring of hand and held stiffness:
+    // F = k_h·K_s/(k_h + K_s)·(x_h − x_box) = 12.41 N; 2 % as in the wall test.
+    let (kh, ks) = (500.0, 2400.0);
+    let series = kh * ks / (kh + ks) * (x_h - x_box);
+    assert!(rel(felt, series) < 0.02, "felt {felt} N vs {series} N");
+    assert!(
+        rel(felt, contact) < 0.01,
+        "felt {felt} N vs contact {contact} N"
+    );
+    // Free motion: only friction and the spring of the moving air are felt (well under 1 N at
+    // rest), so the contact raises the felt force by an order of magnitude.
+    assert!(felt_free.abs() < 0.5, "free felt force {felt_free} N");
+    assert!(felt > 10.0 * felt_free.abs().max(0.1));
+    // The game sees the contact through bevy_rapier's own messages, naming its entity.
+    let msgs = game.world().resource::<Messages<ContactForceEvent>>();
+    let names_box = msgs
+        .iter_current_update_messages()
+        .any(|e| e.collider1 == obstacle || e.collider2 == obstacle);
+    assert!(names_box, "contact-force message with the game's collider");
+}
+
+/// Builds the physics schedule (`FixedUpdate`) with Bevy's ambiguity detection at
+/// `LogLevel::Error`: building fails on any pair of systems with conflicting access and no
+/// order, bevy_rapier's and the plugin's alike.
+fn build_with_ambiguity_errors(app: &mut App) -> Result<(), String> {
+    app.edit_schedule(FixedUpdate, |s| {
+        s.set_build_settings(ScheduleBuildSettings {
+            ambiguity_detection: LogLevel::Error,
+            ..Default::default()
+        });
+    });
+    app.world_mut().schedule_scope(FixedUpdate, |world, s| {
+        s.initialize(world)
+            .map(|_| ())
+            .map_err(|e| format!("{e:?}"))
+    })
+}
+
+/// (d) The plugin's systems have no ambiguous order with any system of the physics schedule
+/// (in either plugin order), and the check does fire on a deliberately unordered system that
+/// writes what the plugin's post-step system writes. (Bevy's system names are only available
+/// with its `debug` feature, so the check covers the whole schedule rather than filtering by
+/// name; bevy_rapier's own systems are unambiguous too.)
+#[test]
+fn plugin_systems_are_unambiguous() {
+    for teleop_first in [true, false] {
+        let mut a = app(teleop_first);
+        let r = build_with_ambiguity_errors(&mut a);
+        assert!(r.is_ok(), "teleop_first = {teleop_first}: {r:?}");
+    }
+    fn rogue(mut q: Query<&mut TeleopReadout>) {
+        for mut r in &mut q {
+            r.felt_force = 0.0;
+        }
+    }
+    let mut b = app(true);
+    b.add_systems(FixedUpdate, rogue);
+    let r = build_with_ambiguity_errors(&mut b);
+    assert!(
+        r.is_err(),
+        "an unordered writer of TeleopReadout must be reported"
+    );
+}
+
+/// bevy_rapier inserts `Messages<ContactForceEvent>` without registering it; the plugin
+/// registers it in either plugin order, so the messages are cleared: with one contact message
+/// per fixed step and one fixed step per frame, at most two frames' worth are kept.
+#[test]
+fn contact_force_messages_are_cleared_in_either_plugin_order() {
+    for teleop_first in [true, false] {
+        let spec = TeleopRigSpec::default_rig().unwrap();
+        let mut app = app(teleop_first);
+        let rig = spawn(&mut app, &spec, None);
+        // A wall right at the slave's face and a constant push on the master.
+        spawn_wall(&mut app, ee_face(0.1375), true);
+        app.world_mut()
+            .entity_mut(rig)
+            .insert(OperatorInput::RodForce { force: 5.0 });
+        let rows = run(&mut app, rig, 600);
+        assert!(rows.last().unwrap().in_contact);
+        let n = app.world().resource::<Messages<ContactForceEvent>>().len();
+        assert!(
+            (1..=2).contains(&n),
+            "teleop_first = {teleop_first}: {n} messages kept after 600 steps"
+        );
+        // The state mirrors are filled.
+        let cyl = app.world().get::<Cylinders>(rig).unwrap();
+        assert_eq!(cyl.0.len(), 2);
+    }
+}
