@@ -13,13 +13,17 @@
 //!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
 //!    phase-margin map), [`transparency`] (force-transparency metrics, `Z_t/Z_e`, Z-width) and
 //!    [`report`] (figures, the reproduction report, the contact-scenario suite);
-//! 4. the `pneumatic-teleop` CLI (and, behind a feature, the Bevy plugin).
+//! 4. the `pneumatic-teleop` CLI and, behind the cargo feature `bevy`, the Bevy plugin
+//!    (`bevy_plugin`, on bevy_rapier3d).
 //!
 //! All quantities are SI; pressures are absolute.
 
 #![warn(missing_docs)]
 
 pub mod analysis;
+#[cfg(feature = "bevy")]
+#[path = "bevy/mod.rs"]
+pub mod bevy_plugin;
 pub mod coupling;
 pub mod pneumatics;
 pub mod report;
