@@ -14,8 +14,8 @@
 //! `r_i = (m_i(θ) − t_i)/σ_i`, with `σ_i = |t_i|` by default (relative residuals, so that
 //! N/mm and degrees weigh alike) or given, and the cost is `C = ½·Σ r_i²`. The unknowns are
 //! `u_j = ln θ_j`, which keeps every parameter positive and makes the problem scale-free; `u`
-//! is clamped to the parameter's [`Bound`] (open intervals `(lo, hi)` with `lo > 0` by a
-//! relative `1e-9` inside). Levenberg–Marquardt with Marquardt's diagonal scaling:
+//! is clamped to the parameter's [`Bound`] (intervals `(lo, hi)`, `[lo, hi]` or `(0, hi]` with
+//! `lo > 0` by a relative `1e-9` inside). Levenberg–Marquardt with Marquardt's diagonal scaling:
 //! `(JᵀJ + λ·diag(JᵀJ))·δ = −Jᵀr`, step accepted when it lowers `C`, `λ` updated from the
 //! gain ratio by Nielsen's rule (the trust-region reading is Nocedal & Wright §10.3), at most
 //! `ln 10` (one decade) per step in any parameter. Stops: cost below `1e-30` (every residual below round-off),
@@ -603,7 +603,14 @@ fn resolve(base: &Scenario, params: &[String]) -> Result<Vec<Resolved>, Calibrat
                     format!("its matches have different units ({unit}, {u})"),
                 ));
             }
-            if let Bound::Open(a, c) = *b {
+            let interval = match *b {
+                Bound::Open(a, c) => Some((a, c)),
+                // Closed bounds are clamped to the same relative 1e-9 inside their ends.
+                Bound::Closed(a, c) => Some((a, c)),
+                Bound::PositiveAtMost(c) => Some((0.0, c)),
+                Bound::Positive | Bound::NonNegative => None,
+            };
+            if let Some((a, c)) = interval {
                 if c <= 0.0 {
                     return Err(bad(
                         name,

@@ -26,7 +26,7 @@ use super::{Gas, SpoolParams, ValveParams};
 pub struct ReservoirSpec {
     /// Unique name, referenced by valves.
     pub name: String,
-    /// Absolute pressure [Pa], > 0.
+    /// Absolute pressure [Pa], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`], 1000 bar).
     pub pressure: f64,
     /// Where [`Self::pressure`] came from.
     pub pressure_source: Source,
@@ -64,7 +64,8 @@ pub struct CylinderSpec {
     pub dead_volume: f64,
     /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
     pub friction: f64,
-    /// Stroke `l_cyl` [m], > 0. Taken from the joint limits by the rig loader.
+    /// Stroke `l_cyl` [m], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
+    /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader.
     pub stroke: f64,
     /// Sources of `area`, `dead_volume`, `friction`, `stroke`.
     pub sources: [Source; 4],
@@ -108,9 +109,9 @@ pub struct LineSpec {
     pub from: String,
     /// Outlet node.
     pub to: String,
-    /// Length `L` [m], > 0.
+    /// Length `L` [m], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
     pub length: f64,
-    /// Inner diameter `D` [m], > 0.
+    /// Inner diameter `D` [m], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
     pub diameter: f64,
     /// Where the line volume is lumped.
     pub lump: LineLump,
@@ -161,7 +162,8 @@ pub struct StiffnessControllerSpec {
     pub ks: f64,
     /// Sampling period of the zero-order-hold controller [s], > 0.
     pub period: f64,
-    /// Bias pressure `P_eq` [Pa]; `None` = solve paper eq. 17 from valve 1's parameters.
+    /// Bias pressure `P_eq` [Pa], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve 1's
+    /// parameters.
     pub p_eq: Option<f64>,
     /// Area used to turn force into pressure difference [m²]; `None` = the master cylinder's.
     pub area: Option<f64>,
@@ -190,7 +192,7 @@ pub struct CircuitSpec {
     pub sensors: Vec<SensorSpec>,
     /// Controllers.
     pub controllers: Vec<StiffnessControllerSpec>,
-    /// Initial pressure of every node [Pa]; `None` = the first controller's `P_eq`
+    /// Initial pressure of every node [Pa], in `(0, 1e8]`; `None` = the first controller's `P_eq`
     /// (the linearisation equilibrium of MODEL.md), or the first exhaust pressure without one.
     pub initial_pressure: Option<f64>,
 }
@@ -299,7 +301,7 @@ impl CircuitSpec {
             v.visit(
                 &format!("reservoir.{}.pressure", r.name),
                 "Pa",
-                super::params::Bound::Positive,
+                super::params::Bound::PositiveAtMost(super::params::MAX_PRESSURE),
                 &mut r.pressure,
                 &mut r.pressure_source,
             );
@@ -340,7 +342,7 @@ impl CircuitSpec {
             v.visit(
                 &format!("cylinder.{}.stroke", c.name),
                 "m",
-                Positive,
+                Closed(super::params::MIN_STROKE, super::params::MAX_STROKE),
                 &mut c.stroke,
                 s3,
             );
@@ -355,14 +357,14 @@ impl CircuitSpec {
             v.visit(
                 &format!("line.{}.length", l.name),
                 "m",
-                Positive,
+                PositiveAtMost(super::params::MAX_LINE_LENGTH),
                 &mut l.length,
                 s0,
             );
             v.visit(
                 &format!("line.{}.diameter", l.name),
                 "m",
-                Positive,
+                PositiveAtMost(super::params::MAX_LINE_DIAMETER),
                 &mut l.diameter,
                 s1,
             );
@@ -395,7 +397,7 @@ impl CircuitSpec {
                 v.visit(
                     &format!("controller.{}.p_eq", c.name),
                     "Pa",
-                    Positive,
+                    PositiveAtMost(super::params::MAX_PRESSURE),
                     p,
                     s3,
                 );
@@ -565,12 +567,13 @@ impl CircuitSpec {
             }
         }
         if let Some(p) = self.initial_pressure {
-            if !(p.is_finite() && p > 0.0) {
+            let b = super::params::Bound::PositiveAtMost(super::params::MAX_PRESSURE);
+            if !b.admits(p) {
                 return Err(CircuitError::OutOfBounds {
                     name: "circuit.initial_pressure".into(),
                     value: p,
                     unit: "Pa",
-                    bound: "finite and > 0".into(),
+                    bound: b.describe(),
                 });
             }
         }

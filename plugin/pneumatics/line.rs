@@ -20,7 +20,10 @@
 //! # Limitations
 //! One element per line: valid while the frequency of interest stays below about `4ν/A`
 //! (paper eq. 11, ≈ 0.75 Hz for 4 mm); no wave propagation, no turbulent friction (valid for
-//! Reynolds numbers below ≈ 2300), density taken at the mean of the end pressures.
+//! Reynolds numbers below ≈ 2300), density taken at the mean of the end pressures. After a
+//! large pressure step the lumped gas column's inertia can drain the node it flows out of down
+//! to vacuum, which a real line (whose expansion wave travels at the speed of sound) would not;
+//! the network then stalls the column and conserves the gas ([`super::network`]).
 
 use super::dual::Scalar;
 /// Cross-sectional area `π·D²/4` [m²] of a line of inner diameter `d` [m].

@@ -15,7 +15,9 @@
 //!
 //! Mass states make the chamber equation (paper eq. 4–7) exact in the piston coordinate and make
 //! total gas mass a sum of exactly cancelling line terms: with valves shut it is conserved to
-//! round-off.
+//! round-off. A node that a line's inertia drains completely within a sub-step is refilled from
+//! the line's far end and the line flow stopped (the gas column stalls against the vacuum), so
+//! this holds after large pressure steps too.
 //!
 //! # Integration scheme
 //! [`Network::advance`] integrates over one physics step `Δt` with classical RK4 sub-steps of at
@@ -673,6 +675,47 @@ impl Network {
         let nn = self.node_fixed_volume.len();
         let nl = self.lines.len();
         let nv = self.valves.len();
+        // A line's gas column has inertia: after a large pressure step it can keep flowing out
+        // of a node until that node is empty, and an RK4 sub-step then leaves a negative mass.
+        // Zeroing it alone would create gas. Instead the column stalls against the vacuum: the
+        // deficit is taken back from the far ends of the lines that were draining the node, in
+        // proportion to their flows, and those flows are set to zero, so the total mass is
+        // unchanged. A deficit with no draining line (a venting valve's RK4 overshoot) is
+        // zeroed: that gas comes from the exhaust reservoir through the open valve.
+        for n in 0..nn {
+            if y[n] >= 0.0 {
+                continue;
+            }
+            let deficit = -y[n];
+            y[n] = 0.0;
+            let outflow = |q: f64, l: &LineRes| -> f64 {
+                if l.from == n && l.to != n {
+                    q.max(0.0)
+                } else if l.to == n && l.from != n {
+                    (-q).max(0.0)
+                } else {
+                    0.0
+                }
+            };
+            let total: f64 = self
+                .lines
+                .iter()
+                .enumerate()
+                .map(|(i, l)| outflow(y[nn + i], l))
+                .sum();
+            if total > 0.0 {
+                for (i, l) in self.lines.iter().enumerate() {
+                    let q = outflow(y[nn + i], l);
+                    if q > 0.0 {
+                        let far = if l.from == n { l.to } else { l.from };
+                        y[far] -= deficit * q / total;
+                        y[nn + i] = 0.0;
+                    }
+                }
+            }
+        }
+        // Taking gas back cannot empty a far node (it has just received at least that much),
+        // but guard against round-off.
         for m in &mut y[..nn] {
             if *m < 0.0 {
                 *m = 0.0;

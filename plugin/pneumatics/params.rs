@@ -71,7 +71,35 @@ pub enum Bound {
     NonNegative,
     /// Finite and in the open interval `(lo, hi)`.
     Open(f64, f64),
+    /// Finite, `> 0` and `≤ hi`: a positive quantity with a physical ceiling (see
+    /// [`MAX_PRESSURE`], [`MAX_LINE_LENGTH`], …), so that absurd magnitudes are refused rather
+    /// than simulated.
+    PositiveAtMost(f64),
+    /// Finite and in the closed interval `[lo, hi]`.
+    Closed(f64, f64),
 }
+
+/// Largest absolute pressure accepted for reservoirs, initial pressures and `P_eq` [Pa]:
+/// 1e8 Pa = 1000 bar, an order of magnitude above the highest industrial pneumatic (≈ 40 bar)
+/// and gas-bottle (300 bar) pressures. The isothermal ideal-gas model is meaningless long
+/// before that; the bound exists to refuse typos such as `1e12`.
+pub const MAX_PRESSURE: f64 = 1e8;
+
+/// Shortest cylinder stroke accepted [m]: 1 mm. A shorter stroke makes the chamber volumes
+/// indistinguishable from the dead volume and the gas-spring stiffness `A_p²·P/V_d` the only
+/// effect; a micrometre stroke is a unit error (µm for mm).
+pub const MIN_STROKE: f64 = 1e-3;
+
+/// Longest cylinder stroke accepted [m]: 10 m, beyond the longest catalogue pneumatic
+/// cylinders (≈ 6 m for rodless ones).
+pub const MAX_STROKE: f64 = 10.0;
+
+/// Longest pneumatic line accepted [m]: 1000 m. The paper's range is 5–15 m; the lumped
+/// one-element line model (paper eq. 10–14) is far outside its validity before this.
+pub const MAX_LINE_LENGTH: f64 = 1000.0;
+
+/// Largest line inner diameter accepted [m]: 0.1 m (a 100 mm pipe; the paper's line is 4 mm).
+pub const MAX_LINE_DIAMETER: f64 = 0.1;
 
 impl Bound {
     /// Whether `v` satisfies the bound.
@@ -81,6 +109,8 @@ impl Bound {
                 Bound::Positive => v > 0.0,
                 Bound::NonNegative => v >= 0.0,
                 Bound::Open(lo, hi) => v > lo && v < hi,
+                Bound::PositiveAtMost(hi) => v > 0.0 && v <= hi,
+                Bound::Closed(lo, hi) => v >= lo && v <= hi,
             }
     }
     /// The bound in words.
@@ -89,6 +119,8 @@ impl Bound {
             Bound::Positive => "finite and > 0".into(),
             Bound::NonNegative => "finite and >= 0".into(),
             Bound::Open(lo, hi) => format!("finite and in ({lo}, {hi})"),
+            Bound::PositiveAtMost(hi) => format!("finite and in (0, {hi:e}]"),
+            Bound::Closed(lo, hi) => format!("finite and in [{lo:e}, {hi:e}]"),
         }
     }
 }

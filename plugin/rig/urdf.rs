@@ -22,6 +22,7 @@
 //! - joint `type` one of `fixed`, `prismatic`, `revolute`, `continuous`, `floating`,
 //!   `planar`; `<parent link>` / `<child link>` present and naming existing links; no link is
 //!   the child of two joints; no cycles;
+//! - every number finite and within the `f32` range ([`MAX_NUMBER_MAGNITUDE`]);
 //! - `<origin xyz rpy>`, `<axis xyz>`: exactly three finite numbers; the axis is not zero;
 //!   `quat_xyzw` is refused (use `rpy`);
 //! - prismatic and revolute joints have `<limit lower upper velocity>` with `lower < upper`
@@ -209,13 +210,40 @@ impl RigDescription {
     }
 }
 
-/// Reads and loads a rig file; errors name the path as given.
+/// Largest rig file read [bytes]: 16 MiB, some 1000 times the shipped rigs. Checked before and
+/// while reading, so that a path naming a device or a pipe (`/dev/zero`, `/dev/stdin`) cannot
+/// make the loader read forever.
+pub const MAX_RIG_FILE_BYTES: u64 = 16 * 1024 * 1024;
+
+/// Reads and loads a rig file; errors name the path as given. Only regular files of at most
+/// [`MAX_RIG_FILE_BYTES`] are read.
 pub fn load_rig_file(path: &Path) -> Result<RigDescription, RigError> {
+    use std::io::Read;
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io {
+    let io = |message: String| RigError::Io {
         file: file.clone(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(io("not a regular file".into()));
+    }
+    if meta.len() > MAX_RIG_FILE_BYTES {
+        return Err(io(format!(
+            "{} bytes is larger than the {MAX_RIG_FILE_BYTES}-byte limit",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_RIG_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| io(e.to_string()))?;
+    if bytes.len() as u64 > MAX_RIG_FILE_BYTES {
+        return Err(io(format!(
+            "larger than the {MAX_RIG_FILE_BYTES}-byte limit"
+        )));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| io(format!("not UTF-8: {e}")))?;
     load_rig_str(&text, &file)
 }
 
@@ -461,9 +489,16 @@ fn bad(
     }
 }
 
+/// Largest magnitude of a number in a rig file: `f32::MAX` ≈ 3.4e38, because Rapier computes
+/// in `f32` and a larger value (e.g. a mass of 1e40 kg) would silently become infinite there.
+pub const MAX_NUMBER_MAGNITUDE: f64 = f32::MAX as f64;
+
 fn parse_number(s: &str) -> Result<f64, String> {
     let t = s.trim();
     match t.parse::<f64>() {
+        Ok(v) if v.is_finite() && v.abs() > MAX_NUMBER_MAGNITUDE => Err(format!(
+            "`{s}` is beyond the f32 range (±{MAX_NUMBER_MAGNITUDE:e}) that Rapier computes in"
+        )),
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(format!("`{s}` is not a finite number")),
         Err(_) => Err(format!("`{s}` is not a number")),

@@ -393,7 +393,8 @@ pub struct ScenarioConfig {
     pub physics_step: f64,
     /// Trace output period [s] (default: every physics step).
     pub output_period: Option<f64>,
-    /// Pneumatic RK4 sub-step bound [s] (default 0.25 ms; see `docs/performance.md`).
+    /// Pneumatic RK4 sub-step bound [s] (default 0.25 ms; at least 1 µs,
+    /// [`super::runner::MIN_PNEUMATIC_SUBSTEP`]; see `docs/performance.md`).
     pub pneumatic_substep: Option<f64>,
     /// Rapier joint representation.
     #[serde(default)]

@@ -24,6 +24,12 @@ use std::path::{Path, PathBuf};
 /// The default scenario (5 m rig, slave pushed against a wall), embedded.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../assets/scenarios/wall_5m.toml");
 
+/// Smallest accepted `pneumatic_substep` [s]: 1 µs, 250 times below the default 0.25 ms and
+/// far below the 0.05 ms at which the accuracy study finds no further change
+/// (`docs/performance.md`). A smaller bound only multiplies the RK4 sub-steps per physics step
+/// (1e-300 s would make the first step never return).
+pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
+
 /// A loaded scenario: configuration, rig and resolved parameters.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -233,6 +239,17 @@ impl Scenario {
         }
         if let Some(v) = c.pneumatic_substep {
             pos("pneumatic_substep", v)?;
+            if v < MIN_PNEUMATIC_SUBSTEP {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "pneumatic_substep",
+                    format!(
+                        "{v} s is below the {MIN_PNEUMATIC_SUBSTEP:e} s minimum (it would split \
+                         every physics step into more than {:.0e} RK4 sub-steps)",
+                        c.physics_step / v
+                    ),
+                ));
+            }
         }
         if let Some(v) = c.contact_frequency {
             pos("contact_frequency", v)?;
@@ -323,8 +340,33 @@ impl Scenario {
                 "obstacles need slave.mode = \"obstacles\"".into(),
             ));
         }
-        self.channel_spec()?;
-        self.check_parameters()
+        let ch = self.channel_spec()?;
+        self.check_parameters()?;
+        // Initial cylinder coordinates must lie on the stroke (after overrides). Checked here so
+        // that the error names the scenario key, not the rig file at build time.
+        for (key, value, cylinder) in [
+            ("initial_master", c.initial_master, &ch.master),
+            ("initial_slave", c.initial_slave, &ch.slave),
+        ] {
+            let Some(x) = value else { continue };
+            let Some(stroke) = self
+                .circuit
+                .cylinders
+                .iter()
+                .find(|cy| &cy.name == cylinder)
+                .map(|cy| cy.stroke)
+            else {
+                continue;
+            };
+            if !(x.is_finite() && (0.0..=stroke).contains(&x)) {
+                return Err(ScenarioError::invalid(
+                    f,
+                    key,
+                    format!("{x} m is outside cylinder `{cylinder}`'s stroke [0, {stroke}] m"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Every resolved parameter (circuit and hand) with its unit and source.

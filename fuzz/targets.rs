@@ -1,0 +1,38 @@
+//! The fuzz targets, shared by the cargo-fuzz binaries (`fuzz/fuzz_targets/*.rs`) and the
+//! stable-toolchain driver (`tests/fuzz_driver.rs`), so that both exercise the same code.
+//!
+//! A target returns normally for every input, accepted or refused; a panic, abort or hang is a
+//! finding.
+
+use pneumatic_teleop::rig::load_rig_str;
+use pneumatic_teleop::scenario::Scenario;
+use std::path::Path;
+
+/// Folder that relative rig paths of fuzzed scenarios resolve against. It does not exist, so a
+/// scenario naming a rig file gets an I/O error instead of reading the file system; absolute
+/// paths are still read (see `rig_path_to_a_device_is_refused` in tests/fuzz_driver.rs).
+pub const NO_DIR: &str = "/nonexistent-fuzz-base";
+
+/// Parses `text` as a rig file.
+pub fn parse_rig_str(text: &str) -> bool {
+    load_rig_str(text, "fuzz.urdf").is_ok()
+}
+
+/// Parses `text` as a scenario file (a `builtin:` rig loads from memory).
+pub fn parse_scenario_str(text: &str) -> bool {
+    Scenario::from_str(text, "fuzz.toml", Path::new(NO_DIR)).is_ok()
+}
+
+/// libFuzzer entry for the rig parser: arbitrary bytes, UTF-8 only.
+pub fn parse_rig(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        parse_rig_str(text);
+    }
+}
+
+/// libFuzzer entry for the scenario parser: arbitrary bytes, UTF-8 only.
+pub fn parse_scenario(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        parse_scenario_str(text);
+    }
+}

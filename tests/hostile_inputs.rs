@@ -1,0 +1,737 @@
+//! Hostile input corpus: a table of bad rigs and scenarios, each of which must give a typed
+//! error naming the file and the element/key/attribute at fault, never a panic, an abort or a
+//! hang. Each case runs in its own thread under `catch_unwind` with a time limit, so that one
+//! bad case is reported as a failing row of the table instead of crashing the test binary.
+//!
+//! Regression tests for the bugs this corpus found are at the end, named after the bug.
+
+use pneumatic_teleop::pneumatics::params::{MAX_LINE_LENGTH, MAX_PRESSURE, MIN_STROKE};
+use pneumatic_teleop::rig::{load_rig_str, RigError, DEFAULT_RIG_URDF, MAX_DEPTH};
+use pneumatic_teleop::scenario::runner::DEFAULT_SCENARIO_TOML;
+use pneumatic_teleop::scenario::{Scenario, ScenarioError};
+use std::path::Path;
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// File label of every rig case.
+const RIG_LABEL: &str = "hostile.urdf";
+/// File label of every scenario case.
+const SCENARIO_LABEL: &str = "hostile.toml";
+/// Time allowed per case. A rig or scenario loads in milliseconds (debug build); 10 s only
+/// triggers on a hang or a super-linear blow-up (e.g. 100 000 nesting levels).
+const CASE_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// What is being loaded.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// `load_rig_str(text, RIG_LABEL)`.
+    Rig,
+    /// `Scenario::from_str(text, SCENARIO_LABEL, ".")`.
+    Scenario,
+}
+
+/// The input text of a case.
+#[derive(Clone, Copy)]
+enum Input {
+    /// Literal text.
+    Text(&'static str),
+    /// The shipped default rig with the first occurrence of `.0` replaced by `.1`.
+    RigEdit(&'static str, &'static str),
+    /// The default wall scenario (rig `builtin:teleop_5m`) with `.0` replaced by `.1`.
+    ScenarioEdit(&'static str, &'static str),
+    /// Generated text (large inputs).
+    Gen(fn() -> String),
+}
+
+/// The expected error variant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Variant {
+    /// `RigError::Xml`.
+    Xml,
+    /// `RigError::TooDeep`.
+    TooDeep,
+    /// `RigError::Invalid`, with element kind and attribute checked exactly.
+    Invalid,
+    /// `ScenarioError::Toml`.
+    Toml,
+    /// `ScenarioError::Invalid`, with the key checked exactly.
+    Key,
+}
+
+/// One row of the corpus.
+struct Case {
+    /// Case name (reported on failure).
+    name: &'static str,
+    kind: Kind,
+    input: Input,
+    expect: Variant,
+    /// Rig `Invalid`/`TooDeep`: the element kind; scenario `Key`: the dotted key; otherwise a
+    /// substring the message must contain.
+    element: &'static str,
+    /// Rig `Invalid`: the attribute; otherwise a further substring of the message ("" = none).
+    field: &'static str,
+}
+
+const fn rig(
+    name: &'static str,
+    input: Input,
+    expect: Variant,
+    element: &'static str,
+    field: &'static str,
+) -> Case {
+    Case {
+        name,
+        kind: Kind::Rig,
+        input,
+        expect,
+        element,
+        field,
+    }
+}
+
+const fn scn(
+    name: &'static str,
+    input: Input,
+    expect: Variant,
+    element: &'static str,
+    field: &'static str,
+) -> Case {
+    Case {
+        name,
+        kind: Kind::Scenario,
+        input,
+        expect,
+        element,
+        field,
+    }
+}
+
+use Input::{Gen, RigEdit as RE, ScenarioEdit as SE, Text};
+use Variant::{Invalid, Key, Toml, TooDeep, Xml};
+
+fn deep_xml() -> String {
+    // 100 000 levels: a recursive parser would need ~100 000 stack frames.
+    format!("<robot name=\"r\">{}", "<a>".repeat(100_000))
+}
+fn deep_toml_arrays() -> String {
+    format!(
+        "{}\nx = {}1{}\n",
+        base_scenario(),
+        "[".repeat(100_000),
+        "]".repeat(100_000)
+    )
+}
+fn deep_toml_tables() -> String {
+    format!(
+        "{}\nx = {}{}\n",
+        base_scenario(),
+        "{a=".repeat(100_000),
+        "}".repeat(100_000)
+    )
+}
+fn deep_toml_dotted_key() -> String {
+    format!("{}\n{}a = 1\n", base_scenario(), "a.".repeat(100_000))
+}
+fn deep_toml_table_header() -> String {
+    format!("{}\n[{}a]\n", base_scenario(), "a.".repeat(100_000))
+}
+fn huge_digits_mass() -> String {
+    // 400 digits: parses as +inf in f64.
+    let digits = format!("1{}", "0".repeat(400));
+    DEFAULT_RIG_URDF.replacen(
+        "<mass value=\"0.2\"/>",
+        &format!("<mass value=\"{digits}\"/>"),
+        1,
+    )
+}
+fn many_links() -> String {
+    // 20 000 links in a chain (parent of link i+1 is link i): a recursive tree walk would
+    // overflow; the loader's cycle check is iterative.
+    let n = 20_000;
+    let mut s = String::from("<robot name=\"long\">");
+    for i in 0..n {
+        s.push_str(&format!("<link name=\"l{i}\"/>"));
+    }
+    for i in 1..n {
+        s.push_str(&format!(
+            "<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l{}\"/><child link=\"l{i}\"/></joint>",
+            i - 1
+        ));
+    }
+    // Close the chain into a cycle: l0's parent is the last link.
+    s.push_str(&format!(
+        "<joint name=\"jc\" type=\"fixed\"><parent link=\"l{}\"/><child link=\"l0\"/></joint></robot>",
+        n - 1
+    ));
+    s
+}
+
+/// Anchor in the default rig before which extra joints are inserted.
+const CIRCUIT_COMMENT: &str = "  <!--\n    Pneumatic network";
+
+const CASES: &[Case] = &[
+    // ---- XML level ------------------------------------------------------------------------
+    rig("empty_document", Text(""), Xml, RIG_LABEL, ""),
+    rig("not_xml", Text("hello"), Xml, RIG_LABEL, ""),
+    rig("unclosed_element", Text("<robot name=\"r\"><link name=\"a\"></robot>"), Xml, RIG_LABEL, "link"),
+    rig("truncated_default_rig", Gen(|| DEFAULT_RIG_URDF[..DEFAULT_RIG_URDF.len() / 2].to_string()), Xml, RIG_LABEL, ""),
+    rig("dtd_entity_expansion", Text("<!DOCTYPE r [<!ENTITY a \"aaaaaaaaaa\"><!ENTITY b \"&a;&a;&a;&a;\">]><robot name=\"&b;\"/>"), Xml, RIG_LABEL, ""),
+    rig("xml_100k_levels_deep", Gen(deep_xml), TooDeep, "a", ""),
+    rig("root_is_not_robot", Text("<urdf name=\"x\"/>"), Invalid, "robot", "root"),
+    rig("robot_without_name", Text("<robot><link name=\"a\"/></robot>"), Invalid, "robot", "name"),
+    // ---- URDF values ----------------------------------------------------------------------
+    rig("nan_in_origin", RE("<origin xyz=\"-0.3375 0.25 0.3\"", "<origin xyz=\"NaN 0.25 0.3\""), Invalid, "joint", "xyz"),
+    rig("inf_in_rpy", RE("<origin xyz=\"-0.3375 0.25 0.3\" rpy=\"0 0 0\"", "<origin xyz=\"-0.3375 0.25 0.3\" rpy=\"0 inf 0\""), Invalid, "joint", "rpy"),
+    rig("bad_token_in_axis", RE("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"1 0 x\"/>"), Invalid, "joint", "xyz"),
+    rig("two_numbers_in_origin", RE("<origin xyz=\"-0.3375 0.25 0.3\"", "<origin xyz=\"-0.3375 0.25\""), Invalid, "joint", "xyz"),
+    rig("four_numbers_in_axis", RE("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"1 0 0 0\"/>"), Invalid, "joint", "xyz"),
+    rig("comma_separated_axis", RE("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"1,0,0\"/>"), Invalid, "joint", "xyz"),
+    rig("zero_axis", RE("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 0\"/>"), Invalid, "joint", "xyz"),
+    rig("subnormal_axis", RE("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"1e-300 0 0\"/>"), Invalid, "joint", "xyz"),
+    rig("zero_mass", RE("<mass value=\"0.2\"/>", "<mass value=\"0\"/>"), Invalid, "link", "value"),
+    rig("negative_mass", RE("<mass value=\"0.2\"/>", "<mass value=\"-0.2\"/>"), Invalid, "link", "value"),
+    rig("inf_mass", RE("<mass value=\"0.2\"/>", "<mass value=\"inf\"/>"), Invalid, "link", "value"),
+    rig("mass_of_400_digits", Gen(huge_digits_mass), Invalid, "link", "value"),
+    rig("mass_of_1e40_kg", RE("<mass value=\"0.2\"/>", "<mass value=\"1e40\"/>"), Invalid, "link", "value"),
+    rig("origin_of_1e39_m", RE("<origin xyz=\"-0.3375 0.25 0.3\"", "<origin xyz=\"1e39 0.25 0.3\""), Invalid, "joint", "xyz"),
+    rig("negative_inertia", RE("ixx=\"6.25e-4\"", "ixx=\"-1\""), Invalid, "link", "ixx"),
+    rig("negative_box_size", RE("size=\"0.40 0.05 0.05\"", "size=\"0.40 -0.05 0.05\""), Invalid, "link", "size"),
+    rig("missing_limits", RE("<limit lower=\"0\" upper=\"0.275\" effort=\"100\" velocity=\"2\"/>", ""), Invalid, "joint", "limit"),
+    rig("inverted_limits", RE("lower=\"0\" upper=\"0.275\"", "lower=\"0.275\" upper=\"0\""), Invalid, "joint", "upper"),
+    rig("equal_limits_minus_zero", RE("lower=\"0\" upper=\"0.275\"", "lower=\"-0\" upper=\"0\""), Invalid, "joint", "upper"),
+    rig("missing_lower_limit", RE("lower=\"0\" upper=\"0.275\"", "upper=\"0.275\""), Invalid, "joint", "lower"),
+    rig("missing_limit_velocity", RE("effort=\"100\" velocity=\"2\"", "effort=\"100\""), Invalid, "joint", "velocity"),
+    rig("unknown_joint_type", RE("type=\"prismatic\"", "type=\"sliding\""), Invalid, "joint", "type"),
+    rig("cylinder_on_revolute_joint", RE("type=\"prismatic\"", "type=\"revolute\""), Invalid, "cylinder", "joint"),
+    rig("cylinder_on_unknown_joint", RE("joint=\"master_slide\"", "joint=\"nope\""), Invalid, "cylinder", "joint"),
+    rig("quaternion_origin", RE("<origin xyz=\"-0.3375 0.25 0.3\" rpy=\"0 0 0\"", "<origin xyz=\"-0.3375 0.25 0.3\" quat_xyzw=\"0 0 0 1\""), Invalid, "joint", "quat_xyzw"),
+    // ---- URDF structure -------------------------------------------------------------------
+    rig("duplicate_link", RE("<link name=\"slave_rod\">", "<link name=\"master_rod\">"), Invalid, "link", "name"),
+    rig("duplicate_joint", RE("<joint name=\"slave_slide\"", "<joint name=\"master_slide\""), Invalid, "joint", "name"),
+    rig("missing_child_link", RE("<child link=\"master_barrel\"/>", "<child link=\"ghost\"/>"), Invalid, "joint", "child"),
+    rig("missing_parent_link", RE("<parent link=\"world\"/>", "<parent link=\"ghost\"/>"), Invalid, "joint", "parent"),
+    rig("joint_without_child", RE("<child link=\"master_barrel\"/>", ""), Invalid, "joint", "child"),
+    rig("link_is_its_own_parent", RE("<parent link=\"world\"/>", "<parent link=\"master_barrel\"/>"), Invalid, "joint", "child"),
+    rig("cycle_through_world", RE(CIRCUIT_COMMENT, "  <joint name=\"back\" type=\"fixed\"><parent link=\"master_rod\"/><child link=\"world\"/></joint>\n  <!--\n    Pneumatic network"), Invalid, "joint", "parent"),
+    rig("link_with_two_parents", RE(CIRCUIT_COMMENT, "  <joint name=\"again\" type=\"fixed\"><parent link=\"world\"/><child link=\"master_rod\"/></joint>\n  <!--\n    Pneumatic network"), Invalid, "joint", "child"),
+    rig("cycle_of_20000_links", Gen(many_links), Invalid, "joint", "parent"),
+    // ---- <pneumatic_circuit> --------------------------------------------------------------
+    rig("supply_of_1e12_pa", RE("<reservoir name=\"supply\" pressure=\"701325\"/>", "<reservoir name=\"supply\" pressure=\"1e12\"/>"), Invalid, "reservoir", "pressure"),
+    rig("negative_supply", RE("<reservoir name=\"supply\" pressure=\"701325\"/>", "<reservoir name=\"supply\" pressure=\"-7e5\"/>"), Invalid, "reservoir", "pressure"),
+    rig("supply_below_exhaust", RE("<reservoir name=\"supply\" pressure=\"701325\"/>", "<reservoir name=\"supply\" pressure=\"5e4\"/>"), Invalid, "valve", "supply"),
+    rig("stroke_of_1_um", RE("lower=\"0\" upper=\"0.275\"", "lower=\"0\" upper=\"0.000001\""), Invalid, "cylinder", "stroke"),
+    rig("stroke_attribute_disagrees", RE("joint=\"master_slide\"", "joint=\"master_slide\" stroke=\"0.3\""), Invalid, "cylinder", "stroke"),
+    rig("line_of_1e6_m", RE("length=\"5\"", "length=\"1e6\""), Invalid, "line", "length"),
+    rig("line_of_zero_diameter", RE("length=\"5\"", "length=\"5\" diameter=\"0\""), Invalid, "line", "diameter"),
+    rig("negative_dead_volume", RE("joint=\"master_slide\"", "joint=\"master_slide\" dead_volume=\"-1e-6\""), Invalid, "cylinder", "dead_volume"),
+    rig("zero_piston_area", RE("joint=\"master_slide\"", "joint=\"master_slide\" area=\"0\""), Invalid, "cylinder", "area"),
+    rig("nan_gas_temperature", RE("<gas temperature=\"293.15\"/>", "<gas temperature=\"NaN\"/>"), Invalid, "gas", "temperature"),
+    rig("critical_ratio_above_one", RE("<valve name=\"v1\" port=\"m1\"", "<valve name=\"v1\" critical_ratio=\"1.5\" port=\"m1\""), Invalid, "valve", "critical_ratio"),
+    rig("initial_pressure_of_1e12_pa", RE("<node name=\"m1\"/>", "<initial_pressure value=\"1e12\"/><node name=\"m1\"/>"), Invalid, "initial_pressure", "value"),
+    rig("p_eq_of_1e12_pa", RE("valve2=\"v2\"", "valve2=\"v2\" p_eq=\"1e12\""), Invalid, "controller", "p_eq"),
+    rig("unknown_circuit_element", RE("<node name=\"m1\"/>", "<nod name=\"m1\"/>"), Invalid, "pneumatic_circuit", "nod"),
+    rig("unknown_node_attribute", RE("<node name=\"m1\"/>", "<node name=\"m1\" volume=\"1\"/>"), Invalid, "node", "volume"),
+    rig("duplicate_node", RE("<node name=\"m2\"/>", "<node name=\"m1\"/>"), Invalid, "node", "name"),
+    rig("line_to_unknown_node", RE("to=\"s2\"", "to=\"s9\""), Invalid, "line", "to"),
+    rig("controller_unknown_valve", RE("valve2=\"v2\"", "valve2=\"v9\""), Invalid, "controller", "valve2"),
+    rig("channel_unknown_end_effector", RE("end_effector=\"slave_rod\"", "end_effector=\"nowhere\""), Invalid, "channel", "end_effector"),
+    rig("nested_pneumatic_circuit", RE("<link name=\"world\"/>", "<link name=\"world\"><pneumatic_circuit/></link>"), Invalid, "pneumatic_circuit", "parent"),
+    // ---- scenario TOML --------------------------------------------------------------------
+    scn("toml_truncated_value", SE("duration = 5.0", "duration = "), Toml, "duration", ""),
+    scn("toml_not_toml", Text("<robot/>"), Toml, SCENARIO_LABEL, ""),
+    scn("toml_100k_nested_arrays", Gen(deep_toml_arrays), Toml, SCENARIO_LABEL, ""),
+    scn("toml_100k_nested_inline_tables", Gen(deep_toml_tables), Toml, SCENARIO_LABEL, ""),
+    scn("toml_100k_dotted_key", Gen(deep_toml_dotted_key), Toml, SCENARIO_LABEL, ""),
+    scn("toml_100k_table_header", Gen(deep_toml_table_header), Toml, SCENARIO_LABEL, ""),
+    scn("unknown_top_level_key", SE("duration = 5.0", "duration = 5.0\nbogus = 1"), Toml, "bogus", ""),
+    scn("unknown_operator_key", SE("drive = \"hand_position\"", "drive = \"hand_position\"\nspeed = 2"), Toml, "speed", ""),
+    scn("unknown_drive", SE("drive = \"hand_position\"", "drive = \"telepathy\""), Toml, "telepathy", ""),
+    scn("wrong_type_duration", SE("duration = 5.0", "duration = \"five\""), Toml, "duration", ""),
+    scn("duplicate_key", SE("duration = 5.0", "duration = 5.0\nduration = 6.0"), Toml, "duration", ""),
+    scn("nan_duration", SE("duration = 5.0", "duration = nan"), Key, "duration", ""),
+    scn("negative_duration", SE("duration = 5.0", "duration = -5.0"), Key, "duration", ""),
+    scn("absurd_duration", SE("duration = 5.0", "duration = 1e300"), Key, "duration", ""),
+    scn("inf_physics_step", SE("physics_step = 0.001", "physics_step = inf"), Key, "physics_step", ""),
+    scn("zero_physics_step", SE("physics_step = 0.001", "physics_step = 0.0"), Key, "physics_step", ""),
+    scn("negative_output_period", SE("output_period = 0.001", "output_period = -0.001"), Key, "output_period", ""),
+    scn("pneumatic_substep_of_1e-300_s", SE("duration = 5.0", "duration = 5.0\npneumatic_substep = 1e-300"), Key, "pneumatic_substep", ""),
+    scn("nan_contact_frequency", SE("duration = 5.0", "duration = 5.0\ncontact_frequency = nan"), Key, "contact_frequency", ""),
+    scn("zero_solver_iterations", SE("duration = 5.0", "duration = 5.0\nsolver_iterations = 0"), Key, "solver_iterations", ""),
+    scn("negative_solver_iterations", SE("duration = 5.0", "duration = 5.0\nsolver_iterations = -1"), Toml, "solver_iterations", ""),
+    scn("zero_ramp_duration", SE("duration = 2.0 }", "duration = 0.0 }"), Key, "operator.profile.duration", ""),
+    scn("nan_ramp_target", SE("to = 0.2", "to = nan"), Key, "operator.profile.to", ""),
+    scn("table_times_not_increasing", SE("profile = { kind = \"ramp\", to = 0.2, start = 0.2, duration = 2.0 }", "profile = { kind = \"table\", points = [[0.0, 0.1], [0.0, 0.2]] }"), Key, "operator.profile.points", ""),
+    scn("multisine_zero_frequency", SE("profile = { kind = \"ramp\", to = 0.2, start = 0.2, duration = 2.0 }", "profile = { kind = \"multisine\", components = [[0.0, 0.01]] }"), Key, "operator.profile.components", ""),
+    scn("unknown_parameter", SE("[operator]", "[parameters]\n\"line.*.lenght\" = 3.0\n[operator]"), Key, "parameters.\"line.*.lenght\"", ""),
+    scn("supply_of_1e12_pa_override", SE("[operator]", "[parameters]\n\"reservoir.supply.pressure\" = 1e12\n[operator]"), Key, "parameters", "reservoir.supply.pressure"),
+    scn("stroke_of_1_um_override", SE("[operator]", "[parameters]\n\"cylinder.*.stroke\" = 1e-6\n[operator]"), Key, "parameters", "stroke"),
+    scn("line_of_1e6_m_override", SE("[operator]", "[parameters]\n\"line.*.length\" = 1e6\n[operator]"), Key, "parameters", "length"),
+    scn("nan_parameter", SE("[operator]", "[parameters]\n\"line.*.length\" = nan\n[operator]"), Key, "parameters", "line.l1.length"),
+    scn("string_parameter", SE("[operator]", "[parameters]\n\"line.*.length\" = \"long\"\n[operator]"), Toml, "line.*.length", ""),
+    scn("wildcard_sets_everything_to_one", SE("[operator]", "[parameters]\n\"*.*.*\" = 1.0\n[operator]"), Key, "parameters", "out of bounds"),
+    scn("nested_parameter_table", SE("[operator]", "[parameters.line]\nl1 = 3.0\n[operator]"), Toml, "parameters", ""),
+    scn("zero_hand_mass", SE("[operator]", "[parameters]\n\"hand.mass\" = 0.0\n[operator]"), Key, "parameters", "hand.mass"),
+    scn("negative_box_mass", SE("obstacles = [{ kind = \"wall\", position = 0.16 }]", "obstacles = [{ kind = \"box\", position = 0.16, mass = -1.0, friction = 0.3 }]"), Key, "slave.obstacles[0].mass", ""),
+    scn("nan_wall_position", SE("position = 0.16", "position = nan"), Key, "slave.obstacles[0].position", ""),
+    scn("obstacles_in_free_mode", SE("mode = \"obstacles\"", "mode = \"free\""), Key, "slave.obstacles", ""),
+    scn("unknown_builtin_rig", SE("rig = \"builtin:teleop_5m\"", "rig = \"builtin:teleop_99m\""), Key, "rig", ""),
+    scn("unknown_channel", SE("duration = 5.0", "duration = 5.0\nchannel = \"y\""), Key, "channel", ""),
+    scn("inf_switch_off_time", SE("[operator]", "[controller]\nswitch_off_at_s = inf\n[operator]"), Key, "controller.switch_off_at_s", ""),
+    scn("initial_master_of_1e12_m", SE("duration = 5.0", "duration = 5.0\ninitial_master = 1e12"), Key, "initial_master", ""),
+    scn("initial_slave_below_stroke", SE("duration = 5.0", "duration = 5.0\ninitial_slave = -0.01"), Key, "initial_slave", ""),
+];
+
+/// The default wall scenario on the embedded rig.
+fn base_scenario() -> String {
+    let s = DEFAULT_SCENARIO_TOML.replace(
+        "rig = \"../../urdf/teleop_5m.urdf\"",
+        "rig = \"builtin:teleop_5m\"",
+    );
+    assert!(
+        s.contains("builtin:teleop_5m"),
+        "test bug: rig line not found"
+    );
+    s
+}
+
+fn text_of(case: &Case) -> String {
+    match case.input {
+        Input::Text(t) => t.to_string(),
+        Input::Gen(f) => f(),
+        Input::RigEdit(from, to) => {
+            assert!(
+                DEFAULT_RIG_URDF.contains(from),
+                "test bug: `{from}` not in the default rig"
+            );
+            DEFAULT_RIG_URDF.replacen(from, to, 1)
+        }
+        Input::ScenarioEdit(from, to) => {
+            let base = base_scenario();
+            assert!(
+                base.contains(from),
+                "test bug: `{from}` not in the scenario"
+            );
+            base.replacen(from, to, 1)
+        }
+    }
+}
+
+/// The outcome of loading: the error's variant, its Display and its element/key and attribute.
+enum Outcome {
+    Accepted,
+    Error {
+        variant: Variant,
+        shown: String,
+        element: Option<String>,
+        attribute: Option<String>,
+    },
+}
+
+fn classify_rig(e: &RigError) -> Outcome {
+    let variant = match e {
+        RigError::Xml { .. } => Variant::Xml,
+        RigError::TooDeep { .. } => Variant::TooDeep,
+        RigError::Invalid { .. } => Variant::Invalid,
+        RigError::Io { .. } => return err_outcome(Variant::Toml, e.to_string(), None, None),
+    };
+    err_outcome(
+        variant,
+        e.to_string(),
+        e.element().map(str::to_string),
+        e.attribute().map(str::to_string),
+    )
+}
+
+fn err_outcome(
+    variant: Variant,
+    shown: String,
+    element: Option<String>,
+    attribute: Option<String>,
+) -> Outcome {
+    Outcome::Error {
+        variant,
+        shown,
+        element,
+        attribute,
+    }
+}
+
+fn load(kind: Kind, text: &str) -> Outcome {
+    match kind {
+        Kind::Rig => match load_rig_str(text, RIG_LABEL) {
+            Ok(_) => Outcome::Accepted,
+            Err(e) => classify_rig(&e),
+        },
+        Kind::Scenario => match Scenario::from_str(text, SCENARIO_LABEL, Path::new(".")) {
+            Ok(_) => Outcome::Accepted,
+            Err(ScenarioError::Toml { .. }) => Outcome::Error {
+                variant: Variant::Toml,
+                shown: load_display(text),
+                element: None,
+                attribute: None,
+            },
+            Err(e @ ScenarioError::Invalid { .. }) => {
+                let ScenarioError::Invalid { key, .. } = &e else {
+                    unreachable!()
+                };
+                Outcome::Error {
+                    variant: Variant::Key,
+                    element: Some(key.clone()),
+                    attribute: None,
+                    shown: e.to_string(),
+                }
+            }
+            Err(ScenarioError::Rig(e)) => classify_rig(&e),
+            Err(e @ ScenarioError::Io { .. }) => {
+                err_outcome(Variant::Xml, e.to_string(), None, None)
+            }
+        },
+    }
+}
+
+fn load_display(text: &str) -> String {
+    match Scenario::from_str(text, SCENARIO_LABEL, Path::new(".")) {
+        Err(e) => e.to_string(),
+        Ok(_) => String::new(),
+    }
+}
+
+/// Runs one case in a thread under `catch_unwind` and a timeout; `Err` describes a failure.
+fn run_case(case: &'static Case) -> Result<(), String> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name(case.name.to_string())
+        .spawn(move || {
+            let r = std::panic::catch_unwind(|| {
+                let text = text_of(case);
+                load(case.kind, &text)
+            });
+            let _ = tx.send(r);
+        })
+        .map_err(|e| format!("cannot spawn: {e}"))?;
+    let outcome = match rx.recv_timeout(CASE_TIMEOUT) {
+        Ok(Ok(o)) => o,
+        Ok(Err(p)) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            return Err(format!("PANICKED: {msg}"));
+        }
+        Err(mpsc::RecvTimeoutError::Timeout) => {
+            return Err(format!("HUNG: no answer within {CASE_TIMEOUT:?}"))
+        }
+        Err(mpsc::RecvTimeoutError::Disconnected) => return Err("thread died".into()),
+    };
+    let Outcome::Error {
+        variant,
+        shown,
+        element,
+        attribute,
+    } = outcome
+    else {
+        return Err("ACCEPTED: the input loaded without an error".into());
+    };
+    let label = match case.kind {
+        Kind::Rig => RIG_LABEL,
+        Kind::Scenario => SCENARIO_LABEL,
+    };
+    let mut problems = Vec::new();
+    if variant != case.expect {
+        problems.push(format!("variant {variant:?}, expected {:?}", case.expect));
+    }
+    if !shown.contains(label) {
+        problems.push(format!("does not name the file `{label}`"));
+    }
+    match case.expect {
+        Variant::Invalid => {
+            if element.as_deref() != Some(case.element) {
+                problems.push(format!("element {element:?}, expected `{}`", case.element));
+            }
+            if attribute.as_deref() != Some(case.field) {
+                problems.push(format!(
+                    "attribute {attribute:?}, expected `{}`",
+                    case.field
+                ));
+            }
+        }
+        Variant::TooDeep => {
+            if element.as_deref() != Some(case.element) {
+                problems.push(format!("element {element:?}, expected `{}`", case.element));
+            }
+        }
+        Variant::Key => {
+            if element.as_deref() != Some(case.element) {
+                problems.push(format!("key {element:?}, expected `{}`", case.element));
+            }
+        }
+        Variant::Xml | Variant::Toml => {}
+    }
+    for needle in [case.element, case.field] {
+        if !needle.is_empty() && !shown.contains(needle) {
+            problems.push(format!("message does not contain `{needle}`"));
+        }
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("{} — error was: {shown}", problems.join("; ")))
+    }
+}
+
+#[test]
+fn every_hostile_input_gives_a_typed_error_naming_file_and_field() {
+    assert!(CASES.len() >= 40, "the corpus has {} cases", CASES.len());
+    let mut names = std::collections::HashSet::new();
+    for c in CASES {
+        assert!(names.insert(c.name), "duplicate case name {}", c.name);
+    }
+    let failures: Vec<String> = CASES
+        .iter()
+        .filter_map(|c| {
+            run_case(c)
+                .err()
+                .map(|e| format!("{:?} {}: {e}", c.kind, c.name))
+        })
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{} of {} hostile inputs failed:\n{}",
+        failures.len(),
+        CASES.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn the_unedited_bases_load() {
+    // Guards the table: every edit starts from inputs that are valid.
+    load_rig_str(DEFAULT_RIG_URDF, RIG_LABEL).expect("default rig");
+    Scenario::from_str(&base_scenario(), SCENARIO_LABEL, Path::new(".")).expect("base scenario");
+    // The depth guard is the loader's, not the corpus's: MAX_DEPTH levels still load as XML.
+    let ok = format!(
+        "<robot name=\"r\">{}{}<link name=\"a\"/></robot>",
+        "<x>".repeat(MAX_DEPTH - 2),
+        "</x>".repeat(MAX_DEPTH - 2)
+    );
+    load_rig_str(&ok, RIG_LABEL).expect("nesting at the limit");
+}
+
+// ---- regression tests, one per bug found ------------------------------------------------------
+
+fn rig_error(text: &str) -> RigError {
+    load_rig_str(text, RIG_LABEL).expect_err("must be refused")
+}
+
+fn scenario_key(text: &str) -> (String, String) {
+    match Scenario::from_str(text, SCENARIO_LABEL, Path::new(".")) {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            let shown = e.to_string();
+            let ScenarioError::Invalid { key, .. } = e else {
+                unreachable!()
+            };
+            (key, shown)
+        }
+        other => panic!("expected ScenarioError::Invalid, got {other:?}"),
+    }
+}
+
+#[test]
+fn supply_of_1e12_pa_was_accepted() {
+    // 1e12 Pa (10 million bar) loaded and simulated; the ceiling is MAX_PRESSURE = 1e8 Pa.
+    for p in ["1e12", "1.0000001e8"] {
+        let e = rig_error(&DEFAULT_RIG_URDF.replacen(
+            "<reservoir name=\"supply\" pressure=\"701325\"/>",
+            &format!("<reservoir name=\"supply\" pressure=\"{p}\"/>"),
+            1,
+        ));
+        assert_eq!(e.element(), Some("reservoir"), "{e}");
+        assert_eq!(e.name(), Some("supply"), "{e}");
+        assert_eq!(e.attribute(), Some("pressure"), "{e}");
+    }
+    // The ceiling itself is admitted (the bound is closed at 1e8 Pa).
+    let at = DEFAULT_RIG_URDF.replacen(
+        "<reservoir name=\"supply\" pressure=\"701325\"/>",
+        &format!("<reservoir name=\"supply\" pressure=\"{MAX_PRESSURE}\"/>"),
+        1,
+    );
+    load_rig_str(&at, RIG_LABEL).expect("1e8 Pa is the largest accepted supply");
+    let (key, shown) = scenario_key(&base_scenario().replacen(
+        "[operator]",
+        "[parameters]\n\"reservoir.supply.pressure\" = 1e12\n[operator]",
+        1,
+    ));
+    assert_eq!(key, "parameters");
+    assert!(shown.contains("reservoir.supply.pressure"), "{shown}");
+}
+
+#[test]
+fn stroke_of_1_um_was_accepted() {
+    // Joint limits 1 µm apart gave a 1 µm cylinder; MIN_STROKE = 1 mm.
+    let e = rig_error(&DEFAULT_RIG_URDF.replacen(
+        "lower=\"0\" upper=\"0.275\"",
+        "lower=\"0\" upper=\"0.000001\"",
+        1,
+    ));
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("cylinder"), Some("master"), Some("stroke")),
+        "{e}"
+    );
+    let ok = DEFAULT_RIG_URDF.replacen(
+        "lower=\"0\" upper=\"0.275\"",
+        &format!("lower=\"0\" upper=\"{MIN_STROKE}\""),
+        1,
+    );
+    load_rig_str(&ok, RIG_LABEL).expect("a 1 mm stroke is accepted");
+}
+
+#[test]
+fn line_of_1e6_m_was_accepted() {
+    let e = rig_error(&DEFAULT_RIG_URDF.replacen("length=\"5\"", "length=\"1e6\"", 1));
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("line"), Some("l1"), Some("length")),
+        "{e}"
+    );
+    let ok = DEFAULT_RIG_URDF.replacen("length=\"5\"", &format!("length=\"{MAX_LINE_LENGTH}\""), 1);
+    load_rig_str(&ok, RIG_LABEL).expect("1000 m is the longest accepted line");
+}
+
+#[test]
+fn initial_pressure_of_1e12_pa_was_accepted() {
+    let e = rig_error(&DEFAULT_RIG_URDF.replacen(
+        "<node name=\"m1\"/>",
+        "<initial_pressure value=\"1e12\"/><node name=\"m1\"/>",
+        1,
+    ));
+    assert_eq!(
+        (e.element(), e.attribute()),
+        (Some("initial_pressure"), Some("value")),
+        "{e}"
+    );
+}
+
+#[test]
+fn initial_master_outside_the_stroke_named_the_rig_not_the_scenario_key() {
+    // Before: Scenario::from_str accepted `initial_master = 1e12`, and only building the
+    // simulation failed, with a rig error naming the rig file and "cylinder initial position".
+    for (key, value) in [
+        ("initial_master", "1e12"),
+        ("initial_slave", "-0.01"),
+        ("initial_master", "nan"),
+        ("initial_slave", "0.2750001"),
+    ] {
+        let (k, shown) = scenario_key(&base_scenario().replacen(
+            "duration = 5.0",
+            &format!("duration = 5.0\n{key} = {value}"),
+            1,
+        ));
+        assert_eq!(k, key, "{shown}");
+        assert!(shown.contains(SCENARIO_LABEL), "{shown}");
+    }
+    // The ends of the stroke themselves are fine.
+    for value in ["0.0", "0.275"] {
+        Scenario::from_str(
+            &base_scenario().replacen(
+                "duration = 5.0",
+                &format!("duration = 5.0\ninitial_slave = {value}"),
+                1,
+            ),
+            SCENARIO_LABEL,
+            Path::new("."),
+        )
+        .expect("end of stroke");
+    }
+}
+
+/// Loads the default rig edited by `from → to` into the default wall scenario (through a file,
+/// as a user would) and steps it `steps` times; returns whether every rig body stayed finite.
+fn simulate_edited_rig(from: &str, to: &str, steps: usize) -> Result<bool, String> {
+    use pneumatic_teleop::scenario::Simulation;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/hostile");
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let name = format!("rig_{}.urdf", std::process::id());
+    std::fs::write(dir.join(&name), DEFAULT_RIG_URDF.replacen(from, to, 1))
+        .map_err(|e| e.to_string())?;
+    let text = base_scenario().replacen(
+        "rig = \"builtin:teleop_5m\"",
+        &format!("rig = \"{name}\""),
+        1,
+    );
+    let sc = Scenario::from_str(&text, SCENARIO_LABEL, &dir).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(&sc).map_err(|e| e.to_string())?;
+    for _ in 0..steps {
+        sim.step();
+    }
+    let finite = sim
+        .world
+        .bodies
+        .iter()
+        .all(|(_, b)| b.translation().is_finite() && b.linvel().is_finite());
+    Ok(finite)
+}
+
+#[test]
+fn link_mass_of_1e40_kg_was_accepted_as_infinite_in_rapier() {
+    // 1e40 is a finite f64, so it passed `mass > 0 and finite`, but Rapier computes in f32
+    // (largest 3.4e38): the rod's mass became +inf and the rig silently behaved as locked.
+    // Numbers outside the f32 range are refused now, naming the element and attribute.
+    let e =
+        rig_error(&DEFAULT_RIG_URDF.replacen("<mass value=\"0.2\"/>", "<mass value=\"1e40\"/>", 1));
+    assert_eq!(
+        (e.element(), e.attribute()),
+        (Some("link"), Some("value")),
+        "{e}"
+    );
+    let e = rig_error(&DEFAULT_RIG_URDF.replacen(
+        "size=\"0.40 0.05 0.05\"",
+        "size=\"1e39 0.05 0.05\"",
+        1,
+    ));
+    assert_eq!(
+        (e.element(), e.attribute()),
+        (Some("link"), Some("size")),
+        "{e}"
+    );
+    // What the bound protects: a large but representable mass still simulates finitely.
+    assert_eq!(
+        simulate_edited_rig("<mass value=\"0.2\"/>", "<mass value=\"2.0\"/>", 20),
+        Ok(true)
+    );
+}
+
+#[test]
+fn p_eq_of_1e12_pa_was_accepted() {
+    // The controller's bias pressure had only a `> 0` bound; it shares MAX_PRESSURE now.
+    let e =
+        rig_error(&DEFAULT_RIG_URDF.replacen("valve2=\"v2\"", "valve2=\"v2\" p_eq=\"1e12\"", 1));
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("controller"), Some("stiffness"), Some("p_eq")),
+        "{e}"
+    );
+}
+
+#[test]
+fn pneumatic_substep_of_1e_300_s_hung_the_runner() {
+    // `pneumatic_substep = 1e-300` passed the `finite and > 0` check; the network then split
+    // every 1 ms physics step into 1e297 RK4 sub-steps (the count saturates usize): the first
+    // step never returned. Sub-steps below MIN_PNEUMATIC_SUBSTEP (1 µs) are refused now.
+    use pneumatic_teleop::scenario::runner::MIN_PNEUMATIC_SUBSTEP;
+    for v in ["1e-300", "5e-324", "9.9e-7"] {
+        let (key, shown) = scenario_key(&base_scenario().replacen(
+            "duration = 5.0",
+            &format!("duration = 5.0\npneumatic_substep = {v}"),
+            1,
+        ));
+        assert_eq!(key, "pneumatic_substep", "{shown}");
+    }
+    let ok = base_scenario().replacen(
+        "duration = 5.0",
+        &format!("duration = 5.0\npneumatic_substep = {MIN_PNEUMATIC_SUBSTEP:e}"),
+        1,
+    );
+    Scenario::from_str(&ok, SCENARIO_LABEL, Path::new(".")).expect("1 µs is accepted");
+}
