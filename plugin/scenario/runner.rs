@@ -21,8 +21,17 @@ use rapier3d::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+/// Largest scenario file read [bytes] (16 MiB; a scenario is a few kilobytes).
+pub const MAX_SCENARIO_FILE_BYTES: u64 = 16 << 20;
+
 /// The default scenario (5 m rig, slave pushed against a wall), embedded.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../assets/scenarios/wall_5m.toml");
+
+/// Smallest accepted `pneumatic_substep` [s]: 1 µs, 250 times below the default 0.25 ms and
+/// far below the 0.05 ms at which the accuracy study finds no further change
+/// (`docs/performance.md`). A smaller bound only multiplies the RK4 sub-steps per physics step
+/// (1e-300 s would make the first step never return).
+pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
 
 /// A loaded scenario: configuration, rig and resolved parameters.
 #[derive(Clone, Debug)]
@@ -86,11 +95,30 @@ impl Scenario {
 
     /// Loads a scenario file; a relative rig path is resolved against the file's folder.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        let io = |message: String| ScenarioError::Io {
             file: file.clone(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        // Only regular files, and at most MAX_SCENARIO_FILE_BYTES: a device such as /dev/zero
+        // would otherwise be read forever.
+        let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(io("not a regular file".into()));
+        }
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| {
+                f.take(MAX_SCENARIO_FILE_BYTES + 1)
+                    .read_to_string(&mut text)
+            })
+            .map_err(|e| io(e.to_string()))?;
+        if text.len() as u64 > MAX_SCENARIO_FILE_BYTES {
+            return Err(io(format!(
+                "larger than the {MAX_SCENARIO_FILE_BYTES}-byte limit"
+            )));
+        }
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_str(&text, &file, &base)
     }
@@ -233,6 +261,17 @@ impl Scenario {
         }
         if let Some(v) = c.pneumatic_substep {
             pos("pneumatic_substep", v)?;
+            if v < MIN_PNEUMATIC_SUBSTEP {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "pneumatic_substep",
+                    format!(
+                        "{v} s is below the {MIN_PNEUMATIC_SUBSTEP:e} s minimum (it would split \
+                         every physics step into more than {:.0e} RK4 sub-steps)",
+                        c.physics_step / v
+                    ),
+                ));
+            }
         }
         if let Some(v) = c.contact_frequency {
             pos("contact_frequency", v)?;
@@ -326,8 +365,33 @@ impl Scenario {
                 "obstacles need slave.mode = \"obstacles\"".into(),
             ));
         }
-        self.channel_spec()?;
-        self.check_parameters()
+        let ch = self.channel_spec()?;
+        self.check_parameters()?;
+        // Initial cylinder coordinates must lie on the stroke (after overrides). Checked here so
+        // that the error names the scenario key, not the rig file at build time.
+        for (key, value, cylinder) in [
+            ("initial_master", c.initial_master, &ch.master),
+            ("initial_slave", c.initial_slave, &ch.slave),
+        ] {
+            let Some(x) = value else { continue };
+            let Some(stroke) = self
+                .circuit
+                .cylinders
+                .iter()
+                .find(|cy| &cy.name == cylinder)
+                .map(|cy| cy.stroke)
+            else {
+                continue;
+            };
+            if !(x.is_finite() && (0.0..=stroke).contains(&x)) {
+                return Err(ScenarioError::invalid(
+                    f,
+                    key,
+                    format!("{x} m is outside cylinder `{cylinder}`'s stroke [0, {stroke}] m"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn check_fault(&self, i: usize, fault: &Fault) -> Result<(), ScenarioError> {
