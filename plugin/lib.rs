@@ -26,6 +26,7 @@ pub mod analysis;
 pub mod bevy_plugin;
 pub mod coupling;
 pub mod pneumatics;
+pub mod reference;
 pub mod report;
 pub mod rig;
 pub mod scenario;

@@ -50,6 +50,7 @@ fn steady_loop_allocates_nothing_outside_rapier() {
         ours += count(|| {
             let w = &mut sim.world;
             sim.rig.system.pre_step(
+                &w.integration_parameters,
                 &mut w.bodies,
                 &mut w.impulse_joints,
                 &mut w.multibody_joints,

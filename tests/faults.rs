@@ -152,9 +152,14 @@ fn stuck_spool_stays_bounded_and_tracking_recovers() {
     // Valve 1 sticks 20 % open towards supply for 1.5 s during free tracking. Its chamber fills
     // towards supply (no higher: the valve only connects to supply) and the slave is pushed off;
     // after the spool frees, the extra gas drains back (through the line and the valve; the
-    // master side recovers at once, the slave side over ≈ 3 s), and the tracking error over the
-    // whole periods from 8 s on must return to the fault-free run's (10 %).
-    let sc = scenario("fault_stuck_spool_5m.toml");
+    // master side recovers at once, the slave side slowly: the mean error over 2.5 s windows
+    // falls by ≈ 2.5× per window, measured step-converged at 1 and 0.25 ms), so the run is
+    // extended to 20 s and the tracking error over the last whole periods (17.5–20 s) must
+    // return to the fault-free run's (10 %), and fall window by window until then.
+    // (Before issue 12 the coupling's numerical damping made the recovery look complete by 8 s;
+    // the old scheme at 0.1 ms already gives 3× the error it gave at 1 ms there.)
+    let mut sc = scenario("fault_stuck_spool_5m.toml");
+    sc.config.duration = 20.0;
     let (ps, pt) = supply_and_exhaust(&sc);
     let r = run(&sc);
     let clean = run(&without_faults(&sc));
@@ -174,8 +179,16 @@ fn stuck_spool_stays_bounded_and_tracking_recovers() {
         during.max_abs_m > 10.0 * base.max_abs_m,
         "the fault must disturb tracking"
     );
-    let after = tracking_error(&r.trace, 8.0, 10.5, 1e-3);
-    let ref_after = tracking_error(&clean.trace, 8.0, 10.5, 1e-3);
+    let windows: Vec<f64> = [5.0, 7.5, 10.0, 12.5, 15.0]
+        .iter()
+        .map(|&a| tracking_error(&r.trace, a, a + 2.5, 1e-3).mean_abs_m)
+        .collect();
+    assert!(
+        windows.windows(2).all(|w| w[1] < w[0]),
+        "recovery must be monotone: {windows:?}"
+    );
+    let after = tracking_error(&r.trace, 17.5, 20.0, 1e-3);
+    let ref_after = tracking_error(&clean.trace, 17.5, 20.0, 1e-3);
     assert!(
         (after.mean_abs_m - ref_after.mean_abs_m).abs() < 0.1 * ref_after.mean_abs_m,
         "after recovery {} mm vs fault-free {} mm",

@@ -321,6 +321,7 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
     sys.state.node_mass[0] *= 2.0;
     for _ in 0..200 {
         sys.pre_step(
+            &w.integration_parameters,
             &mut w.bodies,
             &mut w.impulse_joints,
             &mut w.multibody_joints,

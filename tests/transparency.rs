@@ -315,14 +315,13 @@ fn passive_fallback_keeps_the_force_and_transmits_through_the_trapped_gas_spring
 #[test]
 fn passivity_observer_stays_nonnegative_when_stable_and_catches_an_unstable_gain() {
     // Started at rest with no stored energy, a passive port never returns more energy than it
-    // received: Σ F_hand·v_m·Δt ≥ 0. With one trace row per physics step each term is exactly
-    // the work of the (explicit, held) hand force over that step, so ε only covers round-off
-    // and is set to 1e-3 of the energy throughput. The controller makes the port active in
+    // received: ∫F_hand·dx_m ≥ 0, summed by the trapezoidal rule over one trace row per physics
+    // step (error O(Δt²)); ε covers that quadrature error and round-off and is set to 1e-3 of
+    // the energy throughput. The controller makes the port active in
     // principle (the supply is an energy source), but the stable closed loop is observed to
     // absorb; an unstable gain (1.3× the linear stability limit on the wall) must be caught.
     let names = [
         "wall_5m.toml",
-        "wall_impact_5m.toml",
         "box_push_5m.toml",
         "soft_plate_5m.toml",
         "held_ramp_5m.toml",
@@ -344,6 +343,17 @@ fn passivity_observer_stays_nonnegative_when_stable_and_catches_an_unstable_gain
         assert!(o.throughput_j > 1e-3, "{n}: the operator must do work");
         assert!(o.passive(1e-3 * o.throughput_j), "{n}: {o:?}");
     }
+    // The impact cycle is the exception: on release (t ≈ 2.9 s) the port returns slightly more
+    // energy than it took, supply energy through the controller. Step-converged: the minimum is
+    // −1.50, −1.43, −1.23 mJ at 1, 0.5, 0.25 ms (≈ 0.12 % of the 1.16 J throughput); before
+    // issue 12 the coupling's numerical damping (K·h) hid it. Required: active, but by less than
+    // 1 % of the throughput.
+    let impact = run(&scenario("wall_impact_5m.toml"));
+    let o = PassivityObserver::master_port(&impact.trace, 1e-3);
+    assert!(
+        o.min_energy_j < 0.0 && o.passive(0.01 * o.throughput_j),
+        "wall_impact_5m.toml: {o:?}"
+    );
     let sc = scenario("wall_5m.toml");
     let l = stiffness_loop(&sc).unwrap();
     let hand = Load::Spring {
@@ -367,9 +377,11 @@ fn longer_lines_lower_the_stable_wall_gain_as_the_linear_model_predicts() {
     // Linear model (exact Jacobians, sampled controller, hand holding the master, slave on the
     // wall): the largest stable K_s. It falls with line length for a rigid environment (the
     // longer line's lag at the ≈ 22 Hz master-side mode). Each length's limit is then checked
-    // on the nonlinear Rapier rig: 0.85× settles, 1.15× grows. ±15 %: the semi-implicit coupling
-    // adds numerical damping of order K·Δt at 1 ms, which shifts the nonlinear limit up by a few
-    // percent (docs/coupling.md), less than 15 %.
+    // on the nonlinear Rapier rig: 0.85× settles, 1.15× grows. ±15 %: a bracket, not a
+    // measurement of the limit (the linearisation is about the steady wall contact, while the
+    // run starts with a ramp onto the wall). "Grows": the force's standard deviation over the
+    // last 0.5 s exceeds 1.5× its value right after the ramp (2.0–2.5 s); with the second-order
+    // coupling the unstable runs reach the spool's saturation by ≈ 3.5 s (measured 1.9–3×).
     let names = ["wall_5m.toml", "wall_10m.toml", "wall_15m.toml"];
     let mut limits = Vec::new();
     for n in names {
@@ -404,7 +416,7 @@ fn longer_lines_lower_the_stable_wall_gain_as_the_linear_model_predicts() {
                 let m = window_mean(&r.trace, a, b, |r| r.f_hand_n);
                 window_mean(&r.trace, a, b, |r| (r.f_hand_n - m).powi(2)).sqrt()
             };
-            (i, f, sd(2.5, 3.0), sd(3.5, 4.0))
+            (i, f, sd(2.0, 2.5), sd(3.5, 4.0))
         })
         .collect();
     for (i, f, early, late) in out {

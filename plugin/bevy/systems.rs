@@ -156,6 +156,7 @@ pub fn pre_step(
     mut contexts: Query<(
         &mut RapierRigidBodySet,
         &mut RapierContextJoints,
+        &RapierContextSimulation,
         &RapierConfiguration,
     )>,
 ) {
@@ -163,7 +164,7 @@ pub fn pre_step(
         let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
             continue;
         };
-        let Ok((mut bodies, mut joints, config)) = contexts.get_mut(ctx) else {
+        let Ok((mut bodies, mut joints, sim, config)) = contexts.get_mut(ctx) else {
             continue;
         };
         if !config.physics_pipeline_active {
@@ -175,6 +176,7 @@ pub fn pre_step(
         };
         let joints = &mut *joints;
         sys.pre_step(
+            &sim.integration_parameters,
             &mut bodies.bodies,
             &mut joints.impulse_joints,
             &mut joints.multibody_joints,
@@ -182,16 +184,21 @@ pub fn pre_step(
         let m = rig.channel.master;
         let s = sys.start[m];
         let x_m = s.q - sys.generators[m].q_min;
-        let v_m = s.q_dot;
         rig.x_master_start = x_m;
+        // Explicit operator load at the scheme's kick time, the rod's state predicted there
+        // (see `PneumaticSystem::kick_state`); the input's rate carries the hand forward.
+        let tau = sys.kick_time();
+        let (x_mk, v_mk) = sys.kick_state(m);
         let model = hand.to_model();
         let (f, x_h) = match *input {
             OperatorInput::HandPosition { x_h, v_h } => {
-                (model.force_on_master(x_h, v_h, x_m, v_m), x_h)
+                (model.force_on_master(x_h + v_h * tau, v_h, x_mk, v_mk), x_h)
             }
-            OperatorInput::HandForce { .. } => {
+            OperatorInput::HandForce { force } => {
                 let (xh, vh) = rig.hand_state;
-                (model.force_on_master(xh, vh, x_m, v_m), xh)
+                let a_h = model.acceleration(force, xh, vh, x_m, s.q_dot);
+                let (xk, vk) = (xh + vh * tau + 0.5 * a_h * tau * tau, vh + a_h * tau);
+                (model.force_on_master(xk, vk, x_mk, v_mk), xh)
             }
             OperatorInput::RodForce { force } => (force, x_m),
             OperatorInput::Released => (0.0, x_m),
@@ -202,8 +209,18 @@ pub fn pre_step(
         }
         let f_dist = script
             .and_then(|s| s.disturbance.as_ref())
-            .map_or(0.0, |p| p.eval(rig.time, 0.0).0);
-        sys.add_rod_force(&mut bodies.bodies, m, f + f_dist);
+            .map_or(0.0, |p| p.eval(rig.time + tau, 0.0).0);
+        // The input is sampled once per step: a jump in it is not known here (jump 0).
+        sys.add_rod_load(
+            &mut bodies.bodies,
+            &mut joints.impulse_joints,
+            &mut joints.multibody_joints,
+            m,
+            f + f_dist,
+            0.0,
+            0.0,
+            0.0,
+        );
         rig.applied = (f, x_h);
     }
 }
@@ -266,6 +283,22 @@ pub fn post_step(
         }
         rig.time += dt;
         rig.steps += 1;
+        // The felt force at the end of the step (what the readout's time says).
+        let x_m1 = sys.positions()[m];
+        let v_m1 = sys.velocity_at_end(m);
+        let model = hand.to_model();
+        rig.applied = match *input {
+            OperatorInput::HandPosition { x_h, v_h } => {
+                let xh = x_h + v_h * dt;
+                (model.force_on_master(xh, v_h, x_m1, v_m1), xh)
+            }
+            OperatorInput::HandForce { .. } => {
+                let (xh, vh) = rig.hand_state;
+                (model.force_on_master(xh, vh, x_m1, v_m1), xh)
+            }
+            OperatorInput::RodForce { force } => (force, x_m1),
+            OperatorInput::Released => (0.0, x_m1),
+        };
         let sl = rig.channel.slave;
         let axis = sys.end[sl].axis;
         let n = rig.channel.nodes;

@@ -189,38 +189,62 @@ impl PrismaticForceGenerator {
         }
     }
 
-    /// Hands the implicit part `−k·(q⁺ − q_rest) − c·q̇⁺` to Rapier's joint spring.
-    /// `k` [N/m], `c` [N·s/m], `q_rest` [m] in joint coordinates.
+    /// Hands Rapier the implicit element
+    /// `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` [N], solved backward-Euler in every
+    /// Rapier sub-step `k` of length `h` [s] (`q_k+1 = q_k + h·q̇_k+1`): `k` [N/m], `c` [N·s/m],
+    /// `q_0` [m] in joint coordinates, `v_0` [m/s]. With `v_0 = 0` it is a plain spring–damper
+    /// about `q_0`; with `k = c = 0` the motor is switched off.
+    ///
+    /// An impulse joint's `LinX` motor ([`MotorModel::ForceBased`], target position `q_0`,
+    /// target velocity `v_0`) solves exactly this: its soft-constraint impulse is
+    /// `h·[k·(q_k + h·(q̇_k+1 − v_0) − q_0) + c·(q̇_k+1 − v_0)]`. A multibody joint has a spring
+    /// without target velocity and a damper on `q̇` alone, so the rest position becomes
+    /// `q_0 + h·v_0` and the element needs `c·v_0` [N] on the force pair (rod +, barrel −):
+    /// the returned value, which the caller applies ([`Self::apply_explicit`]); 0 for an
+    /// impulse joint.
+    #[allow(clippy::too_many_arguments)]
+    #[must_use = "the returned force is part of the element and must be applied"]
     pub fn set_implicit(
         &self,
         impulse_joints: &mut ImpulseJointSet,
         multibody_joints: &mut MultibodyJointSet,
-        q_rest: f64,
+        q0: f64,
+        v0: f64,
+        h: f64,
         k: f64,
         c: f64,
-    ) {
+    ) -> f64 {
         match self.joint {
-            PrismaticJointHandle::Impulse(h) => {
-                if let Some(j) = impulse_joints.get_mut(h, false) {
+            PrismaticJointHandle::Impulse(jh) => {
+                if let Some(j) = impulse_joints.get_mut(jh, false) {
+                    let max = if k == 0.0 && c == 0.0 { 0.0 } else { Real::MAX };
                     j.data
                         .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
-                        .set_motor(JointAxis::LinX, q_rest as Real, 0.0, k as Real, c as Real)
-                        .set_motor_max_force(JointAxis::LinX, Real::MAX);
+                        .set_motor(
+                            JointAxis::LinX,
+                            q0 as Real,
+                            v0 as Real,
+                            k as Real,
+                            c as Real,
+                        )
+                        .set_motor_max_force(JointAxis::LinX, max);
                 }
+                0.0
             }
-            PrismaticJointHandle::Multibody(h) => {
-                if let Some((mb, id)) = multibody_joints.get_mut(h) {
+            PrismaticJointHandle::Multibody(mh) => {
+                if let Some((mb, id)) = multibody_joints.get_mut(mh) {
                     let dof = match mb.link(id) {
                         Some(l) => l.assembly_id(),
-                        None => return,
+                        None => return 0.0,
                     };
                     if let Some(link) = mb.link_mut(id) {
-                        link.joint.set_spring(0, k as Real, q_rest as Real);
+                        link.joint.set_spring(0, k as Real, (q0 + h * v0) as Real);
                     }
                     if let Some(d) = mb.damping_mut().get_mut(dof) {
                         *d = c as Real;
                     }
                 }
+                c * v0
             }
         }
     }

@@ -3,25 +3,60 @@
 //! One [`PneumaticSystem`] owns a [`Network`], its [`NetworkState`] and one
 //! [`PrismaticForceGenerator`] per network cylinder. Each physics step is bracketed:
 //!
-//! 1. [`PneumaticSystem::pre_step`]: read every joint (`q_0`, `q̇_0`), reset the user forces of
-//!    all rig bodies, apply the explicit pressure forces and hand the gas-spring stiffness and
-//!    friction to Rapier's implicit joint spring (see [`super::prismatic`]);
-//! 2. the caller adds operator forces ([`PneumaticSystem::add_rod_force`]) and steps Rapier;
+//! 1. [`PneumaticSystem::pre_step`]: read every joint (`q_n`, Rapier's `q̇`), reset the user
+//!    forces of all rig bodies, apply the predicted pressure force and hand the force's position
+//!    and velocity dependence to Rapier's implicit joint spring (the scheme below);
+//! 2. the caller adds operator loads ([`PneumaticSystem::add_rod_load`], evaluated at
+//!    [`PneumaticSystem::kick_time`]) and steps Rapier;
 //! 3. [`PneumaticSystem::post_step`]: read the joints again and integrate the network across the
-//!    step along the linear piston path `q_0 → q_1`, with its own RK4 sub-steps and the sampled
-//!    controllers.
+//!    step along the linear piston path `q_n → q_n+1`, with its own RK4 sub-steps and the
+//!    sampled controllers.
 //!
-//! The same two calls drive the headless runner and the Bevy plugin.
+//! The same calls drive the headless runner and the Bevy plugin.
+//!
+//! # The default scheme ([`CouplingScheme::Predicted`]), second order in the physics step
+//! Rapier splits a step `Δt` into `n` sub-steps `h = Δt/n` (`num_solver_iterations`); each
+//! sub-step adds the (constant) user force, solves the constraints (joint springs backward
+//! Euler at `q_k+1 = q_k + h·v_k+1`) and moves the bodies with the new velocities. That is
+//! symplectic Euler at `h`, second order when each sub-step's kick uses the force at the
+//! sub-step's start `(t_k, q_k)`. The pneumatic force `F(t, q, q̇)` is split accordingly:
+//!
+//! ```text
+//! F_k ≈ F(t_n + θΔt, q_n, v_n)  −  K·(q_k − q_n)  −  D·(q̇_k+1 − v_n)        θ = (n − 1)/(2n)
+//!       explicit user force         implicit joint spring with anchor q_n + h·v_n, damper D
+//! F(t_n + θΔt, q_n, ·) = A_p·(P_1 − P_2)|_n + θΔt·A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)|_n
+//! K = A_p²·(P_1/V_1 + P_2/V_2) + Σ k_load          D = β + Σ b_load
+//! ```
+//!
+//! - the time dependence (gas flow through valves and lines, the operator's drive) is taken
+//!   at the mean kick time `t_n + θΔt` of the `n` sub-steps (flow from the network's rates);
+//! - the position dependence (the gas spring, and the hand spring of [`Self::add_rod_load`])
+//!   is Rapier's joint spring, re-evaluated every sub-step; its anchor is shifted by `h·v_n`
+//!   so that the spring force at `q_k+1 = q_k + h·v_k+1` equals `−K·(q_k − q_n)` up to
+//!   `K·h·(v_k+1 − v_n) = O(h·Δt)`: no numerical damping in steady motion (the old
+//!   backward-Euler spring damped by `K·h`);
+//! - the velocity dependence (friction `β`, the hand damper) is the joint damper, implicit.
+//!
+//! Stability: the spring is implicit in every sub-step; the anchor shift is an explicit
+//! velocity term bounded by the sub-step's own stiffness, so the scheme stays bounded at
+//! Bevy's 1/60 s (tested). Gas mass is conserved exactly (the network integrates along the
+//! actual path), and the force pair acts on rod and barrel (action = reaction). Error analysis
+//! and the measured table: `docs/coupling.md`.
 
 use super::prismatic::{JointSample, PrismaticForceGenerator};
 use crate::pneumatics::network::{CylinderMotion, Network, NetworkState, Workspace};
 use rapier3d::prelude::*;
 
-/// Whether the gas-spring stiffness is handed to Rapier's implicit joint spring.
+/// How the pneumatic force is handed to Rapier over a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum CouplingScheme {
-    /// Explicit pressure force + implicit local stiffness and friction (default; stable at 1/60 s).
+    /// Predicted force at the sub-steps' mean kick time + implicit spring anchored one sub-step
+    /// ahead + implicit damper (default; second order in `Δt`, stable at 1/60 s; module docs).
     #[default]
+    Predicted,
+    /// The scheme before issue 12: force at the start of the step + backward-Euler gas spring
+    /// anchored at `q_n` + implicit friction. Stable at 1/60 s, first order (numerical damping
+    /// `K·h`, flow lag). Kept for comparison (`docs/coupling.md`).
     SemiImplicit,
     /// Fully explicit force `A_p·(P_1 − P_2) − β·q̇` at the start of the step (reference only:
     /// conditionally stable, needs `Δt ≲ 2·sqrt(m_p/K)`).
@@ -45,13 +80,60 @@ pub struct PneumaticSystem {
     pub end: Vec<JointSample>,
     /// Pneumatic force [N] on each rod at the start of the current step, `A_p·(P_1 − P_2)`.
     pub pressure_force: Vec<f64>,
-    /// Implicit stiffness handed to Rapier this step [N/m].
+    /// Implicit stiffness handed to Rapier this step [N/m] (gas spring plus loads).
     pub stiffness: Vec<f64>,
+    /// Implicit damping handed to Rapier this step [N·s/m] (friction plus loads).
+    pub damping: Vec<f64>,
+    /// Explicit force on each rod this step [N] (pressure force, loads, friction at `v_n`).
+    pub explicit_force: Vec<f64>,
+    /// Reference rate `v_0` [m/s] of this step's implicit element (see
+    /// [`PrismaticForceGenerator::set_implicit`]).
+    pub v0: Vec<f64>,
+    /// Force [N] applied on the pair for the implicit element itself (multibody: `c·v_0`).
+    element_force: Vec<f64>,
+    /// Rapier sub-step of the current step [s].
+    h: f64,
+    /// Rapier's joint rate at the start of the current step [m/s] (`v(t_n − h/2)` of its
+    /// sub-stepped symplectic Euler).
+    rapier_v0: Vec<f64>,
+    /// Rapier's joint rate at the end of the last step [m/s].
+    rapier_v1: Vec<f64>,
+    /// Joint acceleration over the previous step [m/s²] (for the damper's half-sub-step lag).
+    accel: Vec<f64>,
+    /// This step's force components per cylinder.
+    parts: Vec<Parts>,
+    /// Explicit force pair applied this step (rod +, barrel −) [N].
+    applied_pair: Vec<f64>,
+    /// Explicit rod-only force applied this step [N].
+    applied_rod: Vec<f64>,
+    /// Physics step of the current step [s].
+    dt: f64,
+    /// Rapier sub-steps of the current step.
+    substeps: usize,
     stepped: bool,
     ws: Workspace,
     x_buf: Vec<f64>,
     motion: Vec<CylinderMotion>,
     touched: Vec<RigidBodyHandle>,
+}
+
+/// The force components of one cylinder in the current step (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Parts {
+    /// Pneumatic explicit force at the kick time, friction at the start rate [N].
+    pneumatic: f64,
+    /// Operator loads at the kick time [N] (rod only).
+    load: f64,
+    /// Jump of the loads at the step's start [N].
+    jump: f64,
+    /// Gas-spring stiffness [N/m].
+    k_gas: f64,
+    /// Loads' stiffness [N/m].
+    load_stiffness: f64,
+    /// Viscous friction [N·s/m].
+    beta: f64,
+    /// Loads' damping [N·s/m].
+    load_damping: f64,
 }
 
 impl PneumaticSystem {
@@ -99,6 +181,19 @@ impl PneumaticSystem {
             end: samples,
             pressure_force: vec![0.0; n],
             stiffness: vec![0.0; n],
+            damping: vec![0.0; n],
+            explicit_force: vec![0.0; n],
+            v0: vec![0.0; n],
+            element_force: vec![0.0; n],
+            h: 0.0,
+            rapier_v0: vec![0.0; n],
+            rapier_v1: vec![0.0; n],
+            accel: vec![0.0; n],
+            parts: vec![Parts::default(); n],
+            applied_pair: vec![0.0; n],
+            applied_rod: vec![0.0; n],
+            dt: 0.0,
+            substeps: 1,
             x_buf: x,
             motion: vec![CylinderMotion::default(); n],
             touched,
@@ -110,9 +205,54 @@ impl PneumaticSystem {
         &self.x_buf
     }
 
-    /// Cylinder velocities [m/s] of the last end-of-step sample.
+    /// Cylinder velocities [m/s]: the mean rate `(q_n+1 − q_n)/Δt` of the last step (the
+    /// velocity at the step's midpoint, the rate the network was integrated with).
     pub fn velocity(&self, c: usize) -> f64 {
         self.end[c].q_dot
+    }
+
+    /// Cylinder `c`'s velocity [m/s] at the end of the last step, second order: the mean rate
+    /// (the velocity at mid-step) plus half the step's velocity change as Rapier integrated it.
+    /// Its resolution is that of Rapier's f32 positions, ≈ 1e-8 m / Δt (2e-5 m/s at 1 ms).
+    /// (Rapier's own end velocity is not used: measured against the reference it is farther
+    /// from the end-of-step velocity than this estimate.)
+    pub fn velocity_at_end(&self, c: usize) -> f64 {
+        self.end[c].q_dot + 0.5 * (self.rapier_v1[c] - self.rapier_v0[c])
+    }
+
+    /// Time offset [s] after the start of the step at which explicit, time-dependent forces
+    /// (operator drives) should be evaluated: `θ·Δt`, `θ = (n − 1)/(2n)` for the
+    /// [`CouplingScheme::Predicted`] scheme, 0 otherwise. Valid after [`Self::pre_step`].
+    pub fn kick_time(&self) -> f64 {
+        match self.scheme {
+            CouplingScheme::Predicted => {
+                let n = self.substeps.max(1) as f64;
+                0.5 * (n - 1.0) / n * self.dt
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Cylinder `c`'s coordinate [m] and velocity [m/s] predicted at [`Self::kick_time`] from
+    /// the step's start (Rapier's start rate is `v(t_n − h/2)`; the previous step's
+    /// acceleration `a` carries it forward): `x_n + v_n·τ + a·τ²/2`, `v_n + a·τ` with
+    /// `v_n = v(t_n − h/2) + a·h/2`, `τ` the kick time. Evaluate an explicit load that depends
+    /// on the rod's motion here (second order). Valid after [`Self::pre_step`].
+    pub fn kick_state(&self, c: usize) -> (f64, f64) {
+        let s = &self.start[c];
+        let x = s.q - self.generators[c].q_min;
+        if self.scheme != CouplingScheme::Predicted {
+            return (x, s.q_dot);
+        }
+        let a = self.accel[c];
+        let tau = self.kick_time();
+        let v_n = s.q_dot + 0.5 * self.h * a;
+        (x + v_n * tau + 0.5 * a * tau * tau, v_n + a * tau)
+    }
+
+    /// Rapier sub-steps per physics step as the last [`Self::pre_step`] read them.
+    pub fn substeps(&self) -> usize {
+        self.substeps
     }
 
     /// Pressure of node `n` [Pa] at the last end-of-step positions.
@@ -120,16 +260,35 @@ impl PneumaticSystem {
         self.network.node_pressure(&self.state, n, &self.x_buf)
     }
 
-    /// Step 1: sample joints, reset rig bodies' user forces, apply pneumatic forces.
+    /// Step 1: sample joints, reset rig bodies' user forces, apply the pneumatic forces for a
+    /// Rapier step with `params` (its `dt` and `num_solver_iterations`).
     pub fn pre_step(
         &mut self,
+        params: &IntegrationParameters,
         bodies: &mut RigidBodySet,
         impulse_joints: &mut ImpulseJointSet,
         multibody_joints: &mut MultibodyJointSet,
     ) {
+        self.dt = params.dt as f64;
+        // Rapier runs `num_solver_iterations` sub-steps, plus a body's extra iterations.
+        let extra = self
+            .touched
+            .iter()
+            .filter_map(|b| bodies.get(*b))
+            .map(|b| b.additional_solver_iterations())
+            .max()
+            .unwrap_or(0);
+        self.substeps = (params.num_solver_iterations + extra).max(1);
+        let h = self.dt / self.substeps as f64;
         for (i, g) in self.generators.iter().enumerate() {
             if let Some(mut s) = g.sample(bodies, impulse_joints, multibody_joints) {
-                if self.stepped {
+                self.accel[i] = if self.stepped && self.dt > 0.0 {
+                    (s.q_dot - self.rapier_v0[i]) / self.dt
+                } else {
+                    0.0
+                };
+                self.rapier_v0[i] = s.q_dot;
+                if self.stepped && self.scheme != CouplingScheme::Predicted {
                     // The mean joint rate over the last step (see `post_step`).
                     s.q_dot = self.end[i].q_dot;
                 }
@@ -142,32 +301,130 @@ impl PneumaticSystem {
                 rb.reset_forces(true);
             }
         }
-        for (i, g) in self.generators.iter().enumerate() {
+        if self.scheme == CouplingScheme::Predicted {
+            self.network
+                .node_mass_rates(&self.state, &self.x_buf, &mut self.ws);
+        }
+        let theta_dt = self.kick_time();
+        self.h = h;
+        for i in 0..self.generators.len() {
             let f_p = self
                 .network
                 .cylinder_pressure_force(&self.state, i, &self.x_buf);
             let beta = self.network.cylinder_friction(i);
-            let s = self.start[i];
+            let v = self.start[i].q_dot;
             self.pressure_force[i] = f_p;
-            match self.scheme {
-                CouplingScheme::SemiImplicit => {
-                    let k = self.network.cylinder_stiffness(&self.state, i, &self.x_buf);
-                    self.stiffness[i] = k;
-                    g.apply_explicit(bodies, &s, f_p);
-                    g.set_implicit(impulse_joints, multibody_joints, s.q, k, beta);
+            let p = &mut self.parts[i];
+            *p = Parts {
+                k_gas: self.network.cylinder_stiffness(&self.state, i, &self.x_buf),
+                beta,
+                ..Parts::default()
+            };
+            p.pneumatic = match self.scheme {
+                CouplingScheme::Predicted => {
+                    let f_flow = self
+                        .network
+                        .flow_force_rate(self.ws.rates(), i, &self.x_buf);
+                    f_p + theta_dt * f_flow - beta * v
                 }
-                CouplingScheme::Explicit => {
-                    self.stiffness[i] = 0.0;
-                    g.apply_explicit(bodies, &s, f_p - beta * s.q_dot);
-                    g.set_implicit(impulse_joints, multibody_joints, s.q, 0.0, 0.0);
-                }
-            }
+                CouplingScheme::SemiImplicit => f_p,
+                CouplingScheme::Explicit => f_p - beta * v,
+            };
+            self.applied_pair[i] = 0.0;
+            self.applied_rod[i] = 0.0;
+            self.commit(i, bodies, impulse_joints, multibody_joints);
         }
     }
 
-    /// Adds an external axial force `f` [N] on cylinder `c`'s rod (e.g. the operator's hand),
-    /// along +x, with no reaction on the barrel. Call between [`Self::pre_step`] and the Rapier
-    /// step.
+    /// Recomputes cylinder `c`'s explicit forces and implicit element from its [`Parts`] and
+    /// applies the change of the explicit forces.
+    fn commit(
+        &mut self,
+        c: usize,
+        bodies: &mut RigidBodySet,
+        impulse_joints: &mut ImpulseJointSet,
+        multibody_joints: &mut MultibodyJointSet,
+    ) {
+        let s = self.start[c];
+        let p = self.parts[c];
+        let n = self.substeps.max(1) as f64;
+        let h = self.h;
+        let (pair, rod, k, d, v0) = match self.scheme {
+            CouplingScheme::Predicted => {
+                let a = self.accel[c];
+                let k = p.k_gas + p.load_stiffness;
+                let d = p.beta + p.load_damping;
+                // Rapier's damper acts on q̇_k+1 = v(t_k + h/2), half a sub-step after the kick:
+                // +D·a·h/2 (the previous step's acceleration) puts it back at the kick.
+                let lag = 0.5 * h * a;
+                (
+                    p.pneumatic + p.beta * lag,
+                    p.load + p.load_damping * lag - 0.5 * p.jump / n,
+                    k,
+                    // Trapezoidal spring: the backward-Euler spring's velocity term K·h·q̇_k+1
+                    // halved by a damper −K·h/2 (the sum stays positive: K·h/2 + D > 0).
+                    d - 0.5 * k * h,
+                    s.q_dot,
+                )
+            }
+            CouplingScheme::SemiImplicit => (p.pneumatic, p.load, p.k_gas, p.beta, 0.0),
+            CouplingScheme::Explicit => (p.pneumatic, p.load, 0.0, 0.0, 0.0),
+        };
+        self.stiffness[c] = k;
+        self.damping[c] = d;
+        self.v0[c] = v0;
+        self.explicit_force[c] = pair + rod;
+        let g = &self.generators[c];
+        let fe = g.set_implicit(impulse_joints, multibody_joints, s.q, v0, h, k, d);
+        self.element_force[c] = fe;
+        g.apply_explicit(bodies, &s, pair + fe - self.applied_pair[c]);
+        self.applied_pair[c] = pair + fe;
+        if let Some(rb) = bodies.get_mut(g.rod) {
+            rb.add_force_at_point(s.axis * (rod - self.applied_rod[c]) as Real, s.anchor, true);
+        }
+        self.applied_rod[c] = rod;
+    }
+
+    /// Adds an external axial load on cylinder `c`'s rod (e.g. the operator's hand) along +x,
+    /// with no reaction on the barrel: `f` [N] is its value at [`Self::kick_time`] with the rod
+    /// at the step's start (`q_n`, rate `start[c].q_dot`); `stiffness` [N/m] and `damping`
+    /// [N·s/m] are `−∂f/∂x` and `−∂f/∂ẋ` of the rod coordinate, which the scheme makes implicit
+    /// in every Rapier sub-step (pass 0 for a force that does not depend on the rod's motion).
+    /// `jump` [N] is the load's jump at the step's start, `f(t_n⁺) − f(t_n⁻)` (a drive that
+    /// starts or steps there; 0 for a continuous drive): the first sub-step's kick then takes
+    /// the mean of both sides, which keeps the scheme second order across the discontinuity
+    /// (Rapier's velocity lags its position by half a sub-step).
+    /// Call between [`Self::pre_step`] and the Rapier step; several loads add up.
+    ///
+    /// The implicit part acts across the joint, so its reaction (`−k·Δq − b·Δq̇` within the
+    /// step) reaches the barrel, not the world: exact for a barrel fixed to the world. With
+    /// [`CouplingScheme::SemiImplicit`] and [`CouplingScheme::Explicit`] the load is applied
+    /// explicitly, as before issue 12.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_rod_load(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        impulse_joints: &mut ImpulseJointSet,
+        multibody_joints: &mut MultibodyJointSet,
+        c: usize,
+        f: f64,
+        jump: f64,
+        stiffness: f64,
+        damping: f64,
+    ) {
+        let p = &mut self.parts[c];
+        p.load += f;
+        if self.scheme == CouplingScheme::Predicted {
+            p.jump += jump;
+            p.load_stiffness += stiffness;
+            p.load_damping += damping;
+        }
+        self.commit(c, bodies, impulse_joints, multibody_joints);
+    }
+
+    /// Adds an external axial force `f` [N] on cylinder `c`'s rod along +x, with no reaction on
+    /// the barrel, fully explicit (see [`Self::add_rod_load`] for a load that depends on the
+    /// rod's motion). Call between [`Self::pre_step`] and the Rapier step.
     pub fn add_rod_force(&self, bodies: &mut RigidBodySet, c: usize, f: f64) {
         let s = &self.start[c];
         if let Some(rb) = bodies.get_mut(self.generators[c].rod) {
@@ -186,6 +443,7 @@ impl PneumaticSystem {
         for (i, g) in self.generators.iter().enumerate() {
             if let Some(s) = g.sample(bodies, impulse_joints, multibody_joints) {
                 self.end[i] = s;
+                self.rapier_v1[i] = s.q_dot;
             }
             let x0 = self.start[i].q - g.q_min;
             let x1 = self.end[i].q - g.q_min;
@@ -205,20 +463,26 @@ impl PneumaticSystem {
         }
     }
 
-    /// The force [N] the implicit joint spring applied during the last step, as Rapier will have
-    /// solved it (backward Euler): `−K·(q_1 − q_0) − β·q̇_1`.
+    /// The mean force [N] the implicit element applied during the last step, reconstructed
+    /// from the step's end points: `−K·(q̄ − q_n − h·v_0) − D·(v̄ − v_0)` with `v̄` the mean rate
+    /// (exactly the mean of the sub-step velocities) and `q̄ = q_n + (q_n+1 − q_n)·(n+1)/(2n)`
+    /// the mean sub-step end position on a straight path. Loads added with
+    /// [`Self::add_rod_load`] are included.
     pub fn implicit_force(&self, c: usize) -> f64 {
-        match self.scheme {
-            CouplingScheme::SemiImplicit => {
-                -self.stiffness[c] * (self.end[c].q - self.start[c].q)
-                    - self.network.cylinder_friction(c) * self.end[c].q_dot
-            }
-            CouplingScheme::Explicit => 0.0,
+        if self.scheme == CouplingScheme::Explicit {
+            return 0.0;
         }
+        let (q0, q1) = (self.start[c].q, self.end[c].q);
+        let n = self.substeps.max(1) as f64;
+        let q_mean = q0 + (q1 - q0) * (n + 1.0) / (2.0 * n);
+        let v = self.end[c].q_dot;
+        -self.stiffness[c] * (q_mean - q0 - self.h * self.v0[c])
+            - self.damping[c] * (v - self.v0[c])
     }
 
-    /// Total pneumatic force [N] on cylinder `c`'s rod during the last step (explicit + implicit).
+    /// Total force [N] on cylinder `c`'s rod from the scheme during the last step (explicit +
+    /// implicit; with loads added by [`Self::add_rod_load`], their implicit part included).
     pub fn rod_force(&self, c: usize) -> f64 {
-        self.pressure_force[c] + self.implicit_force(c)
+        self.explicit_force[c] + self.implicit_force(c)
     }
 }

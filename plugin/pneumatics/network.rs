@@ -350,6 +350,30 @@ impl Network {
             * (self.node_pressure(state, cy.node[0], x) - self.node_pressure(state, cy.node[1], x))
     }
 
+    /// Packed time derivative of `state` at cylinder coordinates `x` [m] with the held
+    /// voltages, into `ws` (read it with [`Workspace::rates`]): node mass rates [kg/s] first.
+    pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
+        self.pack(state, &mut ws.y);
+        ws.k1.resize(ws.y.len(), 0.0);
+        self.derivative(&ws.y, &state.voltage, x, &mut ws.k1);
+    }
+
+    /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).
+    pub(crate) fn packed_pressure_force(&self, y: &[f64], c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        let p = |n: usize| chamber::pressure(y[n].max(0.0), self.node_volume(n, x), self.rt);
+        cy.area * (p(cy.node[0]) - p(cy.node[1]))
+    }
+
+    /// Rate of cylinder `c`'s pressure force [N/s] caused by gas flow alone (node mass rates
+    /// `dm` [kg/s] of a packed derivative, volumes frozen at `x`): `A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)`.
+    /// The part of `dF/dt` that the piston's own motion does not explain.
+    pub(crate) fn flow_force_rate(&self, dm: &[f64], c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        let r = |n: usize| self.rt * dm[n] / self.node_volume(n, x);
+        cy.area * (r(cy.node[0]) - r(cy.node[1]))
+    }
+
     /// Local gas-spring stiffness `−∂F/∂x_c` [N/m] of cylinder `c` at constant gas mass.
     pub fn cylinder_stiffness(&self, state: &NetworkState, c: usize, x: &[f64]) -> f64 {
         let cy = &self.cyl[c];
@@ -465,7 +489,7 @@ impl Network {
     }
 
     /// Runs every controller whose sample instant is due at `state.time` (within 1e-12 s).
-    fn sample_controllers(&self, state: &mut NetworkState, x: &[f64]) {
+    pub(crate) fn sample_controllers(&self, state: &mut NetworkState, x: &[f64]) {
         for (ci, c) in self.controllers.iter().enumerate() {
             let t_k = state.next_sample[ci] as f64 * c.period;
             if t_k > state.time + 1e-12 {
@@ -746,7 +770,7 @@ impl Network {
         }
     }
 
-    fn clamp_packed(&self, y: &mut [f64]) {
+    pub(crate) fn clamp_packed(&self, y: &mut [f64]) {
         let nn = self.node_fixed_volume.len();
         let nl = self.lines.len();
         let nv = self.valves.len();
@@ -807,7 +831,7 @@ impl Network {
         }
     }
 
-    fn pack(&self, s: &NetworkState, y: &mut Vec<f64>) {
+    pub(crate) fn pack(&self, s: &NetworkState, y: &mut Vec<f64>) {
         y.clear();
         y.extend_from_slice(&s.node_mass);
         y.extend_from_slice(&s.line_flow);
@@ -815,7 +839,7 @@ impl Network {
         y.extend(s.spools.iter().map(|s| s.v));
     }
 
-    fn unpack(&self, y: &[f64], s: &mut NetworkState) {
+    pub(crate) fn unpack(&self, y: &[f64], s: &mut NetworkState) {
         let nn = s.node_mass.len();
         let nl = s.line_flow.len();
         let nv = s.spools.len();
@@ -843,6 +867,11 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// The packed derivative of the last [`Network::node_mass_rates`] call (node masses first).
+    pub(crate) fn rates(&self) -> &[f64] {
+        &self.k1
+    }
+
     /// Buffers sized for `net`.
     pub fn new(net: &Network) -> Self {
         let n = net.node_fixed_volume.len() + net.lines.len() + 2 * net.valves.len();

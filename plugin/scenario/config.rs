@@ -7,6 +7,7 @@
 //! physics_step = 0.001                # [s]
 //! output_period = 0.001               # [s]
 //! joints = "impulse"                  # or "multibody"
+//! coupling = "predicted"             # or "semi_implicit" (pre-issue-12), "explicit"
 //! contact_frequency = 300.0           # [Hz] Rapier contact softness (default 30/60 Hz)
 //!
 //! [parameters]                        # any model parameter by dotted name, SI
@@ -286,6 +287,31 @@ pub enum Drive {
     RodForce,
 }
 
+/// Scenario choice of [`crate::coupling::CouplingScheme`].
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingChoice {
+    /// [`crate::coupling::CouplingScheme::Predicted`].
+    #[default]
+    Predicted,
+    /// [`crate::coupling::CouplingScheme::SemiImplicit`].
+    SemiImplicit,
+    /// [`crate::coupling::CouplingScheme::Explicit`].
+    Explicit,
+}
+
+impl CouplingChoice {
+    /// The scheme.
+    pub fn scheme(self) -> crate::coupling::CouplingScheme {
+        use crate::coupling::CouplingScheme as S;
+        match self {
+            Self::Predicted => S::Predicted,
+            Self::SemiImplicit => S::SemiImplicit,
+            Self::Explicit => S::Explicit,
+        }
+    }
+}
+
 /// The operator section.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -520,8 +546,14 @@ pub struct ScenarioConfig {
     /// Rapier joint representation.
     #[serde(default)]
     pub joints: super::super::rig::build::JointMode,
-    /// Rapier solver iterations (default: Rapier's).
+    /// Rapier solver iterations (default: Rapier's). Rapier runs this many sub-steps per
+    /// physics step; the coupling scheme follows (`plugin/coupling/system.rs`).
     pub solver_iterations: Option<usize>,
+    /// Coupling scheme between the pneumatics and Rapier (default `predicted`, second order;
+    /// `semi_implicit` is the first-order scheme before issue 12, `explicit` the fully explicit
+    /// reference). See `docs/coupling.md`.
+    #[serde(default)]
+    pub coupling: CouplingChoice,
     /// Natural frequency of Rapier's soft contact constraints [Hz] (default: Rapier's, 30 Hz
     /// between two moving bodies and 60 Hz against a fixed one). The contact behaves as a spring
     /// of about `m_eff·(2π·f)²` in series with what the slave touches; raise it (e.g. 300 Hz) where

@@ -2,12 +2,14 @@
 
 pub mod config;
 pub mod error;
+pub mod reference_check;
 pub mod runner;
 pub mod summary;
 pub mod trace;
 
 pub use config::ScenarioConfig;
 pub use error::ScenarioError;
+pub use reference_check::{compare_with_reference, ErrorFigure, ReferenceComparison};
 pub use runner::{Scenario, Simulation};
 pub use summary::Summary;
 pub use trace::{TraceRow, TRACE_COLUMNS};

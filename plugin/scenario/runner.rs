@@ -616,6 +616,7 @@ impl Simulation {
         if let Some(h) = cfg.pneumatic_substep {
             rig.system.network.h_max = h;
         }
+        rig.system.scheme = cfg.coupling.scheme();
         let channel = rig
             .channels
             .iter()
@@ -712,45 +713,90 @@ impl Simulation {
         let cfg = &self.scenario.config;
         let w = &mut self.world;
         self.rig.system.pre_step(
+            &w.integration_parameters,
             &mut w.bodies,
             &mut w.impulse_joints,
             &mut w.multibody_joints,
         );
+        // Operator loads at the scheme's kick time, with the rod at the step's start; their
+        // dependence on the rod's motion is handed to the implicit joint spring.
+        let tk = t + self.rig.system.kick_time();
         let sm = self.rig.system.start[ch_master];
         let x_m = sm.q - self.rig.system.generators[ch_master].q_min;
-        let v_m = sm.q_dot;
+        // The rod at the kick time, where the explicit hand force is evaluated.
+        let (x_mk, v_mk) = self.rig.system.kick_state(ch_master);
         let hand = &self.scenario.hand;
-        let (f_hand, x_hand) = match cfg.operator.drive {
-            Drive::HandPosition => {
-                let (xh, vh) = cfg.operator.profile.eval(t, self.x_m_initial);
-                (hand.force_on_master(xh, vh, x_m, v_m), xh)
+        // The drive's value at time `ta` with the rod at the step's start.
+        let load_at = |ta: f64, hand_x: f64, hand_v: f64| -> f64 {
+            match cfg.operator.drive {
+                Drive::HandPosition => {
+                    let (xh, vh) = cfg.operator.profile.eval(ta, self.x_m_initial);
+                    hand.force_on_master(xh, vh, x_mk, v_mk)
+                }
+                Drive::HandForce => hand.force_on_master(hand_x, hand_v, x_mk, v_mk),
+                Drive::RodForce => cfg.operator.profile.eval(ta, 0.0).0,
             }
-            Drive::HandForce => (
-                hand.force_on_master(self.hand_x, self.hand_v, x_m, v_m),
-                self.hand_x,
-            ),
-            Drive::RodForce => (cfg.operator.profile.eval(t, 0.0).0, x_m),
         };
-        let f_dist = cfg
-            .operator
-            .disturbance
-            .as_ref()
-            .map_or(0.0, |p| p.eval(t, 0.0).0);
-        self.rig
-            .system
-            .add_rod_force(&mut w.bodies, ch_master, f_hand + f_dist);
+        let mut f_load = match cfg.operator.drive {
+            Drive::HandPosition => load_at(tk, 0.0, 0.0),
+            Drive::HandForce => {
+                // The hand's state predicted to the kick time (its own acceleration).
+                let dtk = tk - t;
+                let f_h = cfg.operator.profile.eval(t, 0.0).0;
+                let a_h = hand.acceleration(f_h, self.hand_x, self.hand_v, x_m, sm.q_dot);
+                let xh = self.hand_x + dtk * self.hand_v + 0.5 * dtk * dtk * a_h;
+                let vh = self.hand_v + dtk * a_h;
+                load_at(tk, xh, vh)
+            }
+            Drive::RodForce => load_at(tk, 0.0, 0.0),
+        };
+        // A drive that starts or steps at t (the hand's state is continuous).
+        let eps = 1e-9 * t.abs().max(1.0);
+        let mut jump =
+            load_at(t + eps, self.hand_x, self.hand_v) - load_at(t - eps, self.hand_x, self.hand_v);
+        if let Some(p) = cfg.operator.disturbance.as_ref() {
+            f_load += p.eval(tk, 0.0).0;
+            jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
+        }
+        self.rig.system.add_rod_load(
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+            ch_master,
+            f_load,
+            jump,
+            // Explicit (stable up to ≈ 2·sqrt(m_p/k_h), 40 ms for the default hand): an
+            // implicit hand adds a sub-step error that costs more at 1/60 s than it buys.
+            0.0,
+            0.0,
+        );
         w.step();
         self.rig
             .system
             .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+        let x_m1 = self.rig.system.positions()[ch_master];
         if cfg.operator.drive == Drive::HandForce {
-            let x_m1 = self.rig.system.positions()[ch_master];
             let v_path = (x_m1 - x_m) / dt;
             let f_h = cfg.operator.profile.eval(t + 0.5 * dt, 0.0).0;
             let (x, v) = hand.step_force_driven(f_h, self.hand_x, self.hand_v, x_m, v_path, dt);
             self.hand_x = x;
             self.hand_v = v;
         }
+        // What the trace reports at the end of the step, t + dt: the hand force at that
+        // instant, from the end positions and the end velocity (second-order estimate).
+        let t1 = t + dt;
+        let v_m1 = self.rig.system.velocity_at_end(ch_master);
+        let (f_hand, x_hand) = match cfg.operator.drive {
+            Drive::HandPosition => {
+                let (xh, vh) = cfg.operator.profile.eval(t1, self.x_m_initial);
+                (hand.force_on_master(xh, vh, x_m1, v_m1), xh)
+            }
+            Drive::HandForce => (
+                hand.force_on_master(self.hand_x, self.hand_v, x_m1, v_m1),
+                self.hand_x,
+            ),
+            Drive::RodForce => (cfg.operator.profile.eval(t1, 0.0).0, x_m1),
+        };
         self.last_hand_force = f_hand;
         self.last_hand_pos = x_hand;
         self.time = (self.steps + 1) as f64 * dt;
@@ -887,6 +933,74 @@ impl Simulation {
             u_2_v: volt(ch.valves[1]),
             faults_active: self.faults_active as f64,
         }
+    }
+
+    /// The Rapier-free reference ([`crate::reference`]) of this simulation from its current
+    /// state: the same network, network state, cylinder positions and velocities, rod masses
+    /// (as Rapier has them), hand, drive and disturbance. The slave load is `Free` or `Held`
+    /// from the scenario's slave mode; a scenario with obstacles maps its first wall to a
+    /// [`ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: `None`).
+    pub fn reference(&self, wall_stiffness: f64) -> Option<crate::reference::RigReference> {
+        use crate::reference::{ReferenceDrive, ReferenceLoad, RigReference};
+        let cfg = &self.scenario.config;
+        let ch = &self.rig.channels[self.channel];
+        let sys = &self.rig.system;
+        let mass: Vec<f64> = sys
+            .generators
+            .iter()
+            .map(|g| {
+                // Rapier folds the URDF inertial and the colliders into the body's mass at its
+                // first step; a copy recomputed now gives the same value before that.
+                self.world.bodies.get(g.rod).map_or(f64::NAN, |b| {
+                    let mut b = b.clone();
+                    b.recompute_mass_properties_from_colliders(&self.world.colliders);
+                    b.mass() as f64
+                })
+            })
+            .collect();
+        let load = match cfg.slave.mode {
+            SlaveMode::Free => ReferenceLoad::Free,
+            SlaveMode::Held => ReferenceLoad::Held,
+            SlaveMode::Obstacles => match cfg.slave.obstacles.as_slice() {
+                [Obstacle::Wall { position }] => ReferenceLoad::Wall {
+                    position: *position,
+                    stiffness: wall_stiffness,
+                    damping: 0.0,
+                },
+                _ => return None,
+            },
+        };
+        let profile = cfg.operator.profile.clone();
+        let x0 = self.x_m_initial;
+        let drive = match cfg.operator.drive {
+            Drive::HandPosition => {
+                ReferenceDrive::HandPosition(Box::new(move |t| profile.eval(t, x0)))
+            }
+            Drive::HandForce => ReferenceDrive::HandForce(Box::new(move |t| profile.eval(t, 0.0))),
+            Drive::RodForce => ReferenceDrive::RodForce(Box::new(move |t| profile.eval(t, 0.0))),
+        };
+        let mut r = RigReference::new(
+            sys.network.clone(),
+            sys.state.clone(),
+            mass,
+            sys.positions().to_vec(),
+            ch.master,
+            ch.slave,
+            self.scenario.hand.clone(),
+            drive,
+            load,
+        )
+        .map_err(|e| eprintln!("reference: {e}"))
+        .ok()?;
+        r.time = self.time;
+        for c in 0..r.v.len() {
+            r.v[c] = sys.velocity(c);
+        }
+        r.hand_state = (self.hand_x, self.hand_v);
+        if let Some(d) = cfg.operator.disturbance.clone() {
+            r.disturbance = Some(Box::new(move |t| d.eval(t, 0.0)));
+        }
+        Some(r)
     }
 
     /// Total gas mass in the rig's network [kg].

@@ -2,16 +2,17 @@
 //! two-port.
 //!
 //! # Equations
-//! Master port: `E_m(t_k) = Σ_{i≤k} F_hand,i·v_m,i·Δt` [J], the energy the operator has put into
-//! the master. Two-port: `E_2(t_k) = Σ (F_hand,i·v_m,i − F_contact,i·v_s,i)·Δt` [J], the energy
-//! the teleoperator has absorbed (operator in, environment out).
+//! Master port: `E_m(t_k) = Σ_{i≤k} ½·(F_hand,i−1 + F_hand,i)·v_m,i·Δt` [J], the energy the
+//! operator has put into the master. Two-port: `E_2(t_k) = Σ (½·(F_hand,i−1 + F_hand,i)·v_m,i −
+//! F_contact,i·v_s,i)·Δt` [J], the energy the teleoperator has absorbed (operator in,
+//! environment out).
 //!
 //! A system that starts at rest with no stored energy is passive at a port iff the energy into
-//! it never drops below zero. With the simulation's forces held over each step (explicit) and
-//! Rapier's symplectic Euler (`x_k = x_{k−1} + v_k·Δt`), `F_i·v_i·Δt` is exactly the work done by
-//! the applied force over step `i`, so the sum is the discrete work, not a quadrature of it,
-//! when the trace has one row per physics step. With a coarser output period it is a rectangle
-//! rule and its error is `O(Δt_out)`.
+//! it never drops below zero. The trace reports the hand force at each row's instant and the
+//! mean rate `v_i = (x_i − x_i−1)/Δt` over the step before it, so the hand term is the
+//! trapezoidal rule of `∫F·dx` (error `O(Δt²)` per unit time); the contact force is the step's
+//! mean (its impulse over `Δt`), so its term is the step's work to the same order. With a coarser
+//! output period the error grows as `O(Δt_out²)`.
 //!
 //! # Source
 //! B. Hannaford, J.-H. Ryu, "Time-domain passivity control of haptic interfaces", IEEE Trans.
@@ -48,8 +49,11 @@ impl PassivityObserver {
     /// state, carries no step).
     pub fn master_port(rows: &[TraceRow], dt: f64) -> Self {
         let mut o = Self::default();
-        for r in rows.iter().skip(1) {
-            o.observe(r.f_hand_n * r.v_master_m_s, dt);
+        for w in rows.windows(2) {
+            o.observe(
+                0.5 * (w[0].f_hand_n + w[1].f_hand_n) * w[1].v_master_m_s,
+                dt,
+            );
         }
         o
     }
@@ -57,9 +61,10 @@ impl PassivityObserver {
     /// The two-port observer over `rows`: operator power in minus environment power out.
     pub fn two_port(rows: &[TraceRow], dt: f64) -> Self {
         let mut o = Self::default();
-        for r in rows.iter().skip(1) {
+        for w in rows.windows(2) {
+            let f_hand = 0.5 * (w[0].f_hand_n + w[1].f_hand_n);
             o.observe(
-                r.f_hand_n * r.v_master_m_s - r.f_contact_n * r.v_slave_m_s,
+                f_hand * w[1].v_master_m_s - w[1].f_contact_n * w[1].v_slave_m_s,
                 dt,
             );
         }
