@@ -13,6 +13,10 @@
 //! - `pneumatic-teleop calibrate RIG_OR_SCENARIO [--fit ..] [--target METRIC=VALUE]` — least
 //!   squares fit of unknown parameters to reported figures, with sensitivities;
 //! - `pneumatic-teleop reproduce [--out DIR]` — `DIR/reproduction.md` with its figures.
+//! - `pneumatic-teleop suite` — every contact scenario with the transparency report;
+//! - `pneumatic-teleop accuracy` — error against a converged run versus cost;
+//! - `pneumatic-teleop coupling` — the coupling-accuracy table against the Rapier-free reference
+//!   (docs/coupling.md).
 
 use clap::{Parser, Subcommand};
 use pneumatic_teleop::analysis::{self, Timing};
@@ -94,6 +98,9 @@ enum Command {
         #[arg(long, default_value = "out/performance")]
         out: PathBuf,
     },
+    /// Coupling accuracy against the Rapier-free reference: every scheme, joint kind, physics
+    /// step (1/60 s … 0.5 ms) and drive; prints the markdown table of docs/coupling.md.
+    Coupling,
     /// Phase-margin map over (K_p, K_s): stability.csv and stability.png.
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
@@ -164,6 +171,7 @@ fn main() -> ExitCode {
         Some(Command::Reproduce { out }) => reproduce(&out),
         Some(Command::Linearize { file, json, timing }) => linearize(&file, json, timing.into()),
         Some(Command::Accuracy { dir, out }) => accuracy(&dir, &out),
+        Some(Command::Coupling) => coupling(),
         Some(Command::Suite {
             dir,
             out,
@@ -220,6 +228,14 @@ fn progress_bar() -> impl FnMut(f64) {
             let _ = std::io::stderr().flush();
         }
     }
+}
+
+fn coupling() -> Res {
+    use pneumatic_teleop::report::coupling::{markdown, measure};
+    eprintln!("coupling: Rapier runs against the reference ...");
+    let rows = measure()?;
+    println!("{}", markdown(&rows));
+    Ok(())
 }
 
 fn accuracy(dir: &Path, out: &Path) -> Res {

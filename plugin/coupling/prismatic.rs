@@ -6,29 +6,15 @@
 //! `−F` (action = reaction), both along the same line of action through the rod's joint anchor,
 //! so a barrel carried by a moving body feels exactly the reaction and no spurious torque.
 //!
-//! # Scheme (semi-implicit split)
-//! Over one physics step `Δt` starting at joint coordinate `q_0`:
-//!
-//! ```text
-//! F(q⁺, v⁺) ≈ F_p(q_0)  −  K·(q⁺ − q_0)  −  β·v⁺
-//!             explicit      implicit (joint spring/damper solved by Rapier)
-//! ```
-//!
-//! `F_p(q_0)` is the pressure force at the start of the step (applied as a user force pair),
-//! `K = A_p²·(P_1/V_1 + P_2/V_2)` the local isothermal gas-spring stiffness at constant gas mass
-//! and `β` the viscous friction. `K` and `β` are handed to Rapier's implicit joint spring: for an
-//! [`ImpulseJoint`] the `LinX` motor in [`MotorModel::ForceBased`] mode with target `q_0` and
-//! zero target velocity; for a multibody joint [`MultibodyJoint::set_spring`] plus the
-//! multibody's per-DoF damping. Both are backward-Euler in Rapier, so the stiff part of the
-//! pneumatic force (the gas spring, stiff near the end stops) is unconditionally stable even at
-//! Bevy's 1/60 s frame step, while the slow parts (flow through valves and lines, which change
-//! the pressure at constant position) lag by one step.
-//!
-//! Error: the force differs from the exact pressure force at the end of the step by
-//! `O(K''·Δq²) + O(Ṗ_flow·Δt)`; the second term dominates and is first order in `Δt`
-//! (≈ `A_p·Ṗ·Δt`, e.g. 0.04 N for a 100 kPa/s pressure slope at `Δt` = 1 ms). The pneumatic
-//! states themselves are integrated afterwards along the actual piston path
-//! ([`crate::pneumatics::network`]), so gas mass is conserved exactly whatever `Δt`.
+//! # What it hands Rapier
+//! An explicit force pair (user forces on rod and barrel through the rod's joint anchor,
+//! [`PrismaticForceGenerator::apply_explicit`]) and an implicit element solved by Rapier in
+//! every sub-step `h` ([`PrismaticForceGenerator::set_implicit`]):
+//! `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` [N], for an [`ImpulseJoint`] the `LinX`
+//! motor in [`MotorModel::ForceBased`] mode, for a multibody joint
+//! [`MultibodyJoint::set_spring`] plus the multibody's per-DoF damping. How the pneumatic force
+//! is split between the two (the coupling scheme) is [`super::system`]'s; the derivation and
+//! measured accuracy are in `docs/coupling.md`.
 //!
 //! # Limitations
 //! The joint must have a translational `LinX` degree of freedom (URDF prismatic as built by

@@ -18,30 +18,33 @@
 //! Rapier splits a step `Δt` into `n` sub-steps `h = Δt/n` (`num_solver_iterations`); each
 //! sub-step adds the (constant) user force, solves the constraints (joint springs backward
 //! Euler at `q_k+1 = q_k + h·v_k+1`) and moves the bodies with the new velocities. That is
-//! symplectic Euler at `h`, second order when each sub-step's kick uses the force at the
-//! sub-step's start `(t_k, q_k)`. The pneumatic force `F(t, q, q̇)` is split accordingly:
+//! symplectic Euler at `h` (velocities lag positions by `h/2`), second order when sub-step
+//! `k`'s kick uses the force at `(t_k, q_k)`, `t_k = t_n + k·h`. The force on a rod is split:
 //!
 //! ```text
-//! F_k ≈ F(t_n + θΔt, q_n, v_n)  −  K·(q_k − q_n)  −  D·(q̇_k+1 − v_n)        θ = (n − 1)/(2n)
-//!       explicit user force         implicit joint spring with anchor q_n + h·v_n, damper D
-//! F(t_n + θΔt, q_n, ·) = A_p·(P_1 − P_2)|_n + θΔt·A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)|_n
-//! K = A_p²·(P_1/V_1 + P_2/V_2) + Σ k_load          D = β + Σ b_load
+//! F_k ≈ F̄  −  K·(q_k − q_n)  −  (K·h/2)·(q̇_k+1 − v_n)  −  D·(q̇_k+1 − a·h/2)
+//!            └ joint spring, trapezoidal in each sub-step ┘   └ joint damper ┘
+//! F̄ = A_p·(P_1 − P_2)|_n + θΔt·A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)|_n + F_load(t_n + θΔt, x̂, v̂)
+//! θ = (n − 1)/(2n)      K = A_p²·(P_1/V_1 + P_2/V_2)      D = β
 //! ```
 //!
-//! - the time dependence (gas flow through valves and lines, the operator's drive) is taken
-//!   at the mean kick time `t_n + θΔt` of the `n` sub-steps (flow from the network's rates);
-//! - the position dependence (the gas spring, and the hand spring of [`Self::add_rod_load`])
-//!   is Rapier's joint spring, re-evaluated every sub-step; its anchor is shifted by `h·v_n`
-//!   so that the spring force at `q_k+1 = q_k + h·v_k+1` equals `−K·(q_k − q_n)` up to
-//!   `K·h·(v_k+1 − v_n) = O(h·Δt)`: no numerical damping in steady motion (the old
-//!   backward-Euler spring damped by `K·h`);
-//! - the velocity dependence (friction `β`, the hand damper) is the joint damper, implicit.
+//! - time dependence (gas flow through valves and lines, the operator's drive) is taken at the
+//!   mean kick time `t_n + θΔt` of the `n` sub-steps, the flow from the network's rates;
+//! - the gas spring (position dependence) is Rapier's joint spring, re-evaluated every
+//!   sub-step; its velocity term is halved (damping `−K·h/2`, trapezoidal rule, A-stable) and
+//!   referred to the start rate `v_n`, so it averages to `O(K·h·Δt·a)`: no numerical damping
+//!   in steady motion (the backward-Euler spring before issue 12 damped with `K·h`);
+//! - friction is the joint damper, backward Euler on `q̇_k+1 = v(t_k + h/2)`; `+D·a·h/2` (the
+//!   previous step's acceleration `a`) moves it back to the kick;
+//! - operator loads ([`PneumaticSystem::add_rod_load`]) are explicit, evaluated at the kick
+//!   time with the rod's predicted kick state `(x̂, v̂)` ([`PneumaticSystem::kick_state`]); a
+//!   drive that jumps at `t_n` enters the first sub-step at half its jump.
 //!
-//! Stability: the spring is implicit in every sub-step; the anchor shift is an explicit
-//! velocity term bounded by the sub-step's own stiffness, so the scheme stays bounded at
+//! Stability: the gas spring is implicit in every sub-step (unconditionally stable); the
+//! explicit hand spring needs `Δt < 2·sqrt(m_p/k_h)` (40 ms for the default hand). Bounded at
 //! Bevy's 1/60 s (tested). Gas mass is conserved exactly (the network integrates along the
-//! actual path), and the force pair acts on rod and barrel (action = reaction). Error analysis
-//! and the measured table: `docs/coupling.md`.
+//! actual path); the pneumatic force pair acts on rod and barrel (action = reaction). Error
+//! analysis and the measured table: `docs/coupling.md`.
 
 use super::prismatic::{JointSample, PrismaticForceGenerator};
 use crate::pneumatics::network::{CylinderMotion, Network, NetworkState, Workspace};
@@ -50,8 +53,8 @@ use rapier3d::prelude::*;
 /// How the pneumatic force is handed to Rapier over a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum CouplingScheme {
-    /// Predicted force at the sub-steps' mean kick time + implicit spring anchored one sub-step
-    /// ahead + implicit damper (default; second order in `Δt`, stable at 1/60 s; module docs).
+    /// Force at the sub-steps' mean kick time + trapezoidal joint spring referred to the start
+    /// rate + implicit damper (default; second order in `Δt`, stable at 1/60 s; module docs).
     #[default]
     Predicted,
     /// The scheme before issue 12: force at the start of the step + backward-Euler gas spring
@@ -478,6 +481,12 @@ impl PneumaticSystem {
         let v = self.end[c].q_dot;
         -self.stiffness[c] * (q_mean - q0 - self.h * self.v0[c])
             - self.damping[c] * (v - self.v0[c])
+    }
+
+    /// The rod-only load [N] applied on cylinder `c` this step (operator loads of
+    /// [`Self::add_rod_load`] with their corrections), part of [`Self::explicit_force`].
+    pub fn rod_load(&self, c: usize) -> f64 {
+        self.applied_rod[c]
     }
 
     /// Total force [N] on cylinder `c`'s rod from the scheme during the last step (explicit +

@@ -30,6 +30,7 @@
 //! notices accompany every copy and modified fonts are renamed. The full notices are in
 //! `assets/fonts/LICENSE`; see also <https://dejavu-fonts.github.io/License.html>.
 
+pub mod coupling;
 pub mod performance;
 mod plot;
 pub mod reproduce;
