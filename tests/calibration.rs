@@ -1,6 +1,6 @@
 //! Calibration (`analysis::calibrate`): recovery of known parameters, agreement with the
 //! closed-form gas-spring stiffness and its elasticity, and typed errors on bad input.
-//! Expected values come from closed-form physics (MODEL.md) or from a forward evaluation at a
+//! Expected values come from closed-form physics (docs/model.md) or from a forward evaluation at a
 //! known parameter set (the fit must invert it).
 
 use pneumatic_teleop::analysis::calibrate::{
@@ -34,7 +34,7 @@ fn target(metric: Metric, value: f64) -> Target {
     }
 }
 
-/// Closed form of the passive (spools centred) held-slave stiffness at mid-stroke, MODEL.md:
+/// Closed form of the passive (spools centred) held-slave stiffness at mid-stroke, docs/model.md:
 /// each side traps master half + line + slave half, `V_side = 2·(V_d + A_p·l/2) + πD²/4·L`,
 /// and `k = A_p²·P_eq·(1/V_1 + 1/V_2) = 2·A_p²·P_eq/V_side` [N/m]. Returns
 /// `(A_p, P_eq, V_side without the two dead volumes)`.

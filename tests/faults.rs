@@ -111,7 +111,7 @@ fn leak_flow_shows_as_the_laminar_line_drop_between_felt_and_contact() {
     // at the master). Steady: the leak's ISO 6358 flow at P_s1 (choked here: P_a/P_s1 < b),
     // ṁ = C_l·ρ_0·P_s1·sqrt(T_0/T), runs through line 2 with the Hagen–Poiseuille drop
     // ΔP = 32·μ·L·ṁ/(ρ·A·D²), and since line 1 carries no flow,
-    // F_hand − F_contact = A_p·ΔP (MODEL.md: the same pressure difference acts on both pistons
+    // F_hand − F_contact = A_p·ΔP (docs/model.md: the same pressure difference acts on both pistons
     // but for the line drops). 2 %: the drop uses the mean line density (0.1 % from P_s1) and
     // the contact reading (≈ 0.1 %).
     let sc = scenario("fault_leak_5m.toml");

@@ -1,6 +1,6 @@
 //! The linearised model (analysis): exact Jacobians, closed-form steady states, and agreement
 //! with the nonlinear Rapier simulation. Expected values come from closed-form physics
-//! (MODEL.md) or from an independent computation (finite differences, the nonlinear run).
+//! (docs/model.md) or from an independent computation (finite differences, the nonlinear run).
 
 use pneumatic_teleop::analysis::loops::{held_stiffness, tracking_bandwidth};
 use pneumatic_teleop::analysis::map::phase_margin_map;
@@ -103,7 +103,7 @@ fn operating_point_is_an_equilibrium() {
 
 #[test]
 fn held_stiffness_closed_loop_is_ks_and_passive_is_the_gas_spring() {
-    // MODEL.md: with the slave held, F = A_p·ΔP_ref = K_s·(x_m − x_s) in steady state, so the
+    // docs/model.md: with the slave held, F = A_p·ΔP_ref = K_s·(x_m − x_s) in steady state, so the
     // closed-loop stiffness is K_s exactly (the linear model has no other static path).
     // Passive (K_p = 0: spools centred, gas trapped): the master compresses each side's gas
     // (master half + line + slave half): k = A_p²·P_eq·(1/V_1 + 1/V_2), V_1 = V_2 at mid-stroke.
@@ -329,7 +329,7 @@ fn prescribed_master_reaction_was_dropped_from_the_inner_loop() {
     // then overwrote those input columns with the plant's own, so the valves ignored how the
     // motion compresses the master chambers. Symptoms: a free slave followed a slow master motion
     // 2.24× too far, and the felt stiffness on a rigid slave read K_s plus the master's gas
-    // spring. Closed-form quasi-static answers (MODEL.md steady state): free slave x_s/X = 1;
+    // spring. Closed-form quasi-static answers (docs/model.md steady state): free slave x_s/X = 1;
     // slave on a spring K_e: F/X = K_s·K_e/(K_s + K_e); held slave: F/X = K_s. 1e-3: the
     // residual dynamics at 10 mHz (the slowest closed-loop pole is ≈ 100× faster).
     use pneumatic_teleop::analysis::plant::Load;

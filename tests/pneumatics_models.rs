@@ -131,7 +131,7 @@ fn empty_circuit() -> CircuitSpec {
     }
 }
 
-/// The paper's one-channel rig (MODEL.md topology): nodes m1, m2, s1, s2; cross-coupled 5 m lines
+/// The paper's one-channel rig (docs/model.md topology): nodes m1, m2, s1, s2; cross-coupled 5 m lines
 /// l1 (m1 → s2) and l2 (m2 → s1) lumped at the slave end; valves v1 (port m1), v2 (port m2)
 /// between 7.013 bar supply and ambient exhaust; cylinder 0 = master (m1, m2), 1 = slave
 /// (s1, s2); one cascaded stiffness controller with `P_eq` solved from eq. 17.

@@ -1,6 +1,6 @@
 //! The pneumatic rig inside Rapier: stiffness, transparency, action = reaction, mass
 //! conservation, joint representations and large steps. Expected values come from the model's
-//! closed-form steady states (MODEL.md), not from earlier runs.
+//! closed-form steady states (docs/model.md), not from earlier runs.
 
 use pneumatic_teleop::coupling::contact::impulse_bias_correction;
 use pneumatic_teleop::coupling::{

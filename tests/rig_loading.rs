@@ -82,7 +82,7 @@ fn check_shipped(rig: &RigDescription, robot: &str, length: f64) {
     assert_eq!(c.cylinders.len(), 2);
     assert_eq!(c.sensors.len(), 4);
     assert_eq!(c.controllers.len(), 1);
-    // Cross-coupled lines (MODEL.md): l1 m1→s2, l2 m2→s1, volume lumped at the slave end.
+    // Cross-coupled lines (docs/model.md): l1 m1→s2, l2 m2→s1, volume lumped at the slave end.
     let l1 = &c.lines[0];
     let l2 = &c.lines[1];
     assert_eq!(

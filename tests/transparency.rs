@@ -1,6 +1,6 @@
 //! Force transparency against obstacles (issue 4): does the operator feel what the slave
 //! touches, how faithfully, and where does it stop being stable? Expected values come from
-//! closed-form steady states (MODEL.md), the isothermal gas law, and the linear model of
+//! closed-form steady states (docs/model.md), the isothermal gas law, and the linear model of
 //! `analysis` (an independent computation: exact Jacobians, no Rapier), never from earlier runs.
 
 use pneumatic_teleop::analysis::loops::{held_stiffness, Timing};
@@ -63,7 +63,7 @@ fn pushed_box_feels_coulomb_friction_plus_the_viscous_terms() {
     // A 2 kg box, μ = 0.3, pushed at two constant speeds. In steady sliding the box needs μ·m·g;
     // each piston adds β·v; each line adds its Hagen–Poiseuille drop: with a volume flow A_p·v
     // the mean velocity in the line is A_p·v/A and ΔP = 32·μ_air·L·A_p·v/(A·D²), which acts on
-    // A_p (MODEL.md line friction; the drop is independent of density). So
+    // A_p (docs/model.md line friction; the drop is independent of density). So
     //   F_hand = μ·m·g + (2β + Σ_lines 32·μ_air·L·A_p²/(A·D²))·v.
     // 5 %: the issue's bound. The semi-implicit coupling adds a numerical damping of the order
     // of (local gas stiffness)·Δt ≈ 3 N·s/m at 1 ms (docs/coupling.md), about 2 % of the felt
@@ -99,8 +99,11 @@ fn pushed_box_feels_coulomb_friction_plus_the_viscous_terms() {
             (fc - friction * mass * g).abs() < 0.02 * friction * mass * g,
             "contact {fc} N vs μmg (2 %: Rapier's sliding friction in the mean)"
         );
+        // 2 %: the contact's own allowance (Rapier's sliding friction in the mean, above); the
+        // coupling adds no numerical damping since issue 12 (measured −0.14 % and +0.38 %; 1.0 %
+        // and 2.9 % before, when the bound was 5 %).
         assert!(
-            (f - expect).abs() < 0.05 * expect,
+            (f - expect).abs() < 0.02 * expect,
             "[{t0}, {t1}] s at {v} m/s: felt {f} N vs μmg + B·v = {expect} N"
         );
     }

@@ -7,7 +7,7 @@
     the cylinder is fully retracted. The barrel box spans x = -0.0625 … 0.3375 in its own frame
     (0.40 m long, centred on mid-stroke 0.1375).
   - Each `*_slide` joint has origin 0 and axis +x, so the rod link frame is the piston face and
-    the joint coordinate q IS the MODEL.md cylinder coordinate x: q = 0 fully retracted at the
+    the joint coordinate q IS the docs/model.md cylinder coordinate x: q = 0 fully retracted at the
     chamber-1 end, q = 0.275 m (the stroke) fully extended. Chamber-1 pressure pushes +q.
   - Rods run from the piston (x = 0) to x = 0.40 in the rod frame; the handle / end-effector
     box sits on the tip, x = 0.40 … 0.43 (rod frame), clear of the barrel (which ends at 0.3375)
@@ -153,7 +153,7 @@
   </joint>
 
   <!--
-    Pneumatic network (MODEL.md): valves at the master; line 1 joins master chamber 1 (m1) to
+    Pneumatic network (docs/model.md): valves at the master; line 1 joins master chamber 1 (m1) to
     slave chamber 2 (s2), line 2 joins master chamber 2 (m2) to slave chamber 1 (s1), so the
     slave follows the master in the same direction. Line volume is lumped at the slave end
     (lump="to", the default). Unstated values take the fpmc2013 set.

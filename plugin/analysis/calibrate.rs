@@ -387,7 +387,7 @@ impl Target {
     }
 }
 
-/// The paper's figures (MODEL.md): open-loop transmission stiffness 0.29 N/mm (§5) and a
+/// The paper's figures (docs/model.md): open-loop transmission stiffness 0.29 N/mm (§5) and a
 /// phase margin of 80° at `K_p` = 2.9 V/bar, `K_s` = 2.4 N/mm, both relative residuals.
 pub fn paper_targets() -> Vec<Target> {
     vec![

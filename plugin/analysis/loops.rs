@@ -1,7 +1,7 @@
 //! The cascaded stiffness controller (paper §4–5) closed around a linearised [`RigPlant`]:
 //! the inner pressure loops, the outer position loop, and what the paper reads from them.
 //!
-//! # Equations (MODEL.md signs)
+//! # Equations (docs/model.md signs)
 //! Inner loops, per line n: `u_n = K_p·(P_ref,n − P_mn)`, `P_ref,1 = P_eq − ΔP_ref/2`,
 //! `P_ref,2 = P_eq + ΔP_ref/2`. Closing them around the plant gives
 //! `H(s) = (x_m − x_s)/ΔP_ref` [m/Pa]. Outer loop: `ΔP_ref = K_s·(x_m − x_s)/A_p`, so with the

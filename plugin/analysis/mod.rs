@@ -103,7 +103,7 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
     Ok(total)
 }
 
-/// The linear model of a scenario's channel about MODEL.md's equilibrium: cylinders at the
+/// The linear model of a scenario's channel about docs/model.md's equilibrium: cylinders at the
 /// scenario's initial coordinates (default mid-stroke), every node at the controller's `P_eq`,
 /// master held by the hand (`k_h`, `B_h` to ground), slave free.
 pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisError> {

@@ -17,7 +17,7 @@
 //! round-off, no step size. Outputs: every sensor of the circuit (position [m], pressure [Pa])
 //! then the coordinate of every cylinder [m].
 //!
-//! Operating point (MODEL.md): cylinders at the given coordinates (default mid-stroke), at rest,
+//! Operating point (docs/model.md): cylinders at the given coordinates (default mid-stroke), at rest,
 //! every node at `P_eq`, no line flow, spools centred. The residual `f(z₀, 0)` is reported; it is
 //! zero at this point because every term vanishes (no opening, no pressure difference).
 //!

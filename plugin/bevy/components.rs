@@ -2,7 +2,7 @@
 //! the read-only mirrors of the pneumatic state (cylinders, valves, lines, controllers) and of
 //! the transparency figures ([`TeleopReadout`]).
 //!
-//! All quantities are SI; pressures are absolute [Pa]. Cylinder coordinates follow MODEL.md:
+//! All quantities are SI; pressures are absolute [Pa]. Cylinder coordinates follow docs/model.md:
 //! `x ∈ [0, l_cyl]` [m] from the chamber-1 end; forces are positive along the cylinder's +x axis.
 
 use crate::coupling::PneumaticSystem;
@@ -123,7 +123,7 @@ pub struct RigCollider {
 #[reflect(Component)]
 pub enum OperatorInput {
     /// The hand is at `x_h` [m] (cylinder coordinate of the master) moving at `v_h` [m/s]; the
-    /// master feels `F = k_h·(x_h − x_m) + B_h·(v_h − v_m)` (MODEL.md eq. 1).
+    /// master feels `F = k_h·(x_h − x_m) + B_h·(v_h − v_m)` (docs/model.md eq. 1).
     HandPosition {
         /// Hand position [m], master cylinder coordinate.
         x_h: f64,
@@ -146,7 +146,7 @@ pub enum OperatorInput {
     Released,
 }
 
-/// Hand model parameters (MODEL.md eq. 1); defaults are the `fpmc2013` assumptions.
+/// Hand model parameters (docs/model.md eq. 1); defaults are the `fpmc2013` assumptions.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct HandParameters {

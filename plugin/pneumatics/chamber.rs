@@ -1,6 +1,6 @@
 //! Cylinder chamber: isothermal ideal gas in a volume that the piston sweeps, with dead volume.
 //!
-//! # Equations (paper eq. 4–7, MODEL.md)
+//! # Equations (paper eq. 4–7, docs/model.md)
 //! - Volumes [m³]: `V_1 = V_d + A_p·x`, `V_2 = V_d + A_p·(l_cyl − x)`, with `x` clamped to
 //!   `[0, l_cyl]` so neither volume drops below the dead volume `V_d` at the end stops.
 //! - State is the gas mass `m` [kg]; pressure `P = m·R·T/V` [Pa]. Differentiating gives exactly

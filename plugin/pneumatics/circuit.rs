@@ -11,7 +11,7 @@
 //! - a cylinder's two chambers sit on two different [`NodeSpec`]s;
 //! - a valve's port is a node, its supply and exhaust are [`ReservoirSpec`]s, supply above exhaust;
 //! - a line joins two different nodes; its volume `A·L` is lumped at the node named by
-//!   [`LineSpec::lump`] (MODEL.md lumps it at the slave end, i.e. the line's `to` node);
+//!   [`LineSpec::lump`] (docs/model.md lumps it at the slave end, i.e. the line's `to` node);
 //! - sensors name an existing cylinder (position) or node (pressure); controllers name sensors and
 //!   valves.
 //!
@@ -94,7 +94,7 @@ pub struct ValveSpec {
 pub enum LineLump {
     /// At the `from` node.
     From,
-    /// At the `to` node (MODEL.md: the slave end).
+    /// At the `to` node (docs/model.md: the slave end).
     To,
     /// Half at each end.
     Split,
@@ -193,7 +193,7 @@ pub struct CircuitSpec {
     /// Controllers.
     pub controllers: Vec<StiffnessControllerSpec>,
     /// Initial pressure of every node [Pa], in `(0, 1e8]`; `None` = the first controller's `P_eq`
-    /// (the linearisation equilibrium of MODEL.md), or the first exhaust pressure without one.
+    /// (the linearisation equilibrium of docs/model.md), or the first exhaust pressure without one.
     pub initial_pressure: Option<f64>,
 }
 

@@ -1,6 +1,6 @@
 //! Cascaded position→pressure stiffness controller and its bias pressure `P_eq`.
 //!
-//! # Equations (paper §4–5, Fig. 5/6, eq. 17; MODEL.md)
+//! # Equations (paper §4–5, Fig. 5/6, eq. 17; docs/model.md)
 //! Sampled every `T_c` [s] with zero-order hold (the voltages are held between samples):
 //!
 //! ```text

@@ -1,6 +1,6 @@
 //! Operator hand: a mass–spring–damper rigidly gripping the master rod.
 //!
-//! # Equations (paper eq. 1, MODEL.md)
+//! # Equations (paper eq. 1, docs/model.md)
 //! `m_h·ẍ_h = F_h − B_h·(ẋ_h − ẋ_m) − k_h·(x_h − x_m)`; the force the hand puts on the master
 //! rod (what the operator feels) is `F_hand = k_h·(x_h − x_m) + B_h·(ẋ_h − ẋ_m)` [N].
 //! Two drives: a prescribed hand position `x_h(t)` (then `m_h` drops out), or a prescribed

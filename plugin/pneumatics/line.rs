@@ -1,6 +1,6 @@
 //! Pneumatic transmission line: one lumped resistance–capacitance–inertance element.
 //!
-//! # Equations (paper eq. 10–15, MODEL.md)
+//! # Equations (paper eq. 10–15, docs/model.md)
 //! Cross-section `A = π·D²/4` [m²]. The state is the line mass flow `ṁ_L` [kg/s] from the inlet
 //! node (pressure `P_in`) to the outlet node (`P_out`):
 //!
@@ -11,7 +11,7 @@
 //!
 //! so `d(ṁ_L)/dt = (A/L)·(P_in − P_out) − ṁ_L/τ_f` with the friction time constant
 //! `τ_f = ρ·D²/(32·μ)` [s]. The capacitance `A·L/(R·T)` is lumped into one of the end nodes
-//! (MODEL.md: the slave end; see [`super::circuit::LineLump`]). In steady flow the pressure
+//! (docs/model.md: the slave end; see [`super::circuit::LineLump`]). In steady flow the pressure
 //! drop is the Hagen–Poiseuille drop `ΔP = 32·μ·L·ṁ_L/(ρ·A·D²)`.
 //!
 //! # Source

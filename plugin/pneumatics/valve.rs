@@ -1,6 +1,6 @@
 //! Proportional valve orifice flow after ISO 6358, with flow reversal and a smooth laminar region.
 //!
-//! # Equations (paper eq. 8, MODEL.md)
+//! # Equations (paper eq. 8, docs/model.md)
 //! Mass flow [kg/s] through an orifice from upstream `P_u` to downstream `P_d` (absolute Pa), at
 //! relative opening `|x_v| ≤ 1`, sonic conductance `C` [m³/(Pa·s)], critical ratio `b`:
 //!

@@ -1,4 +1,4 @@
-//! `pneumatic-teleop reproduce`: every claim of the paper (MODEL.md's table) recomputed with this
+//! `pneumatic-teleop reproduce`: every claim of the paper (docs/model.md's table) recomputed with this
 //! project's model, next to the paper's value, with how it was computed and why they differ;
 //! writes `reproduction.md` and its PNG figures.
 //!
@@ -575,7 +575,7 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
          - **Tracking error** ({:.3} mm vs ≈ 0.7 mm simulated, 2 mm measured). The model's only \
          friction is viscous; a free slave then needs almost no force, and the error is \
          `e ≈ (m_p·a + β·v)/K_s` plus the dynamic lag. A seal friction `F_c` adds `F_c/K_s` \
-         (0.7 mm at 2.4 N/mm needs F_c ≈ 1.7 N), which MODEL.md does not include. At rest the \
+         (0.7 mm at 2.4 N/mm needs F_c ≈ 1.7 N), which docs/model.md does not include. At rest the \
          error is zero, as in the paper's simulation ({:.1e} mm).\n\
          - **Line length**: longer lines add volume (lower passive stiffness), move the slave \
          resonance down and lower the crossover and bandwidth; the tracking error grows with them.\n",

@@ -1233,7 +1233,7 @@ fn parse_circuit(
                         0.0,
                         Source::Derived(
                             "no extra volume given: 0 m³ (valve-to-chamber tubes neglected, \
-                             MODEL.md)",
+                             docs/model.md)",
                         ),
                     ),
                 )?;

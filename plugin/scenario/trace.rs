@@ -1,4 +1,4 @@
-//! The trace: one row per output period, SI, positions in the MODEL.md convention.
+//! The trace: one row per output period, SI, positions in the docs/model.md convention.
 //!
 //! `f_hand_n` is the force the hand exerts on the master rod and `f_contact_n` the force the
 //! slave's end effector exerts on the environment, both positive along +x, so in steady contact

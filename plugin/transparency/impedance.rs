@@ -28,10 +28,10 @@
 //!
 //! # Source
 //! D. A. Lawrence, "Stability and transparency in bilateral teleoperation", IEEE Trans. Robot.
-//! Autom. 9(5), 1993; paper eq. 2; MODEL.md.
+//! Autom. 9(5), 1993; paper eq. 2; docs/model.md.
 //!
 //! # Limitations
-//! The prediction is linear about MODEL.md's equilibrium (persistent contact, small motion);
+//! The prediction is linear about docs/model.md's equilibrium (persistent contact, small motion);
 //! the measurement needs persistent contact over the window (a preload larger than the
 //! excitation's force amplitude) and a uniform output period.
 

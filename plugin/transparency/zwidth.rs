@@ -2,7 +2,7 @@
 //! impedances it renders (Colgate & Brown 1994).
 //!
 //! # Model
-//! The linear rig model ([`crate::analysis::plant`]) about MODEL.md's equilibrium with the master
+//! The linear rig model ([`crate::analysis::plant`]) about docs/model.md's equilibrium with the master
 //! held by the operator's hand (spring–damper `k_h`, `B_h` to ground, eq. 1) and the slave in
 //! contact with a linear environment ([`Environment`]):
 //!
@@ -22,7 +22,7 @@
 //!
 //! # Source
 //! J. E. Colgate, J. M. Brown, "Factors affecting the Z-width of a haptic display", ICRA 1994;
-//! model and controller: paper §3–5, MODEL.md.
+//! model and controller: paper §3–5, docs/model.md.
 //!
 //! # Limitations
 //! Linear, persistent contact: loss of contact (the slave bouncing off) and the contact
