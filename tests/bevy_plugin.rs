@@ -36,6 +36,11 @@ fn scenario(name: &str) -> Scenario {
 
 /// A headless app; `teleop_first` adds the plugin before `RapierPhysicsPlugin`.
 fn app(teleop_first: bool) -> App {
+    app_with(teleop_first, PneumaticTeleopPlugin::with_rate(1.0 / DT), DT)
+}
+
+/// A headless app with `teleop`, one fixed step of `dt` [s] per update.
+fn app_with(teleop_first: bool, teleop: PneumaticTeleopPlugin, dt: f64) -> App {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, TransformPlugin));
     // The runner's world: gravity −z (the rig is z-up), default integration parameters.
@@ -50,14 +55,13 @@ fn app(teleop_first: bool) -> App {
                 },
             },
         );
-    let teleop = PneumaticTeleopPlugin::with_rate(1.0 / DT);
     if teleop_first {
         app.add_plugins(teleop).add_plugins(rapier);
     } else {
         app.add_plugins(rapier).add_plugins(teleop);
     }
     app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        DT,
+        dt,
     )));
     app
 }
@@ -120,6 +124,18 @@ fn run(app: &mut App, rig: Entity, steps: u64) -> Vec<TeleopReadout> {
     out
 }
 
+/// Spawns the scenario's rig and its wall (a game collider) and runs `steps` fixed steps;
+/// returns the readouts and the wall's slave coordinate [m].
+fn wall_run(app: &mut App, s: &Scenario, steps: u64) -> (Vec<TeleopReadout>, f64) {
+    let rig = spawn(app, &TeleopRigSpec::from_scenario(s), Some(script_of(s)));
+    let wall_x = match &s.config.slave.obstacles[0] {
+        pneumatic_teleop::scenario::config::Obstacle::Wall { position } => *position,
+        o => panic!("unexpected obstacle {o:?}"),
+    };
+    spawn_wall(app, ee_face(wall_x), true);
+    (run(app, rig, steps), wall_x)
+}
+
 /// Mean of `f` over the last 10 % of `rows` (the runner's steady-state window).
 fn steady(rows: &[TeleopReadout], f: impl Fn(&TeleopReadout) -> f64) -> f64 {
     let n = (rows.len() / 10).max(1);
@@ -176,18 +192,7 @@ fn held_slave_stiffness_is_ks() {
 fn wall_transparency_matches_contact_and_headless_runner() {
     let s = scenario("wall_5m.toml");
     let mut app = app(false);
-    let rig = spawn(
-        &mut app,
-        &TeleopRigSpec::from_scenario(&s),
-        Some(script_of(&s)),
-    );
-    let wall_x = match &s.config.slave.obstacles[0] {
-        pneumatic_teleop::scenario::config::Obstacle::Wall { position } => *position,
-        o => panic!("unexpected obstacle {o:?}"),
-    };
-    spawn_wall(&mut app, ee_face(wall_x), true);
-    let steps = (s.config.duration / DT).round() as u64;
-    let rows = run(&mut app, rig, steps);
+    let (rows, wall_x) = wall_run(&mut app, &s, (s.config.duration / DT).round() as u64);
     let felt = steady(&rows, |r| r.felt_force);
     let contact = steady(&rows, |r| r.contact_force);
     assert!(rows.last().unwrap().in_contact);
@@ -362,4 +367,46 @@ fn contact_force_messages_are_cleared_in_either_plugin_order() {
         let cyl = app.world().get::<Cylinders>(rig).unwrap();
         assert_eq!(cyl.0.len(), 2);
     }
+}
+
+/// (f) At the game's own rate: the default plugin keeps Bevy's `Time<Fixed>` (64 Hz) and sets
+/// bevy_rapier's fixed step to it. Steady states have no flow and centred spools, so the held
+/// stiffness is `K_s` and the wall's felt force equals its contact force at that step too, each
+/// within 1 % (issue 12's bound at 1/60 s); the readout's time advances by the game's period.
+#[test]
+fn default_plugin_runs_at_the_games_fixed_rate() {
+    let dt = 1.0 / 64.0;
+    let s = scenario("held_ramp_5m.toml");
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), dt);
+    let rig = spawn(
+        &mut app,
+        &TeleopRigSpec::from_scenario(&s),
+        Some(script_of(&s)),
+    );
+    let x_s0 = 0.5 * 0.275;
+    spawn_wall(&mut app, ee_face(x_s0), true);
+    spawn_wall(&mut app, ee_face(x_s0) - 0.03, false);
+    let steps = (s.config.duration / dt).round() as u64;
+    let rows = run(&mut app, rig, steps);
+    let t = rows.last().unwrap().time;
+    assert!((t - steps as f64 * dt).abs() < 1e-9, "readout time {t} s");
+    let k = steady(&rows, |r| r.felt_force) / steady(&rows, |r| r.x_master - r.x_slave);
+    let ks = s.circuit.controllers[0].ks;
+    assert!(
+        rel(k, ks) < 0.01,
+        "held stiffness at 64 Hz {k} N/m vs K_s {ks} N/m"
+    );
+
+    let s = scenario("wall_5m.toml");
+    let mut app = app_with(false, PneumaticTeleopPlugin::default(), dt);
+    let (rows, _) = wall_run(&mut app, &s, (8.0 / dt).round() as u64);
+    let (felt, contact) = (
+        steady(&rows, |r| r.felt_force),
+        steady(&rows, |r| r.contact_force),
+    );
+    assert!(rows.last().unwrap().in_contact);
+    assert!(
+        rel(felt, contact) < 0.01,
+        "64 Hz: felt {felt} N vs contact {contact} N"
+    );
 }

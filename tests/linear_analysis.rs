@@ -140,16 +140,53 @@ fn linear_step_response_matches_nonlinear_rapier_run() {
         "physics_step = 0.00025\noutput_period = 0.001\npneumatic_substep = 0.00005\nsolver_iterations = 16",
         "disturbance = { kind = \"step\", from = 0.0, to = 0.2, at = 0.0 }\n",
     );
+    for (name, worst, peak) in step_response_deviation(&sc) {
+        assert!(
+            worst < 0.02 * peak,
+            "{name}: worst deviation {worst:e} m against peak {peak:e} m"
+        );
+    }
+}
+
+#[test]
+fn linear_step_response_matches_at_the_default_step_with_both_joint_kinds() {
+    // The same 0.2 N step at the default 1 ms physics step and Rapier's default 4 solver
+    // iterations, on impulse and on multibody joints. Before issue 12 the coupling's first-order
+    // error was ≈ 16 % here (and 25 % with multibody joints), which is why the test above runs
+    // at 0.25 ms with 16 iterations; the second-order coupling must meet the same 2 % floor at
+    // the default step with either joint kind (the rest is Rapier's constraint error at 4
+    // iterations, ≈ 2.2 % measured at small steps, see above).
+    for joints in ["impulse", "multibody"] {
+        let sc = rig_scenario(
+            &format!(
+                "physics_step = 0.001
+joints = \"{joints}\""
+            ),
+            "disturbance = { kind = \"step\", from = 0.0, to = 0.2, at = 0.0 }\n",
+        );
+        for (name, worst, peak) in step_response_deviation(&sc) {
+            assert!(
+                worst < 0.02 * peak,
+                "{joints} {name}: worst deviation {worst:e} m against peak {peak:e} m"
+            );
+        }
+    }
+}
+
+/// For a 0.2 N step scenario: the largest deviation between the sampled linear model and the
+/// Rapier run over the first second, and the linear peak, for `x_m − x_s`, `x_m`, `x_s` [m].
+fn step_response_deviation(sc: &Scenario) -> Vec<(&'static str, f64, f64)> {
     let f0 = 0.2;
-    let l = analysis::stiffness_loop(&sc).unwrap();
+    let l = analysis::stiffness_loop(sc).unwrap();
     let ctrl = l.plant.network.controllers()[l.controller].clone();
     let cl = l.closed(ctrl.kp, ctrl.ks, Timing::Sampled);
     let n = (1.0 / l.period).round() as usize;
     let inputs = vec![vec![0.0, f0, 0.0, 0.0]; n];
     let y = cl.simulate(&vec![0.0; cl.order()], &inputs, l.period);
-    let run = scenario::run(&sc, |_| {}).unwrap();
+    let run = scenario::run(sc, |_| {}).unwrap();
     let x_m0 = l.plant.x0[l.master];
     let x_s0 = l.plant.x0[l.slave];
+    let mut out_rows = Vec::new();
     for (out, name) in [(0usize, "x_m - x_s"), (1, "x_m"), (2, "x_s")] {
         let lin: Vec<f64> = y.iter().map(|r| r[out]).collect();
         let peak = lin.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -170,11 +207,9 @@ fn linear_step_response_matches_nonlinear_rapier_run() {
                 eprintln!("{name} t={} lin {:e} nl {:e}", row.t_s, lin[k], nl);
             }
         }
-        assert!(
-            worst < 0.02 * peak,
-            "{name}: worst deviation {worst:e} m against peak {peak:e} m"
-        );
+        out_rows.push((name, worst, peak));
     }
+    out_rows
 }
 
 #[test]

@@ -10,7 +10,7 @@
 //!     .add_plugins(MinimalPlugins)
 //!     .add_plugins(TransformPlugin)
 //!     .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-//!     .add_plugins(PneumaticTeleopPlugin::default()) // 1 kHz fixed step
+//!     .add_plugins(PneumaticTeleopPlugin::default()) // the game's fixed rate (64 Hz default)
 //!     .add_systems(Startup, |mut commands: Commands| {
 //!         let spec = TeleopRigSpec::default_rig().unwrap();
 //!         spawn_teleop_rig(&mut commands, &spec).unwrap();
@@ -34,10 +34,12 @@
 //! `in_fixed_schedule()`): `SyncBackend → StepSimulation → Writeback`. This plugin puts
 //! [`PneumaticTeleopSystems::PreStep`] after `SyncBackend` (bodies and joints exist and game
 //! changes are applied) and before `StepSimulation`, and [`PneumaticTeleopSystems::PostStep`]
-//! after `StepSimulation` and before `Writeback`. It sets `Time<Fixed>` to
-//! [`PneumaticTeleopPlugin::fixed_hz`] (1 kHz by default) and bevy_rapier's
-//! `TimestepMode::Fixed { dt: 1/fixed_hz, substeps: 1 }`: one Rapier step per fixed step, which
-//! the bracket requires (the network is integrated over exactly the step Rapier took).
+//! after `StepSimulation` and before `Writeback`. By default it keeps the game's `Time<Fixed>`
+//! and sets bevy_rapier's `TimestepMode::Fixed { dt: that period, substeps: 1 }`;
+//! [`PneumaticTeleopPlugin::with_rate`] sets both to a rate of its own (e.g. 1 kHz where the
+//! figures matter: 0.04 % instead of ≈ 3 % at 60 Hz, `docs/coupling.md`). One Rapier step per
+//! fixed step is what the bracket requires (the network is integrated over exactly the step
+//! Rapier took).
 //!
 //! # bevy_rapier's messages
 //! bevy_rapier3d 0.36 inserts the `Messages<CollisionEvent>` and `Messages<ContactForceEvent>`
@@ -84,9 +86,11 @@ pub enum PneumaticTeleopSystems {
 /// Adds the pneumatic teleoperation systems beside bevy_rapier's `RapierPhysicsPlugin` (which
 /// must run in the same schedule, normally `in_fixed_schedule()`).
 pub struct PneumaticTeleopPlugin {
-    /// Fixed-step rate [Hz]; sets `Time<Fixed>` and bevy_rapier's `TimestepMode::Fixed`.
-    /// `None` leaves both as the app configured them (then the app must use
-    /// `TimestepMode::Fixed` with one substep).
+    /// Fixed-step rate [Hz]; `Some` sets `Time<Fixed>` and bevy_rapier's `TimestepMode::Fixed`.
+    /// `None` (the default) keeps the game's own `Time<Fixed>` (Bevy's default is 64 Hz) and
+    /// sets bevy_rapier's `TimestepMode::Fixed` to its period with one substep, since the
+    /// coupling is second order and stable at a game's rate (`docs/coupling.md`: at 1/60 s
+    /// slow motions are within 3 %, 1 ms gives 0.04 %; choose the rate for the accuracy).
     pub fixed_hz: Option<f64>,
     /// Schedule bevy_rapier runs in (default `FixedUpdate`).
     pub schedule: Interned<dyn ScheduleLabel>,
@@ -95,7 +99,7 @@ pub struct PneumaticTeleopPlugin {
 impl Default for PneumaticTeleopPlugin {
     fn default() -> Self {
         Self {
-            fixed_hz: Some(1000.0),
+            fixed_hz: None,
             schedule: FixedUpdate.intern(),
         }
     }
@@ -125,6 +129,17 @@ fn register_rapier_message<M: bevy::ecs::message::Message>(app: &mut App) {
 }
 
 impl Plugin for PneumaticTeleopPlugin {
+    fn finish(&self, app: &mut App) {
+        if self.fixed_hz.is_none() {
+            // The game's fixed period, read once all plugins are built.
+            let dt = app
+                .world()
+                .get_resource::<Time<Fixed>>()
+                .map_or(1.0 / 64.0, |t| t.timestep().as_secs_f32());
+            app.insert_resource(TimestepMode::Fixed { dt, substeps: 1 });
+        }
+    }
+
     fn build(&self, app: &mut App) {
         register_rapier_message::<ContactForceEvent>(app);
         register_rapier_message::<CollisionEvent>(app);

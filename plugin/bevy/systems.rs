@@ -25,7 +25,7 @@ use bevy_rapier3d::plugin::context::{
     DefaultRapierContext, RapierContextColliders, RapierContextEntityLink, RapierContextJoints,
     RapierContextSimulation, RapierRigidBodySet,
 };
-use bevy_rapier3d::plugin::RapierConfiguration;
+use bevy_rapier3d::plugin::{RapierConfiguration, TimestepMode};
 
 /// Which Rapier context a rig lives in: the one its first link is linked to, else the default.
 fn context_of(
@@ -159,6 +159,8 @@ pub fn pre_step(
         &RapierContextSimulation,
         &RapierConfiguration,
     )>,
+    mode: Res<TimestepMode>,
+    time: Res<Time>,
 ) {
     for (mut rig, input, hand, script) in &mut rigs {
         let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
@@ -175,8 +177,15 @@ pub fn pre_step(
             continue;
         };
         let joints = &mut *joints;
+        // bevy_rapier writes this step's dt into its parameters inside StepSimulation; take
+        // it from the timestep mode now (Fixed), or the fixed schedule's period (Variable).
+        let mut params = sim.integration_parameters;
+        params.dt = match *mode {
+            TimestepMode::Fixed { dt, .. } => dt,
+            _ => time.delta_secs(),
+        };
         sys.pre_step(
-            &sim.integration_parameters,
+            &params,
             &mut bodies.bodies,
             &mut joints.impulse_joints,
             &mut joints.multibody_joints,
