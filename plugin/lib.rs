@@ -22,10 +22,10 @@
 
 pub mod analysis;
 #[cfg(feature = "bevy")]
-#[path = "bevy/mod.rs"]
 pub mod bevy_plugin;
 pub mod coupling;
 pub mod pneumatics;
+pub mod prelude;
 pub mod reference;
 pub mod report;
 pub mod rig;

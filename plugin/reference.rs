@@ -5,7 +5,7 @@
 //! With `F_c = A_p·(P_1 − P_2)` the pressure force on cylinder `c` (docs/model.md, eq. 2–3):
 //!
 //! ```text
-//! m_c·ẍ_c = F_c(x, m_gas) − β_c·ẋ_c + F_ext,c            every cylinder c          [N]
+//! m_c·ẍ_c = F_c(x, m_gas) − β_c·ẋ_c + F_ext,c            every cylinder c          \[N\]
 //! F_ext,master = F_hand + F_rod(t)                           (operator, eq. 1)
 //! F_hand = k_h·(x_h − x_m) + B_h·(ẋ_h − ẋ_m)
 //! m_h·ẍ_h = F_h(t) − F_hand                                  (force-driven hand only)
@@ -35,19 +35,19 @@
 use crate::pneumatics::hand::HandParams;
 use crate::pneumatics::network::{Network, NetworkState};
 
-/// A time function `t [s] → (value, d value/dt)`.
+/// A time function `t \[s\] → (value, d value/dt)`.
 pub type Signal = Box<dyn Fn(f64) -> (f64, f64) + Send + Sync>;
 
 /// How the operator drives the master rod.
 pub enum ReferenceDrive {
     /// No operator force.
     None,
-    /// Prescribed hand position `x_h(t)` [m] and its rate [m/s]; the hand spring–damper
+    /// Prescribed hand position `x_h(t)` \[m\] and its rate [m/s]; the hand spring–damper
     /// pulls the master rod.
     HandPosition(Signal),
-    /// Prescribed muscle force `F_h(t)` [N] on the hand mass (value only; the rate is unused).
+    /// Prescribed muscle force `F_h(t)` \[N\] on the hand mass (value only; the rate is unused).
     HandForce(Signal),
-    /// A force `F(t)` [N] straight on the master rod (no hand).
+    /// A force `F(t)` \[N\] straight on the master rod (no hand).
     RodForce(Signal),
 }
 
@@ -58,10 +58,10 @@ pub enum ReferenceLoad {
     Free,
     /// The slave is held where it starts (`ẋ_s = 0`).
     Held,
-    /// A wall at cylinder coordinate `position` [m] that the slave meets moving towards +x,
+    /// A wall at cylinder coordinate `position` \[m\] that the slave meets moving towards +x,
     /// as a unilateral spring `stiffness` [N/m] and damper `damping` [N·s/m].
     Wall {
-        /// Cylinder coordinate of contact [m].
+        /// Cylinder coordinate of contact \[m\].
         position: f64,
         /// Contact stiffness [N/m], > 0.
         stiffness: f64,
@@ -73,25 +73,25 @@ pub enum ReferenceLoad {
 /// One sample of the reference.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ReferenceSample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Hand position [m] (master coordinate frame; the master position for a rod force).
+    /// Hand position \[m\] (master coordinate frame; the master position for a rod force).
     pub x_hand: f64,
-    /// Master cylinder coordinate [m].
+    /// Master cylinder coordinate \[m\].
     pub x_master: f64,
-    /// Slave cylinder coordinate [m].
+    /// Slave cylinder coordinate \[m\].
     pub x_slave: f64,
     /// Master velocity [m/s].
     pub v_master: f64,
     /// Slave velocity [m/s].
     pub v_slave: f64,
-    /// Force the operator puts on the master rod [N] (hand force, or the rod force).
+    /// Force the operator puts on the master rod \[N\] (hand force, or the rod force).
     pub f_hand: f64,
-    /// Force the slave exerts on its load [N] (the wall's reaction, negated).
+    /// Force the slave exerts on its load \[N\] (the wall's reaction, negated).
     pub f_contact: f64,
-    /// Pressure force on the master rod `A_p·(P_1 − P_2)` [N].
+    /// Pressure force on the master rod `A_p·(P_1 − P_2)` \[N\].
     pub f_pressure_master: f64,
-    /// Pressure force on the slave rod [N].
+    /// Pressure force on the slave rod \[N\].
     pub f_pressure_slave: f64,
 }
 
@@ -101,9 +101,9 @@ pub struct RigReference {
     pub network: Network,
     /// Its state (pressures, flows, spools, controller sampling).
     pub state: NetworkState,
-    /// Moving mass per cylinder [kg] (piston, rod and what is rigidly attached).
+    /// Moving mass per cylinder \[kg\] (piston, rod and what is rigidly attached).
     pub mass: Vec<f64>,
-    /// Cylinder coordinates [m].
+    /// Cylinder coordinates \[m\].
     pub x: Vec<f64>,
     /// Cylinder velocities [m/s].
     pub v: Vec<f64>,
@@ -113,17 +113,17 @@ pub struct RigReference {
     pub slave: usize,
     /// The operator's hand.
     pub hand: HandParams,
-    /// Hand position [m] and velocity [m/s] (force-driven hand).
+    /// Hand position \[m\] and velocity [m/s] (force-driven hand).
     pub hand_state: (f64, f64),
     /// The operator drive.
     pub drive: ReferenceDrive,
-    /// An extra force on the master rod `F(t)` [N] (a disturbance), if any.
+    /// An extra force on the master rod `F(t)` \[N\] (a disturbance), if any.
     pub disturbance: Option<Signal>,
     /// The slave's load.
     pub load: ReferenceLoad,
-    /// RK4 step [s].
+    /// RK4 step \[s\].
     pub h: f64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
     y: Vec<f64>,
     k: [Vec<f64>; 4],
@@ -163,8 +163,8 @@ pub enum ReferenceError {
 }
 
 impl RigReference {
-    /// A reference at rest at cylinder coordinates `x` [m] with network state `state`, moving
-    /// masses `mass` [kg], master/slave cylinder indices, the hand and drive, and the load.
+    /// A reference at rest at cylinder coordinates `x` \[m\] with network state `state`, moving
+    /// masses `mass` \[kg\], master/slave cylinder indices, the hand and drive, and the load.
     /// The hand starts at the master, at rest.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
@@ -231,7 +231,7 @@ impl RigReference {
         self.y.len() - 2 * self.x.len() - 2
     }
 
-    /// Operator force on the master rod [N] and hand position [m] at time `t` for the packed
+    /// Operator force on the master rod \[N\] and hand position \[m\] at time `t` for the packed
     /// mechanical state.
     fn operator(&self, t: f64, x_m: f64, v_m: f64, x_h: f64, v_h: f64) -> (f64, f64) {
         match &self.drive {
@@ -371,7 +371,7 @@ impl RigReference {
         }
     }
 
-    /// Advances to time `t_end` [s] (no-op if already there).
+    /// Advances to time `t_end` \[s\] (no-op if already there).
     pub fn advance_to(&mut self, t_end: f64) {
         self.pack();
         while self.time < t_end - 1e-12 {
@@ -425,7 +425,7 @@ impl RigReference {
         }
     }
 
-    /// Runs to `t_end` [s], sampling every `period` [s] (the first sample at `period`).
+    /// Runs to `t_end` \[s\], sampling every `period` \[s\] (the first sample at `period`).
     pub fn run(&mut self, t_end: f64, period: f64) -> Vec<ReferenceSample> {
         let n = (t_end / period).round() as usize;
         let t0 = self.time;

@@ -5,7 +5,7 @@
 //! # Method
 //! Parameters `θ_j` are the values of dotted patterns (`reservoir.supply.pressure`,
 //! `cylinder.*.dead_volume`; a `*` pattern sets every match to one value), applied to a clone
-//! of the scenario's circuit and hand with the same [`ParamSetter`] walk as scenario overrides.
+//! of the scenario's circuit and hand with the same [`ParamSetter`](crate::pneumatics::params::ParamSetter) walk as scenario overrides.
 //! The bias pressure `P_eq` needs no extra step: when the circuit gives none, [`Network::new`]
 //! solves paper eq. 17 from the (new) supply and exhaust pressures every time the model is
 //! built; a `P_eq` set explicitly stays fixed.
@@ -90,8 +90,8 @@ pub const STEP_TOLERANCE: f64 = 1e-10;
 pub const MAX_LOG_STEP: f64 = std::f64::consts::LN_10;
 /// Cost `½Σr²` below which the fit is exact to round-off (residuals `< ~1e-15`).
 pub const COST_FLOOR: f64 = 1e-30;
-/// The parameters `pneumatic-teleop calibrate` fits by default: supply pressure [Pa] and the
-/// dead volume of every cylinder chamber [m³] (names of the shipped rigs).
+/// The parameters `pneumatic-teleop calibrate` fits by default: supply pressure \[Pa\] and the
+/// dead volume of every cylinder chamber \[m³\] (names of the shipped rigs).
 pub const PAPER_FIT_PARAMS: [&str; 2] = ["reservoir.supply.pressure", "cylinder.*.dead_volume"];
 
 const FIT_SOURCE: &str = "fitted by `calibrate` (Levenberg–Marquardt)";
@@ -175,7 +175,7 @@ pub enum CalibrationError {
         file: String,
         /// The parameter pattern.
         name: String,
-        /// Its value [SI].
+        /// Its value \[SI\].
         value: f64,
         /// Why.
         message: String,
@@ -189,15 +189,15 @@ pub enum Metric {
     PassiveStiffness,
     /// Held-slave transmission stiffness at the scenario's `K_p`, `K_s` [N/mm].
     ClosedLoopStiffness,
-    /// Phase margin of `L = −(K_s/A_p)·H` [deg].
+    /// Phase margin of `L = −(K_s/A_p)·H` \[deg\].
     PhaseMargin,
-    /// Gain margin of `L` [dB] (undefined when the phase never crosses −180°).
+    /// Gain margin of `L` \[dB\] (undefined when the phase never crosses −180°).
     GainMargin,
-    /// Gain crossover frequency of the reported phase margin [Hz].
+    /// Gain crossover frequency of the reported phase margin \[Hz\].
     CrossoverHz,
-    /// Tracking bandwidth, `|x_s/x_m|` −3 dB with the master prescribed [Hz].
+    /// Tracking bandwidth, `|x_s/x_m|` −3 dB with the master prescribed \[Hz\].
     BandwidthHz,
-    /// Bias pressure `P_eq` [bar] absolute (paper eq. 17 unless the circuit sets it).
+    /// Bias pressure `P_eq` \[bar\] absolute (paper eq. 17 unless the circuit sets it).
     BiasPressure,
 }
 

@@ -16,7 +16,7 @@ pub struct Linearization {
     pub source: String,
     /// `continuous` or `sampled`.
     pub timing: Timing,
-    /// Sample period of `A`, `B` when sampled [s] (the control period), else 0.
+    /// Sample period of `A`, `B` when sampled \[s\] (the control period), else 0.
     pub sample_period_s: f64,
     /// State matrix, row-major (`A`, or `Φ` when sampled).
     pub a: Vec<Vec<f64>>,
@@ -34,7 +34,7 @@ pub struct Linearization {
     pub outputs: Vec<Named>,
     /// Operating point `z₀`, in the units of `states`.
     pub operating_point: Vec<f64>,
-    /// Bias pressure `P_eq` [Pa] (every node at the operating point).
+    /// Bias pressure `P_eq` \[Pa\] (every node at the operating point).
     pub p_eq_pa: f64,
     /// Scaled residual `|f(z₀)|` [1/s].
     pub residual: f64,
@@ -42,7 +42,7 @@ pub struct Linearization {
     pub kp_v_per_pa: f64,
     /// Outer gain [N/m].
     pub ks_n_per_m: f64,
-    /// Control period [s].
+    /// Control period \[s\].
     pub period_s: f64,
     /// Margins of `L = −(K_s/A_p)·H` at these gains.
     #[serde(serialize_with = "ser_margins")]
@@ -55,7 +55,7 @@ pub struct Linearization {
     pub closed_loop_stiffness_n_per_m: f64,
     /// Held-slave stiffness with spools centred (passive) [N/m].
     pub passive_stiffness_n_per_m: f64,
-    /// Tracking bandwidth `|x_s/x_m|` −3 dB [Hz].
+    /// Tracking bandwidth `|x_s/x_m|` −3 dB \[Hz\].
     pub bandwidth_hz: f64,
 }
 

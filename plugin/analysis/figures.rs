@@ -1,4 +1,4 @@
-//! Figures of the linear analysis (PNG, through [`crate::report::plot`]).
+//! Figures of the linear analysis (PNG, through the plotting functions of [`crate::report`]).
 
 use super::loops::Timing;
 use super::map::MapPoint;

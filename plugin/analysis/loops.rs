@@ -16,7 +16,7 @@
 //! - transmission stiffness `F/x_m` [N/m] with the slave held and a force on the free master
 //!   (paper Fig. 11): `1/G_{x_m,F}(0)`; with `K_p = 0` this is the passive (open-loop) gas
 //!   coupling;
-//! - tracking bandwidth [Hz]: the lowest frequency at which `|x_s/x_m|` falls 3 dB below its
+//! - tracking bandwidth \[Hz\]: the lowest frequency at which `|x_s/x_m|` falls 3 dB below its
 //!   low-frequency value, with the master motion prescribed.
 //!
 //! # Source
@@ -48,9 +48,9 @@ pub struct StiffnessLoop {
     pub plant: RigPlant,
     /// Controller index in the network.
     pub controller: usize,
-    /// Area for force → pressure `A_p` [m²].
+    /// Area for force → pressure `A_p` \[m²\].
     pub area: f64,
-    /// Control period [s].
+    /// Control period \[s\].
     pub period: f64,
     /// Master cylinder index.
     pub master: usize,
@@ -107,9 +107,9 @@ impl StiffnessLoop {
     }
 
     /// The plant with the inner pressure loops closed at gain `kp` [V/Pa]. Inputs
-    /// `[ΔP_ref [Pa], F_master [N], X_master [m], V_master [m/s]]` (the last two are zero
+    /// `[ΔP_ref \[Pa\], F_master \[N\], X_master \[m\], V_master [m/s]]` (the last two are zero
     /// columns unless the master is prescribed); outputs
-    /// `[x_m − x_s, x_m, x_s [m], P_m1, P_m2 [Pa]]`.
+    /// `[x_m − x_s, x_m, x_s \[m\], P_m1, P_m2 \[Pa\]]`.
     pub fn inner(&self, kp: f64, timing: Timing) -> Lti {
         let g = self.base(timing);
         let p = &self.plant;
@@ -215,7 +215,7 @@ impl StiffnessLoop {
         inner.freq_response(freq_hz, 0, 0)
     }
 
-    /// Default frequency grid [Hz]: 1 mHz to 1 kHz (or Nyquist), 80 points per decade.
+    /// Default frequency grid \[Hz\]: 1 mHz to 1 kHz (or Nyquist), 80 points per decade.
     pub fn default_grid(&self, timing: Timing) -> Vec<f64> {
         let hi = match timing {
             Timing::Continuous => 1e3,
@@ -257,8 +257,8 @@ impl StiffnessLoop {
         }
     }
 
-    /// The loop gain `L = −(K_s/A_p)·H` as a model: input `ΔP_ref` [Pa] (column 0), output 0
-    /// (`−(K_s/A_p)·(x_m − x_s)` [Pa]); dimensionless as a loop gain.
+    /// The loop gain `L = −(K_s/A_p)·H` as a model: input `ΔP_ref` \[Pa\] (column 0), output 0
+    /// (`−(K_s/A_p)·(x_m − x_s)` \[Pa\]); dimensionless as a loop gain.
     pub fn loop_gain_lti(&self, kp: f64, ks: f64, timing: Timing) -> Lti {
         let mut l = self.inner(kp, timing);
         let k = -ks / self.area;
@@ -289,7 +289,7 @@ pub fn held_stiffness(template: &StiffnessLoop, kp: f64, ks: f64) -> f64 {
     1.0 / cl.freq_response(1e-6, 1, 1).re
 }
 
-/// Tracking bandwidth [Hz]: the master prescribed, the lowest frequency where
+/// Tracking bandwidth \[Hz\]: the master prescribed, the lowest frequency where
 /// `|x_s/x_m|` is 3 dB below its value at the lowest grid frequency (NaN if not reached).
 pub fn tracking_bandwidth(template: &StiffnessLoop, kp: f64, ks: f64, timing: Timing) -> f64 {
     let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {

@@ -12,7 +12,7 @@
 //! Margins of a loop gain `L` (negative feedback, closed loop `L/(1 + L)`): at each gain
 //! crossover `|L(jω_c)| = 1` the phase margin is `180° + ∠L(jω_c)` (wrapped to (−180°, 180°]);
 //! the reported one is the smallest over all crossovers. At each phase crossover
-//! `∠L = −180° (mod 360°)` the gain margin is `−20·log10|L|` [dB]; the reported one is the
+//! `∠L = −180° (mod 360°)` the gain margin is `−20·log10|L|` \[dB\]; the reported one is the
 //! crossing nearest to `|L| = 1` (infinite when the phase never crosses). The phase is unwrapped
 //! along a logarithmic frequency grid from the lowest frequency (a grid step that turns the phase
 //! by more than 45° is bisected until it does not, so lightly damped resonances are followed),
@@ -36,7 +36,7 @@ use nalgebra::{Complex, DMatrix};
 pub enum Domain {
     /// Continuous time.
     Continuous,
-    /// Sampled with period `T` [s].
+    /// Sampled with period `T` \[s\].
     Sampled(f64),
 }
 
@@ -58,28 +58,28 @@ pub struct Lti {
 /// One point of a frequency response.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodePoint {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub freq_hz: f64,
-    /// Magnitude [dB].
+    /// Magnitude \[dB\].
     pub mag_db: f64,
-    /// Phase [deg], unwrapped from the lowest frequency.
+    /// Phase \[deg\], unwrapped from the lowest frequency.
     pub phase_deg: f64,
 }
 
 /// Stability margins of a loop gain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Margins {
-    /// Phase margin [deg] (NaN: `|L|` never crosses 1 on the grid).
+    /// Phase margin \[deg\] (NaN: `|L|` never crosses 1 on the grid).
     pub phase_margin_deg: f64,
-    /// Gain crossover frequency [Hz] of the reported phase margin (NaN if none).
+    /// Gain crossover frequency \[Hz\] of the reported phase margin (NaN if none).
     pub crossover_hz: f64,
-    /// Gain margin [dB] (+∞: the phase never crosses −180°).
+    /// Gain margin \[dB\] (+∞: the phase never crosses −180°).
     pub gain_margin_db: f64,
-    /// Phase crossover frequency [Hz] of the reported gain margin (NaN if none).
+    /// Phase crossover frequency \[Hz\] of the reported gain margin (NaN if none).
     pub phase_crossover_hz: f64,
 }
 
-/// A logarithmic frequency grid [Hz] from `f_lo` to `f_hi` with `per_decade` points per decade.
+/// A logarithmic frequency grid \[Hz\] from `f_lo` to `f_hi` with `per_decade` points per decade.
 pub fn log_grid(f_lo: f64, f_hi: f64, per_decade: usize) -> Vec<f64> {
     let (a, b) = (f_lo.log10(), f_hi.log10());
     let n = (((b - a) * per_decade as f64).ceil() as usize).max(2);
@@ -129,7 +129,7 @@ impl Lti {
         }
     }
 
-    /// The highest meaningful frequency [Hz]: Nyquist `1/(2T)` when sampled, else +∞.
+    /// The highest meaningful frequency \[Hz\]: Nyquist `1/(2T)` when sampled, else +∞.
     pub fn nyquist_hz(&self) -> f64 {
         match self.domain {
             Domain::Continuous => f64::INFINITY,
@@ -162,12 +162,12 @@ impl Lti {
         }
     }
 
-    /// Frequency response `G(f)[out, inp]` at `freq_hz` [Hz].
+    /// Frequency response `G(f)[out, inp]` at `freq_hz` \[Hz\].
     pub fn freq_response(&self, freq_hz: f64, out: usize, inp: usize) -> Complex<f64> {
         self.eval_at(self.freq_var(freq_hz), out, inp)
     }
 
-    /// Bode data at `freqs` [Hz] (ascending), phase unwrapped from the first frequency.
+    /// Bode data at `freqs` \[Hz\] (ascending), phase unwrapped from the first frequency.
     pub fn bode(&self, freqs: &[f64], out: usize, inp: usize) -> Vec<BodePoint> {
         let g: Vec<Complex<f64>> = freqs
             .iter()
@@ -195,7 +195,7 @@ impl Lti {
         self.eval_at(v, out, inp).re
     }
 
-    /// Zero-order-hold equivalent with period `t` [s] of a continuous model (Van Loan).
+    /// Zero-order-hold equivalent with period `t` \[s\] of a continuous model (Van Loan).
     /// A sampled model is returned unchanged.
     pub fn zoh(&self, t: f64) -> Lti {
         if let Domain::Sampled(_) = self.domain {
@@ -216,7 +216,7 @@ impl Lti {
         }
     }
 
-    /// Response to inputs held over each period `dt` [s] (exact for a sampled model with
+    /// Response to inputs held over each period `dt` \[s\] (exact for a sampled model with
     /// `dt = T`; a continuous model is discretised by ZOH at `dt` first), from `x0`. Returns the
     /// outputs after each of the `inputs.len()` periods.
     pub fn simulate(&self, x0: &[f64], inputs: &[Vec<f64>], dt: f64) -> Vec<Vec<f64>> {
@@ -236,7 +236,7 @@ impl Lti {
     }
 }
 
-/// Continuous phase [deg] of `g` along the sequence, starting from the principal value.
+/// Continuous phase \[deg\] of `g` along the sequence, starting from the principal value.
 pub fn unwrap_phase(g: &[Complex<f64>]) -> Vec<f64> {
     let mut out = Vec::with_capacity(g.len());
     let mut prev: Option<f64> = None;
@@ -252,7 +252,7 @@ pub fn unwrap_phase(g: &[Complex<f64>]) -> Vec<f64> {
     out
 }
 
-/// Continuous phase change [deg] of `l` from `(f0, z0)` to `(f1, z1)`: the principal difference
+/// Continuous phase change \[deg\] of `l` from `(f0, z0)` to `(f1, z1)`: the principal difference
 /// when it is small (< 45°), else the sum over the two halves of the interval (bisected on
 /// `log f`, at most 40 levels deep). A lightly damped pole or zero pair turns the phase by
 /// ±180° within a fraction of a grid cell; the plain nearest-branch unwrap cannot tell −180°
@@ -291,7 +291,7 @@ pub fn unwrap_phase_refined<F: Fn(f64) -> Complex<f64> + ?Sized>(
     out
 }
 
-/// Margins of the loop gain `l(f)` (a function of frequency [Hz]) over `freqs` (ascending).
+/// Margins of the loop gain `l(f)` (a function of frequency \[Hz\]) over `freqs` (ascending).
 /// See the module docs for the definitions.
 pub fn margins<F: Fn(f64) -> Complex<f64>>(l: F, freqs: &[f64]) -> Margins {
     let vals: Vec<Complex<f64>> = freqs.iter().map(|&f| l(f)).collect();

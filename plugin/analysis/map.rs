@@ -15,17 +15,17 @@ pub struct MapPoint {
     pub kp: f64,
     /// Outer gain [N/m].
     pub ks: f64,
-    /// Phase margin [deg] (NaN if no gain crossover).
+    /// Phase margin \[deg\] (NaN if no gain crossover).
     pub phase_margin_deg: f64,
-    /// Gain margin [dB] (+∞ if no phase crossover).
+    /// Gain margin \[dB\] (+∞ if no phase crossover).
     pub gain_margin_db: f64,
-    /// Gain crossover frequency [Hz].
+    /// Gain crossover frequency \[Hz\].
     pub crossover_hz: f64,
     /// Whether the closed loop is stable.
     pub closed_loop_stable: bool,
 }
 
-/// The phase margin [deg] of every point of `map` where the closed loop is stable, NaN where it
+/// The phase margin \[deg\] of every point of `map` where the closed loop is stable, NaN where it
 /// is not (a margin there says nothing about robustness): the field the contour plots draw.
 pub fn stable_margin_grid(map: &[Vec<MapPoint>]) -> Vec<Vec<f64>> {
     map.iter()

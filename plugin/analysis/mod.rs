@@ -47,7 +47,7 @@ pub enum AnalysisError {
     },
 }
 
-/// Moving mass [kg] of the rod of the cylinder on `joint`: its child link plus every link fixed
+/// Moving mass \[kg\] of the rod of the cylinder on `joint`: its child link plus every link fixed
 /// to it. Errors if the barrel side is not fixed to the root, or a link has no mass.
 pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError> {
     let err = |m: String| AnalysisError::Unsupported {

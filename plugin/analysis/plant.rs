@@ -3,7 +3,7 @@
 //!
 //! # Equations
 //! State `z = [x_c, v_c (per moving cylinder) | network state]`, inputs
-//! `w = [u_v (per valve) [V] | F_c (per cylinder) [N]]`:
+//! `w = [u_v (per valve) \[V\] | F_c (per cylinder) \[N\]]`:
 //!
 //! ```text
 //! ẋ_c = v_c                                                         [m/s]
@@ -14,8 +14,8 @@
 //!
 //! `A = ∂f/∂z`, `B = ∂f/∂w` at the operating point, one dual-number evaluation of the same
 //! generic right-hand side the simulation integrates (`Network::rhs`) per column: exact to
-//! round-off, no step size. Outputs: every sensor of the circuit (position [m], pressure [Pa])
-//! then the coordinate of every cylinder [m].
+//! round-off, no step size. Outputs: every sensor of the circuit (position \[m\], pressure \[Pa\])
+//! then the coordinate of every cylinder \[m\].
 //!
 //! Operating point (docs/model.md): cylinders at the given coordinates (default mid-stroke), at rest,
 //! every node at `P_eq`, no line flow, spools centred. The residual `f(z₀, 0)` is reported; it is
@@ -48,7 +48,7 @@ pub enum Load {
         damping: f64,
     },
     /// Kinematically prescribed (no rod states): the coordinate is `x₀ + δx` with the plant
-    /// inputs `X(c)` [m] and `V(c)` [m/s] (zero for a held rod).
+    /// inputs `X(c)` \[m\] and `V(c)` [m/s] (zero for a held rod).
     Fixed,
 }
 
@@ -83,11 +83,11 @@ pub struct RigPlant {
     pub outputs: Vec<Named>,
     /// Operating point: full state `z₀`.
     pub z0: Vec<f64>,
-    /// Operating point: cylinder coordinates [m].
+    /// Operating point: cylinder coordinates \[m\].
     pub x0: Vec<f64>,
-    /// Operating point: node pressures [Pa].
+    /// Operating point: node pressures \[Pa\].
     pub p0: Vec<f64>,
-    /// Moving mass per cylinder [kg].
+    /// Moving mass per cylinder \[kg\].
     pub masses: Vec<f64>,
     /// Load per cylinder.
     pub loads: Vec<Load>,
@@ -100,8 +100,8 @@ pub struct RigPlant {
 }
 
 impl RigPlant {
-    /// Linearises `network` with rod masses `masses` [kg], `loads`, at cylinder coordinates `x0`
-    /// [m] with every node at pressure `p` [Pa] (lines at rest, spools centred).
+    /// Linearises `network` with rod masses `masses` \[kg\], `loads`, at cylinder coordinates `x0`
+    /// \[m\] with every node at pressure `p` \[Pa\] (lines at rest, spools centred).
     pub fn new(network: &Network, masses: &[f64], loads: &[Load], x0: &[f64], p: f64) -> Self {
         let nc = network.num_cylinders();
         let net0: NetworkState = network.initial_state(Some(p), x0);

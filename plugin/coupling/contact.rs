@@ -4,7 +4,7 @@
 //! For every contact pair involving one of the end effector's colliders (and a collider that is
 //! not), the solver's accumulated normal impulse `Σλ·n` (Rapier: the impulse pushing collider 2
 //! away from collider 1 along the manifold normal `n`) is turned into the force the end effector
-//! exerts on the environment, `F = ±Σλ·n / Δt` [N], and projected on the slave axis.
+//! exerts on the environment, `F = ±Σλ·n / Δt` \[N\], and projected on the slave axis.
 //!
 //! # Correction of the steady-load bias
 //! This Rapier (TGS-soft with `n = num_solver_iterations` substeps) reports the accumulated
@@ -34,7 +34,7 @@ pub struct ContactSensor {
 }
 
 impl ContactSensor {
-    /// Net force [N] (world frame) the end effector exerts on the environment during the last
+    /// Net force \[N\] (world frame) the end effector exerts on the environment during the last
     /// step of length `params.dt`, bias-corrected.
     pub fn force(&self, narrow_phase: &NarrowPhase, params: &IntegrationParameters) -> Vector {
         let mut total = Vector::ZERO;
@@ -54,7 +54,7 @@ impl ContactSensor {
         total * k as Real
     }
 
-    /// [`Self::force`] projected on `axis` (unit, world frame) [N].
+    /// [`Self::force`] projected on `axis` (unit, world frame) \[N\].
     pub fn axial_force(
         &self,
         narrow_phase: &NarrowPhase,

@@ -2,7 +2,7 @@
 //!
 //! # What it applies
 //! A pneumatic cylinder bound to a prismatic joint pushes the joint's child body (the rod) along
-//! the joint axis with `F = A_p·(P_1 − P_2) − β·ẋ` [N] and the parent body (the barrel) with
+//! the joint axis with `F = A_p·(P_1 − P_2) − β·ẋ` \[N\] and the parent body (the barrel) with
 //! `−F` (action = reaction), both along the same line of action through the rod's joint anchor,
 //! so a barrel carried by a moving body feels exactly the reaction and no spurious torque.
 //!
@@ -10,7 +10,7 @@
 //! An explicit force pair (user forces on rod and barrel through the rod's joint anchor,
 //! [`PrismaticForceGenerator::apply_explicit`]) and an implicit element solved by Rapier in
 //! every sub-step `h` ([`PrismaticForceGenerator::set_implicit`]):
-//! `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` [N], for an [`ImpulseJoint`] the `LinX`
+//! `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` \[N\], for an [`ImpulseJoint`] the `LinX`
 //! motor in [`MotorModel::ForceBased`] mode, for a multibody joint
 //! [`MultibodyJoint::set_spring`] plus the multibody's per-DoF damping. How the pneumatic force
 //! is split between the two (the coupling scheme) is [`super::system`]'s; the derivation and
@@ -36,13 +36,13 @@ pub enum PrismaticJointHandle {
 /// Joint coordinate and rate read from Rapier.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointSample {
-    /// Joint coordinate `q` [m] along the joint axis (URDF convention: 0 at the joint origin).
+    /// Joint coordinate `q` \[m\] along the joint axis (URDF convention: 0 at the joint origin).
     pub q: f64,
     /// Joint rate `q̇` [m/s].
     pub q_dot: f64,
     /// Joint axis in world coordinates (unit).
     pub axis: Vector,
-    /// World position of the rod's joint anchor [m].
+    /// World position of the rod's joint anchor \[m\].
     pub anchor: Vector,
 }
 
@@ -55,7 +55,7 @@ pub struct PrismaticForceGenerator {
     pub barrel: RigidBodyHandle,
     /// Child body of the joint (the rod).
     pub rod: RigidBodyHandle,
-    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) [m].
+    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) \[m\].
     pub q_min: f64,
 }
 
@@ -163,7 +163,7 @@ impl PrismaticForceGenerator {
         })
     }
 
-    /// Applies the explicit force `f` [N] along the axis to the rod and `−f` to the barrel, on
+    /// Applies the explicit force `f` \[N\] along the axis to the rod and `−f` to the barrel, on
     /// the line through the rod's joint anchor. Adds to the bodies' user forces.
     pub fn apply_explicit(&self, bodies: &mut RigidBodySet, s: &JointSample, f: f64) {
         let force = s.axis * f as Real;
@@ -176,16 +176,16 @@ impl PrismaticForceGenerator {
     }
 
     /// Hands Rapier the implicit element
-    /// `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` [N], solved backward-Euler in every
-    /// Rapier sub-step `k` of length `h` [s] (`q_k+1 = q_k + h·q̇_k+1`): `k` [N/m], `c` [N·s/m],
-    /// `q_0` [m] in joint coordinates, `v_0` [m/s]. With `v_0 = 0` it is a plain spring–damper
+    /// `F_k = −k·(q_k+1 − q_0 − h·v_0) − c·(q̇_k+1 − v_0)` \[N\], solved backward-Euler in every
+    /// Rapier sub-step `k` of length `h` \[s\] (`q_k+1 = q_k + h·q̇_k+1`): `k` [N/m], `c` [N·s/m],
+    /// `q_0` \[m\] in joint coordinates, `v_0` [m/s]. With `v_0 = 0` it is a plain spring–damper
     /// about `q_0`; with `k = c = 0` the motor is switched off.
     ///
     /// An impulse joint's `LinX` motor ([`MotorModel::ForceBased`], target position `q_0`,
     /// target velocity `v_0`) solves exactly this: its soft-constraint impulse is
     /// `h·[k·(q_k + h·(q̇_k+1 − v_0) − q_0) + c·(q̇_k+1 − v_0)]`. A multibody joint has a spring
     /// without target velocity and a damper on `q̇` alone, so the rest position becomes
-    /// `q_0 + h·v_0` and the element needs `c·v_0` [N] on the force pair (rod +, barrel −):
+    /// `q_0 + h·v_0` and the element needs `c·v_0` \[N\] on the force pair (rod +, barrel −):
     /// the returned value, which the caller applies ([`Self::apply_explicit`]); 0 for an
     /// impulse joint.
     #[allow(clippy::too_many_arguments)]

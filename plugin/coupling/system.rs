@@ -81,20 +81,20 @@ pub struct PneumaticSystem {
     pub start: Vec<JointSample>,
     /// Joint samples at the end of the last step.
     pub end: Vec<JointSample>,
-    /// Pneumatic force [N] on each rod at the start of the current step, `A_p·(P_1 − P_2)`.
+    /// Pneumatic force \[N\] on each rod at the start of the current step, `A_p·(P_1 − P_2)`.
     pub pressure_force: Vec<f64>,
     /// Implicit stiffness handed to Rapier this step [N/m] (gas spring plus loads).
     pub stiffness: Vec<f64>,
     /// Implicit damping handed to Rapier this step [N·s/m] (friction plus loads).
     pub damping: Vec<f64>,
-    /// Explicit force on each rod this step [N] (pressure force, loads, friction at `v_n`).
+    /// Explicit force on each rod this step \[N\] (pressure force, loads, friction at `v_n`).
     pub explicit_force: Vec<f64>,
     /// Reference rate `v_0` [m/s] of this step's implicit element (see
     /// [`PrismaticForceGenerator::set_implicit`]).
     pub v0: Vec<f64>,
-    /// Force [N] applied on the pair for the implicit element itself (multibody: `c·v_0`).
+    /// Force \[N\] applied on the pair for the implicit element itself (multibody: `c·v_0`).
     element_force: Vec<f64>,
-    /// Rapier sub-step of the current step [s].
+    /// Rapier sub-step of the current step \[s\].
     h: f64,
     /// Rapier's joint rate at the start of the current step [m/s] (`v(t_n − h/2)` of its
     /// sub-stepped symplectic Euler).
@@ -105,11 +105,11 @@ pub struct PneumaticSystem {
     accel: Vec<f64>,
     /// This step's force components per cylinder.
     parts: Vec<Parts>,
-    /// Explicit force pair applied this step (rod +, barrel −) [N].
+    /// Explicit force pair applied this step (rod +, barrel −) \[N\].
     applied_pair: Vec<f64>,
-    /// Explicit rod-only force applied this step [N].
+    /// Explicit rod-only force applied this step \[N\].
     applied_rod: Vec<f64>,
-    /// Physics step of the current step [s].
+    /// Physics step of the current step \[s\].
     dt: f64,
     /// Rapier sub-steps of the current step.
     substeps: usize,
@@ -123,11 +123,11 @@ pub struct PneumaticSystem {
 /// The force components of one cylinder in the current step (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Parts {
-    /// Pneumatic explicit force at the kick time, friction at the start rate [N].
+    /// Pneumatic explicit force at the kick time, friction at the start rate \[N\].
     pneumatic: f64,
-    /// Operator loads at the kick time [N] (rod only).
+    /// Operator loads at the kick time \[N\] (rod only).
     load: f64,
-    /// Jump of the loads at the step's start [N].
+    /// Jump of the loads at the step's start \[N\].
     jump: f64,
     /// Gas-spring stiffness [N/m].
     k_gas: f64,
@@ -203,7 +203,7 @@ impl PneumaticSystem {
         })
     }
 
-    /// Cylinder coordinates `x = q − q_min` [m] of the last end-of-step sample.
+    /// Cylinder coordinates `x = q − q_min` \[m\] of the last end-of-step sample.
     pub fn positions(&self) -> &[f64] {
         &self.x_buf
     }
@@ -223,7 +223,7 @@ impl PneumaticSystem {
         self.end[c].q_dot + 0.5 * (self.rapier_v1[c] - self.rapier_v0[c])
     }
 
-    /// Time offset [s] after the start of the step at which explicit, time-dependent forces
+    /// Time offset \[s\] after the start of the step at which explicit, time-dependent forces
     /// (operator drives) should be evaluated: `θ·Δt`, `θ = (n − 1)/(2n)` for the
     /// [`CouplingScheme::Predicted`] scheme, 0 otherwise. Valid after [`Self::pre_step`].
     pub fn kick_time(&self) -> f64 {
@@ -236,7 +236,7 @@ impl PneumaticSystem {
         }
     }
 
-    /// Cylinder `c`'s coordinate [m] and velocity [m/s] predicted at [`Self::kick_time`] from
+    /// Cylinder `c`'s coordinate \[m\] and velocity [m/s] predicted at [`Self::kick_time`] from
     /// the step's start (Rapier's start rate is `v(t_n − h/2)`; the previous step's
     /// acceleration `a` carries it forward): `x_n + v_n·τ + a·τ²/2`, `v_n + a·τ` with
     /// `v_n = v(t_n − h/2) + a·h/2`, `τ` the kick time. Evaluate an explicit load that depends
@@ -258,7 +258,7 @@ impl PneumaticSystem {
         self.substeps
     }
 
-    /// Pressure of node `n` [Pa] at the last end-of-step positions.
+    /// Pressure of node `n` \[Pa\] at the last end-of-step positions.
     pub fn node_pressure(&self, n: usize) -> f64 {
         self.network.node_pressure(&self.state, n, &self.x_buf)
     }
@@ -389,11 +389,11 @@ impl PneumaticSystem {
     }
 
     /// Adds an external axial load on cylinder `c`'s rod (e.g. the operator's hand) along +x,
-    /// with no reaction on the barrel: `f` [N] is its value at [`Self::kick_time`] with the rod
+    /// with no reaction on the barrel: `f` \[N\] is its value at [`Self::kick_time`] with the rod
     /// at the step's start (`q_n`, rate `start[c].q_dot`); `stiffness` [N/m] and `damping`
     /// [N·s/m] are `−∂f/∂x` and `−∂f/∂ẋ` of the rod coordinate, which the scheme makes implicit
     /// in every Rapier sub-step (pass 0 for a force that does not depend on the rod's motion).
-    /// `jump` [N] is the load's jump at the step's start, `f(t_n⁺) − f(t_n⁻)` (a drive that
+    /// `jump` \[N\] is the load's jump at the step's start, `f(t_n⁺) − f(t_n⁻)` (a drive that
     /// starts or steps there; 0 for a continuous drive): the first sub-step's kick then takes
     /// the mean of both sides, which keeps the scheme second order across the discontinuity
     /// (Rapier's velocity lags its position by half a sub-step).
@@ -425,7 +425,7 @@ impl PneumaticSystem {
         self.commit(c, bodies, impulse_joints, multibody_joints);
     }
 
-    /// Adds an external axial force `f` [N] on cylinder `c`'s rod along +x, with no reaction on
+    /// Adds an external axial force `f` \[N\] on cylinder `c`'s rod along +x, with no reaction on
     /// the barrel, fully explicit (see [`Self::add_rod_load`] for a load that depends on the
     /// rod's motion). Call between [`Self::pre_step`] and the Rapier step.
     pub fn add_rod_force(&self, bodies: &mut RigidBodySet, c: usize, f: f64) {
@@ -435,7 +435,7 @@ impl PneumaticSystem {
         }
     }
 
-    /// Step 3: sample joints again and integrate the network over `dt` [s].
+    /// Step 3: sample joints again and integrate the network over `dt` \[s\].
     pub fn post_step(
         &mut self,
         bodies: &RigidBodySet,
@@ -466,7 +466,7 @@ impl PneumaticSystem {
         }
     }
 
-    /// The mean force [N] the implicit element applied during the last step, reconstructed
+    /// The mean force \[N\] the implicit element applied during the last step, reconstructed
     /// from the step's end points: `−K·(q̄ − q_n − h·v_0) − D·(v̄ − v_0)` with `v̄` the mean rate
     /// (exactly the mean of the sub-step velocities) and `q̄ = q_n + (q_n+1 − q_n)·(n+1)/(2n)`
     /// the mean sub-step end position on a straight path. Loads added with
@@ -483,13 +483,13 @@ impl PneumaticSystem {
             - self.damping[c] * (v - self.v0[c])
     }
 
-    /// The rod-only load [N] applied on cylinder `c` this step (operator loads of
+    /// The rod-only load \[N\] applied on cylinder `c` this step (operator loads of
     /// [`Self::add_rod_load`] with their corrections), part of [`Self::explicit_force`].
     pub fn rod_load(&self, c: usize) -> f64 {
         self.applied_rod[c]
     }
 
-    /// Total force [N] on cylinder `c`'s rod from the scheme during the last step (explicit +
+    /// Total force \[N\] on cylinder `c`'s rod from the scheme during the last step (explicit +
     /// implicit; with loads added by [`Self::add_rod_load`], their implicit part included).
     pub fn rod_force(&self, c: usize) -> f64 {
         self.explicit_force[c] + self.implicit_force(c)

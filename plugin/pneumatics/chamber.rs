@@ -1,9 +1,9 @@
 //! Cylinder chamber: isothermal ideal gas in a volume that the piston sweeps, with dead volume.
 //!
 //! # Equations (paper eq. 4–7, docs/model.md)
-//! - Volumes [m³]: `V_1 = V_d + A_p·x`, `V_2 = V_d + A_p·(l_cyl − x)`, with `x` clamped to
+//! - Volumes \[m³\]: `V_1 = V_d + A_p·x`, `V_2 = V_d + A_p·(l_cyl − x)`, with `x` clamped to
 //!   `[0, l_cyl]` so neither volume drops below the dead volume `V_d` at the end stops.
-//! - State is the gas mass `m` [kg]; pressure `P = m·R·T/V` [Pa]. Differentiating gives exactly
+//! - State is the gas mass `m` \[kg\]; pressure `P = m·R·T/V` \[Pa\]. Differentiating gives exactly
 //!   the paper's `Ṗ_1 = (R·T/V_1)·ṁ_1 − P_1·A_p·ẋ/V_1` (and the `+` sign for chamber 2), but
 //!   mass is conserved to round-off and Boyle's law holds exactly at any piston position.
 //! - Gas-spring stiffness at constant mass (used by the Rapier coupling):
@@ -25,7 +25,7 @@ pub enum ChamberSide {
     Two,
 }
 
-/// Chamber volume [m³] at cylinder coordinate `x` [m] (clamped to `[0, stroke]`).
+/// Chamber volume \[m³\] at cylinder coordinate `x` \[m\] (clamped to `[0, stroke]`).
 pub fn volume<S: Scalar>(side: ChamberSide, area: f64, dead_volume: f64, stroke: f64, x: S) -> S {
     let x = x.clamp_c(0.0, stroke);
     match side {
@@ -34,7 +34,7 @@ pub fn volume<S: Scalar>(side: ChamberSide, area: f64, dead_volume: f64, stroke:
     }
 }
 
-/// Rate of change of the chamber volume [m³/s] for piston velocity `v` [m/s] at `x` [m].
+/// Rate of change of the chamber volume [m³/s] for piston velocity `v` [m/s] at `x` \[m\].
 /// Zero at (or beyond) the end stop the piston is pressing into.
 pub fn volume_rate(side: ChamberSide, area: f64, stroke: f64, x: f64, v: f64) -> f64 {
     let clamped = (x <= 0.0 && v < 0.0) || (x >= stroke && v > 0.0);
@@ -47,12 +47,12 @@ pub fn volume_rate(side: ChamberSide, area: f64, stroke: f64, x: f64, v: f64) ->
     }
 }
 
-/// Ideal-gas pressure [Pa] of mass `m` [kg] in volume `v` [m³] at `R·T` = `rt` [J/kg].
+/// Ideal-gas pressure \[Pa\] of mass `m` \[kg\] in volume `v` \[m³\] at `R·T` = `rt` [J/kg].
 pub fn pressure<S: Scalar>(m: S, v: S, rt: f64) -> S {
     m * rt / v
 }
 
-/// Gas mass [kg] at pressure `p` [Pa] in volume `v` [m³].
+/// Gas mass \[kg\] at pressure `p` \[Pa\] in volume `v` \[m³\].
 pub fn mass(p: f64, v: f64, rt: f64) -> f64 {
     p * v / rt
 }

@@ -26,7 +26,7 @@ use super::{Gas, SpoolParams, ValveParams};
 pub struct ReservoirSpec {
     /// Unique name, referenced by valves.
     pub name: String,
-    /// Absolute pressure [Pa], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`], 1000 bar).
+    /// Absolute pressure \[Pa\], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`], 1000 bar).
     pub pressure: f64,
     /// Where [`Self::pressure`] came from.
     pub pressure_source: Source,
@@ -37,7 +37,7 @@ pub struct ReservoirSpec {
 pub struct NodeSpec {
     /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
     pub name: String,
-    /// Fixed extra volume at the node (fittings, manifold) [m³], ≥ 0.
+    /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
     pub extra_volume: f64,
     /// Where [`Self::extra_volume`] came from.
     pub extra_volume_source: Source,
@@ -58,13 +58,13 @@ pub struct CylinderSpec {
     pub chamber1: String,
     /// Node of chamber 2 (the `x = stroke` end).
     pub chamber2: String,
-    /// Piston area `A_p` [m²], > 0.
+    /// Piston area `A_p` \[m²\], > 0.
     pub area: f64,
-    /// Dead volume per chamber `V_d` [m³], > 0.
+    /// Dead volume per chamber `V_d` \[m³\], > 0.
     pub dead_volume: f64,
     /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
     pub friction: f64,
-    /// Stroke `l_cyl` [m], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
+    /// Stroke `l_cyl` \[m\], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
     /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader.
     pub stroke: f64,
     /// Sources of `area`, `dead_volume`, `friction`, `stroke`.
@@ -109,9 +109,9 @@ pub struct LineSpec {
     pub from: String,
     /// Outlet node.
     pub to: String,
-    /// Length `L` [m], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
+    /// Length `L` \[m\], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
     pub length: f64,
-    /// Inner diameter `D` [m], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
+    /// Inner diameter `D` \[m\], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
     pub diameter: f64,
     /// Where the line volume is lumped.
     pub lump: LineLump,
@@ -122,12 +122,12 @@ pub struct LineSpec {
 /// What a sensor measures.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum SensorKind {
-    /// Cylinder coordinate `x` [m] of the named cylinder.
+    /// Cylinder coordinate `x` \[m\] of the named cylinder.
     Position {
         /// Cylinder name.
         cylinder: String,
     },
-    /// Absolute pressure [Pa] of the named node.
+    /// Absolute pressure \[Pa\] of the named node.
     Pressure {
         /// Node name.
         node: String,
@@ -160,12 +160,12 @@ pub struct StiffnessControllerSpec {
     pub kp: f64,
     /// Outer stiffness gain `K_s` [N/m], ≥ 0.
     pub ks: f64,
-    /// Sampling period of the zero-order-hold controller [s], > 0.
+    /// Sampling period of the zero-order-hold controller \[s\], > 0.
     pub period: f64,
-    /// Bias pressure `P_eq` [Pa], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve 1's
+    /// Bias pressure `P_eq` \[Pa\], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve 1's
     /// parameters.
     pub p_eq: Option<f64>,
-    /// Area used to turn force into pressure difference [m²]; `None` = the master cylinder's.
+    /// Area used to turn force into pressure difference \[m²\]; `None` = the master cylinder's.
     pub area: Option<f64>,
     /// `false` = spools commanded to centre (the passive, safety-fallback mode).
     pub enabled: bool,
@@ -192,7 +192,7 @@ pub struct CircuitSpec {
     pub sensors: Vec<SensorSpec>,
     /// Controllers.
     pub controllers: Vec<StiffnessControllerSpec>,
-    /// Initial pressure of every node [Pa], in `(0, 1e8]`; `None` = the first controller's `P_eq`
+    /// Initial pressure of every node \[Pa\], in `(0, 1e8]`; `None` = the first controller's `P_eq`
     /// (the linearisation equilibrium of docs/model.md), or the first exhaust pressure without one.
     pub initial_pressure: Option<f64>,
 }

@@ -1,12 +1,12 @@
 //! Cascaded position→pressure stiffness controller and its bias pressure `P_eq`.
 //!
 //! # Equations (paper §4–5, Fig. 5/6, eq. 17; docs/model.md)
-//! Sampled every `T_c` [s] with zero-order hold (the voltages are held between samples):
+//! Sampled every `T_c` \[s\] with zero-order hold (the voltages are held between samples):
 //!
 //! ```text
-//! outer:  ΔP_ref = K_s·(x_m − x_s)/A_p                 [Pa]   (K_s [N/m], x [m], A_p [m²])
+//! outer:  ΔP_ref = K_s·(x_m − x_s)/A_p                 \[Pa\]   (K_s [N/m], x \[m\], A_p \[m²\])
 //! split:  P_ref,1 = P_eq − ΔP_ref/2,  P_ref,2 = P_eq + ΔP_ref/2
-//! inner:  u_n = clamp(K_p·(P_ref,n − P_mn), ±u_max)   [V]    (K_p [V/Pa])
+//! inner:  u_n = clamp(K_p·(P_ref,n − P_mn), ±u_max)   \[V\]    (K_p [V/Pa])
 //! ```
 //!
 //! With the slave held and a force `F` on the master, the steady state is
@@ -28,7 +28,7 @@
 
 use super::valve::FlowLaw;
 
-/// Solves paper eq. 17 for the bias pressure `P_eq` [Pa] between exhaust `p_t` and supply `p_s`
+/// Solves paper eq. 17 for the bias pressure `P_eq` \[Pa\] between exhaust `p_t` and supply `p_s`
 /// (absolute Pa) with the valve's flow law. Returns `None` unless `0 < p_t < p_s` and finite.
 pub fn bias_pressure(law: &FlowLaw, p_s: f64, p_t: f64) -> Option<f64> {
     if !(p_s.is_finite() && p_t.is_finite() && p_t > 0.0 && p_s > p_t) {
@@ -51,10 +51,10 @@ pub fn bias_pressure(law: &FlowLaw, p_s: f64, p_t: f64) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
-/// The controller law at one sample: returns the (unclamped) voltages `[u_1, u_2]` [V].
+/// The controller law at one sample: returns the (unclamped) voltages `[u_1, u_2]` \[V\].
 ///
-/// `x_m`, `x_s` [m] cylinder coordinates; `p` [Pa] the two measured master pressures;
-/// `area` [m²]; `kp` [V/Pa]; `ks` [N/m]; `p_eq` [Pa].
+/// `x_m`, `x_s` \[m\] cylinder coordinates; `p` \[Pa\] the two measured master pressures;
+/// `area` \[m²\]; `kp` [V/Pa]; `ks` [N/m]; `p_eq` \[Pa\].
 pub fn stiffness_law(
     x_m: f64,
     x_s: f64,

@@ -36,7 +36,7 @@ pub struct Leak {
     pub node: usize,
     /// Orifice flow law (sonic conductance [m³/(Pa·s)], critical ratio).
     pub law: FlowLaw,
-    /// Ambient pressure [Pa].
+    /// Ambient pressure \[Pa\].
     pub p_ambient: f64,
 }
 

@@ -1,7 +1,7 @@
 //! Working gas: ideal gas, isothermal, with the ISO 8778 reference state for valve flow.
 //!
 //! # Equations
-//! - Ideal gas law: `P·V = m·R·T` (P [Pa] absolute, V [m³], m [kg], R [J/(kg·K)], T [K]).
+//! - Ideal gas law: `P·V = m·R·T` (P \[Pa\] absolute, V \[m³\], m \[kg\], R [J/(kg·K)], T \[K\]).
 //! - Density: `ρ = P/(R·T)` [kg/m³].
 //!
 //! # Source
@@ -21,13 +21,13 @@ use super::params::{Bound, ParamVisitor, Source};
 pub struct Gas {
     /// Specific gas constant `R` [J/(kg·K)].
     pub r: f64,
-    /// Gas temperature `T` [K] (isothermal).
+    /// Gas temperature `T` \[K\] (isothermal).
     pub temperature: f64,
     /// Dynamic viscosity `μ` [Pa·s].
     pub viscosity: f64,
     /// ISO 8778 reference density `ρ_0` [kg/m³].
     pub rho0: f64,
-    /// ISO 8778 reference temperature `T_0` [K].
+    /// ISO 8778 reference temperature `T_0` \[K\].
     pub t0: f64,
     /// Sources of `r`, `temperature`, `viscosity`, `rho0`, `t0`.
     pub sources: [Source; 5],
@@ -57,7 +57,7 @@ impl Gas {
     pub fn rt(&self) -> f64 {
         self.r * self.temperature
     }
-    /// Density at pressure `p` [Pa]: `ρ = p/(R·T)` [kg/m³].
+    /// Density at pressure `p` \[Pa\]: `ρ = p/(R·T)` [kg/m³].
     pub fn density(&self, p: f64) -> f64 {
         p / self.rt()
     }

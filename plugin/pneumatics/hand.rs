@@ -2,9 +2,9 @@
 //!
 //! # Equations (paper eq. 1, docs/model.md)
 //! `m_h·ẍ_h = F_h − B_h·(ẋ_h − ẋ_m) − k_h·(x_h − x_m)`; the force the hand puts on the master
-//! rod (what the operator feels) is `F_hand = k_h·(x_h − x_m) + B_h·(ẋ_h − ẋ_m)` [N].
+//! rod (what the operator feels) is `F_hand = k_h·(x_h − x_m) + B_h·(ẋ_h − ẋ_m)` \[N\].
 //! Two drives: a prescribed hand position `x_h(t)` (then `m_h` drops out), or a prescribed
-//! muscle force `F_h(t)` [N] acting on the hand mass.
+//! muscle force `F_h(t)` \[N\] acting on the hand mass.
 //!
 //! # Source
 //! Paper eq. 1–2 (after Speich, Shao & Goldfarb 2005). Default `m_h`, `B_h`, `k_h` are
@@ -20,7 +20,7 @@ use super::params::{Bound, ParamVisitor, Source};
 /// Hand parameters. All SI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandParams {
-    /// Hand mass `m_h` [kg], > 0.
+    /// Hand mass `m_h` \[kg\], > 0.
     pub mass: f64,
     /// Hand damping `B_h` [N·s/m], ≥ 0.
     pub damping: f64,
@@ -51,17 +51,17 @@ impl HandParams {
         );
     }
 
-    /// Force [N] the hand at `(x_h, v_h)` exerts on the master rod at `(x_m, v_m)`.
+    /// Force \[N\] the hand at `(x_h, v_h)` exerts on the master rod at `(x_m, v_m)`.
     pub fn force_on_master(&self, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
         self.stiffness * (x_h - x_m) + self.damping * (v_h - v_m)
     }
 
-    /// Hand acceleration [m/s²] under muscle force `f_h` [N].
+    /// Hand acceleration [m/s²] under muscle force `f_h` \[N\].
     pub fn acceleration(&self, f_h: f64, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
         (f_h - self.force_on_master(x_h, v_h, x_m, v_m)) / self.mass
     }
 
-    /// Advances a force-driven hand by `h` [s] with classical RK4, the master moving linearly
+    /// Advances a force-driven hand by `h` \[s\] with classical RK4, the master moving linearly
     /// from `(x_m0)` at velocity `v_m` over the interval. Returns the new `(x_h, v_h)`.
     pub fn step_force_driven(
         &self,

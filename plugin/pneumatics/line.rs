@@ -1,7 +1,7 @@
 //! Pneumatic transmission line: one lumped resistance–capacitance–inertance element.
 //!
 //! # Equations (paper eq. 10–15, docs/model.md)
-//! Cross-section `A = π·D²/4` [m²]. The state is the line mass flow `ṁ_L` [kg/s] from the inlet
+//! Cross-section `A = π·D²/4` \[m²\]. The state is the line mass flow `ṁ_L` [kg/s] from the inlet
 //! node (pressure `P_in`) to the outlet node (`P_out`):
 //!
 //! ```text
@@ -10,7 +10,7 @@
 //! ```
 //!
 //! so `d(ṁ_L)/dt = (A/L)·(P_in − P_out) − ṁ_L/τ_f` with the friction time constant
-//! `τ_f = ρ·D²/(32·μ)` [s]. The capacitance `A·L/(R·T)` is lumped into one of the end nodes
+//! `τ_f = ρ·D²/(32·μ)` \[s\]. The capacitance `A·L/(R·T)` is lumped into one of the end nodes
 //! (docs/model.md: the slave end; see [`super::circuit::LineLump`]). In steady flow the pressure
 //! drop is the Hagen–Poiseuille drop `ΔP = 32·μ·L·ṁ_L/(ρ·A·D²)`.
 //!
@@ -26,17 +26,17 @@
 //! the network then stalls the column and conserves the gas ([`super::network`]).
 
 use super::dual::Scalar;
-/// Cross-sectional area `π·D²/4` [m²] of a line of inner diameter `d` [m].
+/// Cross-sectional area `π·D²/4` \[m²\] of a line of inner diameter `d` \[m\].
 pub fn area(d: f64) -> f64 {
     std::f64::consts::PI * d * d / 4.0
 }
 
-/// Volume `A·L` [m³] of a line.
+/// Volume `A·L` \[m³\] of a line.
 pub fn volume(d: f64, l: f64) -> f64 {
     area(d) * l
 }
 
-/// Friction time constant `τ_f = ρ·D²/(32·μ)` [s] at mean pressure `p_mean` [Pa].
+/// Friction time constant `τ_f = ρ·D²/(32·μ)` \[s\] at mean pressure `p_mean` \[Pa\].
 pub fn friction_time_constant<S: Scalar>(d: f64, p_mean: S, rt: f64, mu: f64) -> S {
     p_mean * (d * d / (32.0 * mu * rt))
 }
@@ -56,12 +56,12 @@ pub fn mass_flow_rate_derivative<S: Scalar>(
     (p_in - p_out) * (a / l) - mdot / tau
 }
 
-/// Hagen–Poiseuille pressure drop [Pa] for steady mass flow `mdot` [kg/s] at density `rho`.
+/// Hagen–Poiseuille pressure drop \[Pa\] for steady mass flow `mdot` [kg/s] at density `rho`.
 pub fn poiseuille_drop(d: f64, l: f64, mdot: f64, rho: f64, mu: f64) -> f64 {
     32.0 * mu * mdot * l / (rho * area(d) * d * d)
 }
 
-/// Reynolds number of mass flow `mdot` [kg/s] in a line of diameter `d` [m]: `Re = 4ṁ/(π·D·μ)`.
+/// Reynolds number of mass flow `mdot` [kg/s] in a line of diameter `d` \[m\]: `Re = 4ṁ/(π·D·μ)`.
 pub fn reynolds(d: f64, mdot: f64, mu: f64) -> f64 {
     4.0 * mdot.abs() / (std::f64::consts::PI * d * mu)
 }

@@ -1,9 +1,11 @@
 //! Pure pneumatic component models (f64, SI, no Rapier).
 //!
 //! One file per physical component, each with its equation, source and limitations:
-//! [`gas`], [`chamber`], [`valve`], [`spool`], [`line`], [`hand`], [`controller`]. The circuit
-//! description is [`circuit`], parameter provenance and the `fpmc2013` set are [`params`], and
-//! [`network`] compiles a circuit into an integrable model.
+//! [`gas`], [`chamber`], [`valve`], [`spool`], [`line`](mod@line), [`hand`], [`controller`], and the fault
+//! models [`fault`]. The circuit description is [`circuit`], parameter provenance and the
+//! `fpmc2013` set are [`params`], [`network`] compiles a circuit into an integrable model, and
+//! [`dual`] is the forward-mode dual number that gives the linearisation exact Jacobians. The
+//! model they implement is `docs/model.md`.
 
 pub mod chamber;
 pub mod circuit;

@@ -1,8 +1,8 @@
 //! The compiled pneumatic network and its integrator (no Rapier).
 //!
 //! # Equations
-//! States: gas mass `m_n` [kg] of every node, mass flow `ṁ_L` [kg/s] of every line, spool
-//! position and velocity of every valve. Inputs: the coordinate `x_c(τ)` [m] and velocity
+//! States: gas mass `m_n` \[kg\] of every node, mass flow `ṁ_L` [kg/s] of every line, spool
+//! position and velocity of every valve. Inputs: the coordinate `x_c(τ)` \[m\] and velocity
 //! `ẋ_c` [m/s] of every cylinder over the interval.
 //!
 //! ```text
@@ -34,7 +34,9 @@
 //!
 //! # Limitations
 //! Fixed-step explicit RK4: very small volumes (dead volume ≪ 1 cm³) or very high spool
-//! bandwidths need a smaller `h_max`. No leakage. See the component modules for model limits.
+//! bandwidths need a smaller `h_max`. Leakage exists only as a fault (`super::fault`: an orifice
+//! to ambient); seal leakage across the piston is not modelled. See the component modules for
+//! model limits.
 
 use super::chamber::{self, ChamberSide};
 use super::circuit::{CircuitError, CircuitSpec, LineLump, SensorKind};
@@ -93,18 +95,20 @@ pub struct ControllerRes {
     pub kp: f64,
     /// Outer gain [N/m].
     pub ks: f64,
-    /// Area used for force → pressure [m²].
+    /// Area used for force → pressure \[m²\].
     pub area: f64,
-    /// Bias pressure [Pa].
+    /// Bias pressure \[Pa\].
     pub p_eq: f64,
-    /// Sample period [s].
+    /// Sample period \[s\].
     pub period: f64,
     /// Whether the controller drives its valves (false: spools centred).
     pub enabled: bool,
 }
 
-/// A compiled, validated network. Immutable during simulation (the state lives in
-/// [`NetworkState`]), except for controller switches ([`Network::set_controller_enabled`]).
+/// A compiled, validated network. Its state lives in [`NetworkState`]; during a simulation the
+/// network itself changes only by controller switches ([`Network::set_controller_enabled`]),
+/// supply changes ([`Network::set_valve_supply`]), the active faults ([`Network::faults`]) and
+/// the sub-step bound ([`Network::h_max`]).
 #[derive(Clone, Debug)]
 pub struct Network {
     spec: CircuitSpec,
@@ -117,7 +121,7 @@ pub struct Network {
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
     node_chambers: Vec<Vec<(usize, ChamberSide)>>,
-    /// Maximum RK4 sub-step [s].
+    /// Maximum RK4 sub-step \[s\].
     pub h_max: f64,
     /// Faults currently acting ([`super::fault`]); none after [`Network::new`].
     pub faults: NetworkFaults,
@@ -126,15 +130,15 @@ pub struct Network {
 /// Time-varying state of a [`Network`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetworkState {
-    /// Gas mass per node [kg].
+    /// Gas mass per node \[kg\].
     pub node_mass: Vec<f64>,
     /// Mass flow per line, `from → to` [kg/s].
     pub line_flow: Vec<f64>,
     /// Spool state per valve.
     pub spools: Vec<SpoolState>,
-    /// Held (clamped) input voltage per valve [V].
+    /// Held (clamped) input voltage per valve \[V\].
     pub voltage: Vec<f64>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
     /// Index of the next sample per controller (sample `k` is at `k·period`).
     pub next_sample: Vec<u64>,
@@ -147,7 +151,7 @@ pub struct NetworkState {
 /// Motion of one cylinder across an interval: `x(τ) = x0 + v·τ`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CylinderMotion {
-    /// Cylinder coordinate at the start of the interval [m].
+    /// Cylinder coordinate at the start of the interval \[m\].
     pub x0: f64,
     /// Velocity over the interval [m/s].
     pub v: f64,
@@ -315,11 +319,11 @@ impl Network {
     pub fn cylinder_friction(&self, c: usize) -> f64 {
         self.cyl[c].friction
     }
-    /// Piston area of cylinder `c` [m²].
+    /// Piston area of cylinder `c` \[m²\].
     pub fn cylinder_area(&self, c: usize) -> f64 {
         self.cyl[c].area
     }
-    /// Stroke of cylinder `c` [m].
+    /// Stroke of cylinder `c` \[m\].
     pub fn cylinder_stroke(&self, c: usize) -> f64 {
         self.cyl[c].stroke
     }
@@ -328,7 +332,7 @@ impl Network {
         self.cyl[c].node
     }
 
-    /// Volume of node `n` [m³] at cylinder coordinates `x` [m].
+    /// Volume of node `n` \[m³\] at cylinder coordinates `x` \[m\].
     pub fn node_volume(&self, n: usize, x: &[f64]) -> f64 {
         let mut v = self.node_fixed_volume[n];
         for &(c, side) in &self.node_chambers[n] {
@@ -338,19 +342,19 @@ impl Network {
         v
     }
 
-    /// Pressure of node `n` [Pa] in `state` at cylinder coordinates `x` [m].
+    /// Pressure of node `n` \[Pa\] in `state` at cylinder coordinates `x` \[m\].
     pub fn node_pressure(&self, state: &NetworkState, n: usize, x: &[f64]) -> f64 {
         chamber::pressure(state.node_mass[n], self.node_volume(n, x), self.rt)
     }
 
-    /// Pressure force `A_p·(P_1 − P_2)` [N] on cylinder `c`'s rod along +x (friction excluded).
+    /// Pressure force `A_p·(P_1 − P_2)` \[N\] on cylinder `c`'s rod along +x (friction excluded).
     pub fn cylinder_pressure_force(&self, state: &NetworkState, c: usize, x: &[f64]) -> f64 {
         let cy = &self.cyl[c];
         cy.area
             * (self.node_pressure(state, cy.node[0], x) - self.node_pressure(state, cy.node[1], x))
     }
 
-    /// Packed time derivative of `state` at cylinder coordinates `x` [m] with the held
+    /// Packed time derivative of `state` at cylinder coordinates `x` \[m\] with the held
     /// voltages, into `ws` (read it with [`Workspace::rates`]): node mass rates [kg/s] first.
     pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
         self.pack(state, &mut ws.y);
@@ -391,9 +395,9 @@ impl Network {
         chamber::gas_spring_stiffness(cy.area, p1, v1, p2, v2)
     }
 
-    /// Initial state: every node at `p` [Pa] (or the spec's initial pressure / first controller's
+    /// Initial state: every node at `p` \[Pa\] (or the spec's initial pressure / first controller's
     /// `P_eq` / first exhaust when `None`), lines at rest, spools centred, at cylinder
-    /// coordinates `x` [m].
+    /// coordinates `x` \[m\].
     pub fn initial_state(&self, p: Option<f64>, x: &[f64]) -> NetworkState {
         let p = p
             .or(self.spec.initial_pressure)
@@ -418,19 +422,19 @@ impl Network {
         st
     }
 
-    /// Sets valve `i`'s supply pressure [Pa] (a supply-loss fault); `None` restores the
+    /// Sets valve `i`'s supply pressure \[Pa\] (a supply-loss fault); `None` restores the
     /// circuit's value.
     pub fn set_valve_supply(&mut self, i: usize, p: Option<f64>) {
         let v = &mut self.valves[i];
         v.p_supply = p.unwrap_or(v.p_supply_nominal);
     }
 
-    /// Valve `i`'s current supply pressure [Pa].
+    /// Valve `i`'s current supply pressure \[Pa\].
     pub fn valve_supply(&self, i: usize) -> f64 {
         self.valves[i].p_supply
     }
 
-    /// Valve `i`'s exhaust pressure [Pa].
+    /// Valve `i`'s exhaust pressure \[Pa\].
     pub fn valve_exhaust(&self, i: usize) -> f64 {
         self.valves[i].p_exhaust
     }
@@ -440,7 +444,7 @@ impl Network {
         self.sensors.len()
     }
 
-    /// Total gas mass in the network [kg].
+    /// Total gas mass in the network \[kg\].
     pub fn total_mass(&self, state: &NetworkState) -> f64 {
         state.node_mass.iter().sum()
     }
@@ -519,7 +523,7 @@ impl Network {
 
     /// Time derivative of the continuous state, packed as
     /// `[node masses | line flows | spool x | spool v]` (see [`Self::state_names`]), for held
-    /// valve voltages `voltage` [V] and cylinder coordinates `x` [m]. Generic over the scalar,
+    /// valve voltages `voltage` \[V\] and cylinder coordinates `x` \[m\]. Generic over the scalar,
     /// so [`crate::pneumatics::dual::Dual`] gives exact Jacobians (used by the linearisation).
     /// `dy` must have the length of `y`.
     pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], dy: &mut [S]) {
@@ -608,8 +612,8 @@ impl Network {
         v
     }
 
-    /// Names and units of the packed state of [`Self::rhs`]: node masses `m(node)` [kg], line
-    /// flows `mdot(line)` [kg/s] (from → to), spool positions `xv(valve)` [1] and spool
+    /// Names and units of the packed state of [`Self::rhs`]: node masses `m(node)` \[kg\], line
+    /// flows `mdot(line)` [kg/s] (from → to), spool positions `xv(valve)` \[1\] and spool
     /// velocities `vv(valve)` [1/s].
     pub fn state_names(&self) -> Vec<(String, &'static str)> {
         let mut v = Vec::new();
@@ -671,7 +675,7 @@ impl Network {
         }
     }
 
-    /// Advances `state` by `dt` [s] while the cylinders move as `motion` (one entry per
+    /// Advances `state` by `dt` \[s\] while the cylinders move as `motion` (one entry per
     /// cylinder). See the module docs for the scheme.
     pub fn advance(&self, state: &mut NetworkState, motion: &[CylinderMotion], dt: f64) {
         let mut ws = Workspace::new(self);

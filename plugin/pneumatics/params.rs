@@ -79,26 +79,26 @@ pub enum Bound {
     Closed(f64, f64),
 }
 
-/// Largest absolute pressure accepted for reservoirs, initial pressures and `P_eq` [Pa]:
+/// Largest absolute pressure accepted for reservoirs, initial pressures and `P_eq` \[Pa\]:
 /// 1e8 Pa = 1000 bar, an order of magnitude above the highest industrial pneumatic (≈ 40 bar)
 /// and gas-bottle (300 bar) pressures. The isothermal ideal-gas model is meaningless long
 /// before that; the bound exists to refuse typos such as `1e12`.
 pub const MAX_PRESSURE: f64 = 1e8;
 
-/// Shortest cylinder stroke accepted [m]: 1 mm. A shorter stroke makes the chamber volumes
+/// Shortest cylinder stroke accepted \[m\]: 1 mm. A shorter stroke makes the chamber volumes
 /// indistinguishable from the dead volume and the gas-spring stiffness `A_p²·P/V_d` the only
 /// effect; a micrometre stroke is a unit error (µm for mm).
 pub const MIN_STROKE: f64 = 1e-3;
 
-/// Longest cylinder stroke accepted [m]: 10 m, beyond the longest catalogue pneumatic
+/// Longest cylinder stroke accepted \[m\]: 10 m, beyond the longest catalogue pneumatic
 /// cylinders (≈ 6 m for rodless ones).
 pub const MAX_STROKE: f64 = 10.0;
 
-/// Longest pneumatic line accepted [m]: 1000 m. The paper's range is 5–15 m; the lumped
+/// Longest pneumatic line accepted \[m\]: 1000 m. The paper's range is 5–15 m; the lumped
 /// one-element line model (paper eq. 10–14) is far outside its validity before this.
 pub const MAX_LINE_LENGTH: f64 = 1000.0;
 
-/// Largest line inner diameter accepted [m]: 0.1 m (a 100 mm pipe; the paper's line is 4 mm).
+/// Largest line inner diameter accepted \[m\]: 0.1 m (a 100 mm pipe; the paper's line is 4 mm).
 pub const MAX_LINE_DIAMETER: f64 = 0.1;
 
 impl Bound {
@@ -253,23 +253,23 @@ pub type Sourced = (f64, Source);
 /// The `fpmc2013` defaults. All SI.
 #[derive(Clone, Debug)]
 pub struct Fpmc2013 {
-    /// Piston area [m²].
+    /// Piston area \[m²\].
     pub area: Sourced,
-    /// Stroke [m].
+    /// Stroke \[m\].
     pub stroke: Sourced,
-    /// Dead volume per chamber [m³].
+    /// Dead volume per chamber \[m³\].
     pub dead_volume: Sourced,
     /// Viscous friction [N·s/m].
     pub friction: Sourced,
-    /// Piston assembly mass [kg] (goes into the URDF rod link's inertial).
+    /// Piston assembly mass \[kg\] (goes into the URDF rod link's inertial).
     pub piston_mass: Sourced,
-    /// Line length [m].
+    /// Line length \[m\].
     pub line_length: Sourced,
-    /// Line inner diameter [m].
+    /// Line inner diameter \[m\].
     pub line_diameter: Sourced,
-    /// Supply pressure, absolute [Pa].
+    /// Supply pressure, absolute \[Pa\].
     pub supply_pressure: Sourced,
-    /// Exhaust / ambient pressure, absolute [Pa].
+    /// Exhaust / ambient pressure, absolute \[Pa\].
     pub ambient_pressure: Sourced,
     /// Sonic conductance [m³/(Pa·s)].
     pub sonic_conductance: Sourced,
@@ -283,15 +283,15 @@ pub struct Fpmc2013 {
     pub spool_zeta: Sourced,
     /// Valve gain [1/V].
     pub spool_gain: Sourced,
-    /// Valve input voltage limit [V].
+    /// Valve input voltage limit \[V\].
     pub max_voltage: Sourced,
     /// Inner gain `K_p` [V/Pa].
     pub kp: Sourced,
     /// Outer gain `K_s` [N/m].
     pub ks: Sourced,
-    /// Control period [s].
+    /// Control period \[s\].
     pub control_period: Sourced,
-    /// Hand mass [kg].
+    /// Hand mass \[kg\].
     pub hand_mass: Sourced,
     /// Hand damping [N·s/m].
     pub hand_damping: Sourced,

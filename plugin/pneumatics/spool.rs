@@ -3,7 +3,7 @@
 //! # Equation (paper eq. 9)
 //! `ẍ_v + 2·ζ·ω·ẋ_v + ω²·x_v = K_v·ω²·u`, with `x_v` [-] the relative spool position,
 //! `ω` [rad/s] the natural frequency, `ζ` [-] the damping ratio, `K_v` [1/V] the gain and
-//! `u` [V] the input voltage, clamped to `[−u_max, u_max]` before it reaches the spool.
+//! `u` \[V\] the input voltage, clamped to `[−u_max, u_max]` before it reaches the spool.
 //!
 //! Saturation without windup: the spool has hard end stops at ±1. [`SpoolState::clamp`] (called
 //! after every integration sub-step) puts the position back on the stop and removes any velocity
@@ -28,7 +28,7 @@ pub struct SpoolParams {
     pub zeta: f64,
     /// Gain `K_v` [1/V], > 0.
     pub gain: f64,
-    /// Input voltage limit `u_max` [V], > 0.
+    /// Input voltage limit `u_max` \[V\], > 0.
     pub max_voltage: f64,
     /// Sources of `omega`, `zeta`, `gain`, `max_voltage`.
     pub sources: [Source; 4],
@@ -68,7 +68,7 @@ impl SpoolParams {
         );
     }
 
-    /// Clamps a voltage command to `[−u_max, u_max]` [V]; NaN becomes 0 V (spool centres).
+    /// Clamps a voltage command to `[−u_max, u_max]` \[V\]; NaN becomes 0 V (spool centres).
     pub fn clamp_voltage(&self, u: f64) -> f64 {
         if u.is_nan() {
             0.0
@@ -77,7 +77,7 @@ impl SpoolParams {
         }
     }
 
-    /// Spool acceleration [1/s²] at position `x`, velocity `v` [1/s] and (clamped) input `u` [V].
+    /// Spool acceleration [1/s²] at position `x`, velocity `v` [1/s] and (clamped) input `u` \[V\].
     pub fn acceleration<S: Scalar>(&self, x: S, v: S, u: S) -> S {
         let w = self.omega;
         u * (self.gain * w * w) - v * (2.0 * self.zeta * w) - x * (w * w)

@@ -144,7 +144,7 @@ impl FlowLaw {
     }
 
     /// Signed mass flow [kg/s] from `p_a` to `p_b` (absolute Pa) at full opening, gas at
-    /// temperature `t` [K], reference `rho0` [kg/m³], `t0` [K]. Negative when `p_b > p_a`.
+    /// temperature `t` \[K\], reference `rho0` [kg/m³], `t0` \[K\]. Negative when `p_b > p_a`.
     pub fn mass_flow<S: Scalar>(&self, p_a: S, p_b: S, rho0: f64, t0: f64, t: f64) -> S {
         let (pu, pd, sign) = if p_a.re() >= p_b.re() {
             (p_a, p_b, 1.0)

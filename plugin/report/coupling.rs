@@ -18,7 +18,7 @@ pub struct CouplingCase {
     pub name: &'static str,
     /// The `[operator]` table's body (TOML).
     pub operator: String,
-    /// Run length [s].
+    /// Run length \[s\].
     pub duration: f64,
 }
 
@@ -78,13 +78,13 @@ pub struct CouplingRow {
     pub joints: &'static str,
     /// Drive label.
     pub case: &'static str,
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub dt: f64,
     /// The comparison.
     pub result: ReferenceComparison,
 }
 
-/// The physics steps of the table [s]: 1/60, 4, 2, 1, 0.5 ms.
+/// The physics steps of the table \[s\]: 1/60, 4, 2, 1, 0.5 ms.
 pub const STEPS: [f64; 5] = [1.0 / 60.0, 4e-3, 2e-3, 1e-3, 5e-4];
 
 /// Runs every scheme × joint kind × case × step (in parallel), the reference at 20 µs.

@@ -10,7 +10,7 @@
 //! - position error `‖x_s − x_s,ref‖_rms / (max x_s,ref − min x_s,ref)` [-];
 //! - force error `‖F_hand − F_hand,ref‖_rms / max |F_hand,ref|` [-].
 //!
-//! The cost is the candidate's wall-clock time for the whole run [s] (runs are sequential, one
+//! The cost is the candidate's wall-clock time for the whole run \[s\] (runs are sequential, one
 //! thread), reported with the real-time factor.
 //!
 //! # Limitations
@@ -30,11 +30,11 @@ pub type PerfError = Box<dyn std::error::Error + Send + Sync>;
 pub struct CostPoint {
     /// Scenario label.
     pub scenario: String,
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub physics_step_s: f64,
-    /// Pneumatic RK4 sub-step bound [s] (capped at the physics step).
+    /// Pneumatic RK4 sub-step bound \[s\] (capped at the physics step).
     pub substep_s: f64,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_s: f64,
     /// Simulated / wall-clock time [-].
     pub real_time_factor: f64,

@@ -67,9 +67,9 @@ impl Series {
 pub struct LinePlot {
     /// Caption above the panel (empty: none).
     pub title: String,
-    /// x-axis description, with units, e.g. `"t [s]"`.
+    /// x-axis description, with units, e.g. `"t \[s\]"`.
     pub x_label: String,
-    /// y-axis description, with units, e.g. `"p_A [bar]"`.
+    /// y-axis description, with units, e.g. `"p_A \[bar\]"`.
     pub y_label: String,
     /// The curves, drawn in order with distinct colours.
     pub series: Vec<Series>,
@@ -1525,12 +1525,12 @@ fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Result<(), Failu
     Ok(())
 }
 
-/// One curve of a [`bode_plot`]: label, magnitude points `(f [Hz], dB)`, phase points
-/// `(f [Hz], deg)`, dashed.
+/// One curve of a [`bode_plot`]: label, magnitude points `(f \[Hz\], dB)`, phase points
+/// `(f \[Hz\], deg)`, dashed.
 pub type BodeCurve = (String, Vec<(f64, f64)>, Vec<(f64, f64)>, bool);
 
-/// A Bode plot: magnitude over phase on a shared logarithmic frequency axis [Hz];
-/// `mag_label` names the magnitude axis (e.g. `|L| [dB]`).
+/// A Bode plot: magnitude over phase on a shared logarithmic frequency axis \[Hz\];
+/// `mag_label` names the magnitude axis (e.g. `|L| \[dB\]`).
 ///
 /// # Errors
 /// As [`panels`].

@@ -3,7 +3,7 @@
 //! writes `reproduction.md` and its PNG figures.
 //!
 //! Layering: above [`crate::analysis`] and [`crate::scenario`] (it runs both); the figures go
-//! through [`super::plot`].
+//! through the plotting functions of [`super`].
 //!
 //! Everything is computed, nothing is copied from earlier runs: the linear figures from
 //! [`crate::analysis`], the simulated ones from headless Rapier runs of scenarios built here on
@@ -61,25 +61,25 @@ pub struct Reproduction {
     pub closed_linear: f64,
     /// Closed-loop held stiffness from the 10 N ramp in Rapier [N/m].
     pub closed_sim: f64,
-    /// Phase margin at the paper's gains, sampled [deg].
+    /// Phase margin at the paper's gains, sampled \[deg\].
     pub pm_sampled: f64,
-    /// Phase margin at the paper's gains, continuous [deg].
+    /// Phase margin at the paper's gains, continuous \[deg\].
     pub pm_continuous: f64,
-    /// Gain margin, sampled [dB].
+    /// Gain margin, sampled \[dB\].
     pub gm_sampled: f64,
-    /// Crossover, sampled [Hz].
+    /// Crossover, sampled \[Hz\].
     pub fc_sampled: f64,
-    /// Phase crossover (the slave resonance), sampled [Hz].
+    /// Phase crossover (the slave resonance), sampled \[Hz\].
     pub f180_sampled: f64,
     /// Relative spread `(max − min)/mean` of `K_p·K_s` along the 60°, 70°, 80° lines.
     pub product_spread: Vec<(f64, f64, usize)>,
-    /// Tracking, 25 mm at 0.4 Hz, K_s = 2.4 N/mm: mean |e| [m].
+    /// Tracking, 25 mm at 0.4 Hz, K_s = 2.4 N/mm: mean |e| \[m\].
     pub tracking_mean_abs: f64,
-    /// Same, RMS [m].
+    /// Same, RMS \[m\].
     pub tracking_rms: f64,
-    /// Same at K_s = 1.2 N/mm (Fig. 9): mean |e| [m].
+    /// Same at K_s = 1.2 N/mm (Fig. 9): mean |e| \[m\].
     pub tracking_mean_abs_ks12: f64,
-    /// Error at rest after a 12.5 mm move [m].
+    /// Error at rest after a 12.5 mm move \[m\].
     pub error_at_rest: f64,
     /// Line-length study rows.
     pub lines: Vec<LineRow>,
@@ -88,19 +88,19 @@ pub struct Reproduction {
 /// One row of the line-length study.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LineRow {
-    /// Line length [m].
+    /// Line length \[m\].
     pub length: f64,
     /// Passive held stiffness [N/m].
     pub passive: f64,
-    /// Phase margin, sampled [deg].
+    /// Phase margin, sampled \[deg\].
     pub pm: f64,
-    /// Gain margin, sampled [dB].
+    /// Gain margin, sampled \[dB\].
     pub gm: f64,
-    /// Crossover [Hz].
+    /// Crossover \[Hz\].
     pub fc: f64,
-    /// Tracking bandwidth [Hz].
+    /// Tracking bandwidth \[Hz\].
     pub bandwidth: f64,
-    /// Simulated tracking mean |e| (25 mm, 0.4 Hz) [m].
+    /// Simulated tracking mean |e| (25 mm, 0.4 Hz) \[m\].
     pub tracking: f64,
     /// Closed loop stable at the paper's gains.
     pub stable: bool,

@@ -91,7 +91,7 @@ pub struct FeltPoint {
 /// The Z-width of one line length.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ZWidthRow {
-    /// Line length [m].
+    /// Line length \[m\].
     pub line_length_m: f64,
     /// `(K_e [N/m], largest stable K_s [N/m])`; `K_e = ∞` is the rigid wall, 0 the free slave.
     pub max_ks: Vec<(f64, f64)>,
@@ -110,7 +110,7 @@ pub struct SuiteReport {
     pub felt: Vec<FeltPoint>,
     /// Z-width per line length (empty without sweeps).
     pub zwidth: Vec<ZWidthRow>,
-    /// Rendered impedance band at the paper's gains, 5 m: `(f [Hz], |Z_t| free, |Z_t| rigid)`
+    /// Rendered impedance band at the paper's gains, 5 m: `(f \[Hz\], |Z_t| free, |Z_t| rigid)`
     /// [N·s/m].
     pub rendered: Vec<(f64, f64, f64)>,
 }
@@ -323,7 +323,7 @@ pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPo
         .collect()
 }
 
-/// The Z-width of `base` (hand holding the master) with its lines set to each of `lengths` [m].
+/// The Z-width of `base` (hand holding the master) with its lines set to each of `lengths` \[m\].
 pub fn zwidth_rows(base: &Scenario, lengths: &[f64]) -> Result<Vec<ZWidthRow>, SuiteError> {
     let mut k_grid: Vec<f64> = log_grid(10.0, 1e6, 6);
     k_grid.insert(0, 0.0);

@@ -101,7 +101,7 @@ fn map_links(
 
 /// Inserts `desc` into the given Rapier sets, with the pneumatic circuit `circuit` (normally
 /// `desc.circuit`, possibly with scenario overrides applied), and sets every cylinder to the
-/// coordinate `initial_x[name]` [m] (default: mid-stroke).
+/// coordinate `initial_x[name]` \[m\] (default: mid-stroke).
 #[allow(clippy::too_many_arguments)]
 pub fn build_rig(
     desc: &RigDescription,

@@ -69,7 +69,7 @@ pub const DEFAULT_RIG_URDF: &str = include_str!("../../urdf/teleop_5m.urdf");
 pub const DEFAULT_RIG_LABEL: &str = "urdf/teleop_5m.urdf";
 
 /// Largest tolerated difference between a cylinder's `stroke` attribute and its joint's
-/// `upper − lower` [m].
+/// `upper − lower` \[m\].
 pub const STROKE_TOLERANCE: f64 = 1e-9;
 
 /// URDF joint type.
@@ -134,13 +134,13 @@ pub struct JointInfo {
     pub parent: String,
     /// Child link name.
     pub child: String,
-    /// `<origin xyz>`: child frame position in the parent frame at `q = 0` [m].
+    /// `<origin xyz>`: child frame position in the parent frame at `q = 0` \[m\].
     pub origin_xyz: [f64; 3],
-    /// `<origin rpy>`: fixed-axis roll, pitch, yaw [rad].
+    /// `<origin rpy>`: fixed-axis roll, pitch, yaw \[rad\].
     pub origin_rpy: [f64; 3],
     /// `<axis xyz>`, normalised (URDF default `1 0 0`).
     pub axis: [f64; 3],
-    /// `(lower, upper)` of `<limit>` for prismatic [m] and revolute [rad] joints; `None` for
+    /// `(lower, upper)` of `<limit>` for prismatic \[m\] and revolute \[rad\] joints; `None` for
     /// the other kinds.
     pub limit: Option<(f64, f64)>,
 }
@@ -150,7 +150,7 @@ pub struct JointInfo {
 pub struct LinkInfo {
     /// Link name.
     pub name: String,
-    /// `<inertial><mass value>` [kg]; `None` without `<inertial>`.
+    /// `<inertial><mass value>` \[kg\]; `None` without `<inertial>`.
     pub mass: Option<f64>,
     /// Whether the link has a `<collision>` with a primitive shape (box, cylinder, sphere,
     /// capsule), i.e. one that rapier3d-urdf turns into a collider (meshes are not loaded).
@@ -210,7 +210,7 @@ impl RigDescription {
     }
 }
 
-/// Largest rig file read [bytes]: 16 MiB, some 1000 times the shipped rigs. Checked before and
+/// Largest rig file read \[bytes\]: 16 MiB, some 1000 times the shipped rigs. Checked before and
 /// while reading, so that a path naming a device or a pipe (`/dev/zero`, `/dev/stdin`) cannot
 /// make the loader read forever.
 pub const MAX_RIG_FILE_BYTES: u64 = 16 * 1024 * 1024;

@@ -3,12 +3,12 @@
 //!
 //! ```toml
 //! rig = "../../urdf/teleop_5m.urdf"   # relative to this file; "builtin:teleop_5m" = embedded
-//! duration = 5.0                      # [s]
-//! physics_step = 0.001                # [s]
-//! output_period = 0.001               # [s]
+//! duration = 5.0                      # \[s\]
+//! physics_step = 0.001                # \[s\]
+//! output_period = 0.001               # \[s\]
 //! joints = "impulse"                  # or "multibody"
 //! coupling = "predicted"             # or "semi_implicit" (pre-issue-12), "explicit"
-//! contact_frequency = 300.0           # [Hz] Rapier contact softness (default 30/60 Hz)
+//! contact_frequency = 300.0           # \[Hz\] Rapier contact softness (default 30/60 Hz)
 //!
 //! [parameters]                        # any model parameter by dotted name, SI
 //! "line.*.length" = 10.0
@@ -48,21 +48,21 @@ pub enum Profile {
         from: Option<f64>,
         /// Value after the ramp.
         to: f64,
-        /// Ramp start [s].
+        /// Ramp start \[s\].
         #[serde(default)]
         start: f64,
-        /// Ramp duration [s] (> 0).
+        /// Ramp duration \[s\] (> 0).
         duration: f64,
     },
     /// `offset + amplitude·sin(2π·frequency·(t − start))` for `t ≥ start`, `offset` before.
     Sine {
         /// Amplitude.
         amplitude: f64,
-        /// Frequency [Hz].
+        /// Frequency \[Hz\].
         frequency: f64,
         /// Offset (default: as for `hold`).
         offset: Option<f64>,
-        /// Start [s].
+        /// Start \[s\].
         #[serde(default)]
         start: f64,
     },
@@ -72,7 +72,7 @@ pub enum Profile {
         from: Option<f64>,
         /// Value after the step.
         to: f64,
-        /// Step time [s].
+        /// Step time \[s\].
         at: f64,
     },
     /// A sum of sines for impedance measurements:
@@ -82,14 +82,14 @@ pub enum Profile {
     /// fade-in
     /// `w = (1 − cos(π·(t − start)/fade))/2` over the first `fade` seconds (no velocity step).
     Multisine {
-        /// Components `[frequency [Hz] (> 0), amplitude]`.
+        /// Components `[frequency \[Hz\] (> 0), amplitude]`.
         components: Vec<[f64; 2]>,
         /// Offset (default: as for `hold`).
         offset: Option<f64>,
-        /// Start [s].
+        /// Start \[s\].
         #[serde(default)]
         start: f64,
-        /// Fade-in duration [s] (≥ 0).
+        /// Fade-in duration \[s\] (≥ 0).
         #[serde(default)]
         fade: f64,
     },
@@ -101,7 +101,7 @@ pub enum Profile {
 }
 
 impl Profile {
-    /// Value and time derivative at `t` [s], with `default` for unspecified base values.
+    /// Value and time derivative at `t` \[s\], with `default` for unspecified base values.
     pub fn eval(&self, t: f64, default: f64) -> (f64, f64) {
         match self {
             Profile::Hold { value } => (value.unwrap_or(default), 0.0),
@@ -279,11 +279,11 @@ impl Profile {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Drive {
-    /// Prescribed hand position `x_h(t)` [m] through the hand spring–damper.
+    /// Prescribed hand position `x_h(t)` \[m\] through the hand spring–damper.
     HandPosition,
-    /// Prescribed muscle force `F_h(t)` [N] on the hand mass.
+    /// Prescribed muscle force `F_h(t)` \[N\] on the hand mass.
     HandForce,
-    /// Prescribed force [N] directly on the master rod (paper Fig. 11).
+    /// Prescribed force \[N\] directly on the master rod (paper Fig. 11).
     RodForce,
 }
 
@@ -320,47 +320,47 @@ pub struct OperatorConfig {
     pub drive: Drive,
     /// Time profile of the driven quantity.
     pub profile: Profile,
-    /// An additional force [N] on the master rod along +x (a disturbance, e.g. a small step to
+    /// An additional force \[N\] on the master rod along +x (a disturbance, e.g. a small step to
     /// compare with the linear model), on top of the drive. Not part of `f_hand` in the trace.
     pub disturbance: Option<Profile>,
 }
 
-/// An obstacle on the slave axis. `position` is the slave cylinder coordinate [m] at which the
+/// An obstacle on the slave axis. `position` is the slave cylinder coordinate \[m\] at which the
 /// end effector's front face (+x side) just touches the obstacle.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Obstacle {
     /// A fixed rigid wall.
     Wall {
-        /// Contact position [m].
+        /// Contact position \[m\].
         position: f64,
     },
     /// A box resting on a floor with Coulomb friction.
     Box {
-        /// Contact position [m].
+        /// Contact position \[m\].
         position: f64,
-        /// Box mass [kg] (> 0).
+        /// Box mass \[kg\] (> 0).
         mass: f64,
         /// Friction coefficient box–floor [-] (≥ 0).
         friction: f64,
-        /// Edge length of the cubic box [m] (default 0.1).
+        /// Edge length of the cubic box \[m\] (default 0.1).
         size: Option<f64>,
     },
     /// A plate on a spring–damper along the slave axis.
     SpringPlate {
-        /// Contact position [m] (spring at rest).
+        /// Contact position \[m\] (spring at rest).
         position: f64,
         /// Spring stiffness [N/m] (> 0).
         stiffness: f64,
         /// Damping [N·s/m] (≥ 0).
         #[serde(default)]
         damping: f64,
-        /// Plate mass [kg] (default 0.1).
+        /// Plate mass \[kg\] (default 0.1).
         mass: Option<f64>,
     },
 }
 
-/// A fault switched on at `at` [s] and, with a `duration` [s], off again (recovery). Names refer
+/// A fault switched on at `at` \[s\] and, with a `duration` \[s\], off again (recovery). Names refer
 /// to the rig's circuit (`pneumatic-teleop params` lists them). Equations:
 /// [`crate::pneumatics::fault`].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -368,17 +368,17 @@ pub enum Obstacle {
 pub enum Fault {
     /// The channel's controller fails: voltages to zero, spools centre, gas trapped (passive).
     ControllerFailure {
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
     },
     /// The supply of every valve of the channel drops to `pressure` [Pa abs] (default: the
     /// exhaust pressure, a vented supply line).
     SupplyLoss {
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
         /// Remaining supply pressure [Pa abs].
         pressure: Option<f64>,
@@ -387,9 +387,9 @@ pub enum Fault {
     Leak {
         /// Node name (a chamber node, e.g. `m1`, `s2`).
         node: String,
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
         /// Sonic conductance of the leak [m³/(Pa·s)] (> 0; the valves have 4.5e-9).
         conductance: f64,
@@ -400,9 +400,9 @@ pub enum Fault {
     StuckSpool {
         /// Valve name.
         valve: String,
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
         /// Relative spool position it sticks at [-] in [−1, 1] (default: where it is).
         position: Option<f64>,
@@ -411,9 +411,9 @@ pub enum Fault {
     SensorBias {
         /// Sensor name.
         sensor: String,
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
         /// Bias [sensor unit].
         bias: f64,
@@ -422,9 +422,9 @@ pub enum Fault {
     SensorNoise {
         /// Sensor name.
         sensor: String,
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
         /// Standard deviation [sensor unit] (≥ 0).
         std: f64,
@@ -435,15 +435,15 @@ pub enum Fault {
     SensorDropout {
         /// Sensor name.
         sensor: String,
-        /// Start [s].
+        /// Start \[s\].
         at: f64,
-        /// Duration [s] (default: for good).
+        /// Duration \[s\] (default: for good).
         duration: Option<f64>,
     },
 }
 
 impl Fault {
-    /// `(kind, target, start [s], end [s] or ∞)`.
+    /// `(kind, target, start \[s\], end \[s\] or ∞)`.
     pub fn span(&self) -> (&'static str, &str, f64, f64) {
         let end = |at: f64, d: &Option<f64>| d.map_or(f64::INFINITY, |d| at + d);
         match self {
@@ -501,7 +501,7 @@ pub struct SlaveConfig {
     /// Mode.
     #[serde(default)]
     pub mode: SlaveMode,
-    /// Hold position [m] (held mode; default: initial slave position).
+    /// Hold position \[m\] (held mode; default: initial slave position).
     pub hold_position: Option<f64>,
     /// Obstacles (obstacles mode).
     #[serde(default)]
@@ -518,9 +518,9 @@ pub struct ControllerConfig {
     pub kp_v_per_pa: Option<f64>,
     /// Outer gain [N/m].
     pub ks_n_per_m: Option<f64>,
-    /// Control period [s].
+    /// Control period \[s\].
     pub period_s: Option<f64>,
-    /// Switch the controller off (passive mode) at this time [s].
+    /// Switch the controller off (passive mode) at this time \[s\].
     pub switch_off_at_s: Option<f64>,
 }
 
@@ -533,14 +533,14 @@ pub struct ScenarioConfig {
     pub rig: String,
     /// Channel name (default: the rig's first).
     pub channel: Option<String>,
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration: f64,
-    /// Physics step [s] (default 1 ms).
+    /// Physics step \[s\] (default 1 ms).
     #[serde(default = "default_step")]
     pub physics_step: f64,
-    /// Trace output period [s] (default: every physics step).
+    /// Trace output period \[s\] (default: every physics step).
     pub output_period: Option<f64>,
-    /// Pneumatic RK4 sub-step bound [s] (default 0.25 ms; at least 1 µs,
+    /// Pneumatic RK4 sub-step bound \[s\] (default 0.25 ms; at least 1 µs,
     /// [`super::runner::MIN_PNEUMATIC_SUBSTEP`]; see `docs/performance.md`).
     pub pneumatic_substep: Option<f64>,
     /// Rapier joint representation.
@@ -554,16 +554,16 @@ pub struct ScenarioConfig {
     /// reference). See `docs/coupling.md`.
     #[serde(default)]
     pub coupling: CouplingChoice,
-    /// Natural frequency of Rapier's soft contact constraints [Hz] (default: Rapier's, 30 Hz
+    /// Natural frequency of Rapier's soft contact constraints \[Hz\] (default: Rapier's, 30 Hz
     /// between two moving bodies and 60 Hz against a fixed one). The contact behaves as a spring
     /// of about `m_eff·(2π·f)²` in series with what the slave touches; raise it (e.g. 300 Hz) where
     /// that compliance would distort a stiffness or impedance measurement. Applied to both.
     pub contact_frequency: Option<f64>,
     /// Damping ratio of the soft contact constraints [-] (default: Rapier's, 10).
     pub contact_damping_ratio: Option<f64>,
-    /// Initial master cylinder coordinate [m] (default mid-stroke).
+    /// Initial master cylinder coordinate \[m\] (default mid-stroke).
     pub initial_master: Option<f64>,
-    /// Initial slave cylinder coordinate [m] (default mid-stroke).
+    /// Initial slave cylinder coordinate \[m\] (default mid-stroke).
     pub initial_slave: Option<f64>,
     /// Parameter overrides by dotted name (SI). `*` matches one name segment.
     #[serde(default)]

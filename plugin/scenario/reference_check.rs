@@ -51,17 +51,17 @@ impl ErrorFigure {
 /// The comparison of one run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReferenceComparison {
-    /// Master position [m].
+    /// Master position \[m\].
     pub master: ErrorFigure,
-    /// Slave position [m].
+    /// Slave position \[m\].
     pub slave: ErrorFigure,
-    /// Force on the master rod from the operator [N].
+    /// Force on the master rod from the operator \[N\].
     pub felt: ErrorFigure,
     /// Number of compared samples.
     pub samples: usize,
 }
 
-/// Runs `scenario` in Rapier and in the reference (RK4 step `h_ref` [s]) side by side and
+/// Runs `scenario` in Rapier and in the reference (RK4 step `h_ref` \[s\]) side by side and
 /// compares every physics step. `wall_stiffness` [N/m] is the reference's wall (if any).
 pub fn compare_with_reference(
     scenario: &Scenario,

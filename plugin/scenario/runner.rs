@@ -21,13 +21,13 @@ use rapier3d::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Largest scenario file read [bytes] (16 MiB; a scenario is a few kilobytes).
+/// Largest scenario file read \[bytes\] (16 MiB; a scenario is a few kilobytes).
 pub const MAX_SCENARIO_FILE_BYTES: u64 = 16 << 20;
 
 /// The default scenario (5 m rig, slave pushed against a wall), embedded.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../assets/scenarios/wall_5m.toml");
 
-/// Smallest accepted `pneumatic_substep` [s]: 1 µs, 250 times below the default 0.25 ms and
+/// Smallest accepted `pneumatic_substep` \[s\]: 1 µs, 250 times below the default 0.25 ms and
 /// far below the 0.05 ms at which the accuracy study finds no further change
 /// (`docs/performance.md`). A smaller bound only multiplies the RK4 sub-steps per physics step
 /// (1e-300 s would make the first step never return).
@@ -559,7 +559,7 @@ pub struct Simulation {
     pub channel: usize,
     /// The scenario.
     pub scenario: Scenario,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
     /// Steps taken.
     pub steps: u64,
@@ -804,7 +804,7 @@ impl Simulation {
         self.row()
     }
 
-    /// Switches the scenario's faults on and off for the step starting at `t` [s].
+    /// Switches the scenario's faults on and off for the step starting at `t` \[s\].
     fn update_faults(&mut self, t: f64) {
         let faults = &self.scenario.config.faults;
         if faults.is_empty() {
@@ -939,7 +939,7 @@ impl Simulation {
     /// state: the same network, network state, cylinder positions and velocities, rod masses
     /// (as Rapier has them), hand, drive and disturbance. The slave load is `Free` or `Held`
     /// from the scenario's slave mode; a scenario with obstacles maps its first wall to a
-    /// [`ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: `None`).
+    /// [`crate::reference::ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: `None`).
     pub fn reference(&self, wall_stiffness: f64) -> Option<crate::reference::RigReference> {
         use crate::reference::{ReferenceDrive, ReferenceLoad, RigReference};
         let cfg = &self.scenario.config;
@@ -1003,7 +1003,7 @@ impl Simulation {
         Some(r)
     }
 
-    /// Total gas mass in the rig's network [kg].
+    /// Total gas mass in the rig's network \[kg\].
     pub fn gas_mass(&self) -> f64 {
         self.rig.system.network.total_mass(&self.rig.system.state)
     }

@@ -14,15 +14,15 @@ use super::trace::TraceRow;
 /// Steady-state means.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Steady {
-    /// Hand force [N].
+    /// Hand force \[N\].
     pub f_hand_n: f64,
-    /// Contact force [N].
+    /// Contact force \[N\].
     pub f_contact_n: f64,
-    /// Master position [m].
+    /// Master position \[m\].
     pub x_master_m: f64,
-    /// Slave position [m].
+    /// Slave position \[m\].
     pub x_slave_m: f64,
-    /// Master − slave [m].
+    /// Master − slave \[m\].
     pub error_m: f64,
 }
 
@@ -33,9 +33,9 @@ pub struct FaultRecord {
     pub kind: String,
     /// Node, valve or sensor name (empty for channel-wide faults).
     pub target: String,
-    /// Start [s].
+    /// Start \[s\].
     pub start_s: f64,
-    /// End [s] (null: to the end of the run).
+    /// End \[s\] (null: to the end of the run).
     pub end_s: Option<f64>,
 }
 
@@ -44,13 +44,13 @@ pub struct FaultRecord {
 pub struct Summary {
     /// Scenario file.
     pub scenario: String,
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub physics_step_s: f64,
     /// Physics steps taken.
     pub steps: u64,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_time_s: f64,
     /// Simulated / wall-clock time.
     pub real_time_factor: f64,
@@ -60,29 +60,29 @@ pub struct Summary {
     pub steady_stiffness_n_per_m: Option<f64>,
     /// `|f_hand − f_contact|/|f_contact|` at steady state [-] (null without contact).
     pub transparency_error: Option<f64>,
-    /// Mean |x_m − x_s| [m].
+    /// Mean |x_m − x_s| \[m\].
     pub tracking_error_mean_abs_m: f64,
-    /// RMS of x_m − x_s [m].
+    /// RMS of x_m − x_s \[m\].
     pub tracking_error_rms_m: f64,
-    /// Max |x_m − x_s| [m].
+    /// Max |x_m − x_s| \[m\].
     pub tracking_error_max_m: f64,
-    /// Peak contact force [N].
+    /// Peak contact force \[N\].
     pub peak_contact_n: f64,
-    /// Time of first contact [s] (null if none).
+    /// Time of first contact \[s\] (null if none).
     pub first_contact_s: Option<f64>,
-    /// Energy into the master port [J].
+    /// Energy into the master port \[J\].
     pub operator_energy_j: f64,
-    /// Minimum over the run of the operator energy [J] (passivity observer).
+    /// Minimum over the run of the operator energy \[J\] (passivity observer).
     pub operator_energy_min_j: f64,
-    /// Lowest pressure seen [Pa].
+    /// Lowest pressure seen \[Pa\].
     pub min_pressure_pa: f64,
-    /// Highest pressure seen [Pa].
+    /// Highest pressure seen \[Pa\].
     pub max_pressure_pa: f64,
     /// Relative gas-mass change over the run.
     pub gas_mass_drift_rel: f64,
     /// Everything finite and pressures positive.
     pub bounded: bool,
-    /// Bias pressure of the channel's controller [Pa].
+    /// Bias pressure of the channel's controller \[Pa\].
     pub p_eq_pa: Option<f64>,
     /// The scenario's faults.
     pub faults: Vec<FaultRecord>,

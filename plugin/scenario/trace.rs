@@ -32,21 +32,21 @@ pub const TRACE_COLUMNS: [&str; 19] = [
 /// One trace row.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct TraceRow {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// Hand position [m] (the master position for a direct rod force).
+    /// Hand position \[m\] (the master position for a direct rod force).
     pub x_hand_m: f64,
-    /// Master cylinder coordinate [m].
+    /// Master cylinder coordinate \[m\].
     pub x_master_m: f64,
-    /// Slave cylinder coordinate [m].
+    /// Slave cylinder coordinate \[m\].
     pub x_slave_m: f64,
     /// Master velocity [m/s].
     pub v_master_m_s: f64,
     /// Slave velocity [m/s].
     pub v_slave_m_s: f64,
-    /// Force of the hand on the master rod, +x [N].
+    /// Force of the hand on the master rod, +x \[N\].
     pub f_hand_n: f64,
-    /// Force of the end effector on the environment, +x [N].
+    /// Force of the end effector on the environment, +x \[N\].
     pub f_contact_n: f64,
     /// Master chamber 1 pressure [Pa abs].
     pub p_m1_pa: f64,
@@ -64,9 +64,9 @@ pub struct TraceRow {
     pub spool_1: f64,
     /// Valve 2 spool position [-].
     pub spool_2: f64,
-    /// Valve 1 voltage [V].
+    /// Valve 1 voltage \[V\].
     pub u_1_v: f64,
-    /// Valve 2 voltage [V].
+    /// Valve 2 voltage \[V\].
     pub u_2_v: f64,
     /// Number of faults active during the step [-].
     pub faults_active: f64,

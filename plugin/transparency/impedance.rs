@@ -44,7 +44,7 @@ use crate::scenario::TraceRow;
 use nalgebra::Complex;
 use std::f64::consts::PI;
 
-/// The linear prediction of `Z_t(jω)` [N·s/m] at each of `freqs` [Hz] for the slave on `env`,
+/// The linear prediction of `Z_t(jω)` [N·s/m] at each of `freqs` \[Hz\] for the slave on `env`,
 /// gains `kp` [V/Pa], `ks` [N/m]. NaN where the closed loop has a pole on the axis.
 pub fn predicted_zt(
     template: &StiffnessLoop,
@@ -84,15 +84,15 @@ pub fn predicted_zt(
 /// One excitation line of a measurement.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ImpedancePoint {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub freq_hz: f64,
     /// `Z_t = F_hand/V_m` [N·s/m] (real, imaginary).
     pub zt: (f64, f64),
     /// `Z_e = F_contact/V_s` [N·s/m] (real, imaginary).
     pub ze: (f64, f64),
-    /// `|Z_t/Z_e|` [dB].
+    /// `|Z_t/Z_e|` \[dB\].
     pub ratio_db: f64,
-    /// `arg(Z_t/Z_e)` [deg], in (−180, 180].
+    /// `arg(Z_t/Z_e)` \[deg\], in (−180, 180].
     pub ratio_phase_deg: f64,
     /// `|V̂_m|` [m/s]: excitation level of the line (a small value flags a weak line).
     pub master_velocity_amplitude: f64,
@@ -112,9 +112,9 @@ impl ImpedancePoint {
 /// A measured `Z_t/Z_e`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ImpedanceEstimate {
-    /// Window start [s].
+    /// Window start \[s\].
     pub t0_s: f64,
-    /// Window end [s].
+    /// Window end \[s\].
     pub t1_s: f64,
     /// One point per excitation frequency.
     pub points: Vec<ImpedancePoint>,
@@ -131,7 +131,7 @@ fn line(rows: &[&TraceRow], y: impl Fn(&TraceRow) -> f64, freq_hz: f64, dt: f64)
 }
 
 impl ImpedanceEstimate {
-    /// Estimates `Z_t`, `Z_e` at `freqs` [Hz] from the rows in `[t0, t1)` [s], which should span
+    /// Estimates `Z_t`, `Z_e` at `freqs` \[Hz\] from the rows in `[t0, t1)` \[s\], which should span
     /// whole periods of every frequency. Returns `None` with fewer than 8 rows in the window.
     pub fn from_trace(rows: &[TraceRow], t0: f64, t1: f64, freqs: &[f64]) -> Option<Self> {
         let w: Vec<&TraceRow> = rows.iter().filter(|r| r.t_s >= t0 && r.t_s < t1).collect();

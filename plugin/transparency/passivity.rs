@@ -2,9 +2,9 @@
 //! two-port.
 //!
 //! # Equations
-//! Master port: `E_m(t_k) = Σ_{i≤k} ½·(F_hand,i−1 + F_hand,i)·v_m,i·Δt` [J], the energy the
+//! Master port: `E_m(t_k) = Σ_{i≤k} ½·(F_hand,i−1 + F_hand,i)·v_m,i·Δt` \[J\], the energy the
 //! operator has put into the master. Two-port: `E_2(t_k) = Σ (½·(F_hand,i−1 + F_hand,i)·v_m,i −
-//! F_contact,i·v_s,i)·Δt` [J], the energy the teleoperator has absorbed (operator in,
+//! F_contact,i·v_s,i)·Δt` \[J\], the energy the teleoperator has absorbed (operator in,
 //! environment out).
 //!
 //! A system that starts at rest with no stored energy is passive at a port iff the energy into
@@ -29,23 +29,23 @@ use crate::scenario::TraceRow;
 /// A running energy sum.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct PassivityObserver {
-    /// Energy into the port so far [J].
+    /// Energy into the port so far \[J\].
     pub energy_j: f64,
-    /// Lowest value of `energy_j` so far [J] (≤ 0; 0 at the start).
+    /// Lowest value of `energy_j` so far \[J\] (≤ 0; 0 at the start).
     pub min_energy_j: f64,
-    /// `Σ |F·v|·Δt` so far [J]: the energy throughput, the scale for a relative threshold.
+    /// `Σ |F·v|·Δt` so far \[J\]: the energy throughput, the scale for a relative threshold.
     pub throughput_j: f64,
 }
 
 impl PassivityObserver {
-    /// Adds a step: power `f·v` [W] held over `dt` [s].
+    /// Adds a step: power `f·v` \[W\] held over `dt` \[s\].
     pub fn observe(&mut self, power_w: f64, dt: f64) {
         self.energy_j += power_w * dt;
         self.throughput_j += power_w.abs() * dt;
         self.min_energy_j = self.min_energy_j.min(self.energy_j);
     }
 
-    /// The master-port observer over `rows` (output period `dt` [s]; the first row, the initial
+    /// The master-port observer over `rows` (output period `dt` \[s\]; the first row, the initial
     /// state, carries no step).
     pub fn master_port(rows: &[TraceRow], dt: f64) -> Self {
         let mut o = Self::default();
@@ -71,7 +71,7 @@ impl PassivityObserver {
         o
     }
 
-    /// Whether the energy stayed at or above `−eps` [J].
+    /// Whether the energy stayed at or above `−eps` \[J\].
     pub fn passive(&self, eps: f64) -> bool {
         self.min_energy_j >= -eps
     }

@@ -6,7 +6,7 @@
 //!   operator feels at the master. Against an environment of stiffness `K_e` through a
 //!   transmission of stiffness `K_t` (the controller's `K_s`, or the passive gas spring) the
 //!   steady state is two springs in series, `K_felt = K_t·K_e/(K_t + K_e)` ([`series`]);
-//! - tracking error `e = x_m − x_s` [m]: mean absolute, RMS and maximum over a window, and the
+//! - tracking error `e = x_m − x_s` \[m\]: mean absolute, RMS and maximum over a window, and the
 //!   mean absolute error *at rest* (rows where both pistons move slower than a threshold), the
 //!   paper's two figures (§6: 2 mm moving, 0.6 mm at rest in the experiment).
 //!
@@ -23,7 +23,7 @@ fn window(rows: &[TraceRow], t0: f64, t1: f64) -> impl Iterator<Item = &TraceRow
     rows.iter().filter(move |r| r.t_s >= t0 && r.t_s <= t1)
 }
 
-/// Mean of `y` over the rows in `[t0, t1]` [s] (NaN if none).
+/// Mean of `y` over the rows in `[t0, t1]` \[s\] (NaN if none).
 pub fn window_mean(rows: &[TraceRow], t0: f64, t1: f64, y: impl Fn(&TraceRow) -> f64) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for r in window(rows, t0, t1) {
@@ -37,7 +37,7 @@ pub fn window_mean(rows: &[TraceRow], t0: f64, t1: f64, y: impl Fn(&TraceRow) ->
     }
 }
 
-/// Steady force ratio `mean(F_hand)/mean(F_contact)` over `[t0, t1]` [s]; `None` without
+/// Steady force ratio `mean(F_hand)/mean(F_contact)` over `[t0, t1]` \[s\]; `None` without
 /// contact (mean contact force below 0.01 N).
 pub fn steady_ratio(rows: &[TraceRow], t0: f64, t1: f64) -> Option<f64> {
     let fh = window_mean(rows, t0, t1, |r| r.f_hand_n);
@@ -63,22 +63,22 @@ pub fn series(k1: f64, k2: f64) -> f64 {
     }
 }
 
-/// Tracking error of `x_m − x_s` [m].
+/// Tracking error of `x_m − x_s` \[m\].
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct TrackingError {
-    /// Mean absolute error [m].
+    /// Mean absolute error \[m\].
     pub mean_abs_m: f64,
-    /// RMS error [m].
+    /// RMS error \[m\].
     pub rms_m: f64,
-    /// Largest absolute error [m].
+    /// Largest absolute error \[m\].
     pub max_abs_m: f64,
-    /// Mean absolute error over the rows at rest [m] (NaN if none).
+    /// Mean absolute error over the rows at rest \[m\] (NaN if none).
     pub at_rest_mean_abs_m: f64,
     /// Fraction of the rows at rest [-].
     pub at_rest_fraction: f64,
 }
 
-/// Tracking error over the rows in `[t0, t1]` [s]; a row is *at rest* when both pistons move
+/// Tracking error over the rows in `[t0, t1]` \[s\]; a row is *at rest* when both pistons move
 /// slower than `rest_speed` [m/s].
 pub fn tracking_error(rows: &[TraceRow], t0: f64, t1: f64, rest_speed: f64) -> TrackingError {
     let (mut n, mut sa, mut sq, mut mx) = (0usize, 0.0, 0.0, 0.0f64);

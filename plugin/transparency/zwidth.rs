@@ -7,7 +7,7 @@
 //! contact with a linear environment ([`Environment`]):
 //!
 //! ```text
-//! (m_p + m_e)·ẍ_s = A_p·(P_s1 − P_s2) − β·ẋ_s − K_e·(x_s − x_s0) − b_e·ẋ_s     [N]
+//! (m_p + m_e)·ẍ_s = A_p·(P_s1 − P_s2) − β·ẋ_s − K_e·(x_s − x_s0) − b_e·ẋ_s     \[N\]
 //! ```
 //!
 //! `K_e = 0` is the free slave, `K_e = ∞` the rigid wall (the slave held: no slave states).
@@ -40,7 +40,7 @@ pub struct Environment {
     pub stiffness: f64,
     /// Damping `b_e` [N·s/m] (≥ 0; ignored when free or rigid).
     pub damping: f64,
-    /// Mass moving with the slave `m_e` [kg] (≥ 0; ignored when free or rigid).
+    /// Mass moving with the slave `m_e` \[kg\] (≥ 0; ignored when free or rigid).
     pub mass: f64,
 }
 
@@ -178,7 +178,7 @@ pub struct StiffnessRanges {
     pub rigid: bool,
 }
 
-/// See [`StiffnessRanges`]. Environments are springs with `damping` [N·s/m] and `mass` [kg].
+/// See [`StiffnessRanges`]. Environments are springs with `damping` [N·s/m] and `mass` \[kg\].
 #[allow(clippy::too_many_arguments)]
 pub fn stable_stiffness_ranges(
     template: &StiffnessLoop,
@@ -227,7 +227,7 @@ pub fn stable_stiffness_ranges(
     }
 }
 
-/// `|Z_t|` [N·s/m] at each of `freqs` [Hz] with the slave free (lower edge of the rendered band)
+/// `|Z_t|` [N·s/m] at each of `freqs` \[Hz\] with the slave free (lower edge of the rendered band)
 /// and held rigidly (upper edge), at gains `(kp, ks)`: `(f, |Z_t,free|, |Z_t,rigid|)`.
 pub fn rendered_range(
     template: &StiffnessLoop,

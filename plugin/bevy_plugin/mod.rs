@@ -86,7 +86,7 @@ pub enum PneumaticTeleopSystems {
 /// Adds the pneumatic teleoperation systems beside bevy_rapier's `RapierPhysicsPlugin` (which
 /// must run in the same schedule, normally `in_fixed_schedule()`).
 pub struct PneumaticTeleopPlugin {
-    /// Fixed-step rate [Hz]; `Some` sets `Time<Fixed>` and bevy_rapier's `TimestepMode::Fixed`.
+    /// Fixed-step rate \[Hz\]; `Some` sets `Time<Fixed>` and bevy_rapier's `TimestepMode::Fixed`.
     /// `None` (the default) keeps the game's own `Time<Fixed>` (Bevy's default is 64 Hz) and
     /// sets bevy_rapier's `TimestepMode::Fixed` to its period with one substep, since the
     /// coupling is second order and stable at a game's rate (`docs/coupling.md`: at 1/60 s
@@ -106,7 +106,7 @@ impl Default for PneumaticTeleopPlugin {
 }
 
 impl PneumaticTeleopPlugin {
-    /// The plugin at `hz` [Hz] fixed steps.
+    /// The plugin at `hz` \[Hz\] fixed steps.
     pub fn with_rate(hz: f64) -> Self {
         Self {
             fixed_hz: Some(hz),

@@ -2,8 +2,8 @@
 //! the read-only mirrors of the pneumatic state (cylinders, valves, lines, controllers) and of
 //! the transparency figures ([`TeleopReadout`]).
 //!
-//! All quantities are SI; pressures are absolute [Pa]. Cylinder coordinates follow docs/model.md:
-//! `x ∈ [0, l_cyl]` [m] from the chamber-1 end; forces are positive along the cylinder's +x axis.
+//! All quantities are SI; pressures are absolute \[Pa\]. Cylinder coordinates follow docs/model.md:
+//! `x ∈ [0, l_cyl]` \[m\] from the chamber-1 end; forces are positive along the cylinder's +x axis.
 
 use crate::coupling::PneumaticSystem;
 use crate::pneumatics::Network;
@@ -20,9 +20,9 @@ pub struct RigCylinder {
     pub joint_entity: Entity,
     /// Barrel link entity (the joint's parent).
     pub barrel_entity: Entity,
-    /// Stroke `l_cyl` [m].
+    /// Stroke `l_cyl` \[m\].
     pub stroke: f64,
-    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) [m].
+    /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) \[m\].
     pub q_min: f64,
 }
 
@@ -69,19 +69,19 @@ pub struct TeleopRig {
     pub sensor: crate::coupling::ContactSensor,
     /// The compiled network waiting to be bound (taken at binding).
     pub(crate) pending_network: Option<Network>,
-    /// Maximum RK4 sub-step of the network integrator [s] (applied at binding), if overridden.
+    /// Maximum RK4 sub-step of the network integrator \[s\] (applied at binding), if overridden.
     pub pneumatic_substep: Option<f64>,
-    /// Simulated time since binding [s] (sum of the Rapier step lengths).
+    /// Simulated time since binding \[s\] (sum of the Rapier step lengths).
     pub time: f64,
     /// Fixed steps taken since binding.
     pub steps: u64,
-    /// Master cylinder coordinate at binding [m]: the default base of hand-position scripts.
+    /// Master cylinder coordinate at binding \[m\]: the default base of hand-position scripts.
     pub x_master_initial: f64,
-    /// Force-driven hand state `(x_h [m], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
+    /// Force-driven hand state `(x_h \[m\], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
     pub(crate) hand_state: (f64, f64),
     /// Force applied to the master rod this step and the hand position used for it.
     pub(crate) applied: (f64, f64),
-    /// Master coordinate at the start of this step [m].
+    /// Master coordinate at the start of this step \[m\].
     pub(crate) x_master_start: f64,
 }
 
@@ -122,23 +122,23 @@ pub struct RigCollider {
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]
 pub enum OperatorInput {
-    /// The hand is at `x_h` [m] (cylinder coordinate of the master) moving at `v_h` [m/s]; the
+    /// The hand is at `x_h` \[m\] (cylinder coordinate of the master) moving at `v_h` [m/s]; the
     /// master feels `F = k_h·(x_h − x_m) + B_h·(v_h − v_m)` (docs/model.md eq. 1).
     HandPosition {
-        /// Hand position [m], master cylinder coordinate.
+        /// Hand position \[m\], master cylinder coordinate.
         x_h: f64,
         /// Hand velocity [m/s].
         v_h: f64,
     },
-    /// A muscle force [N] on the hand mass `m_h`, which grips the master through the hand
+    /// A muscle force \[N\] on the hand mass `m_h`, which grips the master through the hand
     /// spring–damper.
     HandForce {
-        /// Muscle force [N] along +x.
+        /// Muscle force \[N\] along +x.
         force: f64,
     },
-    /// A force [N] directly on the master rod (no hand dynamics; paper Fig. 11).
+    /// A force \[N\] directly on the master rod (no hand dynamics; paper Fig. 11).
     RodForce {
-        /// Force [N] along +x.
+        /// Force \[N\] along +x.
         force: f64,
     },
     /// Hands off: no force on the master (the default).
@@ -150,7 +150,7 @@ pub enum OperatorInput {
 #[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct HandParameters {
-    /// Hand mass `m_h` [kg] (force drive only).
+    /// Hand mass `m_h` \[kg\] (force drive only).
     pub mass: f64,
     /// Hand damping `B_h` [N·s/m].
     pub damping: f64,
@@ -191,30 +191,30 @@ pub struct ScriptedOperator {
     pub drive: Drive,
     /// The time profile (m or N).
     pub profile: Profile,
-    /// Optional extra force profile [N] on the master rod (added to whatever `drive` gives).
+    /// Optional extra force profile \[N\] on the master rod (added to whatever `drive` gives).
     pub disturbance: Option<Profile>,
 }
 
 /// What the operator feels and what the slave touches, updated after every fixed step.
-/// Forces [N] along each cylinder's +x; positions are cylinder coordinates [m].
+/// Forces \[N\] along each cylinder's +x; positions are cylinder coordinates \[m\].
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct TeleopReadout {
-    /// Simulated time since binding [s].
+    /// Simulated time since binding \[s\].
     pub time: f64,
     /// Force the operator's hand (or the rod-force drive) put on the master rod during the last
-    /// step: what the operator feels [N].
+    /// step: what the operator feels \[N\].
     pub felt_force: f64,
-    /// Force the slave end effector exerts on the environment [N], from the contact impulses
+    /// Force the slave end effector exerts on the environment \[N\], from the contact impulses
     /// (bias-corrected, see [`crate::coupling::contact`]).
     pub contact_force: f64,
     /// Whether the end effector touches anything.
     pub in_contact: bool,
-    /// Hand position used for the last step [m].
+    /// Hand position used for the last step \[m\].
     pub x_hand: f64,
-    /// Master position [m].
+    /// Master position \[m\].
     pub x_master: f64,
-    /// Slave position [m].
+    /// Slave position \[m\].
     pub x_slave: f64,
     /// Master velocity [m/s].
     pub v_master: f64,
@@ -228,9 +228,9 @@ pub struct TeleopReadout {
     pub p_slave_1: f64,
     /// Slave chamber 2 pressure [Pa abs].
     pub p_slave_2: f64,
-    /// Pneumatic force on the slave rod during the last step [N].
+    /// Pneumatic force on the slave rod during the last step \[N\].
     pub slave_rod_force: f64,
-    /// Total gas mass in the network [kg].
+    /// Total gas mass in the network \[kg\].
     pub gas_mass: f64,
 }
 
@@ -239,7 +239,7 @@ pub struct TeleopReadout {
 pub struct CylinderState {
     /// Name.
     pub name: String,
-    /// Coordinate `x` [m].
+    /// Coordinate `x` \[m\].
     pub x: f64,
     /// Velocity [m/s].
     pub v: f64,
@@ -247,7 +247,7 @@ pub struct CylinderState {
     pub p1: f64,
     /// Chamber 2 pressure [Pa abs].
     pub p2: f64,
-    /// Pneumatic force on the rod during the last step (explicit + implicit) [N].
+    /// Pneumatic force on the rod during the last step (explicit + implicit) \[N\].
     pub force: f64,
     /// Gas-spring stiffness handed to Rapier this step [N/m].
     pub stiffness: f64,
@@ -260,7 +260,7 @@ pub struct ValveState {
     pub name: String,
     /// Relative spool position `x_v ∈ [−1, 1]` (> 0: supply → chamber).
     pub spool: f64,
-    /// Held input voltage [V].
+    /// Held input voltage \[V\].
     pub voltage: f64,
     /// Mass flow into the port [kg/s].
     pub mass_flow: f64,
@@ -292,7 +292,7 @@ pub struct ControllerState {
     pub ks: f64,
     /// Bias pressure `P_eq` [Pa abs].
     pub p_eq: f64,
-    /// Sample period [s].
+    /// Sample period \[s\].
     pub period: f64,
 }
 
@@ -320,21 +320,21 @@ pub struct Controllers(pub Vec<ControllerState>);
 /// Shape of one URDF `<visual>` element (URDF conventions: a cylinder's axis is its local z).
 #[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 pub enum VisualShape {
-    /// Box with full side lengths [m].
+    /// Box with full side lengths \[m\].
     Box {
-        /// Side lengths along local x, y, z [m].
+        /// Side lengths along local x, y, z \[m\].
         size: Vec3,
     },
     /// Cylinder along local z.
     Cylinder {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f32,
-        /// Length [m].
+        /// Length \[m\].
         length: f32,
     },
     /// Sphere.
     Sphere {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f32,
     },
 }

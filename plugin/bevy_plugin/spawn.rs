@@ -46,14 +46,14 @@ pub struct TeleopRigSpec {
     pub circuit: CircuitSpec,
     /// Channel to drive (default: the rig's first channel).
     pub channel: Option<String>,
-    /// Initial cylinder coordinates [m] by cylinder name (default: mid-stroke).
+    /// Initial cylinder coordinates \[m\] by cylinder name (default: mid-stroke).
     pub initial_x: HashMap<String, f64>,
     /// Pose of the rig's world frame (the URDF root link) in the Bevy world. The shipped rigs are
     /// z-up; a Y-up game rotates them with `Transform::from_rotation(Quat::from_rotation_x(-FRAC_PI_2))`.
     pub transform: Transform,
     /// Hand parameters.
     pub hand: HandParameters,
-    /// Maximum RK4 sub-step of the network integrator [s] (default: the network's 0.1 ms).
+    /// Maximum RK4 sub-step of the network integrator \[s\] (default: the network's 0.25 ms).
     pub pneumatic_substep: Option<f64>,
     /// Collision groups of the rig's colliders (default: memberships [`RIG_GROUP`], filters all).
     pub rig_groups: CollisionGroups,
