@@ -7,16 +7,18 @@
 //! it through the air.
 //!
 //! Layers, each importing only from those above it in this list:
-//! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier);
+//! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier), and
+//!    [`reference`], the whole rig as one ODE (the coupling tests' oracle);
 //! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
 //!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
 //!    phase-margin map), [`transparency`] (force-transparency metrics, `Z_t/Z_e`, Z-width) and
-//!    [`report`] (figures, the reproduction report, the contact-scenario suite);
+//!    `report` (feature `report`: figures, the reproduction report, the contact-scenario suite);
 //! 4. the `pneumatic-teleop` CLI and, behind the cargo feature `bevy`, the Bevy plugin
 //!    (`bevy_plugin`, on bevy_rapier3d).
 //!
-//! All quantities are SI; pressures are absolute.
+//! All quantities are SI; pressures are absolute. The model: `docs/model.md`; the map of the
+//! code: `ARCHITECTURE.md`; common names: [`prelude`].
 
 #![warn(missing_docs)]
 
@@ -27,6 +29,7 @@ pub mod coupling;
 pub mod pneumatics;
 pub mod prelude;
 pub mod reference;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod rig;
 pub mod scenario;

@@ -2,10 +2,12 @@
 //!
 //! For every `K_p` of the grid the inner loops are closed once and `H(f)` is evaluated once on
 //! the frequency grid; every `K_s` then only rescales it (`L = −(K_s/A_p)·H`), refines its
-//! crossings and checks the closed-loop poles. Rows of `K_p` run in parallel (rayon).
+//! crossings and checks the closed-loop poles. Rows of `K_p` run in parallel (rayon, cargo feature
+//! `parallel`, on by default; sequential without it).
 
 use super::loops::{StiffnessLoop, Timing};
 use nalgebra::Complex;
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 /// One grid point of the map.
@@ -65,27 +67,30 @@ pub fn phase_margin_map(
 ) -> Vec<Vec<MapPoint>> {
     let freqs = l.default_grid(timing);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    kps.par_iter()
-        .map(|&kp| {
-            let inner = l.inner(kp, timing);
-            let h: Vec<Complex<f64>> = freqs.iter().map(|&f| l.h(&inner, f)).collect();
-            let row = kss
-                .iter()
-                .map(|&ks| {
-                    let a = l.analyse_with(&inner, &h, kp, ks, &freqs);
-                    MapPoint {
-                        kp,
-                        ks,
-                        phase_margin_deg: a.margins.phase_margin_deg,
-                        gain_margin_db: a.margins.gain_margin_db,
-                        crossover_hz: a.margins.crossover_hz,
-                        closed_loop_stable: a.closed_loop_stable,
-                    }
-                })
-                .collect();
-            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(d as f64 / kps.len().max(1) as f64);
-            row
-        })
-        .collect()
+    #[cfg(feature = "parallel")]
+    let rows = kps.par_iter();
+    #[cfg(not(feature = "parallel"))]
+    let rows = kps.iter();
+    rows.map(|&kp| {
+        let inner = l.inner(kp, timing);
+        let h: Vec<Complex<f64>> = freqs.iter().map(|&f| l.h(&inner, f)).collect();
+        let row = kss
+            .iter()
+            .map(|&ks| {
+                let a = l.analyse_with(&inner, &h, kp, ks, &freqs);
+                MapPoint {
+                    kp,
+                    ks,
+                    phase_margin_deg: a.margins.phase_margin_deg,
+                    gain_margin_db: a.margins.gain_margin_db,
+                    crossover_hz: a.margins.crossover_hz,
+                    closed_loop_stable: a.closed_loop_stable,
+                }
+            })
+            .collect();
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d as f64 / kps.len().max(1) as f64);
+        row
+    })
+    .collect()
 }

@@ -7,12 +7,11 @@
 //! - [`plant`]: the rig linearised about its equilibrium (dual numbers);
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
-//! - [`export`], [`figures`]: JSON/CSV export and PNG figures.
+//! - [`export`]: JSON/CSV export (the phase-margin map's PNG is [`crate::report`]'s).
 //! - [`calibrate`]: parameters fitted to target figures by Levenberg–Marquardt.
 
 pub mod calibrate;
 pub mod export;
-pub mod figures;
 pub mod loops;
 pub mod lti;
 pub mod map;

@@ -533,7 +533,13 @@ fn stability(path: &Path, kp: &str, ks: &str, out: &Path, timing: Timing) -> Res
     analysis::export::write_map_csv(&csv, &map)?;
     let png = out.join("stability.png");
     let ctrl = &l.plant.network.controllers()[l.controller];
-    analysis::figures::plot_map(&png, &map, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
+    pneumatic_teleop::report::map_figure::plot_map(
+        &png,
+        &map,
+        (ctrl.kp, ctrl.ks),
+        &sc.file,
+        timing,
+    )?;
     let stable = map
         .iter()
         .flatten()

@@ -31,6 +31,7 @@
 //! `assets/fonts/LICENSE`; see also <https://dejavu-fonts.github.io/License.html>.
 
 pub mod coupling;
+pub mod map_figure;
 pub mod performance;
 mod plot;
 pub mod reproduce;

@@ -178,7 +178,7 @@ pub fn compute(
     let kps: Vec<f64> = linspace(0.5, 6.0, 45).iter().map(|v| v * 1e-5).collect();
     let kss: Vec<f64> = linspace(0.2, 6.0, 45).iter().map(|v| v * 1e3).collect();
     let map = phase_margin_map(&l, &kps, &kss, Timing::Sampled, &|_| {});
-    crate::analysis::figures::plot_map(
+    super::map_figure::plot_map(
         &fig_dir.join(format!("{prefix}fig7_phase_margin_map.png")),
         &map,
         (c.kp, c.ks),

@@ -1,7 +1,8 @@
-//! Figures of the linear analysis (PNG, through the plotting functions of [`crate::report`]).
+//! The phase-margin map figure of the linear analysis (paper Fig. 7 analogue), a PNG drawn with
+//! [`super::contour_plot`].
 
-use super::loops::Timing;
-use super::map::MapPoint;
+use crate::analysis::loops::Timing;
+use crate::analysis::map::MapPoint;
 use std::path::Path;
 
 /// The Fig. 7 analogue: lines of constant phase margin over `(K_p [V/bar], K_s [N/mm])`, the
@@ -13,14 +14,14 @@ pub fn plot_map(
     op: (f64, f64),
     source: &str,
     timing: Timing,
-) -> Result<(), crate::report::PlotError> {
-    use crate::report::{contour_plot, ContourPlot, Series};
+) -> Result<(), super::PlotError> {
+    use super::{contour_plot, ContourPlot, Series};
     let xs: Vec<f64> = map.iter().map(|r| r[0].kp * 1e5).collect();
     let ys: Vec<f64> = map
         .first()
         .map(|r| r.iter().map(|p| p.ks * 1e-3).collect())
         .unwrap_or_default();
-    let z = super::map::stable_margin_grid(map);
+    let z = crate::analysis::map::stable_margin_grid(map);
     let stable: Vec<Vec<bool>> = map
         .iter()
         .map(|r| r.iter().map(|p| p.closed_loop_stable).collect())
