@@ -8,7 +8,7 @@
 //!
 //! Layers, each importing only from those above it in this list:
 //! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier), and
-//!    [`reference`], the whole rig as one ODE (the coupling tests' oracle);
+//!    [`reference`](mod@reference), the whole rig as one ODE (the coupling tests' oracle);
 //! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
 //!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
