@@ -12,7 +12,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use pneumatic_teleop::bevy_plugin::{
     spawn_teleop_rig, Cylinders, OperatorInput, PneumaticTeleopPlugin, ScriptedOperator,
-    TeleopReadout, TeleopRig, TeleopRigSpec,
+    TeleopReadout, TeleopRigSpec, TeleopRigState,
 };
 use pneumatic_teleop::scenario::{self, Scenario};
 use std::path::Path;
@@ -114,7 +114,9 @@ fn run(app: &mut App, rig: Entity, steps: u64) -> Vec<TeleopReadout> {
         app.update();
         updates += 1;
         assert!(updates < steps + 10, "fixed steps stalled at {taken}");
-        let r = app.world().get::<TeleopRig>(rig).unwrap();
+        let Some(r) = app.world().get::<TeleopRigState>(rig) else {
+            continue; // not bound yet
+        };
         if r.steps > taken {
             assert_eq!(r.steps, taken + 1, "one fixed step per update");
             taken = r.steps;
@@ -409,4 +411,39 @@ fn default_plugin_runs_at_the_games_fixed_rate() {
         rel(felt, contact) < 0.01,
         "64 Hz: felt {felt} N vs contact {contact} N"
     );
+}
+
+/// (g) A rig whose slave joint bevy_rapier created as a fixed joint (game code replaced it
+/// before the first step) cannot carry the cylinder: the plugin inserts a typed
+/// `TeleopBindError::Joint` naming the rig and the cylinder, never a running state, and keeps
+/// stepping the world.
+#[test]
+fn a_joint_that_cannot_carry_its_cylinder_gives_a_typed_bind_error() {
+    use bevy_rapier3d::prelude::{FixedJointBuilder, ImpulseJoint};
+    use pneumatic_teleop::bevy_plugin::{TeleopBindError, TeleopRig};
+    let s = scenario("wall_5m.toml");
+    let mut app = app(true);
+    let rig = spawn(&mut app, &TeleopRigSpec::from_scenario(&s), None);
+    let (slave_name, slave_rod) = {
+        let r = app.world().get::<TeleopRig>(rig).unwrap();
+        let c = &r.cylinders[r.channel.slave];
+        (c.name.clone(), c.joint_entity)
+    };
+    let parent = app.world().get::<ImpulseJoint>(slave_rod).unwrap().parent;
+    app.world_mut()
+        .entity_mut(slave_rod)
+        .insert(ImpulseJoint::new(parent, FixedJointBuilder::new()));
+    for _ in 0..5 {
+        app.update();
+    }
+    assert!(app.world().get::<TeleopRigState>(rig).is_none());
+    match app.world().get::<TeleopBindError>(rig) {
+        Some(TeleopBindError::Joint {
+            robot, cylinder, ..
+        }) => {
+            assert_eq!(robot, "teleop_5m");
+            assert_eq!(cylinder, &slave_name);
+        }
+        other => panic!("expected a joint bind error, got {other:?}"),
+    }
 }

@@ -49,8 +49,11 @@ pub struct RigChannel {
 /// entity. The link entities are separate top-level entities owned by bevy_rapier (one per URDF
 /// link, see [`RigLink`]).
 ///
-/// The pneumatic system is bound to bevy_rapier's bodies and joints by the plugin at the first
-/// fixed step after bevy_rapier has created them ([`Self::system`] is `None` until then).
+/// This is the rig's description. The plugin binds the pneumatic system to bevy_rapier's bodies
+/// and joints at the first fixed step after bevy_rapier has created them, and then inserts
+/// [`TeleopRigState`] on the same entity — or [`TeleopBindError`] if the joints cannot carry the
+/// cylinders. A rig is either unbound (neither), bound (the state) or failed (the error): there is
+/// no half-bound rig to check for.
 #[derive(Component)]
 pub struct TeleopRig {
     /// Robot name from the URDF.
@@ -61,16 +64,26 @@ pub struct TeleopRig {
     pub cylinders: Vec<RigCylinder>,
     /// The driven channel.
     pub channel: RigChannel,
-    /// The coupled system, once bound (the same [`PneumaticSystem`] as the headless runner).
-    pub system: Option<PneumaticSystem>,
-    /// Why binding failed, if it did (a joint bevy_rapier created is not prismatic along `LinX`).
-    pub bind_error: Option<String>,
-    /// Contact sensor on the end effector's colliders (handles filled at binding).
-    pub sensor: crate::coupling::ContactSensor,
-    /// The compiled network waiting to be bound (taken at binding).
-    pub(crate) pending_network: Option<Network>,
+    /// The compiled network the binding couples to the joints.
+    pub network: Network,
     /// Maximum RK4 sub-step of the network integrator \[s\] (applied at binding), if overridden.
     pub pneumatic_substep: Option<f64>,
+}
+
+impl TeleopRig {
+    /// Entity of the link named `name`.
+    pub fn link(&self, name: &str) -> Option<Entity> {
+        self.links.iter().find(|(n, _)| n == name).map(|(_, e)| *e)
+    }
+}
+
+/// The bound rig's running state, inserted beside [`TeleopRig`] when the plugin binds it.
+#[derive(Component, Clone, Debug)]
+pub struct TeleopRigState {
+    /// The coupled system (the same [`PneumaticSystem`] as the headless runner).
+    pub system: PneumaticSystem,
+    /// Contact sensor on the end effector's colliders.
+    pub sensor: crate::coupling::ContactSensor,
     /// Simulated time since binding \[s\] (sum of the Rapier step lengths).
     pub time: f64,
     /// Fixed steps taken since binding.
@@ -79,22 +92,54 @@ pub struct TeleopRig {
     pub x_master_initial: f64,
     /// Force-driven hand state `(x_h \[m\], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
     pub(crate) hand_state: (f64, f64),
-    /// Force applied to the master rod this step and the hand position used for it.
+    /// Force on the master rod at the end of the last step \[N\] and the hand position \[m\].
     pub(crate) applied: (f64, f64),
     /// Master coordinate at the start of this step \[m\].
     pub(crate) x_master_start: f64,
 }
 
-impl TeleopRig {
-    /// Whether the pneumatic system is bound to bevy_rapier's joints.
-    pub fn is_bound(&self) -> bool {
-        self.system.is_some()
+impl TeleopRigState {
+    /// A state for `system` just bound, the master at `x_m` \[m\], hand at rest there.
+    pub(crate) fn new(
+        system: PneumaticSystem,
+        sensor: crate::coupling::ContactSensor,
+        x_m: f64,
+    ) -> Self {
+        Self {
+            system,
+            sensor,
+            time: 0.0,
+            steps: 0,
+            x_master_initial: x_m,
+            hand_state: (x_m, 0.0),
+            applied: (0.0, x_m),
+            x_master_start: x_m,
+        }
     }
+}
 
-    /// Entity of the link named `name`.
-    pub fn link(&self, name: &str) -> Option<Entity> {
-        self.links.iter().find(|(n, _)| n == name).map(|(_, e)| *e)
-    }
+/// Why a rig could not be bound, inserted beside [`TeleopRig`] instead of [`TeleopRigState`].
+#[derive(Component, Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TeleopBindError {
+    /// A joint bevy_rapier created cannot carry the named cylinder.
+    #[error("rig `{robot}`, cylinder `{cylinder}`: {source}")]
+    Joint {
+        /// Robot name.
+        robot: String,
+        /// Cylinder name.
+        cylinder: String,
+        /// What the coupling found.
+        #[source]
+        source: crate::coupling::CouplingError,
+    },
+    /// The joints were found but the system could not sample them.
+    #[error("rig `{robot}`: the pneumatic system could not read its {count} joints")]
+    System {
+        /// Robot name.
+        robot: String,
+        /// Number of cylinders.
+        count: usize,
+    },
 }
 
 /// Marks an entity as one link of a rig.
@@ -312,7 +357,7 @@ pub struct Valves(pub Vec<ValveState>);
 pub struct Lines(pub Vec<LineState>);
 
 /// Read-only mirror of every controller's state. To switch a controller, use
-/// [`TeleopRig::system`]'s `network.set_controller_enabled`.
+/// [`TeleopRigState::system`]'s `network.set_controller_enabled`.
 #[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]
 pub struct Controllers(pub Vec<ControllerState>);

@@ -316,7 +316,6 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         .ok_or_else(|| invalid(spec, "channel", &ch.name, "end effector not spawned".into()))?;
     let visuals = RigVisuals(link_visuals(&spec.rig.urdf_text, &link_entities));
     let network: Network = inst.system.network.clone();
-    let x_m = inst.system.positions()[ch.master];
     commands.entity(root).insert((
         TeleopRig {
             robot_name: spec.rig.robot_name.clone(),
@@ -331,17 +330,8 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
                 end_effector,
                 end_effector_colliders: ee_colliders,
             },
-            system: None,
-            sensor: Default::default(),
-            bind_error: None,
-            pending_network: Some(network),
+            network,
             pneumatic_substep: spec.pneumatic_substep,
-            time: 0.0,
-            steps: 0,
-            x_master_initial: x_m,
-            hand_state: (x_m, 0.0),
-            applied: (0.0, x_m),
-            x_master_start: x_m,
         },
         OperatorInput::default(),
         spec.hand,

@@ -39,9 +39,13 @@ fn context_of(
         .or_else(|| default.single().ok())
 }
 
-/// Binds every not-yet-bound rig whose bodies, colliders and joints bevy_rapier has created.
+/// Binds every not-yet-bound rig whose bodies, colliders and joints bevy_rapier has created:
+/// inserts [`TeleopRigState`] on success, [`TeleopBindError`] when a joint cannot carry its
+/// cylinder or the system cannot read them (query it to report the failure).
+#[allow(clippy::type_complexity)]
 pub fn bind_rigs(
-    mut rigs: Query<&mut TeleopRig>,
+    mut commands: Commands,
+    rigs: Query<(Entity, &TeleopRig), (Without<TeleopRigState>, Without<TeleopBindError>)>,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
     contexts: Query<(
@@ -50,21 +54,17 @@ pub fn bind_rigs(
         &RapierContextColliders,
     )>,
 ) {
-    for mut rig in &mut rigs {
-        if rig.system.is_some() || rig.pending_network.is_none() {
-            continue;
-        }
-        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+    for (entity, rig) in &rigs {
+        let Some(ctx) = context_of(rig, &ctx_links, &default_ctx) else {
             continue;
         };
         let Ok((bodies, joints, colliders)) = contexts.get(ctx) else {
             continue;
         };
         let mut generators = Vec::new();
-        let mut bind_error = None;
         for c in &rig.cylinders {
             let Some(&jh) = joints.entity2impulse_joint().get(&c.joint_entity) else {
-                break;
+                break; // not created yet: try again next step
             };
             match PrismaticForceGenerator::new(
                 PrismaticJointHandle::Impulse(jh),
@@ -74,15 +74,16 @@ pub fn bind_rigs(
                 &joints.multibody_joints,
             ) {
                 Ok(g) => generators.push(g),
-                Err(e) => {
-                    bind_error = Some(format!("cylinder `{}`: {e}", c.name));
+                Err(source) => {
+                    let e = TeleopBindError::Joint {
+                        robot: rig.robot_name.clone(),
+                        cylinder: c.name.clone(),
+                        source,
+                    };
+                    commands.entity(entity).insert(e);
                     break;
                 }
             }
-        }
-        if bind_error.is_some() {
-            rig.bind_error = bind_error;
-            continue;
         }
         let sensor: Option<Vec<_>> = rig
             .channel
@@ -91,16 +92,14 @@ pub fn bind_rigs(
             .map(|e| colliders.entity2collider().get(e).copied())
             .collect();
         let (Some(sensor), true) = (sensor, generators.len() == rig.cylinders.len()) else {
-            continue; // not created yet: try again next step
+            continue; // not created yet (or failed above)
         };
-        let Some(mut network) = rig.pending_network.take() else {
-            continue;
-        };
+        let mut network = rig.network.clone();
         if let Some(h) = rig.pneumatic_substep {
             network.h_max = h;
         }
         match PneumaticSystem::new(
-            network.clone(),
+            network,
             generators,
             &bodies.bodies,
             &joints.impulse_joints,
@@ -108,25 +107,26 @@ pub fn bind_rigs(
         ) {
             Some(sys) => {
                 let x_m = sys.positions()[rig.channel.master];
-                rig.x_master_initial = x_m;
-                rig.hand_state = (x_m, 0.0);
-                rig.applied = (0.0, x_m);
-                rig.system = Some(sys);
-                rig.sensor = ContactSensor { colliders: sensor };
+                commands.entity(entity).insert(TeleopRigState::new(
+                    sys,
+                    ContactSensor { colliders: sensor },
+                    x_m,
+                ));
             }
             None => {
-                rig.pending_network = Some(network);
+                let e = TeleopBindError::System {
+                    robot: rig.robot_name.clone(),
+                    count: rig.cylinders.len(),
+                };
+                commands.entity(entity).insert(e);
             }
         }
     }
 }
 
 /// Evaluates each [`ScriptedOperator`] at the rig's time and writes [`OperatorInput`].
-pub fn drive_scripts(mut rigs: Query<(&TeleopRig, &ScriptedOperator, &mut OperatorInput)>) {
+pub fn drive_scripts(mut rigs: Query<(&TeleopRigState, &ScriptedOperator, &mut OperatorInput)>) {
     for (rig, script, mut input) in &mut rigs {
-        if !rig.is_bound() {
-            continue;
-        }
         let t = rig.time;
         *input = match script.drive {
             Drive::HandPosition => {
@@ -146,7 +146,8 @@ pub fn drive_scripts(mut rigs: Query<(&TeleopRig, &ScriptedOperator, &mut Operat
 /// Step 1 of the bracket: [`PneumaticSystem::pre_step`] and the operator's force.
 pub fn pre_step(
     mut rigs: Query<(
-        &mut TeleopRig,
+        &TeleopRig,
+        &mut TeleopRigState,
         &OperatorInput,
         &HandParameters,
         Option<&ScriptedOperator>,
@@ -162,8 +163,8 @@ pub fn pre_step(
     mode: Res<TimestepMode>,
     time: Res<Time>,
 ) {
-    for (mut rig, input, hand, script) in &mut rigs {
-        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+    for (desc, mut rig, input, hand, script) in &mut rigs {
+        let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
             continue;
         };
         let Ok((mut bodies, mut joints, sim, config)) = contexts.get_mut(ctx) else {
@@ -173,9 +174,7 @@ pub fn pre_step(
             continue;
         }
         let rig = &mut *rig;
-        let Some(sys) = rig.system.as_mut() else {
-            continue;
-        };
+        let sys = &mut rig.system;
         let joints = &mut *joints;
         // bevy_rapier writes this step's dt into its parameters inside StepSimulation; take
         // it from the timestep mode now (Fixed), or the fixed schedule's period (Variable).
@@ -190,7 +189,7 @@ pub fn pre_step(
             &mut joints.impulse_joints,
             &mut joints.multibody_joints,
         );
-        let m = rig.channel.master;
+        let m = desc.channel.master;
         let s = sys.start[m];
         let x_m = s.q - sys.generators[m].q_min;
         rig.x_master_start = x_m;
@@ -239,7 +238,8 @@ pub fn pre_step(
 #[allow(clippy::type_complexity)]
 pub fn post_step(
     mut rigs: Query<(
-        &mut TeleopRig,
+        &TeleopRig,
+        &mut TeleopRigState,
         &OperatorInput,
         &HandParameters,
         &mut TeleopReadout,
@@ -257,9 +257,10 @@ pub fn post_step(
         &RapierConfiguration,
     )>,
 ) {
-    for (mut rig, input, hand, mut readout, mut cyl, mut valves, mut lines, mut ctrls) in &mut rigs
+    for (desc, mut rig, input, hand, mut readout, mut cyl, mut valves, mut lines, mut ctrls) in
+        &mut rigs
     {
-        let Some(ctx) = context_of(&rig, &ctx_links, &default_ctx) else {
+        let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
             continue;
         };
         let Ok((bodies, joints, sim, config)) = contexts.get(ctx) else {
@@ -269,9 +270,7 @@ pub fn post_step(
             continue;
         }
         let rig = &mut *rig;
-        let Some(sys) = rig.system.as_mut() else {
-            continue;
-        };
+        let sys = &mut rig.system;
         // The step bevy_rapier just took (TimestepMode::Fixed with one substep).
         let params = &sim.integration_parameters;
         let dt = params.dt as f64;
@@ -281,7 +280,7 @@ pub fn post_step(
             &joints.multibody_joints,
             dt,
         );
-        let m = rig.channel.master;
+        let m = desc.channel.master;
         if let OperatorInput::HandForce { force } = *input {
             let x_m0 = rig.x_master_start;
             let v_path = (sys.positions()[m] - x_m0) / dt;
@@ -308,9 +307,9 @@ pub fn post_step(
             OperatorInput::RodForce { force } => (force, x_m1),
             OperatorInput::Released => (0.0, x_m1),
         };
-        let sl = rig.channel.slave;
+        let sl = desc.channel.slave;
         let axis = sys.end[sl].axis;
-        let n = rig.channel.nodes;
+        let n = desc.channel.nodes;
         let p = |i: usize| sys.node_pressure(i);
         *readout = TeleopReadout {
             time: rig.time,

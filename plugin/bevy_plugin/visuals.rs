@@ -124,7 +124,12 @@ fn collider_face(
 fn draw_rig_gizmos(
     mut gizmos: Gizmos,
     settings: Res<TeleopVisualSettings>,
-    rigs: Query<(&TeleopRig, &TeleopReadout, &GlobalTransform)>,
+    rigs: Query<(
+        &TeleopRig,
+        &TeleopRigState,
+        &TeleopReadout,
+        &GlobalTransform,
+    )>,
     links: Query<&GlobalTransform>,
     colliders: Query<
         (
@@ -135,10 +140,8 @@ fn draw_rig_gizmos(
         With<RigCollider>,
     >,
 ) {
-    for (rig, r, root) in &rigs {
-        let Some(sys) = rig.system.as_ref() else {
-            continue;
-        };
+    for (rig, state, r, root) in &rigs {
+        let sys = &state.system;
         let ch = &rig.channel;
         let s = *settings;
         // Force arrows.
