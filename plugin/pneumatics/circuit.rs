@@ -223,17 +223,8 @@ pub enum CircuitError {
         name: String,
     },
     /// A parameter outside its physical bounds (non-finite, non-positive, …).
-    #[error("parameter `{name}` = {value} [{unit}] is out of bounds: {bound}")]
-    OutOfBounds {
-        /// Dotted parameter name.
-        name: String,
-        /// Offending value.
-        value: f64,
-        /// Unit of the value.
-        unit: &'static str,
-        /// The violated bound, in words.
-        bound: String,
-    },
+    #[error(transparent)]
+    OutOfBounds(#[from] super::params::BoundViolation),
     /// A structural inconsistency that is not a single bad value.
     #[error("{kind} `{element}`: {message}")]
     Inconsistent {
@@ -537,12 +528,13 @@ impl CircuitSpec {
                 }
             }
             if c.area.is_some_and(|a| !(a.is_finite() && a > 0.0)) {
-                return Err(CircuitError::OutOfBounds {
+                return Err(super::params::BoundViolation {
                     name: format!("controller.{}.area", c.name),
                     value: c.area.unwrap_or(f64::NAN),
                     unit: "m^2",
                     bound: "finite and > 0".into(),
-                });
+                }
+                .into());
             }
         }
 
@@ -550,7 +542,7 @@ impl CircuitSpec {
         let mut checker = super::params::BoundChecker::default();
         self.clone().visit_params(&mut checker);
         if let Some(e) = checker.first_error {
-            return Err(e);
+            return Err(e.into());
         }
         for va in &self.valves {
             let s = &self.reservoirs[self.reservoir_index(&va.supply).unwrap_or(0)];
@@ -569,12 +561,13 @@ impl CircuitSpec {
         if let Some(p) = self.initial_pressure {
             let b = super::params::Bound::PositiveAtMost(super::params::MAX_PRESSURE);
             if !b.admits(p) {
-                return Err(CircuitError::OutOfBounds {
+                return Err(super::params::BoundViolation {
                     name: "circuit.initial_pressure".into(),
                     value: p,
                     unit: "Pa",
                     bound: b.describe(),
-                });
+                }
+                .into());
             }
         }
         Ok(())

@@ -29,7 +29,6 @@
 //! | gas `R`, `T`, `μ` | 287.05 J/(kg·K), 293.15 K, 1.81e-5 Pa·s | dry air at 20 °C |
 //! | `ρ_0`, `T_0` | 1.185 kg/m³, 293.15 K | ISO 8778 reference atmosphere |
 
-use super::circuit::CircuitError;
 use std::fmt;
 
 /// Where a parameter value came from.
@@ -138,11 +137,25 @@ pub trait ParamVisitor {
     );
 }
 
+/// A parameter outside its physical bounds (non-finite, non-positive, …).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("parameter `{name}` = {value} [{unit}] is out of bounds: {bound}")]
+pub struct BoundViolation {
+    /// Dotted parameter name.
+    pub name: String,
+    /// Offending value.
+    pub value: f64,
+    /// Unit of the value.
+    pub unit: &'static str,
+    /// The violated bound, in words.
+    pub bound: String,
+}
+
 /// Records the first parameter that violates its bound.
 #[derive(Default)]
 pub struct BoundChecker {
     /// The first violation found.
-    pub first_error: Option<CircuitError>,
+    pub first_error: Option<BoundViolation>,
 }
 
 impl ParamVisitor for BoundChecker {
@@ -155,7 +168,7 @@ impl ParamVisitor for BoundChecker {
         _: &mut Source,
     ) {
         if self.first_error.is_none() && !bound.admits(*value) {
-            self.first_error = Some(CircuitError::OutOfBounds {
+            self.first_error = Some(BoundViolation {
                 name: name.to_string(),
                 value: *value,
                 unit,

@@ -1733,7 +1733,7 @@ fn map_circuit_error(file: &str, circuit: &CircuitSpec, e: CircuitError) -> RigE
             field,
             ..
         } => (kind.into(), element, field.into()),
-        CircuitError::OutOfBounds { name, .. } => split_param_name(&name),
+        CircuitError::OutOfBounds(v) => split_param_name(&v.name),
         CircuitError::Inconsistent {
             kind,
             element,

@@ -48,34 +48,30 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         }
     }
     let wall = start.elapsed().as_secs_f64();
-    let mut summary = summary::summarize(&trace, dt * out_every as f64);
-    summary.scenario = scenario.file.clone();
-    summary.duration_s = steps as f64 * dt;
-    summary.physics_step_s = dt;
-    summary.steps = steps;
-    summary.wall_time_s = wall;
-    summary.real_time_factor = if wall > 0.0 {
-        summary.duration_s / wall
-    } else {
-        f64::INFINITY
+    let info = summary::RunInfo {
+        scenario: scenario.file.clone(),
+        physics_step_s: dt,
+        steps,
+        wall_time_s: wall,
+        gas_mass_drift_rel: (sim.gas_mass() - m0) / m0,
+        p_eq_pa: sim
+            .channel()
+            .controller
+            .map(|c| sim.system().network.controllers()[c].p_eq),
+        faults: cfg
+            .faults
+            .iter()
+            .map(|f| {
+                let (kind, target, start, end) = f.span();
+                summary::FaultRecord {
+                    kind: kind.into(),
+                    target: target.into(),
+                    start_s: start,
+                    end_s: end.is_finite().then_some(end),
+                }
+            })
+            .collect(),
     };
-    summary.gas_mass_drift_rel = (sim.gas_mass() - m0) / m0;
-    summary.faults = cfg
-        .faults
-        .iter()
-        .map(|f| {
-            let (kind, target, start, end) = f.span();
-            summary::FaultRecord {
-                kind: kind.into(),
-                target: target.into(),
-                start_s: start,
-                end_s: end.is_finite().then_some(end),
-            }
-        })
-        .collect();
-    summary.p_eq_pa = sim
-        .channel()
-        .controller
-        .map(|c| sim.system().network.controllers()[c].p_eq);
+    let summary = summary::summarize(&trace, dt * out_every as f64, info);
     Ok(RunResult { trace, summary })
 }

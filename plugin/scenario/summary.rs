@@ -4,8 +4,9 @@
 //! - `steady_stiffness_n_per_m = f_hand / (x_master − x_slave)` (transmission stiffness);
 //! - `transparency_error = |f_hand − f_contact| / |f_contact|` (only with `|f_contact| > 0.01 N`);
 //! - tracking error `x_master − x_slave`: mean absolute, RMS and maximum over the run;
-//! - `operator_energy_j = Σ f_hand·v_master·Δt`, the energy the operator put into the master
-//!   port (a passivity observer);
+//! - `operator_energy_j = Σ ½·(f_hand,i−1 + f_hand,i)·v_master,i·Δt`, the energy the operator
+//!   put into the master port (the trapezoidal passivity observer of
+//!   `transparency::passivity`);
 //! - `gas_mass_drift_rel`: relative change of total gas mass (non-zero only through valves);
 //! - `bounded`: every trace value finite and pressures positive.
 
@@ -70,7 +71,7 @@ pub struct Summary {
     pub peak_contact_n: f64,
     /// Time of first contact \[s\] (null if none).
     pub first_contact_s: Option<f64>,
-    /// Energy into the master port \[J\].
+    /// Energy into the master port \[J\] (trapezoidal `∫F_hand·dx_m`).
     pub operator_energy_j: f64,
     /// Minimum over the run of the operator energy \[J\] (passivity observer).
     pub operator_energy_min_j: f64,
@@ -88,9 +89,43 @@ pub struct Summary {
     pub faults: Vec<FaultRecord>,
 }
 
-/// Computes the metrics from the trace.
-pub fn summarize(rows: &[TraceRow], output_dt: f64) -> Summary {
+/// What the runner knows of a run beyond its trace.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunInfo {
+    /// Scenario file.
+    pub scenario: String,
+    /// Physics step \[s\].
+    pub physics_step_s: f64,
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Wall-clock time of the run \[s\].
+    pub wall_time_s: f64,
+    /// Relative gas-mass change over the run.
+    pub gas_mass_drift_rel: f64,
+    /// Bias pressure of the channel's controller \[Pa\].
+    pub p_eq_pa: Option<f64>,
+    /// The scenario's faults.
+    pub faults: Vec<FaultRecord>,
+}
+
+/// The summary of a run: the metrics of its trace (output period `output_dt` \[s\]) and what
+/// `info` adds. The one place a [`Summary`] is built.
+pub fn summarize(rows: &[TraceRow], output_dt: f64, info: RunInfo) -> Summary {
+    let duration_s = info.steps as f64 * info.physics_step_s;
     let mut s = Summary {
+        scenario: info.scenario,
+        duration_s,
+        physics_step_s: info.physics_step_s,
+        steps: info.steps,
+        wall_time_s: info.wall_time_s,
+        real_time_factor: if info.wall_time_s > 0.0 {
+            duration_s / info.wall_time_s
+        } else {
+            f64::INFINITY
+        },
+        gas_mass_drift_rel: info.gas_mass_drift_rel,
+        p_eq_pa: info.p_eq_pa,
+        faults: info.faults,
         min_pressure_pa: f64::INFINITY,
         max_pressure_pa: f64::NEG_INFINITY,
         bounded: true,
@@ -121,7 +156,8 @@ pub fn summarize(rows: &[TraceRow], output_dt: f64) -> Summary {
     let (mut sum_abs, mut sum_sq, mut max) = (0.0, 0.0, 0.0f64);
     let mut energy = 0.0;
     let mut emin = 0.0f64;
-    for r in rows {
+    let mut f_prev = rows[0].f_hand_n;
+    for (i, r) in rows.iter().enumerate() {
         let e = r.x_master_m - r.x_slave_m;
         sum_abs += e.abs();
         sum_sq += e * e;
@@ -130,7 +166,12 @@ pub fn summarize(rows: &[TraceRow], output_dt: f64) -> Summary {
             s.first_contact_s = Some(r.t_s);
         }
         s.peak_contact_n = s.peak_contact_n.max(r.f_contact_n.abs());
-        energy += r.f_hand_n * r.v_master_m_s * output_dt;
+        // Trapezoidal ∫F·dx, as the passivity observer (`transparency::passivity`): the hand
+        // force at each row's instant, the mean rate over the step before it.
+        if i > 0 {
+            energy += 0.5 * (f_prev + r.f_hand_n) * r.v_master_m_s * output_dt;
+        }
+        f_prev = r.f_hand_n;
         emin = emin.min(energy);
         for p in [r.p_m1_pa, r.p_m2_pa, r.p_s1_pa, r.p_s2_pa] {
             s.min_pressure_pa = s.min_pressure_pa.min(p);

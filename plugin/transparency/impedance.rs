@@ -35,7 +35,7 @@
 //! the measurement needs persistent contact over the window (a preload larger than the
 //! excitation's force amplitude) and a uniform output period.
 
-use super::zwidth::{environment_loop, Environment};
+use super::environment::{environment_loop, Environment};
 use crate::analysis::loops::Timing;
 use crate::analysis::lti::Domain;
 use crate::analysis::plant::Load;
