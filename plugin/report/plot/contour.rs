@@ -1,0 +1,577 @@
+//! Contour maps over a parameter plane: marching-squares iso-lines, labels, the stability boundary.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// Writes a contour map as a PNG file of `size = (width, height)` pixels (at least 300×200).
+///
+/// Drawn, bottom to top: grid points with `stable[i][j] == false` lightly shaded red (and, where
+/// stable, points with undefined `z` shaded grey), the grid lines, the iso-lines of `z` at each
+/// level (marching squares with linear interpolation, see [`iso_segments`]; one colour per
+/// level, each connected line labelled with its level, e.g. `"60°"` — lines too short to carry
+/// a label stay unlabelled, the legend lists every level), the boundary of the
+/// `stable` field as a thick black line (the 0.5 iso-line of the stable/unstable indicator,
+/// i.e. midway between a stable and an unstable grid point), the `extra` curves dashed, and the
+/// marker as a large gold point with its label. A legend to the right of the map explains the
+/// levels, the stable/unstable regions, the boundary, the marker and the extra curves.
+///
+/// A field with no finite value at all still gives a valid (empty) map.
+///
+/// # Errors
+/// [`PlotError::InvalidData`] if the grid is malformed (fewer than two or non-increasing
+/// abscissae/ordinates, `z` or `stable` of the wrong shape), [`PlotError::InvalidSize`],
+/// [`PlotError::Write`].
+pub fn contour_plot(path: &Path, plot: &ContourPlot, size: (u32, u32)) -> Result<(), PlotError> {
+    check_size(path, size, (300, 200))?;
+    validate_grid(plot).map_err(|reason| PlotError::InvalidData {
+        path: path.to_owned(),
+        reason,
+    })?;
+    let st = Style::new(size.0);
+    render(path, size, |root| draw_contour(root, plot, &st))
+}
+
+/// Marching squares: the segments of the iso-line `z = level`, each as `(start, end)` in data
+/// coordinates.
+///
+/// `z[i][j]` is the value at `(xs[i], ys[j])`. In every grid cell whose four corner values are
+/// finite, the crossing points on the cell edges are found by linear interpolation between the
+/// corner values (a corner counts as "above" when `z ≥ level`); ambiguous saddle cells are
+/// resolved with the mean of the four corners. Cells touching a non-finite value contribute
+/// nothing. Ragged input never panics: only the part where `xs`, `ys` and `z` are consistent is
+/// used. A crossing on an edge shared by two cells is computed identically in both, so the
+/// segments of one line meet exactly (bit for bit) at their endpoints.
+pub fn iso_segments(
+    xs: &[f64],
+    ys: &[f64],
+    z: &[Vec<f64>],
+    level: f64,
+) -> Vec<((f64, f64), (f64, f64))> {
+    let mut out = Vec::new();
+    if !level.is_finite() {
+        return out;
+    }
+    // Crossing on the edge from corner `a` to corner `b` (always from the lower to the higher
+    // grid index, so both cells sharing the edge get the same bits).
+    let cross = |pa: (f64, f64), za: f64, pb: (f64, f64), zb: f64| {
+        let t = (level - za) / (zb - za);
+        (pa.0 + t * (pb.0 - pa.0), pa.1 + t * (pb.1 - pa.1))
+    };
+    let above = |v: f64| v >= level;
+    let nx = xs.len().min(z.len());
+    for i in 0..nx.saturating_sub(1) {
+        let (r0, r1) = (&z[i], &z[i + 1]);
+        let ny = ys.len().min(r0.len()).min(r1.len());
+        for j in 0..ny.saturating_sub(1) {
+            let (x0, x1, y0, y1) = (xs[i], xs[i + 1], ys[j], ys[j + 1]);
+            let (z00, z10, z01, z11) = (r0[j], r1[j], r0[j + 1], r1[j + 1]);
+            if ![x0, x1, y0, y1, z00, z10, z01, z11]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                continue;
+            }
+            let (a00, a10, a01, a11) = (above(z00), above(z10), above(z01), above(z11));
+            let bottom = (a00 != a10).then(|| cross((x0, y0), z00, (x1, y0), z10));
+            let right = (a10 != a11).then(|| cross((x1, y0), z10, (x1, y1), z11));
+            let top = (a01 != a11).then(|| cross((x0, y1), z01, (x1, y1), z11));
+            let left = (a00 != a01).then(|| cross((x0, y0), z00, (x0, y1), z01));
+            match (bottom, right, top, left) {
+                (Some(b), Some(r), Some(t), Some(l)) => {
+                    // Saddle: corners 00 and 11 on one side, 10 and 01 on the other.
+                    let centre = 0.25 * (z00 + z10 + z01 + z11);
+                    if above(centre) == a00 {
+                        // 00 and 11 are connected through the centre: cut off 10 and 01.
+                        out.push((b, r));
+                        out.push((t, l));
+                    } else {
+                        // 10 and 01 are connected: cut off 00 and 11.
+                        out.push((b, l));
+                        out.push((r, t));
+                    }
+                }
+                edges => {
+                    let mut pts = [edges.0, edges.1, edges.2, edges.3].into_iter().flatten();
+                    if let (Some(p), Some(q)) = (pts.next(), pts.next()) {
+                        out.push((p, q));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rendering infrastructure
+// ---------------------------------------------------------------------------------------------
+
+pub(super) fn validate_axis(name: &str, v: &[f64]) -> Result<(), String> {
+    if v.len() < 2 {
+        return Err(format!("{name} needs at least 2 values, got {}", v.len()));
+    }
+    if let Some(k) = v.iter().position(|a| !a.is_finite()) {
+        return Err(format!("{name}[{k}] = {} is not finite", v[k]));
+    }
+    if let Some(k) = v.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(format!(
+            "{name} is not strictly increasing at index {}",
+            k + 1
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn validate_grid(plot: &ContourPlot) -> Result<(), String> {
+    validate_axis("xs", &plot.xs)?;
+    validate_axis("ys", &plot.ys)?;
+    let (nx, ny) = (plot.xs.len(), plot.ys.len());
+    if plot.z.len() != nx {
+        return Err(format!(
+            "z has {} rows, expected xs.len() = {nx}",
+            plot.z.len()
+        ));
+    }
+    if let Some(i) = plot.z.iter().position(|r| r.len() != ny) {
+        return Err(format!(
+            "z[{i}] has {} values, expected ys.len() = {ny}",
+            plot.z[i].len()
+        ));
+    }
+    if !plot.stable.is_empty() {
+        if plot.stable.len() != nx {
+            return Err(format!(
+                "stable has {} rows, expected xs.len() = {nx} (or none)",
+                plot.stable.len()
+            ));
+        }
+        if let Some(i) = plot.stable.iter().position(|r| r.len() != ny) {
+            return Err(format!(
+                "stable[{i}] has {} values, expected ys.len() = {ny}",
+                plot.stable[i].len()
+            ));
+        }
+    }
+    let (x0, x1) = (plot.xs[0], plot.xs[nx - 1]);
+    let (y0, y1) = (plot.ys[0], plot.ys[ny - 1]);
+    if !((x1 - x0).is_finite() && (y1 - y0).is_finite()) {
+        return Err("the grid extent overflows f64".into());
+    }
+    Ok(())
+}
+
+/// Extent of the node-centred cell of grid point `k`: halfway to the neighbours, clamped to the
+/// grid.
+pub(super) fn cell_extent(v: &[f64], k: usize) -> (f64, f64) {
+    let lo = if k == 0 {
+        v[0]
+    } else {
+        0.5 * (v[k - 1] + v[k])
+    };
+    let hi = if k + 1 == v.len() {
+        v[k]
+    } else {
+        0.5 * (v[k] + v[k + 1])
+    };
+    (lo, hi)
+}
+
+/// Connected components of a set of segments (segments sharing an endpoint bit for bit).
+pub(super) fn components(segs: &[Segment]) -> Vec<Vec<usize>> {
+    pub(super) fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut parent: Vec<usize> = (0..segs.len()).collect();
+    let mut seen: HashMap<(u64, u64), usize> = HashMap::new();
+    for (i, (a, b)) in segs.iter().enumerate() {
+        for p in [a, b] {
+            let key = (p.0.to_bits(), p.1.to_bits());
+            match seen.get(&key) {
+                Some(&j) => {
+                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                    parent[ri] = rj;
+                }
+                None => {
+                    seen.insert(key, i);
+                }
+            }
+        }
+    }
+    let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
+    for i in 0..segs.len() {
+        let r = find(&mut parent, i);
+        groups.entry(r).or_default().push(i);
+    }
+    let mut out: Vec<Vec<usize>> = groups.into_values().collect();
+    out.sort_by_key(|g| g[0]);
+    out
+}
+
+/// A placed text box (pixel centre and half sizes), for overlap avoidance.
+#[derive(Clone, Copy)]
+pub(super) struct LabelBox {
+    pub(super) c: (f64, f64),
+    pub(super) half: (f64, f64),
+}
+
+impl LabelBox {
+    /// Chebyshev distance of the centres in units of the combined half sizes: the boxes do not
+    /// overlap when this exceeds 1.
+    pub(super) fn separation(&self, o: &LabelBox) -> f64 {
+        let dx = (self.c.0 - o.c.0).abs() / (self.half.0 + o.half.0);
+        let dy = (self.c.1 - o.c.1).abs() / (self.half.1 + o.half.1);
+        dx.max(dy)
+    }
+}
+
+/// Draws text in a white box centred at `c` (pixels, root coordinates), with a coloured rim.
+pub(super) fn draw_boxed_text(
+    root: &Area,
+    text: &str,
+    c: (i32, i32),
+    size: (i32, i32),
+    rim: RGBColor,
+    st: &Style,
+) -> Result<(), Failure> {
+    let (hw, hh) = (size.0 / 2, size.1 / 2);
+    let r = [(c.0 - hw, c.1 - hh), (c.0 + hw, c.1 + hh)];
+    root.draw(&Rectangle::new(r, WHITE.mix(0.9).filled()))?;
+    root.draw(&Rectangle::new(r, rim.stroke_width(1)))?;
+    let font = st.font(LABEL_PX).pos(Pos::new(HPos::Center, VPos::Center));
+    root.draw(&Text::new(
+        text.to_string(),
+        (c.0, c.1 + st.px(LABEL_PX * 0.15)),
+        font,
+    ))?;
+    Ok(())
+}
+
+pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Result<(), Failure> {
+    let (nx, ny) = (plot.xs.len(), plot.ys.len());
+    let (gx0, gx1) = (plot.xs[0], plot.xs[nx - 1]);
+    let (gy0, gy1) = (plot.ys[0], plot.ys[ny - 1]);
+    let grid_rect = (gx0, gy0, gx1, gy1);
+
+    let levels: Vec<f64> = plot
+        .levels
+        .iter()
+        .copied()
+        .filter(|l| l.is_finite())
+        .collect();
+    let level_color = |k: usize| {
+        if levels.len() <= 1 {
+            viridis(0.4)
+        } else {
+            viridis(k as f64 / (levels.len() - 1) as f64)
+        }
+    };
+    let level_text = |l: f64| format!("{}{}", fmt_num(l), plot.level_unit);
+    let has_stability = !plot.stable.is_empty();
+    let is_unstable = |i: usize, j: usize| has_stability && !plot.stable[i][j];
+    let is_undefined = |i: usize, j: usize| !plot.z[i][j].is_finite() && !is_unstable(i, j);
+    let any_unstable = (0..nx).any(|i| (0..ny).any(|j| is_unstable(i, j)));
+    let any_stable = has_stability && (0..nx).any(|i| (0..ny).any(|j| !is_unstable(i, j)));
+    let any_undefined = (0..nx).any(|i| (0..ny).any(|j| is_undefined(i, j)));
+    let boundary = if has_stability {
+        let indicator: Vec<Vec<f64>> = plot
+            .stable
+            .iter()
+            .map(|r| r.iter().map(|&s| if s { 1.0 } else { 0.0 }).collect())
+            .collect();
+        iso_segments(&plot.xs, &plot.ys, &indicator, 0.5)
+    } else {
+        Vec::new()
+    };
+
+    // Legend entries (the legend gets its own column to the right).
+    let lw = st.px(2.0).max(1) as u32;
+    let mut entries = Vec::new();
+    for (k, &l) in levels.iter().enumerate() {
+        entries.push(LegendEntry {
+            label: format!("iso-line {}", level_text(l)),
+            swatch: Swatch::Line {
+                color: level_color(k),
+                width: lw,
+                dashed: false,
+            },
+        });
+    }
+    if any_stable {
+        entries.push(LegendEntry {
+            label: "stable".into(),
+            swatch: Swatch::Fill(WHITE),
+        });
+    }
+    if any_unstable {
+        entries.push(LegendEntry {
+            label: "unstable".into(),
+            swatch: Swatch::Fill(UNSTABLE_FILL),
+        });
+    }
+    if !boundary.is_empty() {
+        entries.push(LegendEntry {
+            label: "stability boundary".into(),
+            swatch: Swatch::Line {
+                color: BLACK,
+                width: st.px(3.5) as u32,
+                dashed: false,
+            },
+        });
+    }
+    if any_undefined {
+        entries.push(LegendEntry {
+            label: "value undefined".into(),
+            swatch: Swatch::Fill(UNDEFINED_FILL),
+        });
+    }
+    let marker = plot
+        .marker
+        .as_ref()
+        .filter(|(x, y, _)| x.is_finite() && y.is_finite());
+    let marker_inside =
+        marker.is_some_and(|(x, y, _)| (gx0..=gx1).contains(x) && (gy0..=gy1).contains(y));
+    if let Some((_, _, label)) = marker {
+        let label = if label.is_empty() {
+            "operating point"
+        } else {
+            label
+        };
+        entries.push(LegendEntry {
+            label: if marker_inside {
+                label.to_string()
+            } else {
+                format!("{label} (outside the map)")
+            },
+            swatch: Swatch::Marker,
+        });
+    }
+    for (k, s) in plot.extra.iter().enumerate() {
+        if !s.label.is_empty() {
+            entries.push(LegendEntry {
+                label: s.label.clone(),
+                swatch: Swatch::Line {
+                    color: EXTRA_PALETTE[k % EXTRA_PALETTE.len()],
+                    width: lw,
+                    dashed: true,
+                },
+            });
+        }
+    }
+
+    let (w, _) = root.dim_in_pixel();
+    let legend_w = if entries.is_empty() {
+        0
+    } else {
+        let max_w = (f64::from(w) * 0.4) as i32;
+        (legend_size(root, &entries, st)?.0 + st.px(12.0)).min(max_w)
+    };
+    let (map_area, legend_area) = root.split_horizontally(w as i32 - legend_w);
+
+    let mut builder = ChartBuilder::on(&map_area);
+    builder
+        .margin(st.px(8.0))
+        .margin_right(st.px(16.0))
+        .x_label_area_size(if plot.x_label.is_empty() {
+            st.px(32.0)
+        } else {
+            st.px(56.0)
+        })
+        .y_label_area_size(y_label_area(root, st, (gy0, gy1), false, &plot.y_label)?);
+    if !plot.title.is_empty() {
+        builder.caption(&plot.title, st.font(TITLE_PX));
+    }
+    let mut chart = builder.build_cartesian_2d(gx0..gx1, gy0..gy1)?;
+
+    // Shading first, so that the grid lines stay visible on top of it.
+    for i in 0..nx {
+        let (xa, xb) = cell_extent(&plot.xs, i);
+        let mut j = 0;
+        while j < ny {
+            let class = (is_unstable(i, j), is_undefined(i, j));
+            let start = j;
+            while j < ny && (is_unstable(i, j), is_undefined(i, j)) == class {
+                j += 1;
+            }
+            let fill = match class {
+                (true, _) => UNSTABLE_FILL,
+                (false, true) => UNDEFINED_FILL,
+                (false, false) => continue,
+            };
+            let (ya, _) = cell_extent(&plot.ys, start);
+            let (_, yb) = cell_extent(&plot.ys, j - 1);
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(xa, ya), (xb, yb)],
+                fill.filled(),
+            )))?;
+        }
+    }
+
+    let (x_span, y_span) = (gx1 - gx0, gy1 - gy0);
+    let fx = |v: &f64| fmt_tick(*v, x_span);
+    let fy = |v: &f64| fmt_tick(*v, y_span);
+    chart
+        .configure_mesh()
+        .x_desc(plot.x_label.as_str())
+        .y_desc(plot.y_label.as_str())
+        .label_style(st.font(TICK_PX))
+        .axis_desc_style(st.font(DESC_PX))
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_labels(10)
+        .y_labels(8)
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(GRID_BOLD.mix(0.6))
+        .axis_style(BLACK.stroke_width(1))
+        .draw()?;
+
+    // Iso-lines.
+    let level_segments: Vec<Vec<Segment>> = levels
+        .iter()
+        .map(|&l| iso_segments(&plot.xs, &plot.ys, &plot.z, l))
+        .collect();
+    for (k, segs) in level_segments.iter().enumerate() {
+        let style = level_color(k).stroke_width(lw);
+        chart.draw_series(
+            segs.iter()
+                .map(|&(a, b)| PathElement::new(vec![a, b], style)),
+        )?;
+    }
+
+    // Stability boundary.
+    let bstyle = BLACK.stroke_width(st.px(3.5) as u32);
+    chart.draw_series(
+        boundary
+            .iter()
+            .map(|&(a, b)| PathElement::new(vec![a, b], bstyle)),
+    )?;
+
+    // Extra reference curves, dashed and clipped to the map.
+    for (k, s) in plot.extra.iter().enumerate() {
+        let style = EXTRA_PALETTE[k % EXTRA_PALETTE.len()].stroke_width(lw);
+        for run in clip_polyline(&s.points, grid_rect) {
+            chart.draw_series(DashedLineSeries::new(run, st.px(10.0), st.px(6.0), style))?;
+        }
+    }
+
+    // Level labels: one per connected line long enough to carry it, placed where it overlaps
+    // the fewest other labels.
+    let pa = chart.plotting_area();
+    let (bx, by) = pa.get_base_pixel();
+    let (pw, ph) = pa.dim_in_pixel();
+    let (px0, py0, px1, py1) = (
+        f64::from(bx),
+        f64::from(by),
+        f64::from(bx + pw as i32),
+        f64::from(by + ph as i32),
+    );
+    let label_font = st.font(LABEL_PX);
+    let label_pad = st.px(3.0);
+    let mut placed: Vec<LabelBox> = Vec::new();
+    let marker_px = marker
+        .filter(|_| marker_inside)
+        .map(|(x, y, _)| chart.backend_coord(&(*x, *y)));
+    if let Some(m) = marker_px {
+        let r = f64::from(st.px(10.0));
+        placed.push(LabelBox {
+            c: (f64::from(m.0), f64::from(m.1)),
+            half: (r, r),
+        });
+    }
+    let mut labels: Vec<PendingLabel> = Vec::new();
+    for (k, segs) in level_segments.iter().enumerate() {
+        let text = level_text(levels[k]);
+        let (tw, th) = root.estimate_text_size(&text, &label_font)?;
+        let size = (tw as i32 + 2 * label_pad, th as i32 + 2 * label_pad);
+        let half = (f64::from(size.0) / 2.0, f64::from(size.1) / 2.0);
+        let to_px = |p: &(f64, f64)| {
+            let q = chart.backend_coord(p);
+            (f64::from(q.0), f64::from(q.1))
+        };
+        let mut comps: Vec<(f64, Vec<(f64, f64)>)> = components(segs)
+            .into_iter()
+            .map(|g| {
+                let mut len = 0.0;
+                let mids: Vec<(f64, f64)> = g
+                    .iter()
+                    .map(|&s| {
+                        let (a, b) = (to_px(&segs[s].0), to_px(&segs[s].1));
+                        len += (b.0 - a.0).hypot(b.1 - a.1);
+                        (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1))
+                    })
+                    .collect();
+                (len, mids)
+            })
+            .collect();
+        comps.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut labelled = false;
+        for (len, mids) in comps {
+            if len < 2.5 * f64::from(size.0) {
+                continue;
+            }
+            let fits = |c: &(f64, f64)| {
+                c.0 - half.0 >= px0 + 2.0
+                    && c.0 + half.0 <= px1 - 2.0
+                    && c.1 - half.1 >= py0 + 2.0
+                    && c.1 + half.1 <= py1 - 2.0
+            };
+            let best = mids
+                .iter()
+                .filter(|c| fits(c))
+                .map(|&c| {
+                    let b = LabelBox { c, half };
+                    let sep = placed
+                        .iter()
+                        .map(|o| b.separation(o))
+                        .fold(f64::INFINITY, f64::min);
+                    (sep, c)
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((sep, c)) = best {
+                if sep >= 1.1 || !labelled {
+                    placed.push(LabelBox { c, half });
+                    labels.push((
+                        text.clone(),
+                        (c.0.round() as i32, c.1.round() as i32),
+                        size,
+                        level_color(k),
+                    ));
+                    labelled = true;
+                }
+            }
+        }
+    }
+    for (text, c, size, color) in &labels {
+        draw_boxed_text(root, text, *c, *size, *color, st)?;
+    }
+
+    // Marker on top, with its label beside it (left of it near the right edge).
+    if let (Some(m), Some((_, _, label))) = (marker_px, marker) {
+        draw_marker(root, m, st)?;
+        if !label.is_empty() {
+            let (tw, th) = root.estimate_text_size(label, &label_font)?;
+            let size = (tw as i32 + 2 * label_pad, th as i32 + 2 * label_pad);
+            let off = st.px(12.0);
+            let cx = if f64::from(m.0 + off + size.0) <= px1 {
+                m.0 + off + size.0 / 2
+            } else {
+                m.0 - off - size.0 / 2
+            };
+            let cy = if f64::from(m.1 - off - size.1) >= py0 {
+                m.1 - off - size.1 / 2
+            } else {
+                m.1 + off + size.1 / 2
+            };
+            draw_boxed_text(root, label, (cx, cy), size, BLACK, st)?;
+        }
+    }
+
+    if !entries.is_empty() {
+        let (_, ly) = legend_area.get_base_pixel();
+        draw_legend(&legend_area, (st.px(4.0), by - ly), &entries, st, false)?;
+    }
+    Ok(())
+}
