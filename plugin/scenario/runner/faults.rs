@@ -1,0 +1,196 @@
+//! Fault modes: the checks of a scenario's `[[faults]]` and their switching during a run.
+
+#[allow(unused_imports)]
+use super::*;
+
+impl Scenario {
+    pub(super) fn check_fault(&self, i: usize, fault: &Fault) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let key = |k: &str| format!("faults[{i}].{k}");
+        let bad = |k: &str, m: String| Err(ScenarioError::invalid(f, &key(k), m));
+        let (_, _, at, end) = fault.span();
+        if !at.is_finite() {
+            return bad("at", format!("{at} is not finite"));
+        }
+        if end.partial_cmp(&at) != Some(std::cmp::Ordering::Greater) {
+            return bad("duration", "must be > 0".into());
+        }
+        let c = &self.circuit;
+        let known = |what: &str, name: &str, names: Vec<&str>| -> Result<(), ScenarioError> {
+            if names.contains(&name) {
+                Ok(())
+            } else {
+                Err(ScenarioError::invalid(
+                    f,
+                    &key(what),
+                    format!(
+                        "no {what} `{name}` in the circuit (known: {})",
+                        names.join(", ")
+                    ),
+                ))
+            }
+        };
+        match fault {
+            Fault::ControllerFailure { .. } => {
+                if self.channel_spec()?.controller.is_none() {
+                    return bad("kind", "the channel has no controller".into());
+                }
+            }
+            Fault::SupplyLoss { pressure, .. } => {
+                if let Some(p) = pressure {
+                    if !(p.is_finite() && *p > 0.0) {
+                        return bad("pressure", format!("{p} Pa must be finite and > 0"));
+                    }
+                }
+            }
+            Fault::Leak {
+                node,
+                conductance,
+                critical_ratio,
+                ..
+            } => {
+                known(
+                    "node",
+                    node,
+                    c.nodes.iter().map(|n| n.name.as_str()).collect(),
+                )?;
+                if !(conductance.is_finite() && *conductance > 0.0 && *conductance < 1e-6) {
+                    return bad(
+                        "conductance",
+                        format!("{conductance} m³/(Pa·s) must be in (0, 1e-6)"),
+                    );
+                }
+                if let Some(b) = critical_ratio {
+                    if !(b.is_finite() && *b >= 0.0 && *b < 1.0) {
+                        return bad("critical_ratio", format!("{b} must be in [0, 1)"));
+                    }
+                }
+            }
+            Fault::StuckSpool {
+                valve, position, ..
+            } => {
+                known(
+                    "valve",
+                    valve,
+                    c.valves.iter().map(|v| v.name.as_str()).collect(),
+                )?;
+                if let Some(x) = position {
+                    if !(x.is_finite() && (-1.0..=1.0).contains(x)) {
+                        return bad("position", format!("{x} must be in [-1, 1]"));
+                    }
+                }
+            }
+            Fault::SensorBias { sensor, bias, .. } => {
+                known(
+                    "sensor",
+                    sensor,
+                    c.sensors.iter().map(|s| s.name.as_str()).collect(),
+                )?;
+                if !bias.is_finite() {
+                    return bad("bias", format!("{bias} is not finite"));
+                }
+            }
+            Fault::SensorNoise { sensor, std, .. } => {
+                known(
+                    "sensor",
+                    sensor,
+                    c.sensors.iter().map(|s| s.name.as_str()).collect(),
+                )?;
+                if !(std.is_finite() && *std >= 0.0) {
+                    return bad("std", format!("{std} must be finite and >= 0"));
+                }
+            }
+            Fault::SensorDropout { sensor, .. } => {
+                known(
+                    "sensor",
+                    sensor,
+                    c.sensors.iter().map(|s| s.name.as_str()).collect(),
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Simulation {
+    /// Switches the scenario's faults on and off for the step starting at `t` \[s\].
+    pub(super) fn update_faults(&mut self, t: f64) {
+        let faults = &self.scenario.config.faults;
+        if faults.is_empty() {
+            return;
+        }
+        let ch = &self.rig.channels[self.channel];
+        let sys = &mut self.rig.system;
+        for (i, fault) in faults.iter().enumerate() {
+            let (_, _, start, end) = fault.span();
+            let on = t >= start - 1e-12 && t < end - 1e-12;
+            if on == self.fault_active[i] {
+                continue;
+            }
+            self.fault_active[i] = on;
+            let net = &mut sys.network;
+            match fault {
+                Fault::ControllerFailure { .. } => {
+                    if let Some(ci) = ch.controller {
+                        net.set_controller_enabled(ci, !on);
+                    }
+                }
+                Fault::SupplyLoss { pressure, .. } => {
+                    for v in ch.valves.iter().flatten() {
+                        let p = pressure.unwrap_or(net.valve_exhaust(*v));
+                        net.set_valve_supply(*v, on.then_some(p));
+                    }
+                }
+                Fault::Leak {
+                    node,
+                    conductance,
+                    critical_ratio,
+                    ..
+                } => {
+                    let _ = node;
+                    let n = self.fault_target[i];
+                    if on {
+                        let b = critical_ratio.unwrap_or(0.3);
+                        let p_a = ch
+                            .valves
+                            .iter()
+                            .flatten()
+                            .next()
+                            .map_or(101_325.0, |v| net.valve_exhaust(*v));
+                        let law = crate::pneumatics::valve::FlowLaw::new(*conductance, b, 0.999);
+                        net.faults.leaks.push(crate::pneumatics::fault::Leak {
+                            node: n,
+                            law,
+                            p_ambient: p_a,
+                        });
+                    } else {
+                        net.faults.leaks.retain(|l| l.node != n);
+                    }
+                }
+                Fault::StuckSpool { position, .. } => {
+                    let v = self.fault_target[i];
+                    net.faults.stuck[v] = on;
+                    sys.state.spools[v].v = 0.0;
+                    if let (true, Some(x)) = (on, position) {
+                        sys.state.spools[v].x = *x;
+                    }
+                }
+                Fault::SensorBias { bias, .. } => {
+                    net.faults.sensor_bias[self.fault_target[i]] = if on { *bias } else { 0.0 };
+                }
+                Fault::SensorNoise { std, seed, .. } => {
+                    net.faults.sensor_noise[self.fault_target[i]] = if on { *std } else { 0.0 };
+                    if on {
+                        if let Some(s) = seed {
+                            sys.state.rng = (*s).max(1);
+                        }
+                    }
+                }
+                Fault::SensorDropout { .. } => {
+                    net.faults.sensor_dropout[self.fault_target[i]] = on;
+                }
+            }
+        }
+        self.faults_active = self.fault_active.iter().filter(|&&a| a).count();
+    }
+}

@@ -1,0 +1,190 @@
+//! What the slave touches: walls, boxes on a floor, spring plates, the held-slave vise, as Rapier bodies.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// What the slave end effector touches, as built.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Built {
+    pub(super) bodies: Vec<RigidBodyHandle>,
+}
+
+/// Collision groups: obstacles interact only with the end effector (and the floor with boxes).
+pub(super) const G_RIG: Group = Group::GROUP_1;
+pub(super) const G_OBSTACLE: Group = Group::GROUP_2;
+pub(super) const G_FLOOR: Group = Group::GROUP_3;
+
+/// World-frame front (+axis) and back (−axis) face positions of the end effector, along `axis`,
+/// and its lateral centre.
+pub(super) fn ee_extent(
+    world: &PhysicsWorld,
+    ch: &ChannelInstance,
+    axis: Vector,
+) -> Option<(f64, f64, Vector, Vector)> {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let mut mins = Vector::splat(Real::MAX);
+    let mut maxs = Vector::splat(-Real::MAX);
+    for &c in &ch.sensor.colliders {
+        let co = world.colliders.get(c)?;
+        // Collider poses are only synced from their bodies during a step; the rig was just
+        // moved to its initial positions, so compose the body pose with the local pose.
+        let pose = match (co.parent(), co.position_wrt_parent()) {
+            (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
+            _ => *co.position(),
+        };
+        let aabb = co.shape().compute_aabb(&pose);
+        mins = mins.min(aabb.mins);
+        maxs = maxs.max(aabb.maxs);
+        for i in 0..8 {
+            let p = Vector::new(
+                if i & 1 == 0 { aabb.mins.x } else { aabb.maxs.x },
+                if i & 2 == 0 { aabb.mins.y } else { aabb.maxs.y },
+                if i & 4 == 0 { aabb.mins.z } else { aabb.maxs.z },
+            );
+            let d = p.dot(axis) as f64;
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+    }
+    if !lo.is_finite() {
+        return None;
+    }
+    let centre = (mins + maxs) * 0.5;
+    let lateral = centre - axis * centre.dot(axis);
+    Some((hi, lo, lateral, (maxs - mins) * 0.5))
+}
+
+pub(super) fn build_obstacles(
+    scenario: &Scenario,
+    world: &mut PhysicsWorld,
+    rig: &RigInstance,
+    ch: &ChannelInstance,
+    x_s0: f64,
+) -> Result<Built, String> {
+    let cfg = &scenario.config;
+    let axis = rig.system.start[ch.slave].axis;
+    let rot = Rotation::from_rotation_arc(Vector::X, axis);
+    let (front, back, lateral, half) =
+        ee_extent(world, ch, axis).ok_or("the end effector has no collider")?;
+    let face_at = |x: f64| front + (x - x_s0);
+    let back_at = |x: f64| back + (x - x_s0);
+    let lat_half = half.y.max(half.z).max(0.05) * 2.0;
+    let obstacle_groups = InteractionGroups::new(G_OBSTACLE, G_OBSTACLE, InteractionTestMode::And);
+    let mut built = Built::default();
+    let wall = |world: &mut PhysicsWorld, face: f64, facing_back: bool| {
+        let t: Real = 0.05;
+        let c = if facing_back {
+            lateral + axis * (face as Real + t)
+        } else {
+            lateral + axis * (face as Real - t)
+        };
+        let body = world.insert_body(RigidBodyBuilder::fixed().pose(Pose::from_parts(c, rot)));
+        world.insert_collider(
+            ColliderBuilder::cuboid(t, lat_half, lat_half).collision_groups(obstacle_groups),
+            Some(body),
+        );
+        body
+    };
+    match cfg.slave.mode {
+        SlaveMode::Free => {}
+        SlaveMode::Held => {
+            let x = cfg.slave.hold_position.unwrap_or(x_s0);
+            let stroke = rig.system.network.cylinder_stroke(ch.slave);
+            if !(x.is_finite() && (0.0..=stroke).contains(&x)) {
+                return Err(format!(
+                    "hold_position {x} m outside the stroke [0, {stroke}] m"
+                ));
+            }
+            built.bodies.push(wall(world, face_at(x), true));
+            built.bodies.push(wall(world, back_at(x), false));
+        }
+        SlaveMode::Obstacles => {
+            for o in &cfg.slave.obstacles {
+                match o {
+                    Obstacle::Wall { position } => {
+                        built.bodies.push(wall(world, face_at(*position), true))
+                    }
+                    Obstacle::Box {
+                        position,
+                        mass,
+                        friction,
+                        size,
+                    } => {
+                        let s = size.unwrap_or(0.1) as Real;
+                        let face = face_at(*position) as Real;
+                        let c = lateral + axis * (face + 0.5 * s);
+                        let g = InteractionGroups::new(
+                            G_OBSTACLE | G_FLOOR,
+                            G_OBSTACLE | G_FLOOR,
+                            InteractionTestMode::And,
+                        );
+                        let vol = s * s * s;
+                        let body = world.insert_body(
+                            RigidBodyBuilder::dynamic()
+                                .pose(Pose::from_parts(c, rot))
+                                .can_sleep(false),
+                        );
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(0.5 * s, 0.5 * s, 0.5 * s)
+                                .density(*mass as Real / vol)
+                                .friction(*friction as Real)
+                                .friction_combine_rule(CoefficientCombineRule::Average)
+                                .collision_groups(g),
+                            Some(body),
+                        );
+                        // Floor under the box: top face at the box's bottom (gravity is −z).
+                        let floor_top = c.z - 0.5 * s;
+                        let fc = Vector::new(c.x, c.y, floor_top - 0.05);
+                        let floor = world.insert_body(RigidBodyBuilder::fixed().translation(fc));
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(5.0, 5.0, 0.05)
+                                .friction(*friction as Real)
+                                .friction_combine_rule(CoefficientCombineRule::Average)
+                                .collision_groups(InteractionGroups::new(
+                                    G_FLOOR,
+                                    G_FLOOR,
+                                    InteractionTestMode::And,
+                                )),
+                            Some(floor),
+                        );
+                        built.bodies.push(body);
+                    }
+                    Obstacle::SpringPlate {
+                        position,
+                        stiffness,
+                        damping,
+                        mass,
+                    } => {
+                        let t: Real = 0.01;
+                        let face = face_at(*position) as Real;
+                        let c = lateral + axis * (face + t);
+                        let m = mass.unwrap_or(0.1) as Real;
+                        let anchor = world
+                            .insert_body(RigidBodyBuilder::fixed().pose(Pose::from_parts(c, rot)));
+                        let plate = world.insert_body(
+                            RigidBodyBuilder::dynamic()
+                                .pose(Pose::from_parts(c, rot))
+                                .can_sleep(false),
+                        );
+                        let vol = 2.0 * t * (2.0 * lat_half) * (2.0 * lat_half);
+                        world.insert_collider(
+                            ColliderBuilder::cuboid(t, lat_half, lat_half)
+                                .density(m / vol)
+                                .collision_groups(obstacle_groups),
+                            Some(plate),
+                        );
+                        let joint = PrismaticJointBuilder::new(Vector::X)
+                            .motor_model(MotorModel::ForceBased)
+                            .motor_position(0.0, *stiffness as Real, *damping as Real)
+                            .motor_max_force(Real::MAX)
+                            .build();
+                        world.impulse_joints.insert(anchor, plate, joint, true);
+                        built.bodies.push(plate);
+                    }
+                }
+            }
+        }
+    }
+    Ok(built)
+}

@@ -1,0 +1,385 @@
+//! The running simulation: the Rapier world, the rig and the operator, one physics step at a time.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// A running simulation.
+pub struct Simulation {
+    /// The Rapier world.
+    pub world: PhysicsWorld,
+    /// The rig in it.
+    pub rig: RigInstance,
+    /// Index of the channel being driven.
+    pub channel: usize,
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Simulated time \[s\].
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    pub(super) hand_x: f64,
+    pub(super) hand_v: f64,
+    pub(super) x_m_initial: f64,
+    pub(super) last_hand_force: f64,
+    pub(super) last_hand_pos: f64,
+    pub(super) controller_switched: bool,
+    pub(super) _built: Built,
+    pub(super) fault_active: Vec<bool>,
+    pub(super) fault_target: Vec<usize>,
+    pub(super) faults_active: usize,
+}
+
+impl Simulation {
+    /// Builds the world for `scenario`.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        let cfg = &scenario.config;
+        let f = &scenario.file;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = cfg.physics_step as Real;
+        if let Some(n) = cfg.solver_iterations {
+            world.integration_parameters.num_solver_iterations = n;
+        }
+        let ip = &mut world.integration_parameters;
+        if let Some(f) = cfg.contact_frequency {
+            ip.contact_softness.natural_frequency = f as Real;
+            ip.static_contact_softness.natural_frequency = f as Real;
+        }
+        if let Some(z) = cfg.contact_damping_ratio {
+            ip.contact_softness.damping_ratio = z as Real;
+            ip.static_contact_softness.damping_ratio = z as Real;
+        }
+        let ch = scenario.channel_spec()?.clone();
+        let mut initial = HashMap::new();
+        if let Some(x) = cfg.initial_master {
+            initial.insert(ch.master.clone(), x);
+        }
+        if let Some(x) = cfg.initial_slave {
+            initial.insert(ch.slave.clone(), x);
+        }
+        let mut rig = build_rig(
+            &scenario.rig,
+            &scenario.circuit,
+            cfg.joints,
+            &initial,
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.impulse_joints,
+            &mut world.multibody_joints,
+        )?;
+        if let Some(h) = cfg.pneumatic_substep {
+            rig.system.network.h_max = h;
+        }
+        rig.system.scheme = cfg.coupling.scheme();
+        let channel = rig
+            .channels
+            .iter()
+            .position(|c| c.name == ch.name)
+            .unwrap_or(0);
+        let chi = rig.channels[channel].clone();
+        // Rig colliders: group 1; end effector: groups 1 and 2 (touches obstacles).
+        for (link, cols) in &rig.colliders {
+            let ee = *link == ch.end_effector;
+            for c in cols {
+                if let Some(co) = world.colliders.get_mut(*c) {
+                    let m = if ee { G_RIG | G_OBSTACLE } else { G_RIG };
+                    co.set_collision_groups(InteractionGroups::new(
+                        m,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    ));
+                }
+            }
+        }
+        let x_m0 = rig.system.positions()[chi.master];
+        let x_s0 = rig.system.positions()[chi.slave];
+        let built = build_obstacles(scenario, &mut world, &rig, &chi, x_s0)
+            .map_err(|m| ScenarioError::invalid(f, "slave", m))?;
+        // Initial hand at the master.
+        Ok(Self {
+            world,
+            rig,
+            channel,
+            scenario: scenario.clone(),
+            time: 0.0,
+            steps: 0,
+            hand_x: x_m0,
+            hand_v: 0.0,
+            x_m_initial: x_m0,
+            last_hand_force: 0.0,
+            last_hand_pos: x_m0,
+            controller_switched: false,
+            _built: built,
+            fault_active: vec![false; cfg.faults.len()],
+            fault_target: cfg
+                .faults
+                .iter()
+                .map(|fault| {
+                    let c = &scenario.circuit;
+                    match fault {
+                        Fault::Leak { node, .. } => c.node_index(node),
+                        Fault::StuckSpool { valve, .. } => c.valve_index(valve),
+                        Fault::SensorBias { sensor, .. }
+                        | Fault::SensorNoise { sensor, .. }
+                        | Fault::SensorDropout { sensor, .. } => c.sensor_index(sensor),
+                        _ => Some(0),
+                    }
+                    .unwrap_or(0)
+                })
+                .collect(),
+            faults_active: 0,
+        })
+    }
+
+    /// Dynamic or fixed bodies created for the slave's obstacles, in scenario order (held mode:
+    /// the two vise walls; a box or plate: its moving body).
+    pub fn obstacle_bodies(&self) -> &[RigidBodyHandle] {
+        &self._built.bodies
+    }
+
+    /// The coupled pneumatic system.
+    pub fn system(&self) -> &PneumaticSystem {
+        &self.rig.system
+    }
+
+    /// The driven channel.
+    pub fn channel(&self) -> &ChannelInstance {
+        &self.rig.channels[self.channel]
+    }
+
+    /// Advances one physics step and returns the state at its end.
+    pub fn step(&mut self) -> TraceRow {
+        let cfg = &self.scenario.config;
+        let dt = cfg.physics_step;
+        let t = self.time;
+        // Indices only (no clone of the channel: the steady loop must not allocate).
+        let (ch_master, ch_controller) = {
+            let c = &self.rig.channels[self.channel];
+            (c.master, c.controller)
+        };
+        if let (Some(ts), Some(ci)) = (cfg.controller.switch_off_at_s, ch_controller) {
+            if !self.controller_switched && t >= ts - 1e-12 {
+                self.rig.system.network.set_controller_enabled(ci, false);
+                self.controller_switched = true;
+            }
+        }
+        self.update_faults(t);
+        let cfg = &self.scenario.config;
+        let w = &mut self.world;
+        self.rig.system.pre_step(
+            &w.integration_parameters,
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+        );
+        // Operator loads at the scheme's kick time, with the rod at the step's start; their
+        // dependence on the rod's motion is handed to the implicit joint spring.
+        let tk = t + self.rig.system.kick_time();
+        let sm = self.rig.system.start[ch_master];
+        let x_m = sm.q - self.rig.system.generators[ch_master].q_min;
+        // The rod at the kick time, where the explicit hand force is evaluated.
+        let (x_mk, v_mk) = self.rig.system.kick_state(ch_master);
+        let hand = &self.scenario.hand;
+        // The drive's value at time `ta` with the rod at the step's start.
+        let load_at = |ta: f64, hand_x: f64, hand_v: f64| -> f64 {
+            match cfg.operator.drive {
+                Drive::HandPosition => {
+                    let (xh, vh) = cfg.operator.profile.eval(ta, self.x_m_initial);
+                    hand.force_on_master(xh, vh, x_mk, v_mk)
+                }
+                Drive::HandForce => hand.force_on_master(hand_x, hand_v, x_mk, v_mk),
+                Drive::RodForce => cfg.operator.profile.eval(ta, 0.0).0,
+            }
+        };
+        let mut f_load = match cfg.operator.drive {
+            Drive::HandPosition => load_at(tk, 0.0, 0.0),
+            Drive::HandForce => {
+                // The hand's state predicted to the kick time (its own acceleration).
+                let dtk = tk - t;
+                let f_h = cfg.operator.profile.eval(t, 0.0).0;
+                let a_h = hand.acceleration(f_h, self.hand_x, self.hand_v, x_m, sm.q_dot);
+                let xh = self.hand_x + dtk * self.hand_v + 0.5 * dtk * dtk * a_h;
+                let vh = self.hand_v + dtk * a_h;
+                load_at(tk, xh, vh)
+            }
+            Drive::RodForce => load_at(tk, 0.0, 0.0),
+        };
+        // A drive that starts or steps at t (the hand's state is continuous).
+        let eps = 1e-9 * t.abs().max(1.0);
+        let mut jump =
+            load_at(t + eps, self.hand_x, self.hand_v) - load_at(t - eps, self.hand_x, self.hand_v);
+        if let Some(p) = cfg.operator.disturbance.as_ref() {
+            f_load += p.eval(tk, 0.0).0;
+            jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
+        }
+        self.rig.system.add_rod_load(
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+            ch_master,
+            f_load,
+            jump,
+            // Explicit (stable up to ≈ 2·sqrt(m_p/k_h), 40 ms for the default hand): an
+            // implicit hand adds a sub-step error that costs more at 1/60 s than it buys.
+            0.0,
+            0.0,
+        );
+        w.step();
+        self.rig
+            .system
+            .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+        let x_m1 = self.rig.system.positions()[ch_master];
+        if cfg.operator.drive == Drive::HandForce {
+            let v_path = (x_m1 - x_m) / dt;
+            let f_h = cfg.operator.profile.eval(t + 0.5 * dt, 0.0).0;
+            let (x, v) = hand.step_force_driven(f_h, self.hand_x, self.hand_v, x_m, v_path, dt);
+            self.hand_x = x;
+            self.hand_v = v;
+        }
+        // What the trace reports at the end of the step, t + dt: the hand force at that
+        // instant, from the end positions and the end velocity (second-order estimate).
+        let t1 = t + dt;
+        let v_m1 = self.rig.system.velocity_at_end(ch_master);
+        let (f_hand, x_hand) = match cfg.operator.drive {
+            Drive::HandPosition => {
+                let (xh, vh) = cfg.operator.profile.eval(t1, self.x_m_initial);
+                (hand.force_on_master(xh, vh, x_m1, v_m1), xh)
+            }
+            Drive::HandForce => (
+                hand.force_on_master(self.hand_x, self.hand_v, x_m1, v_m1),
+                self.hand_x,
+            ),
+            Drive::RodForce => (cfg.operator.profile.eval(t1, 0.0).0, x_m1),
+        };
+        self.last_hand_force = f_hand;
+        self.last_hand_pos = x_hand;
+        self.time = (self.steps + 1) as f64 * dt;
+        self.steps += 1;
+        self.row()
+    }
+}
+
+impl Simulation {
+    /// The trace row for the current state (forces: those of the last step).
+    pub fn row(&self) -> TraceRow {
+        let ch = &self.rig.channels[self.channel];
+        let sys = &self.rig.system;
+        let axis = sys.end[ch.slave].axis;
+        let f_contact = ch.sensor.axial_force(
+            &self.world.narrow_phase,
+            &self.world.integration_parameters,
+            axis,
+        );
+        let p = |n: usize| sys.node_pressure(n);
+        let line = |l: Option<usize>| l.map_or(f64::NAN, |i| sys.state.line_flow[i]);
+        let spool = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.spools[i].x);
+        let volt = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.voltage[i]);
+        // Line flow sign: positive from master towards slave.
+        let line_dir = |l: Option<usize>, node: usize| {
+            l.map_or(f64::NAN, |i| {
+                let spec = &sys.network.spec().lines[i];
+                let from_master = spec.from == sys.network.spec().nodes[node].name;
+                if from_master {
+                    line(Some(i))
+                } else {
+                    -line(Some(i))
+                }
+            })
+        };
+        let _ = line;
+        TraceRow {
+            t_s: self.time,
+            x_hand_m: self.last_hand_pos,
+            x_master_m: sys.positions()[ch.master],
+            x_slave_m: sys.positions()[ch.slave],
+            v_master_m_s: sys.velocity(ch.master),
+            v_slave_m_s: sys.velocity(ch.slave),
+            f_hand_n: self.last_hand_force,
+            f_contact_n: f_contact,
+            p_m1_pa: p(ch.nodes[0]),
+            p_m2_pa: p(ch.nodes[1]),
+            p_s1_pa: p(ch.nodes[2]),
+            p_s2_pa: p(ch.nodes[3]),
+            mdot_l1_kg_s: line_dir(ch.lines[0], ch.nodes[0]),
+            mdot_l2_kg_s: line_dir(ch.lines[1], ch.nodes[1]),
+            spool_1: spool(ch.valves[0]),
+            spool_2: spool(ch.valves[1]),
+            u_1_v: volt(ch.valves[0]),
+            u_2_v: volt(ch.valves[1]),
+            faults_active: self.faults_active as f64,
+        }
+    }
+
+    /// The Rapier-free reference ([`crate::reference`]) of this simulation from its current
+    /// state: the same network, network state, cylinder positions and velocities, rod masses
+    /// (as Rapier has them), hand, drive and disturbance. The slave load is `Free` or `Held`
+    /// from the scenario's slave mode; a scenario with obstacles maps its first wall to a
+    /// [`crate::reference::ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: `None`).
+    pub fn reference(&self, wall_stiffness: f64) -> Option<crate::reference::RigReference> {
+        use crate::reference::{ReferenceDrive, ReferenceLoad, RigReference};
+        let cfg = &self.scenario.config;
+        let ch = &self.rig.channels[self.channel];
+        let sys = &self.rig.system;
+        let mass: Vec<f64> = sys
+            .generators
+            .iter()
+            .map(|g| {
+                // Rapier folds the URDF inertial and the colliders into the body's mass at its
+                // first step; a copy recomputed now gives the same value before that.
+                self.world.bodies.get(g.rod).map_or(f64::NAN, |b| {
+                    let mut b = b.clone();
+                    b.recompute_mass_properties_from_colliders(&self.world.colliders);
+                    b.mass() as f64
+                })
+            })
+            .collect();
+        let load = match cfg.slave.mode {
+            SlaveMode::Free => ReferenceLoad::Free,
+            SlaveMode::Held => ReferenceLoad::Held,
+            SlaveMode::Obstacles => match cfg.slave.obstacles.as_slice() {
+                [Obstacle::Wall { position }] => ReferenceLoad::Wall {
+                    position: *position,
+                    stiffness: wall_stiffness,
+                    damping: 0.0,
+                },
+                _ => return None,
+            },
+        };
+        let profile = cfg.operator.profile.clone();
+        let x0 = self.x_m_initial;
+        let drive = match cfg.operator.drive {
+            Drive::HandPosition => {
+                ReferenceDrive::HandPosition(Box::new(move |t| profile.eval(t, x0)))
+            }
+            Drive::HandForce => ReferenceDrive::HandForce(Box::new(move |t| profile.eval(t, 0.0))),
+            Drive::RodForce => ReferenceDrive::RodForce(Box::new(move |t| profile.eval(t, 0.0))),
+        };
+        let mut r = RigReference::new(
+            sys.network.clone(),
+            sys.state.clone(),
+            mass,
+            sys.positions().to_vec(),
+            ch.master,
+            ch.slave,
+            self.scenario.hand.clone(),
+            drive,
+            load,
+        )
+        .map_err(|e| eprintln!("reference: {e}"))
+        .ok()?;
+        r.time = self.time;
+        for c in 0..r.v.len() {
+            r.v[c] = sys.velocity(c);
+        }
+        r.hand_state = (self.hand_x, self.hand_v);
+        if let Some(d) = cfg.operator.disturbance.clone() {
+            r.disturbance = Some(Box::new(move |t| d.eval(t, 0.0)));
+        }
+        Some(r)
+    }
+
+    /// Total gas mass in the rig's network \[kg\].
+    pub fn gas_mass(&self) -> f64 {
+        self.rig.system.network.total_mass(&self.rig.system.state)
+    }
+}

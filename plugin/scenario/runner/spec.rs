@@ -1,0 +1,404 @@
+//! The scenario as loaded and checked: rig, circuit, hand, configuration, parameter overrides.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// A loaded scenario: configuration, rig and resolved parameters.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// File label used in errors and reports.
+    pub file: String,
+    /// Parsed configuration.
+    pub config: ScenarioConfig,
+    /// The rig description (circuit *before* overrides).
+    pub rig: RigDescription,
+    /// The circuit with the scenario's overrides applied.
+    pub circuit: CircuitSpec,
+    /// Hand parameters with overrides applied.
+    pub hand: HandParams,
+}
+
+pub(super) fn default_hand() -> HandParams {
+    let p = crate::pneumatics::params::fpmc2013();
+    HandParams {
+        mass: p.hand_mass.0,
+        damping: p.hand_damping.0,
+        stiffness: p.hand_stiffness.0,
+        sources: [p.hand_mass.1, p.hand_damping.1, p.hand_stiffness.1],
+    }
+}
+
+impl Scenario {
+    /// Visits every model parameter: the circuit's, then the hand's.
+    pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
+        self.circuit.visit_params(v);
+        self.hand.visit_params(v);
+    }
+
+    /// Sets every parameter matching the dotted `pattern` (`*` matches one name segment) to
+    /// `value` (SI) with `source`; returns how many were set (0: the pattern matches nothing).
+    /// Bounds are not checked here: see [`Self::check_parameters`].
+    pub fn set_parameter(&mut self, pattern: &str, value: f64, source: Source) -> usize {
+        let mut setter = ParamSetter {
+            pattern,
+            value,
+            source,
+            hits: 0,
+        };
+        self.visit_params(&mut setter);
+        setter.hits
+    }
+
+    /// Checks the circuit's consistency rules and every parameter's bound.
+    pub fn check_parameters(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        self.circuit
+            .validate()
+            .map_err(|e| ScenarioError::invalid(f, "parameters", e.to_string()))?;
+        let mut checker = crate::pneumatics::params::BoundChecker::default();
+        self.clone().visit_params(&mut checker);
+        if let Some(e) = checker.first_error {
+            return Err(ScenarioError::invalid(f, "parameters", e.to_string()));
+        }
+        Ok(())
+    }
+
+    /// Loads a scenario file; a relative rig path is resolved against the file's folder.
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        use std::io::Read;
+        let file = path.display().to_string();
+        let io = |message: String| ScenarioError::Io {
+            file: file.clone(),
+            message,
+        };
+        // Only regular files, and at most MAX_SCENARIO_FILE_BYTES: a device such as /dev/zero
+        // would otherwise be read forever.
+        let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(io("not a regular file".into()));
+        }
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| {
+                f.take(MAX_SCENARIO_FILE_BYTES + 1)
+                    .read_to_string(&mut text)
+            })
+            .map_err(|e| io(e.to_string()))?;
+        if text.len() as u64 > MAX_SCENARIO_FILE_BYTES {
+            return Err(io(format!(
+                "larger than the {MAX_SCENARIO_FILE_BYTES}-byte limit"
+            )));
+        }
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_str(&text, &file, &base)
+    }
+
+    /// The embedded default scenario on the embedded default rig.
+    pub fn default_wall() -> Result<Self, ScenarioError> {
+        let text = DEFAULT_SCENARIO_TOML.replace(
+            "rig = \"../../urdf/teleop_5m.urdf\"",
+            "rig = \"builtin:teleop_5m\"",
+        );
+        Self::from_str(&text, "builtin:wall_5m.toml", Path::new("."))
+    }
+
+    /// Parses scenario text. `base` resolves a relative rig path.
+    pub fn from_str(text: &str, file: &str, base: &Path) -> Result<Self, ScenarioError> {
+        let config: ScenarioConfig = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let rig = if let Some(name) = config.rig.strip_prefix("builtin:") {
+            match name {
+                "teleop_5m" => load_rig_str(DEFAULT_RIG_URDF, "builtin:teleop_5m.urdf")?,
+                other => {
+                    return Err(ScenarioError::invalid(
+                        file,
+                        "rig",
+                        format!("unknown builtin rig `{other}` (known: teleop_5m)"),
+                    ))
+                }
+            }
+        } else {
+            let p: PathBuf = base.join(&config.rig);
+            load_rig_file(&p)?
+        };
+        let mut s = Self {
+            file: file.to_string(),
+            circuit: rig.circuit.clone(),
+            rig,
+            config,
+            hand: default_hand(),
+        };
+        s.apply_overrides()?;
+        s.check()?;
+        Ok(s)
+    }
+
+    pub(super) fn channel_spec(&self) -> Result<&crate::rig::urdf::ChannelSpec, ScenarioError> {
+        match &self.config.channel {
+            Some(n) => self
+                .rig
+                .channels
+                .iter()
+                .find(|c| &c.name == n)
+                .ok_or_else(|| {
+                    ScenarioError::invalid(
+                        &self.file,
+                        "channel",
+                        format!("rig has no channel `{n}`"),
+                    )
+                }),
+            None => self.rig.channels.first().ok_or_else(|| {
+                ScenarioError::invalid(&self.file, "channel", "rig declares no channel".into())
+            }),
+        }
+    }
+
+    pub(super) fn apply_overrides(&mut self) -> Result<(), ScenarioError> {
+        let file = self.file.clone();
+        let overrides = self.config.parameters.clone();
+        for (name, value) in &overrides {
+            if self.set_parameter(name, *value, Source::Scenario(file.clone())) == 0 {
+                return Err(ScenarioError::invalid(
+                    &file,
+                    &format!("parameters.\"{name}\""),
+                    "matches no model parameter (see `pneumatic-teleop params`)".into(),
+                ));
+            }
+        }
+        // Controller section: the channel's controller.
+        let ctrl_name = self.channel_spec()?.controller.clone();
+        let c = &self.config.controller;
+        let any = c.enabled.is_some()
+            || c.kp_v_per_pa.is_some()
+            || c.ks_n_per_m.is_some()
+            || c.period_s.is_some();
+        if let Some(cn) = ctrl_name {
+            if let Some(ctrl) = self.circuit.controllers.iter_mut().find(|x| x.name == cn) {
+                let src = Source::Scenario(file.clone());
+                if let Some(e) = c.enabled {
+                    ctrl.enabled = e;
+                }
+                if let Some(v) = c.kp_v_per_pa {
+                    ctrl.kp = v;
+                    ctrl.sources[0] = src.clone();
+                }
+                if let Some(v) = c.ks_n_per_m {
+                    ctrl.ks = v;
+                    ctrl.sources[1] = src.clone();
+                }
+                if let Some(v) = c.period_s {
+                    ctrl.period = v;
+                    ctrl.sources[2] = src;
+                }
+            }
+        } else if any {
+            return Err(ScenarioError::invalid(
+                &file,
+                "controller",
+                "the rig's channel has no controller".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    pub(super) fn check(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let c = &self.config;
+        let pos = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::invalid(
+                    f,
+                    key,
+                    format!("{v} must be finite and > 0"),
+                ))
+            }
+        };
+        pos("duration", c.duration)?;
+        pos("physics_step", c.physics_step)?;
+        if c.duration / c.physics_step > 1e8 {
+            return Err(ScenarioError::invalid(
+                f,
+                "duration",
+                "more than 1e8 physics steps".into(),
+            ));
+        }
+        if let Some(v) = c.output_period {
+            pos("output_period", v)?;
+        }
+        if let Some(v) = c.pneumatic_substep {
+            pos("pneumatic_substep", v)?;
+            if v < MIN_PNEUMATIC_SUBSTEP {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "pneumatic_substep",
+                    format!(
+                        "{v} s is below the {MIN_PNEUMATIC_SUBSTEP:e} s minimum (it would split \
+                         every physics step into more than {:.0e} RK4 sub-steps)",
+                        c.physics_step / v
+                    ),
+                ));
+            }
+        }
+        if let Some(v) = c.contact_frequency {
+            pos("contact_frequency", v)?;
+        }
+        if let Some(v) = c.contact_damping_ratio {
+            pos("contact_damping_ratio", v)?;
+        }
+        if let Some(v) = c.controller.switch_off_at_s {
+            if !v.is_finite() {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "controller.switch_off_at_s",
+                    format!("{v} is not finite"),
+                ));
+            }
+        }
+        if c.solver_iterations == Some(0) {
+            return Err(ScenarioError::invalid(
+                f,
+                "solver_iterations",
+                "must be >= 1".into(),
+            ));
+        }
+        let profiles = [
+            ("profile", Some(&c.operator.profile)),
+            ("disturbance", c.operator.disturbance.as_ref()),
+        ];
+        for (name, p) in profiles {
+            if let Some(p) = p {
+                p.check().map_err(|(k, m)| {
+                    ScenarioError::invalid(f, &format!("operator.{name}.{k}"), m)
+                })?;
+            }
+        }
+        for (i, o) in c.slave.obstacles.iter().enumerate() {
+            let key = |k: &str| format!("slave.obstacles[{i}].{k}");
+            // One check for every obstacle field, using the parameters' shared bounds.
+            use crate::pneumatics::params::Bound;
+            let check = |k: &str, v: f64, b: Bound| {
+                if b.admits(v) {
+                    Ok(())
+                } else {
+                    Err(ScenarioError::invalid(
+                        f,
+                        &key(k),
+                        format!("{v} must be {}", b.describe()),
+                    ))
+                }
+            };
+            let finite = Bound::Open(f64::NEG_INFINITY, f64::INFINITY);
+            let fin = |k: &str, v: f64| check(k, v, finite);
+            let posv = |k: &str, v: f64| check(k, v, Bound::Positive);
+            let nonneg = |k: &str, v: f64| check(k, v, Bound::NonNegative);
+            match o {
+                Obstacle::Wall { position } => fin("position", *position)?,
+                Obstacle::Box {
+                    position,
+                    mass,
+                    friction,
+                    size,
+                } => {
+                    fin("position", *position)?;
+                    posv("mass", *mass)?;
+                    nonneg("friction", *friction)?;
+                    if let Some(s) = size {
+                        posv("size", *s)?;
+                    }
+                }
+                Obstacle::SpringPlate {
+                    position,
+                    stiffness,
+                    damping,
+                    mass,
+                } => {
+                    fin("position", *position)?;
+                    posv("stiffness", *stiffness)?;
+                    nonneg("damping", *damping)?;
+                    if let Some(m) = mass {
+                        posv("mass", *m)?;
+                    }
+                }
+            }
+        }
+        for (i, fault) in c.faults.iter().enumerate() {
+            self.check_fault(i, fault)?;
+        }
+        if c.slave.mode != SlaveMode::Obstacles && !c.slave.obstacles.is_empty() {
+            return Err(ScenarioError::invalid(
+                f,
+                "slave.obstacles",
+                "obstacles need slave.mode = \"obstacles\"".into(),
+            ));
+        }
+        let ch = self.channel_spec()?;
+        self.check_parameters()?;
+        // Initial cylinder coordinates must lie on the stroke (after overrides). Checked here so
+        // that the error names the scenario key, not the rig file at build time.
+        for (key, value, cylinder) in [
+            ("initial_master", c.initial_master, &ch.master),
+            ("initial_slave", c.initial_slave, &ch.slave),
+        ] {
+            let Some(x) = value else { continue };
+            let Some(stroke) = self
+                .circuit
+                .cylinders
+                .iter()
+                .find(|cy| &cy.name == cylinder)
+                .map(|cy| cy.stroke)
+            else {
+                continue;
+            };
+            if !(x.is_finite() && (0.0..=stroke).contains(&x)) {
+                return Err(ScenarioError::invalid(
+                    f,
+                    key,
+                    format!("{x} m is outside cylinder `{cylinder}`'s stroke [0, {stroke}] m"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// Every resolved parameter (circuit and hand) with its unit and source.
+    pub fn param_rows(&self) -> Vec<ParamRow> {
+        let mut lister = ParamLister::default();
+        self.clone().visit_params(&mut lister);
+        let mut rows = lister.rows;
+        // Derived values the solver uses: bias pressures (eq. 17) and rigid-body masses.
+        if let Ok(net) = crate::pneumatics::Network::new(&self.circuit) {
+            for (c, r) in self.circuit.controllers.iter().zip(net.controllers()) {
+                if c.p_eq.is_none() {
+                    rows.push(ParamRow {
+                        name: format!("controller.{}.p_eq", c.name),
+                        value: r.p_eq,
+                        unit: "Pa",
+                        source: Source::Derived("paper eq. 17 from valve 1, supply and exhaust")
+                            .to_string(),
+                    });
+                }
+            }
+        }
+        for l in &self.rig.links {
+            if let Some(m) = l.mass {
+                rows.push(ParamRow {
+                    name: format!("link.{}.mass", l.name),
+                    value: m,
+                    unit: "kg",
+                    source: Source::Rig(format!(
+                        "{}: <link name=\"{}\"> inertial mass",
+                        self.rig.file, l.name
+                    ))
+                    .to_string(),
+                });
+            }
+        }
+        rows
+    }
+}
