@@ -1,0 +1,141 @@
+//! Compiling a validated circuit into a [`Network`]: resolved cylinders, valves, lines, sensors, controllers, node volumes, `P_eq`.
+
+#[allow(unused_imports)]
+use super::*;
+
+impl Network {
+    /// Validates and compiles a circuit. `P_eq` is solved (eq. 17) for controllers without one.
+    pub fn new(spec: &CircuitSpec) -> Result<Self, CircuitError> {
+        spec.validate()?;
+        let gas = spec.gas.clone();
+        let rt = gas.rt();
+        let nn = spec.nodes.len();
+        let idx = |n: &str| spec.node_index(n).unwrap_or(0);
+        let mut node_fixed_volume: Vec<f64> = spec.nodes.iter().map(|n| n.extra_volume).collect();
+        let mut node_chambers = vec![Vec::new(); nn];
+        let cyl: Vec<CylRes> = spec
+            .cylinders
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let node = [idx(&c.chamber1), idx(&c.chamber2)];
+                node_chambers[node[0]].push((i, ChamberSide::One));
+                node_chambers[node[1]].push((i, ChamberSide::Two));
+                CylRes {
+                    node,
+                    area: c.area,
+                    dead_volume: c.dead_volume,
+                    stroke: c.stroke,
+                    friction: c.friction,
+                }
+            })
+            .collect();
+        let lines: Vec<LineRes> = spec
+            .lines
+            .iter()
+            .map(|l| {
+                let (from, to) = (idx(&l.from), idx(&l.to));
+                let vol = line::volume(l.diameter, l.length);
+                match l.lump {
+                    LineLump::From => node_fixed_volume[from] += vol,
+                    LineLump::To => node_fixed_volume[to] += vol,
+                    LineLump::Split => {
+                        node_fixed_volume[from] += 0.5 * vol;
+                        node_fixed_volume[to] += 0.5 * vol;
+                    }
+                }
+                LineRes {
+                    from,
+                    to,
+                    d: l.diameter,
+                    l: l.length,
+                }
+            })
+            .collect();
+        let valves: Vec<ValveRes> = spec
+            .valves
+            .iter()
+            .map(|v| ValveRes {
+                port: idx(&v.port),
+                p_supply: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)].pressure,
+                p_supply_nominal: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)]
+                    .pressure,
+                p_exhaust: spec.reservoirs[spec.reservoir_index(&v.exhaust).unwrap_or(0)].pressure,
+                law: v.flow.flow_law(),
+                spool: v.spool.clone(),
+            })
+            .collect();
+        let sensors: Vec<SensorRes> = spec
+            .sensors
+            .iter()
+            .map(|s| match &s.kind {
+                SensorKind::Position { cylinder } => {
+                    SensorRes::Position(spec.cylinder_index(cylinder).unwrap_or(0))
+                }
+                SensorKind::Pressure { node } => SensorRes::Pressure(idx(node)),
+            })
+            .collect();
+        let mut controllers = Vec::new();
+        for c in &spec.controllers {
+            let s = |n: &str| spec.sensor_index(n).unwrap_or(0);
+            let xm = s(&c.master_position);
+            let valves_i = [
+                spec.valve_index(&c.valves[0]).unwrap_or(0),
+                spec.valve_index(&c.valves[1]).unwrap_or(0),
+            ];
+            let area = match (c.area, sensors[xm]) {
+                (Some(a), _) => a,
+                (None, SensorRes::Position(ci)) => cyl[ci].area,
+                (None, SensorRes::Pressure(_)) => unreachable!("validated: position sensor"),
+            };
+            let v1 = &valves[valves_i[0]];
+            let p_eq = match c.p_eq {
+                Some(p) => p,
+                None => controller::bias_pressure(&v1.law, v1.p_supply, v1.p_exhaust).ok_or_else(
+                    || CircuitError::Inconsistent {
+                        kind: "controller",
+                        element: c.name.clone(),
+                        message: "cannot solve eq. 17 for P_eq".into(),
+                    },
+                )?,
+            };
+            controllers.push(ControllerRes {
+                xm,
+                xs: s(&c.slave_position),
+                p: [s(&c.pressures[0]), s(&c.pressures[1])],
+                valves: valves_i,
+                kp: c.kp,
+                ks: c.ks,
+                area,
+                p_eq,
+                period: c.period,
+                enabled: c.enabled,
+            });
+        }
+        for (i, v) in node_fixed_volume.iter().enumerate() {
+            if node_chambers[i].is_empty() && *v <= 0.0 {
+                return Err(CircuitError::Inconsistent {
+                    kind: "node",
+                    element: spec.nodes[i].name.clone(),
+                    message: "has no volume: no chamber, no lumped line volume, no extra_volume"
+                        .into(),
+                });
+            }
+        }
+        let faults = NetworkFaults::none(valves.len(), sensors.len());
+        Ok(Self {
+            spec: spec.clone(),
+            gas,
+            rt,
+            cyl,
+            valves,
+            lines,
+            sensors,
+            controllers,
+            node_fixed_volume,
+            node_chambers,
+            h_max: 2.5e-4,
+            faults,
+        })
+    }
+}

@@ -1,0 +1,401 @@
+//! The compiled pneumatic network and its integrator (no Rapier).
+//!
+//! # Equations
+//! States: gas mass `m_n` \[kg\] of every node, mass flow `ṁ_L` [kg/s] of every line, spool
+//! position and velocity of every valve. Inputs: the coordinate `x_c(τ)` \[m\] and velocity
+//! `ẋ_c` [m/s] of every cylinder over the interval.
+//!
+//! ```text
+//! V_n(x)   = V_extra,n + Σ lumped line volumes + Σ chamber volumes V(x_c)      (chamber.rs)
+//! P_n      = m_n·R·T/V_n(x)
+//! ṁ_n      = Σ_valves ṁ_port(x_v, P_s, P_n, P_T) + Σ_lines (±ṁ_L)              (valve.rs, eq. 10)
+//! d(ṁ_L)/dt = (A/L)·(P_from − P_to) − ṁ_L/τ_f                                   (line.rs, eq. 13–14)
+//! ẍ_v      = K_v·ω²·u − 2ζω·ẋ_v − ω²·x_v                                          (spool.rs, eq. 9)
+//! ```
+//!
+//! Mass states make the chamber equation (paper eq. 4–7) exact in the piston coordinate and make
+//! total gas mass a sum of exactly cancelling line terms: with valves shut it is conserved to
+//! round-off. A node that a line's inertia drains completely within a sub-step is refilled from
+//! the line's far end and the line flow stopped (the gas column stalls against the vacuum), so
+//! this holds after large pressure steps too.
+//!
+//! # Integration scheme
+//! [`Network::advance`] integrates over one physics step `Δt` with classical RK4 sub-steps of at
+//! most `h_max` (default 0.25 ms). The stiffest mode is a chamber at its dead volume with its
+//! valve fully open inside the laminar region: `λ = R·T·C·ρ_0·a/((1 − b)·V_d) ≈ 6000 1/s` for
+//! the shipped rig (`a` the laminar slope of [`crate::pneumatics::valve`]), so `λ·h ≈ 1.5`, inside
+//! RK4's real-axis stability limit 2.79; the spool (`ω = 628 1/s`) has `ω·h ≈ 0.16`. The
+//! accuracy-per-cost study (`docs/performance.md`) finds the scenario error unchanged from
+//! 0.05 ms to 1 ms sub-steps (it is set by the physics step). Sub-steps are split at controller sample instants
+//! (multiples of each controller's period, counted in integers so there is no drift), where the
+//! controller reads its sensors and holds its voltages (zero-order hold). Spool end stops are
+//! enforced after every sub-step (no windup). The cylinders move linearly across the step
+//! (`x_c(τ) = x_c0 + ẋ_c·τ`), which is how the Rapier coupling hands over the piston path.
+//!
+//! # Limitations
+//! Fixed-step explicit RK4: very small volumes (dead volume ≪ 1 cm³) or very high spool
+//! bandwidths need a smaller `h_max`. Leakage exists only as a fault (`super::fault`: an orifice
+//! to ambient); seal leakage across the piston is not modelled. See the component modules for
+//! model limits.
+
+use super::chamber::{self, ChamberSide};
+use super::circuit::{CircuitError, CircuitSpec, LineLump, SensorKind};
+use super::controller;
+use super::dual::Scalar;
+use super::fault::NetworkFaults;
+use super::spool::{SpoolParams, SpoolState};
+use super::valve::{self, FlowLaw};
+use super::{line, Gas};
+
+#[derive(Clone, Debug)]
+struct CylRes {
+    node: [usize; 2],
+    area: f64,
+    dead_volume: f64,
+    stroke: f64,
+    friction: f64,
+}
+
+#[derive(Clone, Debug)]
+struct ValveRes {
+    port: usize,
+    p_supply: f64,
+    p_supply_nominal: f64,
+    p_exhaust: f64,
+    law: FlowLaw,
+    spool: SpoolParams,
+}
+
+#[derive(Clone, Debug)]
+struct LineRes {
+    from: usize,
+    to: usize,
+    d: f64,
+    l: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum SensorRes {
+    Position(usize),
+    Pressure(usize),
+}
+
+/// A resolved controller.
+#[derive(Clone, Debug)]
+pub struct ControllerRes {
+    /// Sensor index of the master position.
+    pub xm: usize,
+    /// Sensor index of the slave position.
+    pub xs: usize,
+    /// Sensor indices of the two master pressures (`P_m1`, `P_m2`).
+    pub p: [usize; 2],
+    /// Valve indices driven by `u_1`, `u_2`.
+    pub valves: [usize; 2],
+    /// Inner gain [V/Pa].
+    pub kp: f64,
+    /// Outer gain [N/m].
+    pub ks: f64,
+    /// Area used for force → pressure \[m²\].
+    pub area: f64,
+    /// Bias pressure \[Pa\].
+    pub p_eq: f64,
+    /// Sample period \[s\].
+    pub period: f64,
+    /// Whether the controller drives its valves (false: spools centred).
+    pub enabled: bool,
+}
+
+/// A compiled, validated network. Its state lives in [`NetworkState`]; during a simulation the
+/// network itself changes only by controller switches ([`Network::set_controller_enabled`]),
+/// supply changes ([`Network::set_valve_supply`]), the active faults ([`Network::faults`]) and
+/// the sub-step bound ([`Network::h_max`]).
+#[derive(Clone, Debug)]
+pub struct Network {
+    spec: CircuitSpec,
+    gas: Gas,
+    rt: f64,
+    cyl: Vec<CylRes>,
+    valves: Vec<ValveRes>,
+    lines: Vec<LineRes>,
+    sensors: Vec<SensorRes>,
+    controllers: Vec<ControllerRes>,
+    node_fixed_volume: Vec<f64>,
+    node_chambers: Vec<Vec<(usize, ChamberSide)>>,
+    /// Maximum RK4 sub-step \[s\].
+    pub h_max: f64,
+    /// Faults currently acting ([`super::fault`]); none after [`Network::new`].
+    pub faults: NetworkFaults,
+}
+
+/// Time-varying state of a [`Network`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetworkState {
+    /// Gas mass per node \[kg\].
+    pub node_mass: Vec<f64>,
+    /// Mass flow per line, `from → to` [kg/s].
+    pub line_flow: Vec<f64>,
+    /// Spool state per valve.
+    pub spools: Vec<SpoolState>,
+    /// Held (clamped) input voltage per valve \[V\].
+    pub voltage: Vec<f64>,
+    /// Simulated time \[s\].
+    pub time: f64,
+    /// Index of the next sample per controller (sample `k` is at `k·period`).
+    pub next_sample: Vec<u64>,
+    /// Per sensor: the value the controllers last read (what a dropout holds) [m or Pa].
+    pub sensor_held: Vec<f64>,
+    /// State of the sensor-noise generator ([`super::fault::normal`]).
+    pub rng: u64,
+}
+
+/// Motion of one cylinder across an interval: `x(τ) = x0 + v·τ`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CylinderMotion {
+    /// Cylinder coordinate at the start of the interval \[m\].
+    pub x0: f64,
+    /// Velocity over the interval [m/s].
+    pub v: f64,
+}
+
+mod compile;
+mod integrate;
+mod rhs;
+
+pub use integrate::Workspace;
+
+impl Network {
+    /// The circuit this network was compiled from.
+    pub fn spec(&self) -> &CircuitSpec {
+        &self.spec
+    }
+    /// The gas.
+    pub fn gas(&self) -> &Gas {
+        &self.gas
+    }
+    /// Resolved controllers (gains, `P_eq`, …).
+    pub fn controllers(&self) -> &[ControllerRes] {
+        &self.controllers
+    }
+    /// Switches controller `i` on or off (off: spools commanded to centre).
+    pub fn set_controller_enabled(&mut self, i: usize, enabled: bool) {
+        if let Some(c) = self.controllers.get_mut(i) {
+            c.enabled = enabled;
+        }
+    }
+    /// Number of cylinders.
+    pub fn num_cylinders(&self) -> usize {
+        self.cyl.len()
+    }
+    /// Viscous friction `β` of cylinder `c` [N·s/m].
+    pub fn cylinder_friction(&self, c: usize) -> f64 {
+        self.cyl[c].friction
+    }
+    /// Piston area of cylinder `c` \[m²\].
+    pub fn cylinder_area(&self, c: usize) -> f64 {
+        self.cyl[c].area
+    }
+    /// Stroke of cylinder `c` \[m\].
+    pub fn cylinder_stroke(&self, c: usize) -> f64 {
+        self.cyl[c].stroke
+    }
+    /// Node indices `[chamber 1, chamber 2]` of cylinder `c`.
+    pub fn cylinder_nodes(&self, c: usize) -> [usize; 2] {
+        self.cyl[c].node
+    }
+
+    /// Volume of node `n` \[m³\] at cylinder coordinates `x` \[m\].
+    pub fn node_volume(&self, n: usize, x: &[f64]) -> f64 {
+        let mut v = self.node_fixed_volume[n];
+        for &(c, side) in &self.node_chambers[n] {
+            let cy = &self.cyl[c];
+            v += chamber::volume(side, cy.area, cy.dead_volume, cy.stroke, x[c]);
+        }
+        v
+    }
+
+    /// Pressure of node `n` \[Pa\] in `state` at cylinder coordinates `x` \[m\].
+    pub fn node_pressure(&self, state: &NetworkState, n: usize, x: &[f64]) -> f64 {
+        chamber::pressure(state.node_mass[n], self.node_volume(n, x), self.rt)
+    }
+
+    /// Pressure force `A_p·(P_1 − P_2)` \[N\] on cylinder `c`'s rod along +x (friction excluded).
+    pub fn cylinder_pressure_force(&self, state: &NetworkState, c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        cy.area
+            * (self.node_pressure(state, cy.node[0], x) - self.node_pressure(state, cy.node[1], x))
+    }
+
+    /// Packed time derivative of `state` at cylinder coordinates `x` \[m\] with the held
+    /// voltages, into `ws` (read it with [`Workspace::rates`]): node mass rates [kg/s] first.
+    pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
+        self.pack(state, &mut ws.y);
+        ws.k1.resize(ws.y.len(), 0.0);
+        self.derivative(&ws.y, &state.voltage, x, &mut ws.k1);
+    }
+
+    /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).
+    pub(crate) fn packed_pressure_force(&self, y: &[f64], c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        let p = |n: usize| chamber::pressure(y[n].max(0.0), self.node_volume(n, x), self.rt);
+        cy.area * (p(cy.node[0]) - p(cy.node[1]))
+    }
+
+    /// Rate of cylinder `c`'s pressure force [N/s] caused by gas flow alone (node mass rates
+    /// `dm` [kg/s] of a packed derivative, volumes frozen at `x`): `A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)`.
+    /// The part of `dF/dt` that the piston's own motion does not explain.
+    pub(crate) fn flow_force_rate(&self, dm: &[f64], c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        let r = |n: usize| self.rt * dm[n] / self.node_volume(n, x);
+        cy.area * (r(cy.node[0]) - r(cy.node[1]))
+    }
+
+    /// Local gas-spring stiffness `−∂F/∂x_c` [N/m] of cylinder `c` at constant gas mass.
+    pub fn cylinder_stiffness(&self, state: &NetworkState, c: usize, x: &[f64]) -> f64 {
+        let cy = &self.cyl[c];
+        let (n1, n2) = (cy.node[0], cy.node[1]);
+        let (v1, v2) = (self.node_volume(n1, x), self.node_volume(n2, x));
+        let (p1, p2) = (
+            chamber::pressure(state.node_mass[n1], v1, self.rt),
+            chamber::pressure(state.node_mass[n2], v2, self.rt),
+        );
+        // ∂P_n/∂x_c = ∓P_n·A_p/V_n with V_n the whole node volume. Beyond the end stops the
+        // chamber volume no longer changes with x (chamber.rs clamps it).
+        if x[c] < 0.0 || x[c] > cy.stroke {
+            return 0.0;
+        }
+        chamber::gas_spring_stiffness(cy.area, p1, v1, p2, v2)
+    }
+
+    /// Initial state: every node at `p` \[Pa\] (or the spec's initial pressure / first controller's
+    /// `P_eq` / first exhaust when `None`), lines at rest, spools centred, at cylinder
+    /// coordinates `x` \[m\].
+    pub fn initial_state(&self, p: Option<f64>, x: &[f64]) -> NetworkState {
+        let p = p
+            .or(self.spec.initial_pressure)
+            .or(self.controllers.first().map(|c| c.p_eq))
+            .or(self.spec.reservoirs.first().map(|r| r.pressure))
+            .unwrap_or(101_325.0);
+        let mut st = NetworkState {
+            node_mass: (0..self.node_fixed_volume.len())
+                .map(|n| chamber::mass(p, self.node_volume(n, x), self.rt))
+                .collect(),
+            line_flow: vec![0.0; self.lines.len()],
+            spools: vec![SpoolState::default(); self.valves.len()],
+            voltage: vec![0.0; self.valves.len()],
+            time: 0.0,
+            next_sample: vec![0; self.controllers.len()],
+            sensor_held: Vec::new(),
+            rng: 0x9E37_79B9_7F4A_7C15,
+        };
+        st.sensor_held = (0..self.sensors.len())
+            .map(|s| self.sensor_value(s, &st.node_mass, x))
+            .collect();
+        st
+    }
+
+    /// Sets valve `i`'s supply pressure \[Pa\] (a supply-loss fault); `None` restores the
+    /// circuit's value.
+    pub fn set_valve_supply(&mut self, i: usize, p: Option<f64>) {
+        let v = &mut self.valves[i];
+        v.p_supply = p.unwrap_or(v.p_supply_nominal);
+    }
+
+    /// Valve `i`'s current supply pressure \[Pa\].
+    pub fn valve_supply(&self, i: usize) -> f64 {
+        self.valves[i].p_supply
+    }
+
+    /// Valve `i`'s exhaust pressure \[Pa\].
+    pub fn valve_exhaust(&self, i: usize) -> f64 {
+        self.valves[i].p_exhaust
+    }
+
+    /// Number of sensors.
+    pub fn num_sensors(&self) -> usize {
+        self.sensors.len()
+    }
+
+    /// Total gas mass in the network \[kg\].
+    pub fn total_mass(&self, state: &NetworkState) -> f64 {
+        state.node_mass.iter().sum()
+    }
+
+    /// Mass flow [kg/s] into the port of valve `i` in `state` at coordinates `x`.
+    pub fn valve_flow(&self, state: &NetworkState, i: usize, x: &[f64]) -> f64 {
+        let v = &self.valves[i];
+        let p = self.node_pressure(state, v.port, x);
+        valve::port_mass_flow(
+            &v.law,
+            state.spools[i].x,
+            v.p_supply,
+            p,
+            v.p_exhaust,
+            self.gas.rho0,
+            self.gas.t0,
+            self.gas.temperature,
+        )
+    }
+
+    /// Names and units of the packed state of [`Self::rhs`]: node masses `m(node)` \[kg\], line
+    /// flows `mdot(line)` [kg/s] (from → to), spool positions `xv(valve)` \[1\] and spool
+    /// velocities `vv(valve)` [1/s].
+    pub fn state_names(&self) -> Vec<(String, &'static str)> {
+        let mut v = Vec::new();
+        for n in &self.spec.nodes {
+            v.push((format!("m({})", n.name), "kg"));
+        }
+        for l in &self.spec.lines {
+            v.push((format!("mdot({})", l.name), "kg/s"));
+        }
+        for s in &self.spec.valves {
+            v.push((format!("xv({})", s.name), "1"));
+        }
+        for s in &self.spec.valves {
+            v.push((format!("vv({})", s.name), "1/s"));
+        }
+        v
+    }
+
+    /// Packs `state` as [`Self::rhs`] expects.
+    pub fn pack_state(&self, state: &NetworkState) -> Vec<f64> {
+        let mut y = Vec::new();
+        self.pack(state, &mut y);
+        y
+    }
+
+    /// Number of valves.
+    pub fn num_valves(&self) -> usize {
+        self.valves.len()
+    }
+
+    /// Number of nodes.
+    pub fn num_nodes(&self) -> usize {
+        self.node_fixed_volume.len()
+    }
+
+    /// Node index of the port of valve `i`.
+    pub fn valve_port(&self, i: usize) -> usize {
+        self.valves[i].port
+    }
+
+    /// Spool parameters of valve `i`.
+    pub fn valve_spool(&self, i: usize) -> &SpoolParams {
+        &self.valves[i].spool
+    }
+
+    /// Node measured by pressure sensor `s` (`None` for a position sensor).
+    pub fn sensor_node(&self, s: usize) -> Option<usize> {
+        match self.sensors[s] {
+            SensorRes::Pressure(n) => Some(n),
+            SensorRes::Position(_) => None,
+        }
+    }
+
+    /// Cylinder measured by position sensor `s` (`None` for a pressure sensor).
+    pub fn sensor_cylinder(&self, s: usize) -> Option<usize> {
+        match self.sensors[s] {
+            SensorRes::Position(c) => Some(c),
+            SensorRes::Pressure(_) => None,
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! The right-hand side of the network ODE, generic over the scalar (f64 or dual numbers).
+
+#[allow(unused_imports)]
+use super::*;
+
+impl Network {
+    /// Time derivative of the continuous state, packed as
+    /// `[node masses | line flows | spool x | spool v]` (see [`Self::state_names`]), for held
+    /// valve voltages `voltage` \[V\] and cylinder coordinates `x` \[m\]. Generic over the scalar,
+    /// so [`crate::pneumatics::dual::Dual`] gives exact Jacobians (used by the linearisation).
+    /// `dy` must have the length of `y`.
+    pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], dy: &mut [S]) {
+        let nn = self.node_fixed_volume.len();
+        let nl = self.lines.len();
+        let nv = self.valves.len();
+        let (m, rest) = y.split_at(nn);
+        let (q, rest) = rest.split_at(nl);
+        let (xv, vv) = rest.split_at(nv);
+        let (dm, drest) = dy.split_at_mut(nn);
+        let (dq, drest) = drest.split_at_mut(nl);
+        let (dxv, dvv) = drest.split_at_mut(nv);
+        // Pressures.
+        let mut p = [S::cst(0.0); 64];
+        let mut p_heap = Vec::new();
+        let p: &mut [S] = if nn <= 64 {
+            &mut p[..nn]
+        } else {
+            p_heap.resize(nn, S::cst(0.0));
+            &mut p_heap
+        };
+        for n in 0..nn {
+            p[n] = chamber::pressure(m[n].max_c(0.0), self.node_volume_s(n, x), self.rt);
+            dm[n] = S::cst(0.0);
+        }
+        for (i, v) in self.valves.iter().enumerate() {
+            dm[v.port] = dm[v.port]
+                + valve::port_mass_flow(
+                    &v.law,
+                    xv[i],
+                    v.p_supply,
+                    p[v.port],
+                    v.p_exhaust,
+                    self.gas.rho0,
+                    self.gas.t0,
+                    self.gas.temperature,
+                );
+            if self.faults.stuck.get(i).copied().unwrap_or(false) {
+                dxv[i] = S::cst(0.0);
+                dvv[i] = S::cst(0.0);
+            } else {
+                dxv[i] = vv[i];
+                dvv[i] = v.spool.acceleration(xv[i], vv[i], voltage[i]);
+            }
+        }
+        for leak in &self.faults.leaks {
+            // An always-open orifice venting the node to ambient (x_v = −1: node → "exhaust").
+            dm[leak.node] = dm[leak.node]
+                + valve::port_mass_flow(
+                    &leak.law,
+                    S::cst(-1.0),
+                    leak.p_ambient,
+                    p[leak.node],
+                    leak.p_ambient,
+                    self.gas.rho0,
+                    self.gas.t0,
+                    self.gas.temperature,
+                );
+        }
+        for (i, l) in self.lines.iter().enumerate() {
+            dm[l.from] = dm[l.from] - q[i];
+            dm[l.to] = dm[l.to] + q[i];
+            dq[i] = line::mass_flow_rate_derivative(
+                l.d,
+                l.l,
+                p[l.from],
+                p[l.to],
+                q[i],
+                self.rt,
+                self.gas.viscosity,
+            );
+        }
+    }
+
+    pub(super) fn derivative(&self, y: &[f64], voltage: &[f64], x: &[f64], dy: &mut [f64]) {
+        self.rhs(y, voltage, x, dy);
+    }
+
+    /// [`Self::node_volume`], generic over the scalar.
+    pub fn node_volume_s<S: Scalar>(&self, n: usize, x: &[S]) -> S {
+        let mut v = S::cst(self.node_fixed_volume[n]);
+        for &(c, side) in &self.node_chambers[n] {
+            let cy = &self.cyl[c];
+            v = v + chamber::volume(side, cy.area, cy.dead_volume, cy.stroke, x[c]);
+        }
+        v
+    }
+}
