@@ -1157,3 +1157,40 @@ fn truncated_and_mutated_inputs_never_panic() {
     }
     assert!(count > 100);
 }
+
+#[test]
+fn the_fpmc2013_channel_built_in_code_is_the_shipped_5_m_rigs_circuit() {
+    // Independent description of the same rig: the URDF's `<pneumatic_circuit>` (parsed) against
+    // `CircuitSpec::fpmc2013_channel` (built in code from the fpmc2013 set). Every named
+    // parameter must have the same value (exactly: both come from the same numbers, and the
+    // URDF states them in SI), and the topology must match: the cross-coupled lines, the valve
+    // ports and the compiled controller's P_eq.
+    use pneumatic_teleop::pneumatics::params::ParamLister;
+    use pneumatic_teleop::pneumatics::{CircuitSpec, Network};
+    let urdf = pneumatic_teleop::rig::load_rig_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/teleop_5m.urdf"),
+    )
+    .unwrap()
+    .circuit;
+    let mut code = CircuitSpec::fpmc2013_channel("master_slide", "slave_slide");
+    let rows = |c: &mut CircuitSpec| {
+        let mut l = ParamLister::default();
+        c.visit_params(&mut l);
+        l.rows
+            .into_iter()
+            .map(|r| (r.name, r.value))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(rows(&mut code), rows(&mut urdf.clone()));
+    let ends = |c: &CircuitSpec| {
+        c.lines
+            .iter()
+            .map(|l| (l.from.clone(), l.to.clone(), l.lump))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(ends(&code), ends(&urdf));
+    let ports = |c: &CircuitSpec| c.valves.iter().map(|v| v.port.clone()).collect::<Vec<_>>();
+    assert_eq!(ports(&code), ports(&urdf));
+    let p_eq = |c: &CircuitSpec| Network::new(c).unwrap().controllers()[0].p_eq;
+    assert_eq!(p_eq(&code), p_eq(&urdf));
+}

@@ -17,6 +17,7 @@ pub mod hand;
 pub mod line;
 pub mod network;
 pub mod params;
+pub mod presets;
 pub mod spool;
 pub mod valve;
 
