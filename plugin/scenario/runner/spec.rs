@@ -18,16 +18,6 @@ pub struct Scenario {
     pub hand: HandParams,
 }
 
-pub(super) fn default_hand() -> HandParams {
-    let p = crate::pneumatics::params::fpmc2013();
-    HandParams {
-        mass: p.hand_mass.0,
-        damping: p.hand_damping.0,
-        stiffness: p.hand_stiffness.0,
-        sources: [p.hand_mass.1, p.hand_damping.1, p.hand_stiffness.1],
-    }
-}
-
 impl Scenario {
     /// Visits every model parameter: the circuit's, then the hand's.
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
@@ -128,7 +118,7 @@ impl Scenario {
             circuit: rig.circuit.clone(),
             rig,
             config,
-            hand: default_hand(),
+            hand: HandParams::fpmc2013(),
         };
         s.apply_overrides()?;
         s.check()?;
