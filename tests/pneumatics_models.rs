@@ -44,13 +44,13 @@ fn valve_params(d: &Fpmc2013) -> ValveParams {
 
 fn spool_params(d: &Fpmc2013) -> SpoolParams {
     SpoolParams {
-        omega: d.spool_omega.0,
-        zeta: d.spool_zeta.0,
+        natural_frequency: d.spool_natural_frequency.0,
+        damping_ratio: d.spool_damping_ratio.0,
         gain: d.spool_gain.0,
         max_voltage: d.max_voltage.0,
         sources: [
-            d.spool_omega.1.clone(),
-            d.spool_zeta.1.clone(),
+            d.spool_natural_frequency.1.clone(),
+            d.spool_damping_ratio.1.clone(),
             d.spool_gain.1.clone(),
             d.max_voltage.1.clone(),
         ],
@@ -880,7 +880,7 @@ fn spool_saturates_without_windup() {
     // Gain doubled so that full voltage asks for x = K_v·u_max = 2, twice beyond the stop:
     // a wound-up spool would have to travel back from 2 before it moved.
     sp.gain = 0.4;
-    let (w, z) = (sp.omega, sp.zeta);
+    let (w, z) = (sp.natural_frequency, sp.damping_ratio);
     let h = 1e-5;
     let mut s = SpoolState::default();
     let u_hi = sp.clamp_voltage(100.0);

@@ -241,7 +241,7 @@ fn given_attributes_get_rig_sources_and_overrides() {
     let rig = load_rig_str(&text, LABEL).unwrap();
     let v = &rig.circuit.valves[0];
     assert_eq!(v.flow.sonic_conductance, 3e-9);
-    assert_eq!(v.spool.omega, 500.0);
+    assert_eq!(v.spool.natural_frequency, 500.0);
     assert_eq!(
         v.flow.sources[0],
         Source::Rig(format!("{LABEL}: <valve name=\"v1\"> sonic_conductance"))

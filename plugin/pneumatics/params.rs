@@ -291,9 +291,9 @@ pub struct Fpmc2013 {
     /// Laminar-region pressure-ratio width of the regularised valve flow [-].
     pub laminar_ratio: Sourced,
     /// Spool natural frequency [rad/s].
-    pub spool_omega: Sourced,
+    pub spool_natural_frequency: Sourced,
     /// Spool damping ratio [-].
-    pub spool_zeta: Sourced,
+    pub spool_damping_ratio: Sourced,
     /// Valve gain [1/V].
     pub spool_gain: Sourced,
     /// Valve input voltage limit \[V\].
@@ -359,14 +359,14 @@ impl Default for Fpmc2013 {
                      (ISO 6358-3 treats low Δp as laminar); error bound in valve.rs",
                 ),
             ),
-            spool_omega: (
+            spool_natural_frequency: (
                 2.0 * std::f64::consts::PI * 100.0,
                 Assumption(
                     "100 Hz spool bandwidth, the order of the cut-off frequency of M5-size \
                      proportional spool valves (Festo MPYE datasheet); the paper gives none",
                 ),
             ),
-            spool_zeta: (0.7, Assumption("0.7, a well-damped second-order spool; the paper gives none")),
+            spool_damping_ratio: (0.7, Assumption("0.7, a well-damped second-order spool; the paper gives none")),
             spool_gain: (
                 0.2,
                 Assumption(

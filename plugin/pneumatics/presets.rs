@@ -37,13 +37,13 @@ impl SpoolParams {
     pub fn fpmc2013() -> Self {
         let d = fpmc2013();
         Self {
-            omega: d.spool_omega.0,
-            zeta: d.spool_zeta.0,
+            natural_frequency: d.spool_natural_frequency.0,
+            damping_ratio: d.spool_damping_ratio.0,
             gain: d.spool_gain.0,
             max_voltage: d.max_voltage.0,
             sources: [
-                d.spool_omega.1,
-                d.spool_zeta.1,
+                d.spool_natural_frequency.1,
+                d.spool_damping_ratio.1,
                 d.spool_gain.1,
                 d.max_voltage.1,
             ],

@@ -23,9 +23,9 @@ use super::params::{Bound, ParamVisitor, Source};
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpoolParams {
     /// Natural frequency `ω` [rad/s], > 0.
-    pub omega: f64,
+    pub natural_frequency: f64,
     /// Damping ratio `ζ` [-], > 0.
-    pub zeta: f64,
+    pub damping_ratio: f64,
     /// Gain `K_v` [1/V], > 0.
     pub gain: f64,
     /// Input voltage limit `u_max` \[V\], > 0.
@@ -42,14 +42,14 @@ impl SpoolParams {
             &format!("{prefix}.natural_frequency"),
             "rad/s",
             Bound::Positive,
-            &mut self.omega,
+            &mut self.natural_frequency,
             s0,
         );
         v.visit(
             &format!("{prefix}.damping_ratio"),
             "1",
             Bound::Positive,
-            &mut self.zeta,
+            &mut self.damping_ratio,
             s1,
         );
         v.visit(
@@ -79,8 +79,8 @@ impl SpoolParams {
 
     /// Spool acceleration [1/s²] at position `x`, velocity `v` [1/s] and (clamped) input `u` \[V\].
     pub fn acceleration<S: Scalar>(&self, x: S, v: S, u: S) -> S {
-        let w = self.omega;
-        u * (self.gain * w * w) - v * (2.0 * self.zeta * w) - x * (w * w)
+        let w = self.natural_frequency;
+        u * (self.gain * w * w) - v * (2.0 * self.damping_ratio * w) - x * (w * w)
     }
 }
 

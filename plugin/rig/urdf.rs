@@ -1338,8 +1338,8 @@ fn parse_circuit(
                         ),
                     ));
                 }
-                let om = e.sourced("natural_frequency", &fp.spool_omega)?;
-                let ze = e.sourced("damping_ratio", &fp.spool_zeta)?;
+                let om = e.sourced("natural_frequency", &fp.spool_natural_frequency)?;
+                let ze = e.sourced("damping_ratio", &fp.spool_damping_ratio)?;
                 let ga = e.sourced("gain", &fp.spool_gain)?;
                 let mv = e.sourced("max_voltage", &fp.max_voltage)?;
                 circuit.valves.push(ValveSpec {
@@ -1354,8 +1354,8 @@ fn parse_circuit(
                         sources: [cc.1, b.1, rl.1],
                     },
                     spool: SpoolParams {
-                        omega: om.0,
-                        zeta: ze.0,
+                        natural_frequency: om.0,
+                        damping_ratio: ze.0,
                         gain: ga.0,
                         max_voltage: mv.0,
                         sources: [om.1, ze.1, ga.1, mv.1],
