@@ -183,3 +183,27 @@ fn multisine_profile_value_and_derivative_are_consistent() {
     };
     assert_eq!(bad.check().unwrap_err().0, "components");
 }
+
+#[test]
+fn a_controller_value_set_both_as_override_and_in_the_controller_section_is_an_error() {
+    // Before, `[controller] period_s` silently won over `[parameters] "controller.*.period"`
+    // (applied later); now the scenario names both and refuses.
+    let text = format!(
+        "{BASE}\n[controller]\nperiod_s = 0.002\n[parameters]\n\"controller.*.period\" = 0.0005\n"
+    );
+    let err = Scenario::from_str(&text, "twice.toml", &dir())
+        .err()
+        .expect("refused");
+    let msg = err.to_string();
+    assert!(msg.contains("twice.toml"), "{msg}");
+    assert!(msg.contains("controller.period_s"), "{msg}");
+    assert!(msg.contains("controller.stiffness.period"), "{msg}");
+    // Either way alone is accepted.
+    for extra in [
+        "\n[controller]\nperiod_s = 0.002\n",
+        "\n[parameters]\n\"controller.*.period\" = 0.002\n",
+    ] {
+        let ok = Scenario::from_str(&format!("{BASE}{extra}"), "once.toml", &dir());
+        assert!(ok.is_ok(), "{extra}: {:?}", ok.err());
+    }
+}

@@ -166,6 +166,29 @@ impl Scenario {
             || c.period_s.is_some();
         if let Some(cn) = ctrl_name {
             if let Some(ctrl) = self.circuit.controllers.iter_mut().find(|x| x.name == cn) {
+                // One way per value: a `[parameters]` override (applied above, its source is
+                // this scenario) and a `[controller]` key for the same value is an error, not a
+                // precedence rule.
+                for (i, (key, given)) in [
+                    ("kp_v_per_pa", c.kp_v_per_pa.is_some()),
+                    ("ks_n_per_m", c.ks_n_per_m.is_some()),
+                    ("period_s", c.period_s.is_some()),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    if given && matches!(ctrl.sources[i], Source::Scenario(_)) {
+                        let dotted = ["kp", "ks", "period"][i];
+                        return Err(ScenarioError::invalid(
+                            &file,
+                            &format!("controller.{key}"),
+                            format!(
+                                "also set by the parameter override `controller.{cn}.{dotted}`: \
+                                 set it one way"
+                            ),
+                        ));
+                    }
+                }
                 let src = Source::Scenario(file.clone());
                 if let Some(e) = c.enabled {
                     ctrl.enabled = e;
