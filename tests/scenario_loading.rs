@@ -191,9 +191,9 @@ fn a_controller_value_set_both_as_override_and_in_the_controller_section_is_an_e
     let text = format!(
         "{BASE}\n[controller]\nperiod_s = 0.002\n[parameters]\n\"controller.*.period\" = 0.0005\n"
     );
-    let err = Scenario::from_str(&text, "twice.toml", &dir())
-        .err()
-        .expect("refused");
+    let Err(err) = Scenario::from_str(&text, "twice.toml", &dir()) else {
+        panic!("a value set twice must be refused");
+    };
     let msg = err.to_string();
     assert!(msg.contains("twice.toml"), "{msg}");
     assert!(msg.contains("controller.period_s"), "{msg}");
