@@ -44,6 +44,44 @@ pub use plot::{
 
 use std::sync::OnceLock;
 
+/// What can go wrong while writing a report; each variant keeps its source error.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A scenario could not be loaded or run.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// A figure could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// The linear analysis failed.
+    #[error(transparent)]
+    Analysis(#[from] crate::analysis::AnalysisError),
+    /// The calibration failed.
+    #[error(transparent)]
+    Calibration(#[from] crate::analysis::calibrate::CalibrationError),
+    /// A file or folder could not be written.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// JSON could not be written.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// Anything else, said in words (with the file it concerns).
+    #[error("{0}")]
+    Other(String),
+}
+
+impl From<String> for ReportError {
+    fn from(s: String) -> Self {
+        Self::Other(s)
+    }
+}
+
+impl From<&str> for ReportError {
+    fn from(s: &str) -> Self {
+        Self::Other(s.into())
+    }
+}
+
 /// The embedded DejaVu Sans font (see the module documentation for its licence).
 static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 

@@ -23,7 +23,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Errors (boxed: scenario, plot and I/O errors name their file).
-pub type PerfError = Box<dyn std::error::Error + Send + Sync>;
+pub type PerfError = super::ReportError;
 
 /// One candidate run.
 #[derive(Clone, Debug, serde::Serialize)]

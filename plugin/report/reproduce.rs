@@ -20,7 +20,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Any error of the reproduction (scenario, analysis, plotting, I/O), as text naming its cause.
-pub type ReproError = Box<dyn std::error::Error>;
+pub type ReproError = super::ReportError;
 
 /// A parameter set: dotted parameter names → SI values (empty: the documented `fpmc2013` set).
 pub type ParamSet = BTreeMap<String, f64>;

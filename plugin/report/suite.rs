@@ -35,7 +35,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Errors of the suite (boxed: scenario, analysis, plot and I/O errors, each naming its file).
-pub type SuiteError = Box<dyn std::error::Error + Send + Sync>;
+pub type SuiteError = super::ReportError;
 
 /// What to run and where to write.
 #[derive(Clone, Debug)]
