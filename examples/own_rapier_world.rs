@@ -120,9 +120,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &mut multibody_joints,
         );
         // The hand's force at the scheme's kick time, with the rod's predicted kick state.
-        let (x_m, v_m) = system.kick_state(0);
         let (x_h, v_h) = hand_at(t + system.kick_time());
-        let f = hand.force_on_master(x_h, v_h, x_m, v_m);
+        let f = system.hand_force_at_kick(0, &hand, x_h, v_h);
         system.add_rod_load(
             &mut bodies,
             &mut impulse_joints,
@@ -156,7 +155,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // What the operator feels at the end of the step, and what the wall pushes back with.
         let t1 = t + params.dt as f64;
         let (x_h, v_h) = hand_at(t1);
-        felt = hand.force_on_master(x_h, v_h, system.positions()[0], system.velocity_at_end(0));
+        felt = system.hand_force_at_end(0, &hand, x_h, v_h);
         contact = sensor.axial_force(&narrow_phase, &params, system.end[1].axis);
         if (k + 1) % 500 == 0 {
             println!(

@@ -196,17 +196,14 @@ pub fn pre_step(
         // Explicit operator load at the scheme's kick time, the rod's state predicted there
         // (see `PneumaticSystem::kick_state`); the input's rate carries the hand forward.
         let tau = sys.kick_time();
-        let (x_mk, v_mk) = sys.kick_state(m);
         let model = hand.to_model();
         let (f, x_h) = match *input {
             OperatorInput::HandPosition { x_h, v_h } => {
-                (model.force_on_master(x_h + v_h * tau, v_h, x_mk, v_mk), x_h)
+                (sys.hand_force_at_kick(m, &model, x_h + v_h * tau, v_h), x_h)
             }
             OperatorInput::HandForce { force } => {
-                let (xh, vh) = rig.hand_state;
-                let a_h = model.acceleration(force, xh, vh, x_m, s.q_dot);
-                let (xk, vk) = (xh + vh * tau + 0.5 * a_h * tau * tau, vh + a_h * tau);
-                (model.force_on_master(xk, vk, x_mk, v_mk), xh)
+                let (xk, vk) = sys.hand_at_kick(m, &model, force, rig.hand_state);
+                (sys.hand_force_at_kick(m, &model, xk, vk), rig.hand_state.0)
             }
             OperatorInput::RodForce { force } => (force, x_m),
             OperatorInput::Released => (0.0, x_m),
@@ -293,16 +290,15 @@ pub fn post_step(
         rig.steps += 1;
         // The felt force at the end of the step (what the readout's time says).
         let x_m1 = sys.positions()[m];
-        let v_m1 = sys.velocity_at_end(m);
         let model = hand.to_model();
         rig.applied = match *input {
             OperatorInput::HandPosition { x_h, v_h } => {
                 let xh = x_h + v_h * dt;
-                (model.force_on_master(xh, v_h, x_m1, v_m1), xh)
+                (sys.hand_force_at_end(m, &model, xh, v_h), xh)
             }
             OperatorInput::HandForce { .. } => {
                 let (xh, vh) = rig.hand_state;
-                (model.force_on_master(xh, vh, x_m1, v_m1), xh)
+                (sys.hand_force_at_end(m, &model, xh, vh), xh)
             }
             OperatorInput::RodForce { force } => (force, x_m1),
             OperatorInput::Released => (0.0, x_m1),

@@ -48,6 +48,7 @@
 
 use super::prismatic::{JointSample, PrismaticForceGenerator};
 use crate::pneumatics::network::{CylinderMotion, Network, NetworkState, Workspace};
+use crate::pneumatics::HandParams;
 use rapier3d::prelude::*;
 
 /// How the pneumatic force is handed to Rapier over a step.
@@ -251,6 +252,34 @@ impl PneumaticSystem {
         let tau = self.kick_time();
         let v_n = s.q_dot + 0.5 * self.h * a;
         (x + v_n * tau + 0.5 * a * tau * tau, v_n + a * tau)
+    }
+
+    /// Force \[N\] of `hand` at `(x_h` \[m\], `v_h` \[m/s\]`)` on cylinder `c`'s rod in its
+    /// predicted kick state ([`Self::kick_state`]): the explicit operator load of this step.
+    pub fn hand_force_at_kick(&self, c: usize, hand: &HandParams, x_h: f64, v_h: f64) -> f64 {
+        let (x, v) = self.kick_state(c);
+        hand.force_on_master(x_h, v_h, x, v)
+    }
+
+    /// A force-driven hand's `(x_h, v_h)` \[m, m/s\] carried from the step's start to
+    /// [`Self::kick_time`] by its own acceleration under muscle force `f_h` \[N\] (second order).
+    pub fn hand_at_kick(
+        &self,
+        c: usize,
+        hand: &HandParams,
+        f_h: f64,
+        (x_h, v_h): (f64, f64),
+    ) -> (f64, f64) {
+        let s = &self.start[c];
+        let a = hand.acceleration(f_h, x_h, v_h, s.q - self.generators[c].q_min, s.q_dot);
+        let tau = self.kick_time();
+        (x_h + v_h * tau + 0.5 * a * tau * tau, v_h + a * tau)
+    }
+
+    /// Force \[N\] of `hand` at `(x_h, v_h)` on cylinder `c`'s rod at the end of the last step
+    /// (end position, [`Self::velocity_at_end`]): what the operator feels at that instant.
+    pub fn hand_force_at_end(&self, c: usize, hand: &HandParams, x_h: f64, v_h: f64) -> f64 {
+        hand.force_on_master(x_h, v_h, self.positions()[c], self.velocity_at_end(c))
     }
 
     /// Rapier sub-steps per physics step as the last [`Self::pre_step`] read them.

@@ -69,13 +69,7 @@ pub fn compare_with_reference(
     wall_stiffness: f64,
 ) -> Result<ReferenceComparison, ScenarioError> {
     let mut sim = Simulation::new(scenario)?;
-    let mut reference = sim.reference(wall_stiffness).ok_or_else(|| {
-        ScenarioError::invalid(
-            &scenario.file,
-            "slave",
-            "the reference models a free, held or single-wall slave only".into(),
-        )
-    })?;
+    let mut reference = sim.reference(wall_stiffness)?;
     reference.h = h_ref;
     let dt = scenario.config.physics_step;
     let n = (scenario.config.duration / dt).round() as usize;

@@ -172,42 +172,35 @@ impl Simulation {
             &mut w.impulse_joints,
             &mut w.multibody_joints,
         );
-        // Operator loads at the scheme's kick time, with the rod at the step's start; their
-        // dependence on the rod's motion is handed to the implicit joint spring.
-        let tk = t + self.rig.system.kick_time();
-        let sm = self.rig.system.start[ch_master];
-        let x_m = sm.q - self.rig.system.generators[ch_master].q_min;
-        // The rod at the kick time, where the explicit hand force is evaluated.
-        let (x_mk, v_mk) = self.rig.system.kick_state(ch_master);
+        // The operator's load, explicit: evaluated at the scheme's kick time with the rod in
+        // its predicted kick state (`PneumaticSystem::kick_state`).
+        let sys = &self.rig.system;
+        let tk = t + sys.kick_time();
+        let x_m = sys.start[ch_master].q - sys.generators[ch_master].q_min;
         let hand = &self.scenario.hand;
-        // The drive's value at time `ta` with the rod at the step's start.
-        let load_at = |ta: f64, hand_x: f64, hand_v: f64| -> f64 {
+        // The drive's value at time `ta`, a force-driven hand at `hand_xv`.
+        let load_at = |ta: f64, (hx, hv): (f64, f64)| -> f64 {
             match cfg.operator.drive {
                 Drive::HandPosition => {
                     let (xh, vh) = cfg.operator.profile.eval(ta, self.x_m_initial);
-                    hand.force_on_master(xh, vh, x_mk, v_mk)
+                    sys.hand_force_at_kick(ch_master, hand, xh, vh)
                 }
-                Drive::HandForce => hand.force_on_master(hand_x, hand_v, x_mk, v_mk),
+                Drive::HandForce => sys.hand_force_at_kick(ch_master, hand, hx, hv),
                 Drive::RodForce => cfg.operator.profile.eval(ta, 0.0).0,
             }
         };
-        let mut f_load = match cfg.operator.drive {
-            Drive::HandPosition => load_at(tk, 0.0, 0.0),
+        let hand_now = (self.hand_x, self.hand_v);
+        let hand_kick = match cfg.operator.drive {
             Drive::HandForce => {
-                // The hand's state predicted to the kick time (its own acceleration).
-                let dtk = tk - t;
                 let f_h = cfg.operator.profile.eval(t, 0.0).0;
-                let a_h = hand.acceleration(f_h, self.hand_x, self.hand_v, x_m, sm.q_dot);
-                let xh = self.hand_x + dtk * self.hand_v + 0.5 * dtk * dtk * a_h;
-                let vh = self.hand_v + dtk * a_h;
-                load_at(tk, xh, vh)
+                sys.hand_at_kick(ch_master, hand, f_h, hand_now)
             }
-            Drive::RodForce => load_at(tk, 0.0, 0.0),
+            _ => hand_now,
         };
+        let mut f_load = load_at(tk, hand_kick);
         // A drive that starts or steps at t (the hand's state is continuous).
         let eps = 1e-9 * t.abs().max(1.0);
-        let mut jump =
-            load_at(t + eps, self.hand_x, self.hand_v) - load_at(t - eps, self.hand_x, self.hand_v);
+        let mut jump = load_at(t + eps, hand_now) - load_at(t - eps, hand_now);
         if let Some(p) = cfg.operator.disturbance.as_ref() {
             f_load += p.eval(tk, 0.0).0;
             jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
@@ -239,14 +232,14 @@ impl Simulation {
         // What the trace reports at the end of the step, t + dt: the hand force at that
         // instant, from the end positions and the end velocity (second-order estimate).
         let t1 = t + dt;
-        let v_m1 = self.rig.system.velocity_at_end(ch_master);
+        let sys = &self.rig.system;
         let (f_hand, x_hand) = match cfg.operator.drive {
             Drive::HandPosition => {
                 let (xh, vh) = cfg.operator.profile.eval(t1, self.x_m_initial);
-                (hand.force_on_master(xh, vh, x_m1, v_m1), xh)
+                (sys.hand_force_at_end(ch_master, hand, xh, vh), xh)
             }
             Drive::HandForce => (
-                hand.force_on_master(self.hand_x, self.hand_v, x_m1, v_m1),
+                sys.hand_force_at_end(ch_master, hand, self.hand_x, self.hand_v),
                 self.hand_x,
             ),
             Drive::RodForce => (cfg.operator.profile.eval(t1, 0.0).0, x_m1),
@@ -314,8 +307,11 @@ impl Simulation {
     /// state: the same network, network state, cylinder positions and velocities, rod masses
     /// (as Rapier has them), hand, drive and disturbance. The slave load is `Free` or `Held`
     /// from the scenario's slave mode; a scenario with obstacles maps its first wall to a
-    /// [`crate::reference::ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: `None`).
-    pub fn reference(&self, wall_stiffness: f64) -> Option<crate::reference::RigReference> {
+    /// [`crate::reference::ReferenceLoad::Wall`] of stiffness `wall_stiffness` [N/m] (other obstacles: an error).
+    pub fn reference(
+        &self,
+        wall_stiffness: f64,
+    ) -> Result<crate::reference::RigReference, ScenarioError> {
         use crate::reference::{ReferenceDrive, ReferenceLoad, RigReference};
         let cfg = &self.scenario.config;
         let ch = &self.rig.channels[self.channel];
@@ -342,7 +338,13 @@ impl Simulation {
                     stiffness: wall_stiffness,
                     damping: 0.0,
                 },
-                _ => return None,
+                _ => {
+                    return Err(ScenarioError::invalid(
+                        &self.scenario.file,
+                        "slave",
+                        "the reference models a free, held or single-wall slave only".into(),
+                    ))
+                }
             },
         };
         let profile = cfg.operator.profile.clone();
@@ -365,8 +367,7 @@ impl Simulation {
             drive,
             load,
         )
-        .map_err(|e| eprintln!("reference: {e}"))
-        .ok()?;
+        .map_err(|e| ScenarioError::invalid(&self.scenario.file, "rig", e.to_string()))?;
         r.time = self.time;
         for c in 0..r.v.len() {
             r.v[c] = sys.velocity(c);
@@ -375,7 +376,7 @@ impl Simulation {
         if let Some(d) = cfg.operator.disturbance.clone() {
             r.disturbance = Some(Box::new(move |t| d.eval(t, 0.0)));
         }
-        Some(r)
+        Ok(r)
     }
 
     /// Total gas mass in the rig's network \[kg\].
