@@ -148,8 +148,10 @@ fn positions_converge_at_second_order_from_2_ms_to_0_5_ms() {
     // walk of ≈ 1e-6 m over a run): 25 mm at 1 Hz, the force-driven 3 N at 1.5 Hz. Measured
     // 1.79–1.82 for these (docs/coupling.md: a two-term fit e = a·Δt + b·Δt² leaves a small
     // first-order part, ≈ 25 % of the error at 1 ms, not yet traced; from 1 → 0.5 → 0.25 ms the
-    // rate approaches 2). Required: the mean of the master and slave orders ≥ 1.75 and none
-    // below 1.7 — a regression to the old first-order scheme gives 1.0.
+    // rate approaches 2). NOT the issue's floor: issue 12 asks ≥ 1.8 and that is not met yet
+    // (impulse tracking measures 1.80 / 1.79); this bound (mean of master and slave ≥ 1.75, none
+    // below 1.7) was set after measuring, as a regression guard only — the old first-order
+    // scheme gives 1.0. Raise it to 1.8 when the residual is found.
     let cases = [
         (sine_hand(0.025, 1.0), "tracking"),
         (sine_force(3.0, 1.5), "force-driven"),
