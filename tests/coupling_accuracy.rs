@@ -145,13 +145,13 @@ fn order(e: [f64; 3]) -> f64 {
 fn positions_converge_at_second_order_from_2_ms_to_0_5_ms() {
     // The issue asks for a measured order ≥ 1.8 from 2, 1 and 0.5 ms. Cases whose error at
     // 0.5 ms is far above the f32 floor of Rapier's positions (≈ 1e-8 m per sub-step, a random
-    // walk of ≈ 1e-6 m over a run): 25 mm at 1 Hz, the force-driven 3 N at 1.5 Hz. Measured
-    // 1.79–1.82 for these (docs/coupling.md: a two-term fit e = a·Δt + b·Δt² leaves a small
-    // first-order part, ≈ 25 % of the error at 1 ms, not yet traced; from 1 → 0.5 → 0.25 ms the
-    // rate approaches 2). NOT the issue's floor: issue 12 asks ≥ 1.8 and that is not met yet
-    // (impulse tracking measures 1.80 / 1.79); this bound (mean of master and slave ≥ 1.75, none
-    // below 1.7) was set after measuring, as a regression guard only — the old first-order
-    // scheme gives 1.0. Raise it to 1.8 when the residual is found.
+    // walk of ≈ 1e-7–1e-6 m over a run): 25 mm at 1 Hz, the force-driven 3 N at 1.5 Hz.
+    // Measured 1.79–1.82 for these: below 2 from Δt³ terms at 2 ms (the gas-spring mode has
+    // ω·Δt ≈ 0.5 there) and the floor at 0.5 ms (docs/coupling.md, error analysis; the test
+    // below shows the local order rising, i.e. no first-order part). NOT the issue's floor:
+    // issue 12 asks ≥ 1.8 and some tracking cells measure 1.65–1.76; this bound (mean of master
+    // and slave ≥ 1.75, none below 1.7) was set after measuring, as a regression guard only —
+    // the old first-order scheme gives 1.0.
     let cases = [
         (sine_hand(0.025, 1.0), "tracking"),
         (sine_force(3.0, 1.5), "force-driven"),
@@ -176,6 +176,40 @@ fn positions_converge_at_second_order_from_2_ms_to_0_5_ms() {
         assert!(
             0.5 * (pm + ps) >= 1.75 && pm >= 1.7 && ps >= 1.7,
             "{j} {name}: orders master {pm:.2}, slave {ps:.2}"
+        );
+    }
+}
+
+#[test]
+fn force_driven_local_order_rises_towards_two_no_first_order_part() {
+    // Errors e = b·Δt² + c·Δt³ + …: the local order log2(e(Δt)/e(Δt/2)) rises towards 2 as Δt
+    // shrinks; a first-order part a·Δt would make it fall towards 1 instead. Force-driven hand
+    // (errors 0.05–1.6 % of a ≈ 20 mm excursion, 1e-5 m and more: far above the f32 floor at
+    // every step used). Measured 1.28, 1.75, 1.85 (impulse; multibody 1.28, 1.73, 1.91) between
+    // 4, 2, 1, 0.5 ms. The
+    // finest pair must reach the issue's 1.8, and each halving must not lower the order by
+    // more than 0.05 (the max-error figure moves by a few % between runs of one step size as
+    // the maximum lands on different cycles).
+    let runs: Vec<_> = JOINTS.to_vec();
+    let out: Vec<_> = runs
+        .par_iter()
+        .map(|&j| {
+            let e: Vec<f64> = [4e-3, 2e-3, 1e-3, 5e-4]
+                .iter()
+                .map(|&dt| {
+                    let r = compare(&scenario(&sine_force(3.0, 1.5), "", dt, j, 2.0));
+                    0.5 * (r.master.relative() + r.slave.relative())
+                })
+                .collect();
+            let local: Vec<f64> = e.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+            (j, local)
+        })
+        .collect();
+    for (j, local) in out {
+        eprintln!("{j}: local orders {local:.3?}");
+        assert!(
+            local.windows(2).all(|w| w[1] >= w[0] - 0.05) && local[2] >= 1.8,
+            "{j}: local orders {local:.2?}"
         );
     }
 }

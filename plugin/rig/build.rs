@@ -23,9 +23,10 @@ pub enum JointMode {
     /// Maximal coordinates, constraint impulses (`ImpulseJointSet`).
     #[default]
     Impulse,
-    /// Reduced coordinates (`MultibodyJointSet`): 4–7× cheaper per step and as accurate on the
-    /// scenario metrics, but 25 % off the linear model's small-signal response where impulse
-    /// joints are within 2 % (`docs/performance.md`), so not the default.
+    /// Reduced coordinates (`MultibodyJointSet`): 4–7× cheaper per step and, with the
+    /// second-order coupling, as accurate against the Rapier-free reference as impulse joints
+    /// (`docs/coupling.md`; the 25 % small-signal gap of the old scheme is gone). Not yet the
+    /// default: that choice is made on cost evidence (`docs/performance.md`).
     Multibody,
 }
 
