@@ -85,7 +85,7 @@ fn sweep(threads: usize) -> f64 {
         .map(|i| {
             let mut s = base.clone();
             s.config.duration = 1.0;
-            s.circuit.controllers[0].ks = 1500.0 + 500.0 * i as f64;
+            s.circuit.controllers[0].ks.value = 1500.0 + 500.0 * i as f64;
             s
         })
         .collect();

@@ -18,14 +18,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => return Err("the scenario needs a box".into()),
     };
     let c = &sc.circuit;
-    let ap = c.cylinders[0].area;
+    let ap = c.cylinders[0].area.value;
     // Viscous terms: β per piston, 32·μ·L·A_p²/(A·D²) per line (Hagen–Poiseuille).
-    let b_visc: f64 = c.cylinders.iter().map(|cy| cy.friction).sum::<f64>()
+    let b_visc: f64 = c.cylinders.iter().map(|cy| cy.friction.value).sum::<f64>()
         + c.lines
             .iter()
             .map(|l| {
-                let a = std::f64::consts::PI * l.diameter * l.diameter / 4.0;
-                32.0 * c.gas.viscosity * l.length * ap * ap / (a * l.diameter * l.diameter)
+                let a = std::f64::consts::PI * l.diameter.value * l.diameter.value / 4.0;
+                32.0 * c.gas.viscosity.value * l.length.value * ap * ap
+                    / (a * l.diameter.value * l.diameter.value)
             })
             .sum::<f64>();
     let r = scenario::run(&sc, |_| {})?;

@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r = scenario::run(&sc, |_| {})?;
         let l = stiffness_loop(&sc)?;
         let c = &sc.circuit.controllers[0];
-        let linear = held_stiffness(&l, if on { c.kp } else { 0.0 }, c.ks);
+        let linear = held_stiffness(&l, if on { c.kp.value } else { 0.0 }, c.ks.value);
         let s = &r.summary;
         println!(
             "{file:<28} force {:.3} N, x_m − x_s {:.4} mm: stiffness {:.4} N/mm (linear model {:.4} N/mm)",

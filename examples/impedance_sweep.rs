@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let est = ImpedanceEstimate::from_trace(&r.trace, 4.0, 12.0, &freqs).ok_or("short trace")?;
     let l = stiffness_loop(&sc)?;
     let c = &sc.circuit.controllers[0];
-    let pred = predicted_zt(&l, &env, c.kp, c.ks, Timing::Sampled, &freqs);
+    let pred = predicted_zt(&l, &env, c.kp.value, c.ks.value, Timing::Sampled, &freqs);
     println!("f [Hz]  |Zt/Ze| [dB] measured  linear   phase [deg] measured  linear");
     for (p, z) in est.points.iter().zip(pred) {
         let q = z / env.impedance(p.freq_hz);

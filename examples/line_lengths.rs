@@ -22,10 +22,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r = scenario::run(&sc, |_| {})?;
         let l = stiffness_loop(&sc)?;
         let hand = Load::Spring {
-            stiffness: sc.hand.stiffness,
-            damping: sc.hand.damping,
+            stiffness: sc.hand.stiffness.value,
+            damping: sc.hand.damping.value,
         };
-        let kp = sc.circuit.controllers[0].kp;
+        let kp = sc.circuit.controllers[0].kp.value;
         let k = max_stable_ks(&l, hand, &Environment::RIGID, kp, Timing::Sampled, 1e5);
         let s = &r.summary.steady;
         println!(

@@ -168,7 +168,7 @@ fn held_slave_stiffness_is_ks() {
     let f = steady(&rows, |r| r.felt_force);
     let dx = steady(&rows, |r| r.x_master - r.x_slave);
     let k = f / dx;
-    let ks = s.circuit.controllers[0].ks;
+    let ks = s.circuit.controllers[0].ks.value;
     assert!((ks - 2400.0).abs() < 1e-9, "scenario uses the paper's K_s");
     // The rod force is the prescribed 10 N after the ramp; exact up to f64 rounding.
     assert!((f - 10.0).abs() < 1e-9, "rod force {f}");
@@ -220,7 +220,7 @@ fn wall_transparency_matches_contact_and_headless_runner() {
     // And the value is the series stiffness of hand and closed loop:
     // F = k_h·K_s/(k_h + K_s)·(x_h − x_wall) = 16.55 N; 2 %: the inner loop's finite gain and
     // the gas spring's contribution shift it by 0.4 % in the headless runs.
-    let (kh, ks) = (s.hand.stiffness, s.circuit.controllers[0].ks);
+    let (kh, ks) = (s.hand.stiffness.value, s.circuit.controllers[0].ks.value);
     let series = kh * ks / (kh + ks) * (0.2 - wall_x);
     assert!(
         rel(felt, series) < 0.02,
@@ -393,7 +393,7 @@ fn default_plugin_runs_at_the_games_fixed_rate() {
     let t = rows.last().unwrap().time;
     assert!((t - steps as f64 * dt).abs() < 1e-9, "readout time {t} s");
     let k = steady(&rows, |r| r.felt_force) / steady(&rows, |r| r.x_master - r.x_slave);
-    let ks = s.circuit.controllers[0].ks;
+    let ks = s.circuit.controllers[0].ks.value;
     assert!(
         rel(k, ks) < 0.01,
         "held stiffness at 64 Hz {k} N/m vs K_s {ks} N/m"

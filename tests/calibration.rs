@@ -43,8 +43,9 @@ fn gas_spring_terms(sc: &Scenario) -> (f64, f64, f64) {
     let p_eq = l.plant.network.controllers()[l.controller].p_eq;
     let c = &sc.circuit.cylinders[0];
     let line = &sc.circuit.lines[0];
-    let rest = c.area * c.stroke + std::f64::consts::PI * line.diameter.powi(2) / 4.0 * line.length;
-    (c.area, p_eq, rest)
+    let rest = c.area.value * c.stroke.value
+        + std::f64::consts::PI * line.diameter.value.powi(2) / 4.0 * line.length.value;
+    (c.area.value, p_eq, rest)
 }
 
 #[test]

@@ -240,7 +240,7 @@ fn held_and_wall_steady_states_hold_at_the_bevy_frame_step() {
         held.config.physics_step = 1.0 / 60.0;
         held.config.output_period = None;
         held.config.joints = serde_json::from_str(&format!("\"{j}\"")).unwrap();
-        let ks = held.circuit.controllers[0].ks;
+        let ks = held.circuit.controllers[0].ks.value;
         let r = scenario::run(&held, |_| {}).unwrap();
         let k = r.summary.steady_stiffness_n_per_m.expect("held stiffness");
         assert!(

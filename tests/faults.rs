@@ -29,7 +29,12 @@ fn faults_at(rows: &[TraceRow], t: f64) -> f64 {
 }
 
 fn supply_and_exhaust(sc: &Scenario) -> (f64, f64) {
-    let p: Vec<f64> = sc.circuit.reservoirs.iter().map(|r| r.pressure).collect();
+    let p: Vec<f64> = sc
+        .circuit
+        .reservoirs
+        .iter()
+        .map(|r| r.pressure.value)
+        .collect();
     (
         p.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
         p.iter().cloned().fold(f64::INFINITY, f64::min),
@@ -125,12 +130,13 @@ fn leak_flow_shows_as_the_laminar_line_drop_between_felt_and_contact() {
     let g = &sc.circuit.gas;
     let (_, pa) = supply_and_exhaust(&sc);
     assert!(pa / ps1 < 0.3, "choked");
-    let mdot = conductance * g.rho0 * ps1 * (g.t0 / g.temperature).sqrt();
+    let mdot = conductance * g.rho0.value * ps1 * (g.t0.value / g.temperature.value).sqrt();
     let line = sc.circuit.lines.iter().find(|l| l.to == "s1").unwrap();
-    let a = std::f64::consts::PI * line.diameter * line.diameter / 4.0;
+    let a = std::f64::consts::PI * line.diameter.value * line.diameter.value / 4.0;
     let rho = ps1 / g.rt();
-    let drop = 32.0 * g.viscosity * line.length * mdot / (rho * a * line.diameter * line.diameter);
-    let expect = sc.circuit.cylinders[0].area * drop;
+    let drop = 32.0 * g.viscosity.value * line.length.value * mdot
+        / (rho * a * line.diameter.value * line.diameter.value);
+    let expect = sc.circuit.cylinders[0].area.value * drop;
     let fh = window_mean(&r.trace, t0, t1, |r| r.f_hand_n);
     let fc = window_mean(&r.trace, t0, t1, |r| r.f_contact_n);
     assert!(expect > 0.1, "the leak must be visible ({expect} N)");

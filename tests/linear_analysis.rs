@@ -115,9 +115,10 @@ fn held_stiffness_closed_loop_is_ks_and_passive_is_the_gas_spring() {
     assert!((k / ctrl.ks - 1.0).abs() < 1e-9, "{k} vs {}", ctrl.ks);
     let c = &sc.circuit.cylinders[0];
     let line = &sc.circuit.lines[0];
-    let v_side = 2.0 * (c.dead_volume + c.area * 0.5 * c.stroke)
-        + std::f64::consts::PI * line.diameter * line.diameter / 4.0 * line.length;
-    let k_gas = c.area * c.area * ctrl.p_eq * 2.0 / v_side;
+    let v_side = 2.0 * (c.dead_volume.value + c.area.value * 0.5 * c.stroke.value)
+        + std::f64::consts::PI * line.diameter.value * line.diameter.value / 4.0
+            * line.length.value;
+    let k_gas = c.area.value * c.area.value * ctrl.p_eq * 2.0 / v_side;
     let kp0 = held_stiffness(&l, 0.0, ctrl.ks);
     assert!((kp0 / k_gas - 1.0).abs() < 1e-9, "{kp0} vs {k_gas}");
 }
@@ -373,7 +374,10 @@ fn prescribed_master_reaction_was_dropped_from_the_inner_loop() {
     use pneumatic_teleop::transparency::zwidth::{environment_loop, Environment};
     let sc = rig_scenario("", "");
     let l = analysis::stiffness_loop(&sc).unwrap();
-    let (kp, ks) = (sc.circuit.controllers[0].kp, sc.circuit.controllers[0].ks);
+    let (kp, ks) = (
+        sc.circuit.controllers[0].kp.value,
+        sc.circuit.controllers[0].ks.value,
+    );
     let f = 0.01;
     let free = environment_loop(&l, Load::Fixed, &Environment::FREE).unwrap();
     let g = free.closed(kp, ks, Timing::Continuous);

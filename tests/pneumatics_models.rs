@@ -6,7 +6,7 @@
 
 use pneumatic_teleop::pneumatics::chamber::{self, ChamberSide};
 use pneumatic_teleop::pneumatics::controller::{bias_pressure, stiffness_law};
-use pneumatic_teleop::pneumatics::params::{fpmc2013, Fpmc2013};
+use pneumatic_teleop::pneumatics::params::{fpmc2013, Fpmc2013, Param};
 use pneumatic_teleop::pneumatics::valve::{port_mass_flow, FlowLaw};
 use pneumatic_teleop::pneumatics::{
     CircuitSpec, CylinderMotion, CylinderSpec, Gas, HandParams, LineLump, LineSpec, Network,
@@ -31,50 +31,33 @@ fn rel(a: f64, b: f64) -> f64 {
 
 fn valve_params(d: &Fpmc2013) -> ValveParams {
     ValveParams {
-        sonic_conductance: d.sonic_conductance.0,
-        critical_ratio: d.critical_ratio.0,
-        laminar_ratio: d.laminar_ratio.0,
-        sources: [
-            d.sonic_conductance.1.clone(),
-            d.critical_ratio.1.clone(),
-            d.laminar_ratio.1.clone(),
-        ],
+        sonic_conductance: d.sonic_conductance.clone(),
+        critical_ratio: d.critical_ratio.clone(),
+        laminar_ratio: d.laminar_ratio.clone(),
     }
 }
 
 fn spool_params(d: &Fpmc2013) -> SpoolParams {
     SpoolParams {
-        natural_frequency: d.spool_natural_frequency.0,
-        damping_ratio: d.spool_damping_ratio.0,
-        gain: d.spool_gain.0,
-        max_voltage: d.max_voltage.0,
-        sources: [
-            d.spool_natural_frequency.1.clone(),
-            d.spool_damping_ratio.1.clone(),
-            d.spool_gain.1.clone(),
-            d.max_voltage.1.clone(),
-        ],
+        natural_frequency: d.spool_natural_frequency.clone(),
+        damping_ratio: d.spool_damping_ratio.clone(),
+        gain: d.spool_gain.clone(),
+        max_voltage: d.max_voltage.clone(),
     }
 }
 
 fn hand_params(d: &Fpmc2013) -> HandParams {
     HandParams {
-        mass: d.hand_mass.0,
-        damping: d.hand_damping.0,
-        stiffness: d.hand_stiffness.0,
-        sources: [
-            d.hand_mass.1.clone(),
-            d.hand_damping.1.clone(),
-            d.hand_stiffness.1.clone(),
-        ],
+        mass: d.hand_mass.clone(),
+        damping: d.hand_damping.clone(),
+        stiffness: d.hand_stiffness.clone(),
     }
 }
 
 fn node(name: &str, extra_volume: f64) -> NodeSpec {
     NodeSpec {
         name: name.into(),
-        extra_volume,
-        extra_volume_source: Source::Assumption("test"),
+        extra_volume: Param::new(extra_volume, Source::Assumption("test")),
     }
 }
 
@@ -84,16 +67,10 @@ fn cylinder(d: &Fpmc2013, name: &str, joint: &str, c1: &str, c2: &str) -> Cylind
         joint: joint.into(),
         chamber1: c1.into(),
         chamber2: c2.into(),
-        area: d.area.0,
-        dead_volume: d.dead_volume.0,
-        friction: d.friction.0,
-        stroke: d.stroke.0,
-        sources: [
-            d.area.1.clone(),
-            d.dead_volume.1.clone(),
-            d.friction.1.clone(),
-            d.stroke.1.clone(),
-        ],
+        area: d.area.clone(),
+        dead_volume: d.dead_volume.clone(),
+        friction: d.friction.clone(),
+        stroke: d.stroke.clone(),
     }
 }
 
@@ -102,18 +79,16 @@ fn line_spec(d: &Fpmc2013, name: &str, from: &str, to: &str, lump: LineLump) -> 
         name: name.into(),
         from: from.into(),
         to: to.into(),
-        length: d.line_length.0,
-        diameter: d.line_diameter.0,
+        length: d.line_length.clone(),
+        diameter: d.line_diameter.clone(),
         lump,
-        sources: [d.line_length.1.clone(), d.line_diameter.1.clone()],
     }
 }
 
 fn reservoir(name: &str, pressure: f64) -> ReservoirSpec {
     ReservoirSpec {
         name: name.into(),
-        pressure,
-        pressure_source: Source::Assumption("test"),
+        pressure: Param::new(pressure, Source::Assumption("test")),
     }
 }
 
@@ -189,18 +164,12 @@ fn paper_circuit(enabled: bool) -> CircuitSpec {
             slave_position: "xs".into(),
             pressures: ["pm1".into(), "pm2".into()],
             valves: ["v1".into(), "v2".into()],
-            kp: d.kp.0,
-            ks: d.ks.0,
-            period: d.control_period.0,
+            kp: d.kp.clone(),
+            ks: d.ks.clone(),
+            period: d.control_period.clone(),
             p_eq: None,
             area: None,
             enabled,
-            sources: [
-                d.kp.1.clone(),
-                d.ks.1.clone(),
-                d.control_period.1.clone(),
-                Source::Derived("eq. 17"),
-            ],
         }],
         initial_pressure: None,
     }
@@ -251,7 +220,7 @@ fn iso6358_flow_matches_formula_outside_laminar_region() {
     let (c, b) = (4.5e-9, 0.3);
     assert_eq!(law.c, c);
     assert_eq!(law.b, b);
-    let r_l = fpmc2013().laminar_ratio.0;
+    let r_l = fpmc2013().laminar_ratio.value;
     let (rho0, t0) = (1.185, 293.15);
     // T ≠ T0 so the sqrt(T0/T) factor is exercised.
     for &t in &[293.15, 313.15] {
@@ -642,7 +611,7 @@ fn bias_pressure_solves_eq17() {
 #[test]
 fn closed_chamber_obeys_boyle_and_keeps_dead_volume_at_end_stops() {
     let d = fpmc2013();
-    let (area, vd, stroke) = (d.area.0, d.dead_volume.0, d.stroke.0);
+    let (area, vd, stroke) = (d.area.value, d.dead_volume.value, d.stroke.value);
     let net = Network::new(&single_cylinder_circuit()).unwrap();
     let x0 = 0.02;
     let p0 = 3.0e5;
@@ -723,8 +692,8 @@ fn steady_line_flow_gives_hagen_poiseuille_drop() {
     let d = fpmc2013();
     let gas = Gas::default();
     let rt = gas.rt();
-    let mu = gas.viscosity;
-    let (len, dia) = (d.line_length.0, d.line_diameter.0);
+    let mu = gas.viscosity.value;
+    let (len, dia) = (d.line_length.value, d.line_diameter.value);
     // Two 100 m³ nodes: the node RC time constant (≈ 30 min) dwarfs the friction time constant
     // τ_f ≈ 0.13 s, so the pressure difference barely drifts while the line flow settles.
     let big = 100.0;
@@ -879,8 +848,8 @@ fn spool_saturates_without_windup() {
     let mut sp = spool_params(&fpmc2013());
     // Gain doubled so that full voltage asks for x = K_v·u_max = 2, twice beyond the stop:
     // a wound-up spool would have to travel back from 2 before it moved.
-    sp.gain = 0.4;
-    let (w, z) = (sp.natural_frequency, sp.damping_ratio);
+    sp.gain.value = 0.4;
+    let (w, z) = (sp.natural_frequency.value, sp.damping_ratio.value);
     let h = 1e-5;
     let mut s = SpoolState::default();
     let u_hi = sp.clamp_voltage(100.0);
@@ -894,7 +863,7 @@ fn spool_saturates_without_windup() {
     // second-order response from rest at x = 1 towards x_t = −2:
     //   x(t) = x_t + (1 − x_t)·e^{−ζωt}·(cos ω_d t + ζ/sqrt(1 − ζ²)·sin ω_d t), ω_d = ω·sqrt(1−ζ²).
     let u_lo = sp.clamp_voltage(-100.0);
-    let x_t = sp.gain * u_lo;
+    let x_t = sp.gain.value * u_lo;
     let wd = w * (1.0 - z * z).sqrt();
     let exact = |t: f64| {
         x_t + (1.0 - x_t)
@@ -986,7 +955,7 @@ fn full_circuit_conserves_gas_mass_with_valves_shut() {
 #[test]
 fn stiffness_law_zero_at_equilibrium_and_transmits_ks() {
     let d = fpmc2013();
-    let (area, kp, ks) = (d.area.0, d.kp.0, d.ks.0);
+    let (area, kp, ks) = (d.area.value, d.kp.value, d.ks.value);
     let p_eq = bias_pressure(&default_law(), P_S, P_T).unwrap();
     // Equilibrium: P = P_eq, x_m = x_s → u = 0 exactly.
     assert_eq!(
@@ -1096,7 +1065,7 @@ fn cylinder_stiffness_matches_finite_difference_and_closed_form() {
     // Symmetric closed form: one cylinder at mid-stroke, both chambers at P: K = 2·P·A²/V with
     // V = V_d + A·l/2.
     let d = fpmc2013();
-    let (area, vd, stroke) = (d.area.0, d.dead_volume.0, d.stroke.0);
+    let (area, vd, stroke) = (d.area.value, d.dead_volume.value, d.stroke.value);
     let net1 = Network::new(&single_cylinder_circuit()).unwrap();
     let p = 5.0e5;
     let xm = [0.5 * stroke];
@@ -1117,7 +1086,10 @@ fn cylinder_stiffness_matches_finite_difference_and_closed_form() {
 fn hand_force_and_static_equilibrium() {
     let hand = hand_params(&fpmc2013());
     let (m, b, k) = (0.5, 5.0, 500.0);
-    assert_eq!((hand.mass, hand.damping, hand.stiffness), (m, b, k));
+    assert_eq!(
+        (hand.mass.value, hand.damping.value, hand.stiffness.value),
+        (m, b, k)
+    );
     // F_hand = k_h·(x_h − x_m) + B_h·(v_h − v_m).
     let f = hand.force_on_master(0.03, 0.2, 0.01, -0.1);
     assert!(rel(f, k * 0.02 + b * 0.3) <= 4.0 * EPS);
@@ -1185,16 +1157,19 @@ fn default_substep_resolves_the_stiffest_chamber_mode() {
     let cyl = &spec.cylinders[0];
     let a = spec.valves[0].flow.flow_law().a;
     let g = &spec.gas;
-    let lambda =
-        g.rt() * spec.valves[0].flow.sonic_conductance * g.rho0 * (g.t0 / g.temperature).sqrt() * a
-            / ((1.0 - spec.valves[0].flow.critical_ratio) * cyl.dead_volume);
+    let lambda = g.rt()
+        * spec.valves[0].flow.sonic_conductance.value
+        * g.rho0.value
+        * (g.t0.value / g.temperature.value).sqrt()
+        * a
+        / ((1.0 - spec.valves[0].flow.critical_ratio.value) * cyl.dead_volume.value);
     let h = net.h_max;
     assert!(
         lambda * h < 2.785 * 0.6,
         "λ·h = {} (λ = {lambda} 1/s)",
         lambda * h
     );
-    let x = vec![0.0, 0.5 * spec.cylinders[1].stroke];
+    let x = vec![0.0, 0.5 * spec.cylinders[1].stroke.value];
     let mut s0 = net.initial_state(None, &x);
     let m1 = net.cylinder_nodes(0)[0];
     let v1 = net.node_volume(m1, &x);
@@ -1203,7 +1178,7 @@ fn default_substep_resolves_the_stiffest_chamber_mode() {
         .find(|&i| net.valve_port(i) == m1)
         .unwrap();
     s0.spools[port].x = 1.0;
-    s0.voltage[port] = 1.0 / spec.valves[0].spool.gain;
+    s0.voltage[port] = 1.0 / spec.valves[0].spool.gain.value;
     let motion = vec![
         CylinderMotion { x0: 0.0, v: 0.0 },
         CylinderMotion { x0: x[1], v: 0.0 },

@@ -7,6 +7,7 @@ use pneumatic_teleop::coupling::{
     ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
 };
 use pneumatic_teleop::pneumatics::line;
+use pneumatic_teleop::pneumatics::params::Param;
 use pneumatic_teleop::pneumatics::Network;
 use pneumatic_teleop::scenario::{self, Scenario};
 use rapier3d::prelude::*;
@@ -39,7 +40,7 @@ fn held_slave_closed_loop_stiffness_is_ks() {
     // transient in the averaging window (last 10 % of the run) plus the slave's contact slop,
     // which the measured x_s already includes.
     let sc = scenario("held_ramp_5m.toml");
-    let ks = sc.circuit.controllers[0].ks;
+    let ks = sc.circuit.controllers[0].ks.value;
     let r = scenario::run(&sc, |_| {}).unwrap();
     let k = r.summary.steady_stiffness_n_per_m.unwrap();
     assert!(
@@ -65,9 +66,9 @@ fn passive_stiffness_is_the_isothermal_gas_spring() {
     let p_eq = net.controllers()[0].p_eq;
     let m = &sc.circuit.cylinders[0];
     let l = &sc.circuit.lines[0];
-    let v_side =
-        2.0 * (m.dead_volume + m.area * 0.5 * m.stroke) + line::volume(l.diameter, l.length);
-    let k_gas = 2.0 * p_eq * m.area * m.area / v_side;
+    let v_side = 2.0 * (m.dead_volume.value + m.area.value * 0.5 * m.stroke.value)
+        + line::volume(l.diameter.value, l.length.value);
+    let k_gas = 2.0 * p_eq * m.area.value * m.area.value / v_side;
     let r = scenario::run(&sc, |_| {}).unwrap();
     let k = r.summary.steady_stiffness_n_per_m.unwrap();
     assert!(
@@ -98,9 +99,9 @@ fn rigid_wall_steady_contact_is_transparent() {
     // Series springs: the hand spring k_h and the transmission K_s carry the same force,
     // F = (x_h − x_s)/(1/k_h + 1/K_s) with the slave stopped at the wall.
     let kh = sc.hand.stiffness;
-    let ks = sc.circuit.controllers[0].ks;
+    let ks = sc.circuit.controllers[0].ks.value;
     let x_h = r.trace.last().unwrap().x_hand_m;
-    let f = (x_h - s.x_slave_m) / (1.0 / kh + 1.0 / ks);
+    let f = (x_h - s.x_slave_m) / (1.0 / kh.value + 1.0 / ks);
     assert!(
         (s.f_hand_n - f).abs() < 0.01 * f,
         "hand {} N vs series-spring {f} N",
@@ -267,33 +268,20 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
     // Move the rod to mid-stroke.
     w.bodies[rod].set_translation(Vector::new(0.1375, 0.0, 0.0), true);
     let src = || Source::Derived("test");
-    let p = pneumatic_teleop::pneumatics::params::fpmc2013();
     let spec = CircuitSpec {
         gas: Default::default(),
         reservoirs: vec![],
         nodes: vec![
             NodeSpec {
                 name: "a".into(),
-                extra_volume: 0.0,
-                extra_volume_source: src(),
+                extra_volume: Param::new(0.0, src()),
             },
             NodeSpec {
                 name: "b".into(),
-                extra_volume: 0.0,
-                extra_volume_source: src(),
+                extra_volume: Param::new(0.0, src()),
             },
         ],
-        cylinders: vec![CylinderSpec {
-            name: "c".into(),
-            joint: "j".into(),
-            chamber1: "a".into(),
-            chamber2: "b".into(),
-            area: p.area.0,
-            dead_volume: p.dead_volume.0,
-            friction: p.friction.0,
-            stroke: 0.275,
-            sources: [src(), src(), src(), src()],
-        }],
+        cylinders: vec![CylinderSpec::fpmc2013("c", "j", "a", "b").stroke(0.275)],
         valves: vec![],
         lines: vec![],
         sensors: vec![],

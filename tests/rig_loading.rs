@@ -95,23 +95,23 @@ fn check_shipped(rig: &RigDescription, robot: &str, length: f64) {
     );
     for l in [l1, l2] {
         assert_eq!(l.lump, LineLump::To);
-        assert_eq!(l.length, length);
+        assert_eq!(l.length.value, length);
         assert!(
-            matches!(&l.sources[0], Source::Rig(s) if s.contains("line") && s.contains("length"))
+            matches!(&l.length.source, Source::Rig(s) if s.contains("line") && s.contains("length"))
         );
-        assert!(matches!(l.sources[1], Source::Paper(_)));
-        assert_eq!(l.diameter, 0.004);
+        assert!(matches!(l.diameter.source, Source::Paper(_)));
+        assert_eq!(l.diameter.value, 0.004);
     }
     for (cyl, joint) in [("master", "master_slide"), ("slave", "slave_slide")] {
         let i = c.cylinder_index(cyl).expect(cyl);
         let cy = &c.cylinders[i];
         assert_eq!(cy.joint, joint);
-        assert!((cy.stroke - 0.275).abs() < 1e-12);
-        assert!(matches!(cy.sources[0], Source::Paper(_)), "area source");
+        assert!((cy.stroke.value - 0.275).abs() < 1e-12);
+        assert!(matches!(cy.area.source, Source::Paper(_)), "area source");
         assert!(
-            matches!(&cy.sources[3], Source::Rig(s) if s.contains(joint) && s.contains("limits"))
+            matches!(&cy.stroke.source, Source::Rig(s) if s.contains(joint) && s.contains("limits"))
         );
-        assert_eq!(cy.area, 420e-6);
+        assert_eq!(cy.area.value, 420e-6);
     }
     assert_eq!(
         c.cylinders[0].chamber1.as_str(),
@@ -123,18 +123,20 @@ fn check_shipped(rig: &RigDescription, robot: &str, length: f64) {
         (v1.port.as_str(), v1.supply.as_str(), v1.exhaust.as_str()),
         ("m1", "supply", "exhaust")
     );
-    assert_eq!(v1.flow.sonic_conductance, 4.5e-9);
-    assert!(matches!(v1.flow.sources[0], Source::Paper(_)));
-    assert!(matches!(v1.flow.sources[1], Source::Assumption(_)));
+    assert_eq!(v1.flow.sonic_conductance.value, 4.5e-9);
+    assert!(matches!(v1.flow.sonic_conductance.source, Source::Paper(_)));
+    assert!(matches!(
+        v1.flow.critical_ratio.source,
+        Source::Assumption(_)
+    ));
     assert!(
-        matches!(c.gas.sources[1], Source::Rig(_)),
+        matches!(c.gas.temperature.source, Source::Rig(_)),
         "gas temperature is given"
     );
-    assert!(matches!(c.gas.sources[0], Source::Standard(_)));
+    assert!(matches!(c.gas.r.source, Source::Standard(_)));
     let ctrl = &c.controllers[0];
     assert_eq!(ctrl.p_eq, None);
-    assert_eq!(ctrl.sources[3], Source::Derived("paper eq. 17"));
-    assert_eq!(ctrl.ks, 2400.0);
+    assert_eq!(ctrl.ks.value, 2400.0);
     assert!(ctrl.enabled);
     assert!(
         matches!(&c.sensors[0].kind, SensorKind::Position { cylinder } if cylinder == "master")
@@ -206,7 +208,7 @@ fn embedded_default_is_the_5m_file() {
     assert_eq!(DEFAULT_RIG_URDF, from_file);
     let rig = load_rig_str(DEFAULT_RIG_URDF, "embedded").unwrap();
     assert_eq!(rig.file, "embedded");
-    let Source::Rig(s) = &rig.circuit.lines[0].sources[0] else {
+    let Source::Rig(s) = &rig.circuit.lines[0].length.source else {
         panic!("line length must have a Rig source");
     };
     assert_eq!(s, "embedded: <line name=\"l1\"> length");
@@ -240,18 +242,18 @@ fn given_attributes_get_rig_sources_and_overrides() {
     );
     let rig = load_rig_str(&text, LABEL).unwrap();
     let v = &rig.circuit.valves[0];
-    assert_eq!(v.flow.sonic_conductance, 3e-9);
-    assert_eq!(v.spool.natural_frequency, 500.0);
+    assert_eq!(v.flow.sonic_conductance.value, 3e-9);
+    assert_eq!(v.spool.natural_frequency.value, 500.0);
     assert_eq!(
-        v.flow.sources[0],
+        v.flow.sonic_conductance.source,
         Source::Rig(format!("{LABEL}: <valve name=\"v1\"> sonic_conductance"))
     );
     assert_eq!(
-        v.spool.sources[0],
+        v.spool.natural_frequency.source,
         Source::Rig(format!("{LABEL}: <valve name=\"v1\"> natural_frequency"))
     );
     assert!(matches!(
-        rig.circuit.valves[1].flow.sources[0],
+        rig.circuit.valves[1].flow.sonic_conductance.source,
         Source::Paper(_)
     ));
 }

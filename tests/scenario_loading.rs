@@ -117,7 +117,7 @@ fn bad_values_name_their_key() {
 #[test]
 fn overrides_apply_with_wildcards_and_record_their_source() {
     let sc = load(&format!("{BASE}\n[parameters]\n\"line.*.length\" = 12.5\n")).unwrap();
-    assert!(sc.circuit.lines.iter().all(|l| l.length == 12.5));
+    assert!(sc.circuit.lines.iter().all(|l| l.length.value == 12.5));
     let rows = sc.param_rows();
     let r = rows.iter().find(|r| r.name == "line.l2.length").unwrap();
     assert!(r.source.starts_with("scenario: test.toml"), "{}", r.source);

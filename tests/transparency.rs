@@ -31,7 +31,7 @@ fn run(sc: &Scenario) -> RunResult {
 /// Sets `K_s` [N/m] of the scenario's (only) controller, as `[controller] ks_n_per_m` does.
 fn with_ks(mut sc: Scenario, ks: f64) -> Scenario {
     sc.config.controller.ks_n_per_m = Some(ks);
-    sc.circuit.controllers[0].ks = ks;
+    sc.circuit.controllers[0].ks.value = ks;
     sc
 }
 
@@ -73,15 +73,15 @@ fn pushed_box_feels_coulomb_friction_plus_the_viscous_terms() {
         panic!("box scenario")
     };
     let c = &sc.circuit;
-    let beta: f64 = c.cylinders.iter().map(|cy| cy.friction).sum();
-    let ap = c.cylinders[0].area;
-    let mu_air = c.gas.viscosity;
+    let beta: f64 = c.cylinders.iter().map(|cy| cy.friction.value).sum();
+    let ap = c.cylinders[0].area.value;
+    let mu_air = c.gas.viscosity.value;
     let b_lines: f64 = c
         .lines
         .iter()
         .map(|l| {
-            let a = std::f64::consts::PI * l.diameter * l.diameter / 4.0;
-            32.0 * mu_air * l.length * ap * ap / (a * l.diameter * l.diameter)
+            let a = std::f64::consts::PI * l.diameter.value * l.diameter.value / 4.0;
+            32.0 * mu_air * l.length.value * ap * ap / (a * l.diameter.value * l.diameter.value)
         })
         .sum();
     let r = run(&sc);
@@ -133,11 +133,11 @@ obstacles = [{{ kind = "spring_plate", position = 0.145, stiffness = {k}, dampin
     // The transmission stiffness from the linear model: K_s with the controller, the trapped-gas
     // spring A_p²·P·(1/V_A + 1/V_B) without (K_p = 0), slave held, force on the master.
     let l = stiffness_loop(&sc).unwrap();
-    let ks = sc.circuit.controllers[0].ks;
+    let ks = sc.circuit.controllers[0].ks.value;
     let kt = held_stiffness(
         &l,
         if controller {
-            sc.circuit.controllers[0].kp
+            sc.circuit.controllers[0].kp.value
         } else {
             0.0
         },
@@ -285,7 +285,7 @@ fn passive_fallback_keeps_the_force_and_transmits_through_the_trapped_gas_spring
         };
         // Side A: master chamber 1 + line 1 + slave chamber 2; side B: master 2 + line 2 + slave 1.
         let (pa, pb) = (p(m1, s2), p(m2, s1));
-        k_h * (x_h - x_m) - ap * (pb - pa)
+        k_h.value * (x_h - x_m) - ap * (pb - pa)
     };
     let (mut lo, mut hi) = (x_s - 0.1, x_h);
     assert!(force_gap(lo) > 0.0 && force_gap(hi) < 0.0);
@@ -297,7 +297,7 @@ fn passive_fallback_keeps_the_force_and_transmits_through_the_trapped_gas_spring
             hi = mid
         }
     }
-    let expect = k_h * (x_h - lo);
+    let expect = k_h.value * (x_h - lo);
     let felt = window_mean(&rows, 6.0, 6.5, |r| r.f_hand_n);
     let contact = window_mean(&rows, 6.0, 6.5, |r| r.f_contact_n);
     assert!(expect > before + 2.0, "the push must add force");
@@ -360,11 +360,18 @@ fn passivity_observer_stays_nonnegative_when_stable_and_catches_an_unstable_gain
     let sc = scenario("wall_5m.toml");
     let l = stiffness_loop(&sc).unwrap();
     let hand = Load::Spring {
-        stiffness: sc.hand.stiffness,
-        damping: sc.hand.damping,
+        stiffness: sc.hand.stiffness.value,
+        damping: sc.hand.damping.value,
     };
     let c = &sc.circuit.controllers[0];
-    let k_max = max_stable_ks(&l, hand, &Environment::RIGID, c.kp, Timing::Sampled, 1e5);
+    let k_max = max_stable_ks(
+        &l,
+        hand,
+        &Environment::RIGID,
+        c.kp.value,
+        Timing::Sampled,
+        1e5,
+    );
     let mut bad = with_ks(sc.clone(), 1.3 * k_max);
     bad.config.duration = 4.0;
     let r = run(&bad);
@@ -391,10 +398,10 @@ fn longer_lines_lower_the_stable_wall_gain_as_the_linear_model_predicts() {
         let sc = scenario(n);
         let l = stiffness_loop(&sc).unwrap();
         let hand = Load::Spring {
-            stiffness: sc.hand.stiffness,
-            damping: sc.hand.damping,
+            stiffness: sc.hand.stiffness.value,
+            damping: sc.hand.damping.value,
         };
-        let kp = sc.circuit.controllers[0].kp;
+        let kp = sc.circuit.controllers[0].kp.value;
         limits.push(max_stable_ks(
             &l,
             hand,
@@ -478,7 +485,7 @@ fn measured_transmitted_impedance_matches_the_linear_model() {
     let est = ImpedanceEstimate::from_trace(&r.trace, 4.0, 12.0, &freqs).unwrap();
     let l = stiffness_loop(&sc).unwrap();
     let c = &sc.circuit.controllers[0];
-    let pred = predicted_zt(&l, &env, c.kp, c.ks, Timing::Sampled, &freqs);
+    let pred = predicted_zt(&l, &env, c.kp.value, c.ks.value, Timing::Sampled, &freqs);
     for (p, zp) in est.points.iter().zip(&pred) {
         let err = (p.zt() - zp).norm() / zp.norm();
         let w_dt = 2.0 * std::f64::consts::PI * p.freq_hz * sc.config.physics_step;

@@ -72,7 +72,7 @@
 use super::loops::{held_stiffness, tracking_bandwidth, Timing};
 use super::AnalysisError;
 use crate::pneumatics::params::Source;
-use crate::pneumatics::params::{name_matches, Bound, ParamVisitor};
+use crate::pneumatics::params::{name_matches, Bound, Param, ParamVisitor};
 use crate::scenario::Scenario;
 use nalgebra::{DMatrix, DVector};
 use std::fmt::Write as _;
@@ -513,16 +513,9 @@ struct Matches<'a> {
 }
 
 impl ParamVisitor for Matches<'_> {
-    fn visit(
-        &mut self,
-        name: &str,
-        unit: &'static str,
-        bound: Bound,
-        value: &mut f64,
-        _: &mut Source,
-    ) {
+    fn visit(&mut self, name: &str, unit: &'static str, bound: Bound, param: &mut Param) {
         if name_matches(self.pattern, name) {
-            self.hits.push((name.to_string(), *value, unit, bound));
+            self.hits.push((name.to_string(), param.value, unit, bound));
         }
     }
 }

@@ -143,7 +143,7 @@ pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisErro
     let mut x0 = Vec::new();
     for (i, c) in spec.cylinders.iter().enumerate() {
         masses.push(rod_mass(&scenario.rig, &c.joint)?);
-        let mid = 0.5 * c.stroke;
+        let mid = 0.5 * c.stroke.value;
         let init = if i == m {
             scenario.config.initial_master
         } else if i == s {
@@ -154,8 +154,8 @@ pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisErro
         x0.push(init.unwrap_or(mid));
         loads.push(if i == m {
             Load::Spring {
-                stiffness: scenario.hand.stiffness,
-                damping: scenario.hand.damping,
+                stiffness: scenario.hand.stiffness.value,
+                damping: scenario.hand.damping.value,
             }
         } else if i == s {
             Load::Free

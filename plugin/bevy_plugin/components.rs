@@ -191,39 +191,25 @@ pub enum OperatorInput {
     Released,
 }
 
-/// Hand model parameters (docs/model.md eq. 1); defaults are the `fpmc2013` assumptions.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
+/// The operator's hand on this rig: the core [`HandParams`](crate::pneumatics::HandParams)
+/// (`m_h` \[kg\], `B_h` [N·s/m], `k_h` [N/m], each with its source; docs/model.md eq. 1),
+/// wrapped as a component. Defaults are the `fpmc2013` values; edit it like the model
+/// (`hand.0.stiffness.value = 800.0`, or build it with the setters:
+/// `HandParameters(HandParams::fpmc2013().stiffness(800.0))`).
+#[derive(Component, Clone, Debug, PartialEq, Reflect)]
 #[reflect(Component)]
-pub struct HandParameters {
-    /// Hand mass `m_h` \[kg\] (force drive only).
-    pub mass: f64,
-    /// Hand damping `B_h` [N·s/m].
-    pub damping: f64,
-    /// Hand stiffness `k_h` [N/m].
-    pub stiffness: f64,
-}
+pub struct HandParameters(pub crate::pneumatics::HandParams);
 
 impl Default for HandParameters {
     fn default() -> Self {
-        let p = crate::pneumatics::params::fpmc2013();
-        Self {
-            mass: p.hand_mass.0,
-            damping: p.hand_damping.0,
-            stiffness: p.hand_stiffness.0,
-        }
+        Self(crate::pneumatics::HandParams::fpmc2013())
     }
 }
 
-impl HandParameters {
-    /// The core model with these values.
-    pub fn to_model(&self) -> crate::pneumatics::HandParams {
-        let s = || crate::pneumatics::params::Source::Assumption("bevy HandParameters");
-        crate::pneumatics::HandParams {
-            mass: self.mass,
-            damping: self.damping,
-            stiffness: self.stiffness,
-            sources: [s(), s(), s()],
-        }
+impl std::ops::Deref for HandParameters {
+    type Target = crate::pneumatics::HandParams;
+    fn deref(&self) -> &Self::Target {
+        &self.0
     }
 }
 

@@ -119,11 +119,7 @@ impl TeleopRigSpec {
                 spec.initial_x.insert(ch.slave.clone(), x);
             }
         }
-        spec.hand = HandParameters {
-            mass: s.hand.mass,
-            damping: s.hand.damping,
-            stiffness: s.hand.stiffness,
-        };
+        spec.hand = HandParameters(s.hand.clone());
         spec.pneumatic_substep = s.config.pneumatic_substep;
         spec
     }
@@ -306,7 +302,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             name: c.name.clone(),
             joint_entity: rod,
             barrel_entity: barrel,
-            stroke: c.stroke,
+            stroke: c.stroke.value,
             q_min: g.q_min,
         });
     }
@@ -334,7 +330,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             pneumatic_substep: spec.pneumatic_substep,
         },
         OperatorInput::default(),
-        spec.hand,
+        spec.hand.clone(),
         TeleopReadout::default(),
         Cylinders::default(),
         Valves::default(),

@@ -196,14 +196,14 @@ pub fn pre_step(
         // Explicit operator load at the scheme's kick time, the rod's state predicted there
         // (see `PneumaticSystem::kick_state`); the input's rate carries the hand forward.
         let tau = sys.kick_time();
-        let model = hand.to_model();
+        let model: &crate::pneumatics::HandParams = hand;
         let (f, x_h) = match *input {
             OperatorInput::HandPosition { x_h, v_h } => {
-                (sys.hand_force_at_kick(m, &model, x_h + v_h * tau, v_h), x_h)
+                (sys.hand_force_at_kick(m, model, x_h + v_h * tau, v_h), x_h)
             }
             OperatorInput::HandForce { force } => {
-                let (xk, vk) = sys.hand_at_kick(m, &model, force, rig.hand_state);
-                (sys.hand_force_at_kick(m, &model, xk, vk), rig.hand_state.0)
+                let (xk, vk) = sys.hand_at_kick(m, model, force, rig.hand_state);
+                (sys.hand_force_at_kick(m, model, xk, vk), rig.hand_state.0)
             }
             OperatorInput::RodForce { force } => (force, x_m),
             OperatorInput::Released => (0.0, x_m),
@@ -282,23 +282,21 @@ pub fn post_step(
             let x_m0 = rig.x_master_start;
             let v_path = (sys.positions()[m] - x_m0) / dt;
             let (xh, vh) = rig.hand_state;
-            rig.hand_state = hand
-                .to_model()
-                .step_force_driven(force, xh, vh, x_m0, v_path, dt);
+            rig.hand_state = hand.step_force_driven(force, xh, vh, x_m0, v_path, dt);
         }
         rig.time += dt;
         rig.steps += 1;
         // The felt force at the end of the step (what the readout's time says).
         let x_m1 = sys.positions()[m];
-        let model = hand.to_model();
+        let model: &crate::pneumatics::HandParams = hand;
         rig.applied = match *input {
             OperatorInput::HandPosition { x_h, v_h } => {
                 let xh = x_h + v_h * dt;
-                (sys.hand_force_at_end(m, &model, xh, v_h), xh)
+                (sys.hand_force_at_end(m, model, xh, v_h), xh)
             }
             OperatorInput::HandForce { .. } => {
                 let (xh, vh) = rig.hand_state;
-                (sys.hand_force_at_end(m, &model, xh, vh), xh)
+                (sys.hand_force_at_end(m, model, xh, vh), xh)
             }
             OperatorInput::RodForce { force } => (force, x_m1),
             OperatorInput::Released => (0.0, x_m1),

@@ -123,7 +123,7 @@ enum Command {
         /// A rig (.urdf) or a scenario (.toml).
         file: PathBuf,
         /// Parameters to fit, dotted names (`*` = one segment); default: supply pressure and
-        /// dead volume (`reservoir.supply.pressure,cylinder.*.dead_volume`).
+        /// dead volume (`reservoir.supply.pressure,cylinder.*.dead_volume.value`).
         #[arg(long, value_delimiter = ',', value_name = "NAME[,NAME..]")]
         fit: Vec<String>,
         /// Target, repeatable, in the metric's unit (N/mm, deg, dB, Hz, bar); metrics:

@@ -18,7 +18,7 @@
 //! The paper's one-channel rig is two cylinders, four nodes, two valves, two cross-coupled lines
 //! and one cascaded stiffness controller; a multi-axis rig is the same vocabulary, repeated.
 
-use super::params::{ParamVisitor, Source};
+use super::params::{Param, ParamVisitor};
 use super::{Gas, SpoolParams, ValveParams};
 
 /// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
@@ -27,9 +27,7 @@ pub struct ReservoirSpec {
     /// Unique name, referenced by valves.
     pub name: String,
     /// Absolute pressure \[Pa\], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`], 1000 bar).
-    pub pressure: f64,
-    /// Where [`Self::pressure`] came from.
-    pub pressure_source: Source,
+    pub pressure: Param,
 }
 
 /// A lumped gas volume with one pressure. Chambers and lumped line volumes attach to nodes.
@@ -38,9 +36,7 @@ pub struct NodeSpec {
     /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
     pub name: String,
     /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
-    pub extra_volume: f64,
-    /// Where [`Self::extra_volume`] came from.
-    pub extra_volume_source: Source,
+    pub extra_volume: Param,
 }
 
 /// A double-acting cylinder bound to a prismatic joint of the rig.
@@ -59,16 +55,14 @@ pub struct CylinderSpec {
     /// Node of chamber 2 (the `x = stroke` end).
     pub chamber2: String,
     /// Piston area `A_p` \[m²\], > 0.
-    pub area: f64,
+    pub area: Param,
     /// Dead volume per chamber `V_d` \[m³\], > 0.
-    pub dead_volume: f64,
+    pub dead_volume: Param,
     /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
-    pub friction: f64,
+    pub friction: Param,
     /// Stroke `l_cyl` \[m\], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
     /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader.
-    pub stroke: f64,
-    /// Sources of `area`, `dead_volume`, `friction`, `stroke`.
-    pub sources: [Source; 4],
+    pub stroke: Param,
 }
 
 /// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
@@ -110,13 +104,11 @@ pub struct LineSpec {
     /// Outlet node.
     pub to: String,
     /// Length `L` \[m\], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
-    pub length: f64,
+    pub length: Param,
     /// Inner diameter `D` \[m\], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
-    pub diameter: f64,
+    pub diameter: Param,
     /// Where the line volume is lumped.
     pub lump: LineLump,
-    /// Sources of `length`, `diameter`.
-    pub sources: [Source; 2],
 }
 
 /// What a sensor measures.
@@ -157,20 +149,18 @@ pub struct StiffnessControllerSpec {
     /// Valves of line 1 and line 2.
     pub valves: [String; 2],
     /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
-    pub kp: f64,
+    pub kp: Param,
     /// Outer stiffness gain `K_s` [N/m], ≥ 0.
-    pub ks: f64,
+    pub ks: Param,
     /// Sampling period of the zero-order-hold controller \[s\], > 0.
-    pub period: f64,
+    pub period: Param,
     /// Bias pressure `P_eq` \[Pa\], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve 1's
     /// parameters.
-    pub p_eq: Option<f64>,
+    pub p_eq: Option<Param>,
     /// Area used to turn force into pressure difference \[m²\]; `None` = the master cylinder's.
     pub area: Option<f64>,
     /// `false` = spools commanded to centre (the passive, safety-fallback mode).
     pub enabled: bool,
-    /// Sources of `kp`, `ks`, `period`, `p_eq`.
-    pub sources: [Source; 4],
 }
 
 /// A complete pneumatic circuit.
@@ -281,7 +271,7 @@ impl CircuitSpec {
 
     /// Visits every numeric parameter with its dotted name, unit, bounds and source.
     ///
-    /// Names: `gas.temperature`, `reservoir.<name>.pressure`, `node.<name>.extra_volume`,
+    /// Names: `gas.temperature.value`, `reservoir.<name>.pressure`, `node.<name>.extra_volume.value`,
     /// `cylinder.<name>.{area,dead_volume,friction,stroke}`,
     /// `valve.<name>.{sonic_conductance,critical_ratio,laminar_ratio,natural_frequency,damping_ratio,gain,max_voltage}`,
     /// `line.<name>.{length,diameter}`, `controller.<name>.{kp,ks,period,p_eq}`, and the
@@ -294,7 +284,6 @@ impl CircuitSpec {
                 "Pa",
                 super::params::Bound::PositiveAtMost(super::params::MAX_PRESSURE),
                 &mut r.pressure,
-                &mut r.pressure_source,
             );
         }
         for n in &mut self.nodes {
@@ -303,39 +292,33 @@ impl CircuitSpec {
                 "m^3",
                 super::params::Bound::NonNegative,
                 &mut n.extra_volume,
-                &mut n.extra_volume_source,
             );
         }
         for c in &mut self.cylinders {
-            let [s0, s1, s2, s3] = &mut c.sources;
             use super::params::Bound::*;
             v.visit(
                 &format!("cylinder.{}.area", c.name),
                 "m^2",
                 Positive,
                 &mut c.area,
-                s0,
             );
             v.visit(
                 &format!("cylinder.{}.dead_volume", c.name),
                 "m^3",
                 Positive,
                 &mut c.dead_volume,
-                s1,
             );
             v.visit(
                 &format!("cylinder.{}.friction", c.name),
                 "N*s/m",
                 NonNegative,
                 &mut c.friction,
-                s2,
             );
             v.visit(
                 &format!("cylinder.{}.stroke", c.name),
                 "m",
                 Closed(super::params::MIN_STROKE, super::params::MAX_STROKE),
                 &mut c.stroke,
-                s3,
             );
         }
         for va in &mut self.valves {
@@ -344,45 +327,38 @@ impl CircuitSpec {
         }
         for l in &mut self.lines {
             use super::params::Bound::*;
-            let [s0, s1] = &mut l.sources;
             v.visit(
                 &format!("line.{}.length", l.name),
                 "m",
                 PositiveAtMost(super::params::MAX_LINE_LENGTH),
                 &mut l.length,
-                s0,
             );
             v.visit(
                 &format!("line.{}.diameter", l.name),
                 "m",
                 PositiveAtMost(super::params::MAX_LINE_DIAMETER),
                 &mut l.diameter,
-                s1,
             );
         }
         for c in &mut self.controllers {
             use super::params::Bound::*;
-            let [s0, s1, s2, s3] = &mut c.sources;
             v.visit(
                 &format!("controller.{}.kp", c.name),
                 "V/Pa",
                 Positive,
                 &mut c.kp,
-                s0,
             );
             v.visit(
                 &format!("controller.{}.ks", c.name),
                 "N/m",
                 NonNegative,
                 &mut c.ks,
-                s1,
             );
             v.visit(
                 &format!("controller.{}.period", c.name),
                 "s",
                 Positive,
                 &mut c.period,
-                s2,
             );
             if let Some(p) = c.p_eq.as_mut() {
                 v.visit(
@@ -390,7 +366,6 @@ impl CircuitSpec {
                     "Pa",
                     PositiveAtMost(super::params::MAX_PRESSURE),
                     p,
-                    s3,
                 );
             }
         }
@@ -547,13 +522,13 @@ impl CircuitSpec {
         for va in &self.valves {
             let s = &self.reservoirs[self.reservoir_index(&va.supply).unwrap_or(0)];
             let e = &self.reservoirs[self.reservoir_index(&va.exhaust).unwrap_or(0)];
-            if s.pressure <= e.pressure {
+            if s.pressure.value <= e.pressure.value {
                 return Err(CircuitError::Inconsistent {
                     kind: "valve",
                     element: va.name.clone(),
                     message: format!(
                         "supply `{}` ({} Pa) is not above exhaust `{}` ({} Pa)",
-                        s.name, s.pressure, e.name, e.pressure
+                        s.name, s.pressure.value, e.name, e.pressure.value
                     ),
                 });
             }

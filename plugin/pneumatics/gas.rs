@@ -14,40 +14,40 @@
 //! fast motions by up to the ratio of specific heats (κ = 1.4, the adiabatic limit). The viscosity
 //! is constant (no temperature dependence).
 
-use super::params::{Bound, ParamVisitor, Source};
+use super::params::{Bound, Param, ParamVisitor, Source};
 
 /// Gas properties. All SI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gas {
     /// Specific gas constant `R` [J/(kg·K)].
-    pub r: f64,
+    pub r: Param,
     /// Gas temperature `T` \[K\] (isothermal).
-    pub temperature: f64,
+    pub temperature: Param,
     /// Dynamic viscosity `μ` [Pa·s].
-    pub viscosity: f64,
+    pub viscosity: Param,
     /// ISO 8778 reference density `ρ_0` [kg/m³].
-    pub rho0: f64,
+    pub rho0: Param,
     /// ISO 8778 reference temperature `T_0` \[K\].
-    pub t0: f64,
-    /// Sources of `r`, `temperature`, `viscosity`, `rho0`, `t0`.
-    pub sources: [Source; 5],
+    pub t0: Param,
 }
 
 impl Default for Gas {
     fn default() -> Self {
         Self {
-            r: 287.05,
-            temperature: 293.15,
-            viscosity: 1.81e-5,
-            rho0: 1.185,
-            t0: 293.15,
-            sources: [
-                Source::Standard("dry air, R = 287.05 J/(kg·K)"),
+            r: Param::new(287.05, Source::Standard("dry air, R = 287.05 J/(kg·K)")),
+            temperature: Param::new(
+                293.15,
                 Source::Assumption("isothermal at 20 °C (paper §3.2: isothermal operation)"),
-                Source::Standard("air at 20 °C, μ = 1.81e-5 Pa·s"),
+            ),
+            viscosity: Param::new(1.81e-5, Source::Standard("air at 20 °C, μ = 1.81e-5 Pa·s")),
+            rho0: Param::new(
+                1.185,
                 Source::Standard("ISO 8778 reference density 1.185 kg/m³"),
+            ),
+            t0: Param::new(
+                293.15,
                 Source::Standard("ISO 8778 reference temperature 293.15 K"),
-            ],
+            ),
         }
     }
 }
@@ -55,7 +55,7 @@ impl Default for Gas {
 impl Gas {
     /// `R·T` [J/kg] = [m²/s²].
     pub fn rt(&self) -> f64 {
-        self.r * self.temperature
+        self.r.value * self.temperature.value
     }
     /// Density at pressure `p` \[Pa\]: `ρ = p/(R·T)` [kg/m³].
     pub fn density(&self, p: f64) -> f64 {
@@ -63,23 +63,20 @@ impl Gas {
     }
     /// Visits the gas parameters (`gas.*`).
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
-        let [s0, s1, s2, s3, s4] = &mut self.sources;
-        v.visit("gas.r", "J/(kg*K)", Bound::Positive, &mut self.r, s0);
+        v.visit("gas.r", "J/(kg*K)", Bound::Positive, &mut self.r);
         v.visit(
             "gas.temperature",
             "K",
             Bound::Positive,
             &mut self.temperature,
-            s1,
         );
         v.visit(
             "gas.viscosity",
             "Pa*s",
             Bound::Positive,
             &mut self.viscosity,
-            s2,
         );
-        v.visit("gas.rho0", "kg/m^3", Bound::Positive, &mut self.rho0, s3);
-        v.visit("gas.t0", "K", Bound::Positive, &mut self.t0, s4);
+        v.visit("gas.rho0", "kg/m^3", Bound::Positive, &mut self.rho0);
+        v.visit("gas.t0", "K", Bound::Positive, &mut self.t0);
     }
 }

@@ -15,50 +15,46 @@
 //! In the Rapier coupling the hand force is applied explicitly once per physics step; with the
 //! default values this is stable for steps up to ≈ 2·sqrt(m_p/k_h) (≈ 40 ms).
 
-use super::params::{Bound, ParamVisitor, Source};
+use super::params::{Bound, Param, ParamVisitor};
 
 /// Hand parameters. All SI.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandParams {
     /// Hand mass `m_h` \[kg\], > 0.
-    pub mass: f64,
+    pub mass: Param,
     /// Hand damping `B_h` [N·s/m], ≥ 0.
-    pub damping: f64,
+    pub damping: Param,
     /// Hand stiffness `k_h` [N/m], > 0.
-    pub stiffness: f64,
-    /// Sources of `mass`, `damping`, `stiffness`.
-    pub sources: [Source; 3],
+    pub stiffness: Param,
 }
 
 impl HandParams {
     /// Visits `hand.{mass,damping,stiffness}`.
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
-        let [s0, s1, s2] = &mut self.sources;
-        v.visit("hand.mass", "kg", Bound::Positive, &mut self.mass, s0);
+        v.visit("hand.mass", "kg", Bound::Positive, &mut self.mass);
         v.visit(
             "hand.damping",
             "N*s/m",
             Bound::NonNegative,
             &mut self.damping,
-            s1,
         );
         v.visit(
             "hand.stiffness",
             "N/m",
             Bound::Positive,
             &mut self.stiffness,
-            s2,
         );
     }
 
     /// Force \[N\] the hand at `(x_h, v_h)` exerts on the master rod at `(x_m, v_m)`.
     pub fn force_on_master(&self, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
-        self.stiffness * (x_h - x_m) + self.damping * (v_h - v_m)
+        self.stiffness.value * (x_h - x_m) + self.damping.value * (v_h - v_m)
     }
 
     /// Hand acceleration [m/s²] under muscle force `f_h` \[N\].
     pub fn acceleration(&self, f_h: f64, x_h: f64, v_h: f64, x_m: f64, v_m: f64) -> f64 {
-        (f_h - self.force_on_master(x_h, v_h, x_m, v_m)) / self.mass
+        (f_h - self.force_on_master(x_h, v_h, x_m, v_m)) / self.mass.value
     }
 
     /// Advances a force-driven hand by `h` \[s\] with classical RK4, the master moving linearly

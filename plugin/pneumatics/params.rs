@@ -32,6 +32,7 @@
 use std::fmt;
 
 /// Where a parameter value came from.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Source {
     /// A number the FPMC2013 paper states; the string cites where.
@@ -46,6 +47,8 @@ pub enum Source {
     Scenario(String),
     /// Derived from other parameters; the string says how.
     Derived(&'static str),
+    /// Set in code by the user (the specs' builder setters).
+    Code,
 }
 
 impl fmt::Display for Source {
@@ -57,6 +60,7 @@ impl fmt::Display for Source {
             Source::Rig(s) => write!(f, "rig: {s}"),
             Source::Scenario(s) => write!(f, "scenario: {s}"),
             Source::Derived(s) => write!(f, "derived: {s}"),
+            Source::Code => write!(f, "code: set by the program"),
         }
     }
 }
@@ -124,17 +128,36 @@ impl Bound {
     }
 }
 
+/// A parameter's value together with where it came from: the one type every spec field uses.
+///
+/// The value is SI; its unit is documented on the field that holds the `Param` (and given to
+/// [`ParamVisitor::visit`] with the dotted name).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// The value, SI.
+    pub value: f64,
+    /// Where [`Self::value`] came from.
+    pub source: Source,
+}
+
+impl Param {
+    /// A value with its source.
+    pub fn new(value: f64, source: Source) -> Self {
+        Self { value, source }
+    }
+
+    /// Replaces the value and records its new source.
+    pub fn set(&mut self, value: f64, source: Source) {
+        self.value = value;
+        self.source = source;
+    }
+}
+
 /// A walk over named parameters.
 pub trait ParamVisitor {
     /// Called once per parameter.
-    fn visit(
-        &mut self,
-        name: &str,
-        unit: &'static str,
-        bound: Bound,
-        value: &mut f64,
-        source: &mut Source,
-    );
+    fn visit(&mut self, name: &str, unit: &'static str, bound: Bound, param: &mut Param);
 }
 
 /// A parameter outside its physical bounds (non-finite, non-positive, …).
@@ -159,18 +182,11 @@ pub struct BoundChecker {
 }
 
 impl ParamVisitor for BoundChecker {
-    fn visit(
-        &mut self,
-        name: &str,
-        unit: &'static str,
-        bound: Bound,
-        value: &mut f64,
-        _: &mut Source,
-    ) {
-        if self.first_error.is_none() && !bound.admits(*value) {
+    fn visit(&mut self, name: &str, unit: &'static str, bound: Bound, param: &mut Param) {
+        if self.first_error.is_none() && !bound.admits(param.value) {
             self.first_error = Some(BoundViolation {
                 name: name.to_string(),
-                value: *value,
+                value: param.value,
                 unit,
                 bound: bound.describe(),
             });
@@ -199,19 +215,12 @@ pub struct ParamLister {
 }
 
 impl ParamVisitor for ParamLister {
-    fn visit(
-        &mut self,
-        name: &str,
-        unit: &'static str,
-        _: Bound,
-        value: &mut f64,
-        source: &mut Source,
-    ) {
+    fn visit(&mut self, name: &str, unit: &'static str, _: Bound, param: &mut Param) {
         self.rows.push(ParamRow {
             name: name.to_string(),
-            value: *value,
+            value: param.value,
             unit,
-            source: source.to_string(),
+            source: param.source.to_string(),
         });
     }
 }
@@ -236,17 +245,9 @@ pub struct ParamSetter<'a> {
 }
 
 impl ParamVisitor for ParamSetter<'_> {
-    fn visit(
-        &mut self,
-        name: &str,
-        _: &'static str,
-        _: Bound,
-        value: &mut f64,
-        source: &mut Source,
-    ) {
+    fn visit(&mut self, name: &str, _: &'static str, _: Bound, param: &mut Param) {
         if name_matches(self.pattern, name) {
-            *value = self.value;
-            *source = self.source.clone();
+            param.set(self.value, self.source.clone());
             self.hits += 1;
         }
     }
@@ -260,82 +261,79 @@ pub fn fpmc2013() -> Fpmc2013 {
     Fpmc2013::default()
 }
 
-/// Value–source pair.
-pub type Sourced = (f64, Source);
-
 /// The `fpmc2013` defaults. All SI.
 #[derive(Clone, Debug)]
 pub struct Fpmc2013 {
     /// Piston area \[m²\].
-    pub area: Sourced,
+    pub area: Param,
     /// Stroke \[m\].
-    pub stroke: Sourced,
+    pub stroke: Param,
     /// Dead volume per chamber \[m³\].
-    pub dead_volume: Sourced,
+    pub dead_volume: Param,
     /// Viscous friction [N·s/m].
-    pub friction: Sourced,
+    pub friction: Param,
     /// Piston assembly mass \[kg\] (goes into the URDF rod link's inertial).
-    pub piston_mass: Sourced,
+    pub piston_mass: Param,
     /// Line length \[m\].
-    pub line_length: Sourced,
+    pub line_length: Param,
     /// Line inner diameter \[m\].
-    pub line_diameter: Sourced,
+    pub line_diameter: Param,
     /// Supply pressure, absolute \[Pa\].
-    pub supply_pressure: Sourced,
+    pub supply_pressure: Param,
     /// Exhaust / ambient pressure, absolute \[Pa\].
-    pub ambient_pressure: Sourced,
+    pub ambient_pressure: Param,
     /// Sonic conductance [m³/(Pa·s)].
-    pub sonic_conductance: Sourced,
+    pub sonic_conductance: Param,
     /// Critical pressure ratio [-].
-    pub critical_ratio: Sourced,
+    pub critical_ratio: Param,
     /// Laminar-region pressure-ratio width of the regularised valve flow [-].
-    pub laminar_ratio: Sourced,
+    pub laminar_ratio: Param,
     /// Spool natural frequency [rad/s].
-    pub spool_natural_frequency: Sourced,
+    pub spool_natural_frequency: Param,
     /// Spool damping ratio [-].
-    pub spool_damping_ratio: Sourced,
+    pub spool_damping_ratio: Param,
     /// Valve gain [1/V].
-    pub spool_gain: Sourced,
+    pub spool_gain: Param,
     /// Valve input voltage limit \[V\].
-    pub max_voltage: Sourced,
+    pub max_voltage: Param,
     /// Inner gain `K_p` [V/Pa].
-    pub kp: Sourced,
+    pub kp: Param,
     /// Outer gain `K_s` [N/m].
-    pub ks: Sourced,
+    pub ks: Param,
     /// Control period \[s\].
-    pub control_period: Sourced,
+    pub control_period: Param,
     /// Hand mass \[kg\].
-    pub hand_mass: Sourced,
+    pub hand_mass: Param,
     /// Hand damping [N·s/m].
-    pub hand_damping: Sourced,
+    pub hand_damping: Param,
     /// Hand stiffness [N/m].
-    pub hand_stiffness: Sourced,
+    pub hand_stiffness: Param,
 }
 
 impl Default for Fpmc2013 {
     fn default() -> Self {
         use Source::*;
         Self {
-            area: (420e-6, Paper("§6: piston surface 420 mm²")),
-            stroke: (0.275, Paper("§6: stroke 275 mm")),
-            dead_volume: (
+            area: Param::new(420e-6, Paper("§6: piston surface 420 mm²")),
+            stroke: Param::new(0.275, Paper("§6: stroke 275 mm")),
+            dead_volume: Param::new(
                 5e-6,
                 Assumption(
                     "5 cm³ per chamber: end cap, port and the short valve fitting of a 23 mm-bore \
                      low-friction cylinder (≈ 12 mm of equivalent stroke); the paper gives none",
                 ),
             ),
-            friction: (0.33, Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment")),
-            piston_mass: (
+            friction: Param::new(0.33, Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment")),
+            piston_mass: Param::new(
                 0.2,
                 Assumption(
                     "0.2 kg piston, rod and end effector of a 23 mm-bore low-friction glass cylinder \
                      (Airpot class, paper ref. [12]); the paper gives none",
                 ),
             ),
-            line_length: (5.0, Paper("§6: 5 m tubing (range 5–15 m, §3.4)")),
-            line_diameter: (0.004, Paper("§3.4: 4 mm line")),
-            supply_pressure: (
+            line_length: Param::new(5.0, Paper("§6: 5 m tubing (range 5–15 m, §3.4)")),
+            line_diameter: Param::new(0.004, Paper("§3.4: 4 mm line")),
+            supply_pressure: Param::new(
                 701_325.0,
                 Assumption(
                     "6 bar gauge = 7.013 bar absolute, the nominal working pressure of industrial \
@@ -343,53 +341,53 @@ impl Default for Fpmc2013 {
                      paper gives none",
                 ),
             ),
-            ambient_pressure: (101_325.0, Standard("ISO 2533 standard atmosphere, 101 325 Pa")),
-            sonic_conductance: (4.5e-9, Paper("§6: 0.45 l/(bar·s) at full opening")),
-            critical_ratio: (
+            ambient_pressure: Param::new(101_325.0, Standard("ISO 2533 standard atmosphere, 101 325 Pa")),
+            sonic_conductance: Param::new(4.5e-9, Paper("§6: 0.45 l/(bar·s) at full opening")),
+            critical_ratio: Param::new(
                 0.3,
                 Assumption(
                     "the value is lost in the extracted text; 0.3 is mid-range of the 0.2–0.4 that \
                      ISO 6358 catalogue data give for spool valves (Beater 2007, paper ref. [15])",
                 ),
             ),
-            laminar_ratio: (
+            laminar_ratio: Param::new(
                 0.999,
                 Assumption(
                     "numerical: laminar region for P_d/P_u > 0.999 keeps the flow slope finite \
                      (ISO 6358-3 treats low Δp as laminar); error bound in valve.rs",
                 ),
             ),
-            spool_natural_frequency: (
+            spool_natural_frequency: Param::new(
                 2.0 * std::f64::consts::PI * 100.0,
                 Assumption(
                     "100 Hz spool bandwidth, the order of the cut-off frequency of M5-size \
                      proportional spool valves (Festo MPYE datasheet); the paper gives none",
                 ),
             ),
-            spool_damping_ratio: (0.7, Assumption("0.7, a well-damped second-order spool; the paper gives none")),
-            spool_gain: (
+            spool_damping_ratio: Param::new(0.7, Assumption("0.7, a well-damped second-order spool; the paper gives none")),
+            spool_gain: Param::new(
                 0.2,
                 Assumption(
                     "0.2 1/V: ±5 V about the 5 V mid-point of a 0–10 V proportional valve gives \
                      full spool travel ±1",
                 ),
             ),
-            max_voltage: (5.0, Assumption("±5 V about mid-point: the 0–10 V input range")),
-            kp: (2.9e-5, Paper("§5/§6: K_p = 2.9 V/bar")),
-            ks: (2400.0, Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)")),
-            control_period: (1e-3, Paper("§6: control cycle 1 kHz")),
-            hand_mass: (
+            max_voltage: Param::new(5.0, Assumption("±5 V about mid-point: the 0–10 V input range")),
+            kp: Param::new(2.9e-5, Paper("§5/§6: K_p = 2.9 V/bar")),
+            ks: Param::new(2400.0, Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)")),
+            control_period: Param::new(1e-3, Paper("§6: control cycle 1 kHz")),
+            hand_mass: Param::new(
                 0.5,
                 Assumption(
                     "0.5 kg, within the range of second-order hand/arm models reviewed by Speich, \
                      Shao & Goldfarb 2005 (paper ref. [13]); the paper gives none",
                 ),
             ),
-            hand_damping: (
+            hand_damping: Param::new(
                 5.0,
                 Assumption("5 N·s/m, same range (Speich et al. 2005, paper ref. [13])"),
             ),
-            hand_stiffness: (
+            hand_stiffness: Param::new(
                 500.0,
                 Assumption("500 N/m, a relaxed grip in the same range (Speich et al. 2005, ref. [13])"),
             ),

@@ -8,7 +8,7 @@
 //! ```
 //! use pneumatic_teleop::pneumatics::CircuitSpec;
 //! let mut c = CircuitSpec::fpmc2013_channel("master_slide", "slave_slide");
-//! c.lines.iter_mut().for_each(|l| l.length = 15.0); // 15 m lines [m]
+//! c.lines.iter_mut().for_each(|l| l.length.value = 15.0); // 15 m lines [m]
 //! assert!(c.validate().is_ok());
 //! ```
 
@@ -16,7 +16,7 @@ use super::circuit::{
     CircuitSpec, CylinderSpec, LineLump, LineSpec, NodeSpec, ReservoirSpec, SensorKind, SensorSpec,
     StiffnessControllerSpec, ValveSpec,
 };
-use super::params::{fpmc2013, Source};
+use super::params::{fpmc2013, Param, Source};
 use super::{Gas, HandParams, SpoolParams, ValveParams};
 
 impl ValveParams {
@@ -24,10 +24,9 @@ impl ValveParams {
     pub fn fpmc2013() -> Self {
         let d = fpmc2013();
         Self {
-            sonic_conductance: d.sonic_conductance.0,
-            critical_ratio: d.critical_ratio.0,
-            laminar_ratio: d.laminar_ratio.0,
-            sources: [d.sonic_conductance.1, d.critical_ratio.1, d.laminar_ratio.1],
+            sonic_conductance: d.sonic_conductance,
+            critical_ratio: d.critical_ratio,
+            laminar_ratio: d.laminar_ratio,
         }
     }
 }
@@ -37,16 +36,10 @@ impl SpoolParams {
     pub fn fpmc2013() -> Self {
         let d = fpmc2013();
         Self {
-            natural_frequency: d.spool_natural_frequency.0,
-            damping_ratio: d.spool_damping_ratio.0,
-            gain: d.spool_gain.0,
-            max_voltage: d.max_voltage.0,
-            sources: [
-                d.spool_natural_frequency.1,
-                d.spool_damping_ratio.1,
-                d.spool_gain.1,
-                d.max_voltage.1,
-            ],
+            natural_frequency: d.spool_natural_frequency,
+            damping_ratio: d.spool_damping_ratio,
+            gain: d.spool_gain,
+            max_voltage: d.max_voltage,
         }
     }
 }
@@ -56,10 +49,9 @@ impl HandParams {
     pub fn fpmc2013() -> Self {
         let d = fpmc2013();
         Self {
-            mass: d.hand_mass.0,
-            damping: d.hand_damping.0,
-            stiffness: d.hand_stiffness.0,
-            sources: [d.hand_mass.1, d.hand_damping.1, d.hand_stiffness.1],
+            mass: d.hand_mass,
+            damping: d.hand_damping,
+            stiffness: d.hand_stiffness,
         }
     }
 }
@@ -74,11 +66,10 @@ impl CylinderSpec {
             joint: joint.into(),
             chamber1: chamber1.into(),
             chamber2: chamber2.into(),
-            area: d.area.0,
-            dead_volume: d.dead_volume.0,
-            friction: d.friction.0,
-            stroke: d.stroke.0,
-            sources: [d.area.1, d.dead_volume.1, d.friction.1, d.stroke.1],
+            area: d.area,
+            dead_volume: d.dead_volume,
+            friction: d.friction,
+            stroke: d.stroke,
         }
     }
 }
@@ -91,10 +82,9 @@ impl LineSpec {
             name: name.into(),
             from: from.into(),
             to: to.into(),
-            length: d.line_length.0,
-            diameter: d.line_diameter.0,
+            length: d.line_length,
+            diameter: d.line_diameter,
             lump: LineLump::To,
-            sources: [d.line_length.1, d.line_diameter.1],
         }
     }
 }
@@ -110,9 +100,11 @@ impl CircuitSpec {
         let d = fpmc2013();
         let node = |name: &str| NodeSpec {
             name: name.into(),
-            extra_volume: 0.0,
-            extra_volume_source: Source::Derived(
-                "no extra volume: valve-to-chamber tubes neglected (docs/model.md)",
+            extra_volume: Param::new(
+                0.0,
+                Source::Derived(
+                    "no extra volume: valve-to-chamber tubes neglected (docs/model.md)",
+                ),
             ),
         };
         let valve = |name: &str, port: &str| ValveSpec {
@@ -134,13 +126,11 @@ impl CircuitSpec {
             reservoirs: vec![
                 ReservoirSpec {
                     name: "supply".into(),
-                    pressure: d.supply_pressure.0,
-                    pressure_source: d.supply_pressure.1.clone(),
+                    pressure: d.supply_pressure.clone(),
                 },
                 ReservoirSpec {
                     name: "exhaust".into(),
-                    pressure: d.ambient_pressure.0,
-                    pressure_source: d.ambient_pressure.1.clone(),
+                    pressure: d.ambient_pressure.clone(),
                 },
             ],
             nodes: vec![node("m1"), node("m2"), node("s1"), node("s2")],
@@ -165,20 +155,117 @@ impl CircuitSpec {
                 slave_position: "xs".into(),
                 pressures: ["pm1".into(), "pm2".into()],
                 valves: ["v1".into(), "v2".into()],
-                kp: d.kp.0,
-                ks: d.ks.0,
-                period: d.control_period.0,
+                kp: d.kp.clone(),
+                ks: d.ks.clone(),
+                period: d.control_period.clone(),
+                // Solved from valve 1's parameters (paper eq. 17) when the network compiles.
                 p_eq: None,
                 area: None,
                 enabled: true,
-                sources: [
-                    d.kp.1,
-                    d.ks.1,
-                    d.control_period.1,
-                    Source::Derived("paper eq. 17, solved when the network is compiled"),
-                ],
             }],
             initial_pressure: None,
         }
+    }
+}
+
+/// Rapier-style setters: `CylinderSpec::fpmc2013(..).area(3e-4).friction(1.0)`. Each sets the
+/// value (SI, the unit of the field of the same name) and records [`Source::Code`].
+macro_rules! param_setters {
+    ($ty:ty { $($field:ident),* $(,)? }) => {
+        impl $ty {
+            $(
+                #[doc = concat!(
+                    "Sets `", stringify!($field), "` (SI, the unit documented on the field) and \
+                     records it as set in code ([`Source::Code`])."
+                )]
+                #[must_use]
+                pub fn $field(mut self, value: f64) -> Self {
+                    self.$field = Param::new(value, Source::Code);
+                    self
+                }
+            )*
+        }
+    };
+}
+
+param_setters!(CylinderSpec {
+    area,
+    dead_volume,
+    friction,
+    stroke
+});
+param_setters!(LineSpec { length, diameter });
+param_setters!(ValveParams {
+    sonic_conductance,
+    critical_ratio,
+    laminar_ratio
+});
+param_setters!(SpoolParams {
+    natural_frequency,
+    damping_ratio,
+    gain,
+    max_voltage
+});
+param_setters!(HandParams {
+    mass,
+    damping,
+    stiffness
+});
+param_setters!(StiffnessControllerSpec { kp, ks, period });
+
+impl LineSpec {
+    /// Sets where the line's volume is lumped.
+    #[must_use]
+    pub fn lump(mut self, lump: LineLump) -> Self {
+        self.lump = lump;
+        self
+    }
+}
+
+impl StiffnessControllerSpec {
+    /// Sets the bias pressure `P_eq` \[Pa\] absolute instead of solving paper eq. 17.
+    #[must_use]
+    pub fn p_eq(mut self, p_eq: f64) -> Self {
+        self.p_eq = Some(Param::new(p_eq, Source::Code));
+        self
+    }
+}
+
+impl CircuitSpec {
+    /// Sets every line's length \[m\] (the paper's rig varies 5–15 m).
+    #[must_use]
+    pub fn line_length(mut self, length: f64) -> Self {
+        for l in &mut self.lines {
+            l.length = Param::new(length, Source::Code);
+        }
+        self
+    }
+
+    /// Sets every controller's outer stiffness gain `K_s` \[N/m\].
+    #[must_use]
+    pub fn stiffness_gain(mut self, ks: f64) -> Self {
+        for c in &mut self.controllers {
+            c.ks = Param::new(ks, Source::Code);
+        }
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn setters_change_the_value_and_record_code_as_source() {
+        let c = CylinderSpec::fpmc2013("m", "j", "a", "b")
+            .area(3e-4)
+            .friction(1.0);
+        assert_eq!(c.area, Param::new(3e-4, Source::Code));
+        assert_eq!(c.friction.value, 1.0);
+        // Untouched fields keep the fpmc2013 value and its paper source.
+        assert_eq!(c.stroke, fpmc2013().stroke);
+        let circuit = CircuitSpec::fpmc2013_channel("a", "b").line_length(15.0);
+        assert!(circuit.lines.iter().all(|l| l.length.value == 15.0));
+        assert!(circuit.validate().is_ok());
     }
 }

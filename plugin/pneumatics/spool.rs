@@ -17,54 +17,47 @@
 //! Linear between the stops; no hysteresis, dead band, or flow forces on the spool.
 
 use super::dual::Scalar;
-use super::params::{Bound, ParamVisitor, Source};
+use super::params::{Bound, Param, ParamVisitor};
 
 /// Spool parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpoolParams {
     /// Natural frequency `ω` [rad/s], > 0.
-    pub natural_frequency: f64,
+    pub natural_frequency: Param,
     /// Damping ratio `ζ` [-], > 0.
-    pub damping_ratio: f64,
+    pub damping_ratio: Param,
     /// Gain `K_v` [1/V], > 0.
-    pub gain: f64,
+    pub gain: Param,
     /// Input voltage limit `u_max` \[V\], > 0.
-    pub max_voltage: f64,
-    /// Sources of `omega`, `zeta`, `gain`, `max_voltage`.
-    pub sources: [Source; 4],
+    pub max_voltage: Param,
 }
 
 impl SpoolParams {
     /// Visits `prefix.{natural_frequency,damping_ratio,gain,max_voltage}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        let [s0, s1, s2, s3] = &mut self.sources;
         v.visit(
             &format!("{prefix}.natural_frequency"),
             "rad/s",
             Bound::Positive,
             &mut self.natural_frequency,
-            s0,
         );
         v.visit(
             &format!("{prefix}.damping_ratio"),
             "1",
             Bound::Positive,
             &mut self.damping_ratio,
-            s1,
         );
         v.visit(
             &format!("{prefix}.gain"),
             "1/V",
             Bound::Positive,
             &mut self.gain,
-            s2,
         );
         v.visit(
             &format!("{prefix}.max_voltage"),
             "V",
             Bound::Positive,
             &mut self.max_voltage,
-            s3,
         );
     }
 
@@ -73,14 +66,14 @@ impl SpoolParams {
         if u.is_nan() {
             0.0
         } else {
-            u.clamp(-self.max_voltage, self.max_voltage)
+            u.clamp(-self.max_voltage.value, self.max_voltage.value)
         }
     }
 
     /// Spool acceleration [1/s²] at position `x`, velocity `v` [1/s] and (clamped) input `u` \[V\].
     pub fn acceleration<S: Scalar>(&self, x: S, v: S, u: S) -> S {
-        let w = self.natural_frequency;
-        u * (self.gain * w * w) - v * (2.0 * self.damping_ratio * w) - x * (w * w)
+        let w = self.natural_frequency.value;
+        u * (self.gain.value * w * w) - v * (2.0 * self.damping_ratio.value * w) - x * (w * w)
     }
 }
 

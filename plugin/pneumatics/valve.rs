@@ -42,45 +42,39 @@
 //! temperature.
 
 use super::dual::Scalar;
-use super::params::{Bound, ParamVisitor, Source};
+use super::params::{Bound, Param, ParamVisitor};
 
 /// ISO 6358 flow parameters of one valve path (same for supply and exhaust paths).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ValveParams {
     /// Sonic conductance `C` at full opening [m³/(Pa·s)], > 0.
-    pub sonic_conductance: f64,
+    pub sonic_conductance: Param,
     /// Critical pressure ratio `b` [-], in (0, 1).
-    pub critical_ratio: f64,
+    pub critical_ratio: Param,
     /// Pressure ratio `r_l` above which the laminar cubic is used [-], in (b, 1).
-    pub laminar_ratio: f64,
-    /// Sources of `sonic_conductance`, `critical_ratio`, `laminar_ratio`.
-    pub sources: [Source; 3],
+    pub laminar_ratio: Param,
 }
 
 impl ValveParams {
     /// Visits `prefix.{sonic_conductance,critical_ratio,laminar_ratio}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        let [s0, s1, s2] = &mut self.sources;
         v.visit(
             &format!("{prefix}.sonic_conductance"),
             "m^3/(Pa*s)",
             Bound::Positive,
             &mut self.sonic_conductance,
-            s0,
         );
         v.visit(
             &format!("{prefix}.critical_ratio"),
             "1",
             Bound::Open(0.0, 1.0),
             &mut self.critical_ratio,
-            s1,
         );
         v.visit(
             &format!("{prefix}.laminar_ratio"),
             "1",
             Bound::Open(0.0, 1.0),
             &mut self.laminar_ratio,
-            s2,
         );
     }
 
@@ -88,9 +82,9 @@ impl ValveParams {
     /// region is clamped to a sensible width).
     pub fn flow_law(&self) -> FlowLaw {
         FlowLaw::new(
-            self.sonic_conductance,
-            self.critical_ratio,
-            self.laminar_ratio,
+            self.sonic_conductance.value,
+            self.critical_ratio.value,
+            self.laminar_ratio.value,
         )
     }
 }

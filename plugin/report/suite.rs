@@ -246,8 +246,8 @@ fn run_one(path: &Path, opts: &SuiteOptions, fig_dir: &Path) -> Result<ScenarioR
     ) {
         impedance = ImpedanceEstimate::from_trace(&r.trace, t0, t1, &freqs);
         let l = stiffness_loop(&sc)?;
-        let kp = if c.enabled { c.kp } else { 0.0 };
-        impedance_predicted = predicted_zt(&l, &env, kp, c.ks, Timing::Sampled, &freqs)
+        let kp = if c.enabled { c.kp.value } else { 0.0 };
+        impedance_predicted = predicted_zt(&l, &env, kp, c.ks.value, Timing::Sampled, &freqs)
             .iter()
             .map(|z| (z.re, z.im))
             .collect();
@@ -309,7 +309,7 @@ pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPo
                 .get_mut(ci)
                 .ok_or_else(|| format!("{}: no controller", base.file))?;
             ctrl.enabled = on;
-            let (kp, ks) = (ctrl.kp, ctrl.ks);
+            let (kp, ks) = (ctrl.kp.value, ctrl.ks.value);
             let r = scenario::run(&sc, |_| {})?;
             let l = stiffness_loop(&sc)?;
             let kt = held_stiffness(&l, if on { kp } else { 0.0 }, ks);
@@ -341,8 +341,8 @@ pub fn zwidth_rows(base: &Scenario, lengths: &[f64]) -> Result<Vec<ZWidthRow>, S
             let l = stiffness_loop(&sc)?;
             let c = &sc.circuit.controllers[l.controller];
             let hand = Load::Spring {
-                stiffness: sc.hand.stiffness,
-                damping: sc.hand.damping,
+                stiffness: sc.hand.stiffness.value,
+                damping: sc.hand.damping.value,
             };
             let max_ks = k_grid
                 .iter()
@@ -352,7 +352,10 @@ pub fn zwidth_rows(base: &Scenario, lengths: &[f64]) -> Result<Vec<ZWidthRow>, S
                     } else {
                         Environment::spring(k)
                     };
-                    (k, max_stable_ks(&l, hand, &env, c.kp, Timing::Sampled, 1e5))
+                    (
+                        k,
+                        max_stable_ks(&l, hand, &env, c.kp.value, Timing::Sampled, 1e5),
+                    )
                 })
                 .collect();
             let finite: Vec<f64> = log_grid(10.0, 1e7, 10);
@@ -362,8 +365,8 @@ pub fn zwidth_rows(base: &Scenario, lengths: &[f64]) -> Result<Vec<ZWidthRow>, S
                 ranges_paper_gains: stable_stiffness_ranges(
                     &l,
                     hand,
-                    c.kp,
-                    c.ks,
+                    c.kp.value,
+                    c.ks.value,
                     Timing::Sampled,
                     &finite,
                     0.0,
@@ -372,8 +375,8 @@ pub fn zwidth_rows(base: &Scenario, lengths: &[f64]) -> Result<Vec<ZWidthRow>, S
                 ranges_high_gain: stable_stiffness_ranges(
                     &l,
                     hand,
-                    c.kp,
-                    2.5 * c.ks,
+                    c.kp.value,
+                    2.5 * c.ks.value,
                     Timing::Sampled,
                     &finite,
                     0.0,
@@ -419,7 +422,13 @@ pub fn run_suite(
         zwidth = zwidth_rows(&wall, &[5.0, 10.0, 15.0])?;
         let l = stiffness_loop(&wall)?;
         let c = &wall.circuit.controllers[l.controller];
-        rendered = rendered_range(&l, c.kp, c.ks, Timing::Sampled, &log_grid(0.05, 50.0, 20));
+        rendered = rendered_range(
+            &l,
+            c.kp.value,
+            c.ks.value,
+            Timing::Sampled,
+            &log_grid(0.05, 50.0, 20),
+        );
         tick("Z-width");
     }
     let report = SuiteReport {

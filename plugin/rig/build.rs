@@ -200,14 +200,17 @@ pub fn build_rig(
         })?;
         let g = PrismaticForceGenerator::new(jh, q_min, bodies, impulse_joints, multibody_joints)
             .map_err(|e| invalid(desc, "cylinder", &c.name, "joint", e.to_string()))?;
-        let x0 = initial_x.get(&c.name).copied().unwrap_or(0.5 * c.stroke);
-        if !(x0.is_finite() && (0.0..=c.stroke).contains(&x0)) {
+        let x0 = initial_x
+            .get(&c.name)
+            .copied()
+            .unwrap_or(0.5 * c.stroke.value);
+        if !(x0.is_finite() && (0.0..=c.stroke.value).contains(&x0)) {
             return Err(invalid(
                 desc,
                 "cylinder",
                 &c.name,
                 "initial position",
-                format!("{x0} m is outside the stroke [0, {}] m", c.stroke),
+                format!("{x0} m is outside the stroke [0, {}] m", c.stroke.value),
             ));
         }
         let s = g

@@ -11,7 +11,8 @@ impl Network {
         let rt = gas.rt();
         let nn = spec.nodes.len();
         let idx = |n: &str| spec.node_index(n).unwrap_or(0);
-        let mut node_fixed_volume: Vec<f64> = spec.nodes.iter().map(|n| n.extra_volume).collect();
+        let mut node_fixed_volume: Vec<f64> =
+            spec.nodes.iter().map(|n| n.extra_volume.value).collect();
         let mut node_chambers = vec![Vec::new(); nn];
         let cyl: Vec<CylRes> = spec
             .cylinders
@@ -23,10 +24,10 @@ impl Network {
                 node_chambers[node[1]].push((i, ChamberSide::Two));
                 CylRes {
                     node,
-                    area: c.area,
-                    dead_volume: c.dead_volume,
-                    stroke: c.stroke,
-                    friction: c.friction,
+                    area: c.area.value,
+                    dead_volume: c.dead_volume.value,
+                    stroke: c.stroke.value,
+                    friction: c.friction.value,
                 }
             })
             .collect();
@@ -35,7 +36,7 @@ impl Network {
             .iter()
             .map(|l| {
                 let (from, to) = (idx(&l.from), idx(&l.to));
-                let vol = line::volume(l.diameter, l.length);
+                let vol = line::volume(l.diameter.value, l.length.value);
                 match l.lump {
                     LineLump::From => node_fixed_volume[from] += vol,
                     LineLump::To => node_fixed_volume[to] += vol,
@@ -47,8 +48,8 @@ impl Network {
                 LineRes {
                     from,
                     to,
-                    d: l.diameter,
-                    l: l.length,
+                    d: l.diameter.value,
+                    l: l.length.value,
                 }
             })
             .collect();
@@ -57,10 +58,14 @@ impl Network {
             .iter()
             .map(|v| ValveRes {
                 port: idx(&v.port),
-                p_supply: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)].pressure,
-                p_supply_nominal: spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)]
-                    .pressure,
-                p_exhaust: spec.reservoirs[spec.reservoir_index(&v.exhaust).unwrap_or(0)].pressure,
+                p_supply: (spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)].pressure)
+                    .value,
+                p_supply_nominal: (spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)]
+                    .pressure)
+                    .value,
+                p_exhaust: (spec.reservoirs[spec.reservoir_index(&v.exhaust).unwrap_or(0)]
+                    .pressure)
+                    .value,
                 law: v.flow.flow_law(),
                 spool: v.spool.clone(),
             })
@@ -89,8 +94,8 @@ impl Network {
                 (None, SensorRes::Pressure(_)) => unreachable!("validated: position sensor"),
             };
             let v1 = &valves[valves_i[0]];
-            let p_eq = match c.p_eq {
-                Some(p) => p,
+            let p_eq = match &c.p_eq {
+                Some(p) => p.value,
                 None => controller::bias_pressure(&v1.law, v1.p_supply, v1.p_exhaust).ok_or_else(
                     || CircuitError::Inconsistent {
                         kind: "controller",
@@ -104,11 +109,11 @@ impl Network {
                 xs: s(&c.slave_position),
                 p: [s(&c.pressures[0]), s(&c.pressures[1])],
                 valves: valves_i,
-                kp: c.kp,
-                ks: c.ks,
+                kp: c.kp.value,
+                ks: c.ks.value,
                 area,
                 p_eq,
-                period: c.period,
+                period: c.period.value,
                 enabled: c.enabled,
             });
         }

@@ -273,7 +273,7 @@ impl Network {
         let p = p
             .or(self.spec.initial_pressure)
             .or(self.controllers.first().map(|c| c.p_eq))
-            .or(self.spec.reservoirs.first().map(|r| r.pressure))
+            .or(self.spec.reservoirs.first().map(|r| r.pressure.value))
             .unwrap_or(101_325.0);
         let mut st = NetworkState {
             node_mass: (0..self.node_fixed_volume.len())
@@ -330,9 +330,9 @@ impl Network {
             v.p_supply,
             p,
             v.p_exhaust,
-            self.gas.rho0,
-            self.gas.t0,
-            self.gas.temperature,
+            self.gas.rho0.value,
+            self.gas.t0.value,
+            self.gas.temperature.value,
         )
     }
 

@@ -40,9 +40,9 @@ impl Network {
                     v.p_supply,
                     p[v.port],
                     v.p_exhaust,
-                    self.gas.rho0,
-                    self.gas.t0,
-                    self.gas.temperature,
+                    self.gas.rho0.value,
+                    self.gas.t0.value,
+                    self.gas.temperature.value,
                 );
             if self.faults.stuck.get(i).copied().unwrap_or(false) {
                 dxv[i] = S::cst(0.0);
@@ -61,9 +61,9 @@ impl Network {
                     leak.p_ambient,
                     p[leak.node],
                     leak.p_ambient,
-                    self.gas.rho0,
-                    self.gas.t0,
-                    self.gas.temperature,
+                    self.gas.rho0.value,
+                    self.gas.t0.value,
+                    self.gas.temperature.value,
                 );
         }
         for (i, l) in self.lines.iter().enumerate() {
@@ -76,7 +76,7 @@ impl Network {
                 p[l.to],
                 q[i],
                 self.rt,
-                self.gas.viscosity,
+                self.gas.viscosity.value,
             );
         }
     }

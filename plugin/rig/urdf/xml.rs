@@ -368,9 +368,9 @@ impl<'a, 'i, 'f> El<'a, 'i, 'f> {
     }
 
     /// The attribute's value with a `Rig` source, or the default with its source.
-    pub(super) fn sourced(&self, attr: &str, default: &Sourced) -> Result<Sourced, RigError> {
+    pub(super) fn sourced(&self, attr: &str, default: &Param) -> Result<Param, RigError> {
         Ok(match self.num(attr)? {
-            Some(v) => (v, self.source(attr)),
+            Some(v) => Param::new(v, self.source(attr)),
             None => default.clone(),
         })
     }

@@ -169,16 +169,12 @@ impl Scenario {
                 // One way per value: a `[parameters]` override (applied above, its source is
                 // this scenario) and a `[controller]` key for the same value is an error, not a
                 // precedence rule.
-                for (i, (key, given)) in [
-                    ("kp_v_per_pa", c.kp_v_per_pa.is_some()),
-                    ("ks_n_per_m", c.ks_n_per_m.is_some()),
-                    ("period_s", c.period_s.is_some()),
-                ]
-                .into_iter()
-                .enumerate()
-                {
-                    if given && matches!(ctrl.sources[i], Source::Scenario(_)) {
-                        let dotted = ["kp", "ks", "period"][i];
+                for (key, given, dotted, current) in [
+                    ("kp_v_per_pa", c.kp_v_per_pa.is_some(), "kp", &ctrl.kp),
+                    ("ks_n_per_m", c.ks_n_per_m.is_some(), "ks", &ctrl.ks),
+                    ("period_s", c.period_s.is_some(), "period", &ctrl.period),
+                ] {
+                    if given && matches!(current.source, Source::Scenario(_)) {
                         return Err(ScenarioError::invalid(
                             &file,
                             &format!("controller.{key}"),
@@ -194,16 +190,13 @@ impl Scenario {
                     ctrl.enabled = e;
                 }
                 if let Some(v) = c.kp_v_per_pa {
-                    ctrl.kp = v;
-                    ctrl.sources[0] = src.clone();
+                    ctrl.kp.set(v, src.clone());
                 }
                 if let Some(v) = c.ks_n_per_m {
-                    ctrl.ks = v;
-                    ctrl.sources[1] = src.clone();
+                    ctrl.ks.set(v, src.clone());
                 }
                 if let Some(v) = c.period_s {
-                    ctrl.period = v;
-                    ctrl.sources[2] = src;
+                    ctrl.period.set(v, src);
                 }
             }
         } else if any {
@@ -362,7 +355,7 @@ impl Scenario {
                 .cylinders
                 .iter()
                 .find(|cy| &cy.name == cylinder)
-                .map(|cy| cy.stroke)
+                .map(|cy| cy.stroke.value)
             else {
                 continue;
             };
