@@ -331,7 +331,7 @@ fn classify_rig(e: &RigError) -> Outcome {
     let variant = match e {
         RigError::Xml { .. } => Variant::Xml,
         RigError::TooDeep { .. } => Variant::TooDeep,
-        RigError::Invalid { .. } => Variant::Invalid,
+        RigError::Invalid { .. } | RigError::Circuit { .. } => Variant::Invalid,
         RigError::Io { .. } => return err_outcome(Variant::Toml, e.to_string(), None, None),
     };
     err_outcome(
@@ -380,6 +380,17 @@ fn load(kind: Kind, text: &str) -> Outcome {
                     attribute: None,
                     shown: e.to_string(),
                 }
+            }
+            // The circuit after the scenario's overrides: reported under the key `parameters`,
+            // the circuit's own error (dotted parameter name included) as its source.
+            Err(e @ ScenarioError::Circuit { .. }) => Outcome::Error {
+                variant: Variant::Key,
+                element: Some("parameters".into()),
+                attribute: None,
+                shown: e.to_string(),
+            },
+            Err(e @ ScenarioError::Reference { .. }) => {
+                err_outcome(Variant::Key, e.to_string(), None, None)
             }
             Err(ScenarioError::Rig(e)) => classify_rig(&e),
             Err(e @ ScenarioError::Io { .. }) => {
@@ -533,7 +544,9 @@ fn scenario_key(text: &str) -> (String, String) {
             };
             (key, shown)
         }
-        other => panic!("expected ScenarioError::Invalid, got {other:?}"),
+        // Overrides that break the circuit: typed, reported under the key `parameters`.
+        Err(e @ ScenarioError::Circuit { .. }) => ("parameters".into(), e.to_string()),
+        other => panic!("expected ScenarioError::Invalid or ::Circuit, got {other:?}"),
     }
 }
 

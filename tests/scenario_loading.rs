@@ -27,7 +27,13 @@ fn invalid_key(text: &str) -> String {
             assert_eq!(file, "test.toml");
             key
         }
-        other => panic!("expected Invalid, got {other:?}"),
+        // Overrides that break the circuit: typed, with the circuit's error as source.
+        Err(ScenarioError::Circuit { file, source }) => {
+            assert_eq!(file, "test.toml");
+            assert!(!source.to_string().is_empty());
+            "parameters".into()
+        }
+        other => panic!("expected Invalid or Circuit, got {other:?}"),
     }
 }
 

@@ -65,20 +65,41 @@ pub enum ReportError {
     /// JSON could not be written.
     #[error(transparent)]
     Json(#[from] serde_json::Error),
-    /// Anything else, said in words (with the file it concerns).
-    #[error("{0}")]
-    Other(String),
+    /// A file or folder at `path` could not be read, created or written.
+    #[error("{}: {source}", path.display())]
+    File {
+        /// The path concerned.
+        path: std::path::PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An input the report cannot use (a scenario folder without scenarios, a scenario whose
+    /// drive a sweep cannot take, …).
+    #[error("{file}: {message}")]
+    Input {
+        /// The file or folder concerned.
+        file: String,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
-impl From<String> for ReportError {
-    fn from(s: String) -> Self {
-        Self::Other(s)
+impl ReportError {
+    /// Maps an I/O error at `path` to [`ReportError::File`] (for `map_err`).
+    pub fn at(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Self + '_ {
+        move |source| Self::File {
+            path: path.to_path_buf(),
+            source,
+        }
     }
-}
 
-impl From<&str> for ReportError {
-    fn from(s: &str) -> Self {
-        Self::Other(s.into())
+    /// Shorthand for [`ReportError::Input`].
+    pub fn input(file: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Input {
+            file: file.into(),
+            message: message.into(),
+        }
     }
 }
 

@@ -16,7 +16,7 @@
 //!
 //! Layer: report (uses scenario, transparency and analysis).
 
-use super::{bode_plot, line_plot, panels, LinePlot, Series};
+use super::{bode_plot, line_plot, panels, LinePlot, ReportError, Series};
 use crate::analysis::loops::{held_stiffness, Timing};
 use crate::analysis::lti::log_grid;
 use crate::analysis::plant::Load;
@@ -124,13 +124,16 @@ fn stem(p: &Path) -> String {
 /// The scenario files of `dir`, sorted.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>, SuiteError> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .map_err(ReportError::at(&dir))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     v.sort();
     if v.is_empty() {
-        return Err(format!("{}: no *.toml scenarios", dir.display()).into());
+        return Err(ReportError::input(
+            dir.display().to_string(),
+            "no *.toml scenarios",
+        ));
     }
     Ok(v)
 }
@@ -228,7 +231,7 @@ fn run_one(path: &Path, opts: &SuiteOptions, fig_dir: &Path) -> Result<ScenarioR
     let dt = sc.config.physics_step * (r.summary.steps as f64 / (r.trace.len() - 1) as f64);
     if opts.traces {
         let d = opts.out.join(&name);
-        std::fs::create_dir_all(&d).map_err(|e| format!("{}: {e}", d.display()))?;
+        std::fs::create_dir_all(&d).map_err(ReportError::at(&d))?;
         let f = std::fs::File::create(d.join("trace.csv"))?;
         scenario::trace::write_csv(std::io::BufWriter::new(f), &r.trace)?;
         std::fs::write(
@@ -274,10 +277,16 @@ fn run_one(path: &Path, opts: &SuiteOptions, fig_dir: &Path) -> Result<ScenarioR
 /// steady windows are the last 0.5 s of each hold of its table profile).
 pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPoint>, SuiteError> {
     let Profile::Table { points } = &base.config.operator.profile else {
-        return Err(format!("{}: the sweep needs a table force profile", base.file).into());
+        return Err(ReportError::input(
+            &base.file,
+            "the sweep needs a table force profile",
+        ));
     };
     if base.config.operator.drive != Drive::RodForce {
-        return Err(format!("{}: the sweep needs drive = \"rod_force\"", base.file).into());
+        return Err(ReportError::input(
+            &base.file,
+            "the sweep needs drive = \"rod_force\"",
+        ));
     }
     // Holds: consecutive table points with equal values; windows end at the hold's end.
     let holds: Vec<(f64, f64)> = points
@@ -286,7 +295,10 @@ pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPo
         .map(|w| (w[1][0] - 0.5, w[1][0]))
         .collect();
     if holds.len() < 2 {
-        return Err(format!("{}: the sweep needs two force holds", base.file).into());
+        return Err(ReportError::input(
+            &base.file,
+            "the sweep needs two force holds",
+        ));
     }
     let (a, b) = (holds[0], holds[holds.len() - 1]);
     let cases: Vec<(f64, bool)> = k_env
@@ -307,7 +319,7 @@ pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPo
                 .circuit
                 .controllers
                 .get_mut(ci)
-                .ok_or_else(|| format!("{}: no controller", base.file))?;
+                .ok_or_else(|| ReportError::input(&base.file, "no controller"))?;
             ctrl.enabled = on;
             let (kp, ks) = (ctrl.kp.value, ctrl.ks.value);
             let r = scenario::run(&sc, |_| {})?;
@@ -394,7 +406,7 @@ pub fn run_suite(
 ) -> Result<SuiteReport, SuiteError> {
     let files = scenario_files(&opts.dir)?;
     let fig_dir = opts.out.join("figures");
-    std::fs::create_dir_all(&fig_dir).map_err(|e| format!("{}: {e}", fig_dir.display()))?;
+    std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
     let total = files.len() + if opts.sweeps { 2 } else { 0 };
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = |what: &str| {
@@ -404,8 +416,8 @@ pub fn run_suite(
     let scenarios: Vec<ScenarioResult> = files
         .par_iter()
         .map(|p| {
-            let r = run_one(p, opts, &fig_dir)
-                .map_err(|e| -> SuiteError { format!("{}: {e}", p.display()).into() });
+            // Its errors name the file they concern (scenario, figure or folder).
+            let r = run_one(p, opts, &fig_dir);
             tick(&stem(p));
             r
         })

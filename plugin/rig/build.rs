@@ -114,8 +114,10 @@ pub fn build_rig(
     impulse_joints: &mut ImpulseJointSet,
     multibody_joints: &mut MultibodyJointSet,
 ) -> Result<RigInstance, RigError> {
-    let network = Network::new(circuit)
-        .map_err(|e| invalid(desc, "pneumatic_circuit", "", "", e.to_string()))?;
+    let network = Network::new(circuit).map_err(|source| RigError::Circuit {
+        file: desc.file.clone(),
+        source,
+    })?;
     let options = UrdfLoaderOptions {
         create_colliders_from_collision_shapes: true,
         create_colliders_from_visual_shapes: false,

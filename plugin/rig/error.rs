@@ -6,7 +6,7 @@
 //! typo in a rig file is found without reading the loader.
 
 /// A rig file that cannot be read, parsed or validated.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RigError {
     /// The file could not be read.
     #[error("{file}: cannot read: {message}")]
@@ -57,6 +57,15 @@ pub enum RigError {
         /// What is wrong.
         message: String,
     },
+    /// The rig's `<pneumatic_circuit>` does not compile into a network.
+    #[error("{file}: <pneumatic_circuit>: {source}")]
+    Circuit {
+        /// Path or label of the file.
+        file: String,
+        /// The circuit's own error.
+        #[source]
+        source: crate::pneumatics::CircuitError,
+    },
 }
 
 impl RigError {
@@ -66,7 +75,8 @@ impl RigError {
             RigError::Io { file, .. }
             | RigError::Xml { file, .. }
             | RigError::TooDeep { file, .. }
-            | RigError::Invalid { file, .. } => file,
+            | RigError::Invalid { file, .. }
+            | RigError::Circuit { file, .. } => file,
         }
     }
 
@@ -74,6 +84,7 @@ impl RigError {
     pub fn element(&self) -> Option<&str> {
         match self {
             RigError::Invalid { element, .. } | RigError::TooDeep { element, .. } => Some(element),
+            RigError::Circuit { .. } => Some("pneumatic_circuit"),
             RigError::Io { .. } | RigError::Xml { .. } => None,
         }
     }

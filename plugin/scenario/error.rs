@@ -34,6 +34,25 @@ pub enum ScenarioError {
     /// The rig failed to load.
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// The circuit, after the scenario's parameter overrides, breaks a consistency rule or a
+    /// parameter's bound (the dotted parameter name is in the source error).
+    #[error("{file}: key `parameters`: {source}")]
+    Circuit {
+        /// File.
+        file: String,
+        /// The circuit's own error.
+        #[source]
+        source: crate::pneumatics::CircuitError,
+    },
+    /// The Rapier-free reference could not be built for this scenario.
+    #[error("{file}: reference: {source}")]
+    Reference {
+        /// File.
+        file: String,
+        /// The reference's own error.
+        #[source]
+        source: crate::reference::ReferenceError,
+    },
 }
 
 impl ScenarioError {

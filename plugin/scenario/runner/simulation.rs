@@ -367,7 +367,10 @@ impl Simulation {
             drive,
             load,
         )
-        .map_err(|e| ScenarioError::invalid(&self.scenario.file, "rig", e.to_string()))?;
+        .map_err(|source| ScenarioError::Reference {
+            file: self.scenario.file.clone(),
+            source,
+        })?;
         r.time = self.time;
         for c in 0..r.v.len() {
             r.v[c] = sys.velocity(c);

@@ -42,13 +42,15 @@ impl Scenario {
     /// Checks the circuit's consistency rules and every parameter's bound.
     pub fn check_parameters(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
-        self.circuit
-            .validate()
-            .map_err(|e| ScenarioError::invalid(f, "parameters", e.to_string()))?;
+        let circuit = |source| ScenarioError::Circuit {
+            file: f.clone(),
+            source,
+        };
+        self.circuit.validate().map_err(circuit)?;
         let mut checker = crate::pneumatics::params::BoundChecker::default();
         self.clone().visit_params(&mut checker);
         if let Some(e) = checker.first_error {
-            return Err(ScenarioError::invalid(f, "parameters", e.to_string()));
+            return Err(circuit(crate::pneumatics::CircuitError::OutOfBounds(e)));
         }
         Ok(())
     }
