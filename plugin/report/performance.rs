@@ -131,7 +131,7 @@ pub fn accuracy_per_cost(
 /// Writes `accuracy.csv`, one `accuracy_LABEL.png` per scenario (force error against wall time,
 /// one curve per sub-step) into `dir`, and returns a markdown table.
 pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfError> {
-    std::fs::create_dir_all(dir).map_err(ReportError::at(&dir))?;
+    std::fs::create_dir_all(dir).map_err(ReportError::at(dir))?;
     let mut csv = String::from(
         "scenario,physics_step_s,substep_s,wall_s,real_time_factor,position_error,force_error,bounded\n",
     );

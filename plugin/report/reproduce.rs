@@ -127,8 +127,46 @@ pub fn compute(
         ..Default::default()
     };
     std::fs::create_dir_all(fig_dir)?;
-    // Linear.
+    let out = Out {
+        name,
+        params,
+        fig_dir,
+        prefix,
+    };
     progress("linear model");
+    let l = linear_margins_and_bode(&mut r, &out)?;
+    progress("phase-margin map");
+    phase_margin_map_and_product(&mut r, &out, &l)?;
+    progress("held slave, 10 N ramp (Fig. 11)");
+    held_slave(&mut r, &out)?;
+    progress("tracking 25 mm at 0.4 Hz (Fig. 9/10)");
+    tracking_and_rest(&mut r, &out)?;
+    for len in [5.0, 10.0, 15.0] {
+        progress(&format!("line length {len} m"));
+        line_length_row(&mut r, &out, len)?;
+    }
+    Ok(r)
+}
+
+/// Where one parameter set's figures go, and its name and parameters.
+struct Out<'a> {
+    name: &'a str,
+    params: &'a ParamSet,
+    fig_dir: &'a Path,
+    prefix: &'a str,
+}
+
+/// Linear stiffnesses and margins (sampled and continuous) and the loop-gain Bode figure.
+fn linear_margins_and_bode(
+    r: &mut Reproduction,
+    out: &Out,
+) -> Result<analysis::StiffnessLoop, ReproError> {
+    let Out {
+        name,
+        params,
+        fig_dir,
+        prefix,
+    } = *out;
     let base = scenario(
         "reproduce",
         "duration = 1.0",
@@ -173,11 +211,26 @@ pub fn compute(
         ],
         (1000, 800),
     )?;
-    // Fig. 7 map and the product test.
-    progress("phase-margin map");
+    Ok(l)
+}
+
+/// Fig. 7: the phase-margin map over (K_p, K_s), and the spread of K_p·K_s along its 60°,
+/// 70° and 80° iso-lines (the paper's product claim).
+fn phase_margin_map_and_product(
+    r: &mut Reproduction,
+    out: &Out,
+    l: &analysis::StiffnessLoop,
+) -> Result<(), ReproError> {
+    let Out {
+        name,
+        fig_dir,
+        prefix,
+        ..
+    } = *out;
+    let c = l.plant.network.controllers()[l.controller].clone();
     let kps: Vec<f64> = linspace(0.5, 6.0, 45).iter().map(|v| v * 1e-5).collect();
     let kss: Vec<f64> = linspace(0.2, 6.0, 45).iter().map(|v| v * 1e3).collect();
-    let map = phase_margin_map(&l, &kps, &kss, Timing::Sampled, &|_| {});
+    let map = phase_margin_map(l, &kps, &kss, Timing::Sampled, &|_| {});
     super::map_figure::plot_map(
         &fig_dir.join(format!("{prefix}fig7_phase_margin_map.png")),
         &map,
@@ -207,8 +260,17 @@ pub fn compute(
         r.product_spread
             .push((level, (hi - lo) / mean, prods.len()));
     }
-    // Fig. 11: held slave, 10 N ramp, closed loop and passive.
-    progress("held slave, 10 N ramp (Fig. 11)");
+    Ok(())
+}
+
+/// Fig. 11: held slave under a 10 N ramp, closed loop and passive, against the linear lines.
+fn held_slave(r: &mut Reproduction, out: &Out) -> Result<(), ReproError> {
+    let Out {
+        name,
+        params,
+        fig_dir,
+        prefix,
+    } = *out;
     let held = scenario("held", "duration = 4.0", HELD, params, &[])?;
     let hr = scenario::run(&held, |_| {})?;
     let passive_sc = scenario(
@@ -258,8 +320,18 @@ pub fn compute(
         },
         (1000, 650),
     )?;
-    // Fig. 9 / 10: tracking.
-    progress("tracking 25 mm at 0.4 Hz (Fig. 9/10)");
+    Ok(())
+}
+
+/// Fig. 9/10: tracking of a 25 mm hand motion at 0.4 Hz (K_s = 2.4 and 1.2 N/mm), and the
+/// error at rest after a move.
+fn tracking_and_rest(r: &mut Reproduction, out: &Out) -> Result<(), ReproError> {
+    let Out {
+        name,
+        params,
+        fig_dir,
+        prefix,
+    } = *out;
     let tr = scenario::run(
         &scenario("tracking", "duration = 10.0", TRACKING, params, &[])?,
         |_| {},
@@ -332,47 +404,50 @@ pub fn compute(
         |_| {},
     )?;
     r.error_at_rest = rest.summary.steady.error_m;
-    // Line lengths.
-    for len in [5.0, 10.0, 15.0] {
-        progress(&format!("line length {len} m"));
-        let ex = [("line.*.length", len)];
-        let sc = scenario(
-            "lines",
-            "duration = 1.0",
-            "[operator]\ndrive = \"hand_position\"\nprofile = { kind = \"hold\" }\n",
-            params,
-            &ex,
-        )?;
-        let ll = analysis::stiffness_loop(&sc)?;
-        let cl = ll.plant.network.controllers()[ll.controller].clone();
-        let a = ll.analyse(
-            cl.kp,
-            cl.ks,
-            Timing::Sampled,
-            &ll.default_grid(Timing::Sampled),
-        );
-        let bw = tracking_bandwidth(&ll, cl.kp, cl.ks, Timing::Continuous);
-        let trl = scenario::run(
-            &scenario("lines-tracking", "duration = 10.0", TRACKING, params, &ex)?,
-            |_| {},
-        )?;
-        let tracking = if trl.summary.bounded {
-            trl.summary.tracking_error_mean_abs_m
-        } else {
-            f64::NAN
-        };
-        r.lines.push(LineRow {
-            length: len,
-            passive: held_stiffness(&ll, 0.0, cl.ks),
-            pm: a.margins.phase_margin_deg,
-            gm: a.margins.gain_margin_db,
-            fc: a.margins.crossover_hz,
-            bandwidth: bw,
-            tracking,
-            stable: a.closed_loop_stable,
-        });
-    }
-    Ok(r)
+    Ok(())
+}
+
+/// One row of the line-length table: passive stiffness, margins, bandwidth and simulated
+/// tracking with every line `len` \[m\] long.
+fn line_length_row(r: &mut Reproduction, out: &Out, len: f64) -> Result<(), ReproError> {
+    let params = out.params;
+    let ex = [("line.*.length", len)];
+    let sc = scenario(
+        "lines",
+        "duration = 1.0",
+        "[operator]\ndrive = \"hand_position\"\nprofile = { kind = \"hold\" }\n",
+        params,
+        &ex,
+    )?;
+    let ll = analysis::stiffness_loop(&sc)?;
+    let cl = ll.plant.network.controllers()[ll.controller].clone();
+    let a = ll.analyse(
+        cl.kp,
+        cl.ks,
+        Timing::Sampled,
+        &ll.default_grid(Timing::Sampled),
+    );
+    let bw = tracking_bandwidth(&ll, cl.kp, cl.ks, Timing::Continuous);
+    let trl = scenario::run(
+        &scenario("lines-tracking", "duration = 10.0", TRACKING, params, &ex)?,
+        |_| {},
+    )?;
+    let tracking = if trl.summary.bounded {
+        trl.summary.tracking_error_mean_abs_m
+    } else {
+        f64::NAN
+    };
+    r.lines.push(LineRow {
+        length: len,
+        passive: held_stiffness(&ll, 0.0, cl.ks),
+        pm: a.margins.phase_margin_deg,
+        gm: a.margins.gain_margin_db,
+        fc: a.margins.crossover_hz,
+        bandwidth: bw,
+        tracking,
+        stable: a.closed_loop_stable,
+    });
+    Ok(())
 }
 
 fn f(v: f64, digits: usize) -> String {
@@ -409,62 +484,71 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
             let _ = writeln!(s, "  - `{k}` = {v:.6e}");
         }
     }
+    claims_table(&mut s, &sets);
+    line_length_tables(&mut s, &sets);
+    why_they_differ(&mut s, doc);
+    figure_list(&mut s, &sets, &doc.name, fig_rel);
+    s
+}
+
+/// The claims table: one row per claim of the paper, a column per parameter set.
+fn claims_table(s: &mut String, sets: &[&Reproduction]) {
     let hdr = |s: &mut String| {
         let _ = write!(s, "\n| claim | paper |");
-        for r in &sets {
+        for r in sets {
             let _ = write!(s, " {} |", r.name);
         }
         let _ = write!(s, " how computed |\n|---|---|");
-        for _ in &sets {
+        for _ in sets {
             let _ = write!(s, "---|");
         }
         let _ = writeln!(s, "---|");
     };
-    hdr(&mut s);
+    hdr(s);
     let row = |s: &mut String,
                claim: &str,
                paper: &str,
                v: &dyn Fn(&Reproduction) -> String,
                how: &str| {
         let _ = write!(s, "| {claim} | {paper} |");
-        for r in &sets {
+        for r in sets {
             let _ = write!(s, " {} |", v(r));
         }
         let _ = writeln!(s, " {how} |");
     };
-    row(&mut s, "open-loop (passive) stiffness, linear [N/mm]", "0.29 (§5), 0.23 (results)",
+    row(s, "open-loop (passive) stiffness, linear [N/mm]", "0.29 (§5), 0.23 (results)",
         &|r| f(r.passive_linear * 1e-3, 3),
         "slave held, spools centred: `F/x_m` of the linear model at DC (= `A_p²·P_eq·(1/V_1+1/V_2)`)");
     row(
-        &mut s,
+        s,
         "open-loop stiffness, simulated [N/mm]",
         "0.23 (measured)",
         &|r| f(r.passive_sim * 1e-3, 3),
         "10 N ramp, controller off, slope of steady force over x_m − x_s",
     );
     row(
-        &mut s,
+        s,
         "closed-loop stiffness, linear [N/mm]",
         "2.4",
         &|r| f(r.closed_linear * 1e-3, 3),
         "slave held, DC of the closed loop",
     );
     row(
-        &mut s,
+        s,
         "closed-loop stiffness, simulated [N/mm]",
         "2.4 (Fig. 11)",
         &|r| f(r.closed_sim * 1e-3, 3),
         "10 N ramp, controller on (paper Fig. 11)",
     );
     row(
-        &mut s,
+        s,
         "closed / open-loop ratio",
         "> 10 (2.4/0.23 ≈ 10.4)",
         &|r| f(r.closed_sim / r.passive_sim, 2),
         "simulated stiffnesses",
     );
     row(
-        &mut s,
+        s,
         "phase margin at 2.9 V/bar, 2.4 N/mm [deg]",
         "≈ 80",
         &|r| {
@@ -477,14 +561,14 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
         "`L = −(K_s/A_p)·H`, 1 kHz ZOH; hand held (k_h, B_h), slave free",
     );
     row(
-        &mut s,
+        s,
         "gain margin there [dB]",
         "—",
         &|r| f(r.gm_sampled, 2),
         "phase crossover nearest |L| = 1",
     );
     row(
-        &mut s,
+        s,
         "crossover frequency [Hz]",
         "—",
         &|r| f(r.fc_sampled, 2),
@@ -492,7 +576,7 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
     );
     for (i, lvl) in [60.0, 70.0, 80.0].iter().enumerate() {
         row(
-            &mut s,
+            s,
             &format!("spread of K_p·K_s along the {lvl}° line"),
             "≈ 0 (hyperbola-like)",
             &|r| {
@@ -504,7 +588,7 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
         );
     }
     row(
-        &mut s,
+        s,
         "tracking error, 25 mm at 0.4 Hz, mean abs [mm]",
         "≈ 0.7 (simulated: 2/3), 2 (experiment)",
         &|r| {
@@ -517,21 +601,25 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
         "hand-position drive, free slave, K_s = 2.4 N/mm (and 1.2)",
     );
     row(
-        &mut s,
+        s,
         "tracking error RMS [mm]",
         "—",
         &|r| f(r.tracking_rms * 1e3, 3),
         "same run",
     );
     row(
-        &mut s,
+        s,
         "error at rest [mm]",
         "0 (simulated), 0.6 (experiment)",
         &|r| f(r.error_at_rest * 1e3, 4),
         "12.5 mm move, then hold; steady x_m − x_s",
     );
+}
+
+/// The line-length table of each parameter set.
+fn line_length_tables(s: &mut String, sets: &[&Reproduction]) {
     let _ = writeln!(s, "\n## Line length\n");
-    for r in &sets {
+    for r in sets {
         let _ = writeln!(s, "\n{} set:\n\n| line [m] | passive stiffness [N/mm] | phase margin [deg] | gain margin [dB] | crossover [Hz] | tracking bandwidth [Hz] | tracking mean abs [mm] | closed loop stable |\n|---|---|---|---|---|---|---|---|", r.name);
         for l in &r.lines {
             let _ = writeln!(
@@ -548,6 +636,10 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
             );
         }
     }
+}
+
+/// Why the documented set differs from the paper's numbers (its own values inserted).
+fn why_they_differ(s: &mut String, doc: &Reproduction) {
     let d = doc;
     let v_ratio = d.passive_linear / 290.0;
     let _ = writeln!(
@@ -590,9 +682,13 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
         d.tracking_mean_abs * 1e3,
         d.error_at_rest.abs() * 1e3,
     );
+}
+
+/// The figures of each set, with captions.
+fn figure_list(s: &mut String, sets: &[&Reproduction], doc_name: &str, fig_rel: &str) {
     let _ = writeln!(s, "\n## Figures\n");
-    for r in &sets {
-        let p = if r.name == doc.name {
+    for r in sets {
+        let p = if r.name == doc_name {
             ""
         } else {
             "calibrated_"
@@ -619,5 +715,4 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
             let _ = writeln!(s, "![{cap}]({fig_rel}/{p}{file})\n\n*{cap}.*\n");
         }
     }
-    s
 }

@@ -124,7 +124,7 @@ fn stem(p: &Path) -> String {
 /// The scenario files of `dir`, sorted.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>, SuiteError> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(ReportError::at(&dir))?
+        .map_err(ReportError::at(dir))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();

@@ -7,11 +7,11 @@
 //! whole circuit a [`PneumaticSystem`].
 
 use super::error::RigError;
-use super::urdf::RigDescription;
+use super::urdf::{ChannelSpec, RigDescription};
 use crate::coupling::{
     ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
 };
-use crate::pneumatics::{CircuitSpec, Network};
+use crate::pneumatics::{CircuitSpec, CylinderSpec, Network};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use std::collections::HashMap;
@@ -116,8 +116,76 @@ pub fn build_rig(
 ) -> Result<RigInstance, RigError> {
     let network = Network::new(circuit).map_err(|source| RigError::Circuit {
         file: desc.file.clone(),
-        source,
+        source: Box::new(source),
     })?;
+    let (links, link_colliders, joint_handles) = insert_robot(
+        desc,
+        mode,
+        bodies,
+        colliders,
+        impulse_joints,
+        multibody_joints,
+    )?;
+    let mut generators = Vec::new();
+    for c in &circuit.cylinders {
+        generators.push(cylinder_generator(
+            desc,
+            c,
+            initial_x,
+            &links,
+            &joint_handles,
+            bodies,
+            impulse_joints,
+            multibody_joints,
+        )?);
+    }
+    let system = PneumaticSystem::new(
+        network,
+        generators,
+        bodies,
+        impulse_joints,
+        multibody_joints,
+    )
+    .ok_or_else(|| {
+        invalid(
+            desc,
+            "pneumatic_circuit",
+            "",
+            "",
+            "cannot read rig joints".into(),
+        )
+    })?;
+
+    let channels = desc
+        .channels
+        .iter()
+        .map(|ch| channel_instance(desc, circuit, ch, &system, &links, &link_colliders))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(RigInstance {
+        links,
+        colliders: link_colliders,
+        system,
+        channels,
+        mode,
+    })
+}
+
+/// Link name → body, link name → colliders, joint name → prismatic joint handle.
+type Inserted = (
+    HashMap<String, RigidBodyHandle>,
+    HashMap<String, Vec<ColliderHandle>>,
+    HashMap<String, PrismaticJointHandle>,
+);
+
+/// Inserts the robot's links and joints (impulse or multibody) and maps them by name.
+fn insert_robot(
+    desc: &RigDescription,
+    mode: JointMode,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    impulse_joints: &mut ImpulseJointSet,
+    multibody_joints: &mut MultibodyJointSet,
+) -> Result<Inserted, RigError> {
     let options = UrdfLoaderOptions {
         create_colliders_from_collision_shapes: true,
         create_colliders_from_visual_shapes: false,
@@ -170,185 +238,182 @@ pub fn build_rig(
         }
     }
 
-    // Generators, one per cylinder, and initial positions.
-    let mut generators = Vec::new();
-    for c in &circuit.cylinders {
-        let info = desc.joint(&c.joint).ok_or_else(|| {
-            invalid(
-                desc,
-                "cylinder",
-                &c.name,
-                "joint",
-                format!("unknown joint `{}`", c.joint),
-            )
-        })?;
-        let (q_min, _) = info.limit.ok_or_else(|| {
-            invalid(
-                desc,
-                "joint",
-                &info.name,
-                "limit",
-                "prismatic joint without <limit>".into(),
-            )
-        })?;
-        let jh = *joint_handles.get(&c.joint).ok_or_else(|| {
-            invalid(
-                desc,
-                "cylinder",
-                &c.name,
-                "joint",
-                format!("joint `{}` was not created", c.joint),
-            )
-        })?;
-        let g = PrismaticForceGenerator::new(jh, q_min, bodies, impulse_joints, multibody_joints)
-            .map_err(|e| invalid(desc, "cylinder", &c.name, "joint", e.to_string()))?;
-        let x0 = initial_x
-            .get(&c.name)
-            .copied()
-            .unwrap_or(0.5 * c.stroke.value);
-        if !(x0.is_finite() && (0.0..=c.stroke.value).contains(&x0)) {
-            return Err(invalid(
-                desc,
-                "cylinder",
-                &c.name,
-                "initial position",
-                format!("{x0} m is outside the stroke [0, {}] m", c.stroke.value),
-            ));
-        }
-        let s = g
-            .sample(bodies, impulse_joints, multibody_joints)
-            .ok_or_else(|| {
-                invalid(
-                    desc,
-                    "cylinder",
-                    &c.name,
-                    "joint",
-                    "cannot read joint".into(),
-                )
-            })?;
-        let dq = (x0 + q_min - s.q) as Real;
-        match jh {
-            PrismaticJointHandle::Impulse(_) => {
-                // Move the rod and everything below it in the tree.
-                let mut stack = vec![info.child.clone()];
-                while let Some(link) = stack.pop() {
-                    if let Some(rb) = links.get(&link).and_then(|h| bodies.get_mut(*h)) {
-                        let t = rb.translation() + s.axis * dq;
-                        rb.set_translation(t, true);
-                    }
-                    stack.extend(
-                        desc.joints
-                            .iter()
-                            .filter(|j| j.parent == link)
-                            .map(|j| j.child.clone()),
-                    );
-                }
-            }
-            PrismaticJointHandle::Multibody(h) => {
-                if let Some((mb, id)) = multibody_joints.get_mut(h) {
-                    if let Some(link) = mb.link_mut(id) {
-                        link.joint
-                            .apply_displacement(&[dq, 0.0, 0.0, 0.0, 0.0, 0.0]);
-                    }
-                    mb.forward_kinematics(bodies, false);
-                    mb.update_rigid_bodies(bodies, true);
-                }
-            }
-        }
-        generators.push(g);
-    }
-    let system = PneumaticSystem::new(
-        network,
-        generators,
-        bodies,
-        impulse_joints,
-        multibody_joints,
-    )
-    .ok_or_else(|| {
+    Ok((links, link_colliders, joint_handles))
+}
+
+/// The force generator of cylinder `c`, its rod moved to `initial_x[c.name]` \[m\] (default
+/// mid-stroke) together with every body below it in the tree.
+#[allow(clippy::too_many_arguments)]
+fn cylinder_generator(
+    desc: &RigDescription,
+    c: &CylinderSpec,
+    initial_x: &HashMap<String, f64>,
+    links: &HashMap<String, RigidBodyHandle>,
+    joint_handles: &HashMap<String, PrismaticJointHandle>,
+    bodies: &mut RigidBodySet,
+    impulse_joints: &mut ImpulseJointSet,
+    multibody_joints: &mut MultibodyJointSet,
+) -> Result<PrismaticForceGenerator, RigError> {
+    let info = desc.joint(&c.joint).ok_or_else(|| {
         invalid(
             desc,
-            "pneumatic_circuit",
-            "",
-            "",
-            "cannot read rig joints".into(),
+            "cylinder",
+            &c.name,
+            "joint",
+            format!("unknown joint `{}`", c.joint),
         )
     })?;
+    let (q_min, _) = info.limit.ok_or_else(|| {
+        invalid(
+            desc,
+            "joint",
+            &info.name,
+            "limit",
+            "prismatic joint without <limit>".into(),
+        )
+    })?;
+    let jh = *joint_handles.get(&c.joint).ok_or_else(|| {
+        invalid(
+            desc,
+            "cylinder",
+            &c.name,
+            "joint",
+            format!("joint `{}` was not created", c.joint),
+        )
+    })?;
+    let g = PrismaticForceGenerator::new(jh, q_min, bodies, impulse_joints, multibody_joints)
+        .map_err(|e| invalid(desc, "cylinder", &c.name, "joint", e.to_string()))?;
+    let x0 = initial_x
+        .get(&c.name)
+        .copied()
+        .unwrap_or(0.5 * c.stroke.value);
+    if !(x0.is_finite() && (0.0..=c.stroke.value).contains(&x0)) {
+        return Err(invalid(
+            desc,
+            "cylinder",
+            &c.name,
+            "initial position",
+            format!("{x0} m is outside the stroke [0, {}] m", c.stroke.value),
+        ));
+    }
+    let s = g
+        .sample(bodies, impulse_joints, multibody_joints)
+        .ok_or_else(|| {
+            invalid(
+                desc,
+                "cylinder",
+                &c.name,
+                "joint",
+                "cannot read joint".into(),
+            )
+        })?;
+    let dq = (x0 + q_min - s.q) as Real;
+    match jh {
+        PrismaticJointHandle::Impulse(_) => {
+            // Move the rod and everything below it in the tree.
+            let mut stack = vec![info.child.clone()];
+            while let Some(link) = stack.pop() {
+                if let Some(rb) = links.get(&link).and_then(|h| bodies.get_mut(*h)) {
+                    let t = rb.translation() + s.axis * dq;
+                    rb.set_translation(t, true);
+                }
+                stack.extend(
+                    desc.joints
+                        .iter()
+                        .filter(|j| j.parent == link)
+                        .map(|j| j.child.clone()),
+                );
+            }
+        }
+        PrismaticJointHandle::Multibody(h) => {
+            if let Some((mb, id)) = multibody_joints.get_mut(h) {
+                if let Some(link) = mb.link_mut(id) {
+                    link.joint
+                        .apply_displacement(&[dq, 0.0, 0.0, 0.0, 0.0, 0.0]);
+                }
+                mb.forward_kinematics(bodies, false);
+                mb.update_rigid_bodies(bodies, true);
+            }
+        }
+    }
+    Ok(g)
+}
 
-    let mut channels = Vec::new();
-    for ch in &desc.channels {
-        let cyl = |n: &str, attr: &str| {
-            circuit.cylinder_index(n).ok_or_else(|| {
-                invalid(
-                    desc,
-                    "channel",
-                    &ch.name,
-                    attr,
-                    format!("unknown cylinder `{n}`"),
-                )
-            })
-        };
-        let master = cyl(&ch.master, "master")?;
-        let slave = cyl(&ch.slave, "slave")?;
-        let controller = match &ch.controller {
-            Some(n) => Some(
-                circuit
-                    .controllers
-                    .iter()
-                    .position(|c| &c.name == n)
-                    .ok_or_else(|| {
-                        invalid(
-                            desc,
-                            "channel",
-                            &ch.name,
-                            "controller",
-                            format!("unknown controller `{n}`"),
-                        )
-                    })?,
-            ),
-            None => None,
-        };
-        let ee = *links.get(&ch.end_effector).ok_or_else(|| {
+/// Resolves channel `ch` to cylinder, controller, node, line and valve indices, its
+/// end-effector body and contact sensor.
+fn channel_instance(
+    desc: &RigDescription,
+    circuit: &CircuitSpec,
+    ch: &ChannelSpec,
+    system: &PneumaticSystem,
+    links: &HashMap<String, RigidBodyHandle>,
+    link_colliders: &HashMap<String, Vec<ColliderHandle>>,
+) -> Result<ChannelInstance, RigError> {
+    let cyl = |n: &str, attr: &str| {
+        circuit.cylinder_index(n).ok_or_else(|| {
             invalid(
                 desc,
                 "channel",
                 &ch.name,
-                "end_effector",
-                format!("unknown link `{}`", ch.end_effector),
+                attr,
+                format!("unknown cylinder `{n}`"),
             )
-        })?;
-        let sensor = ContactSensor {
-            colliders: link_colliders
-                .get(&ch.end_effector)
-                .cloned()
-                .unwrap_or_default(),
-        };
-        let nm = system.network.cylinder_nodes(master);
-        let ns = system.network.cylinder_nodes(slave);
-        let node_name = |i: usize| circuit.nodes[i].name.as_str();
-        let line_from = |n: usize| {
+        })
+    };
+    let master = cyl(&ch.master, "master")?;
+    let slave = cyl(&ch.slave, "slave")?;
+    let controller = match &ch.controller {
+        Some(n) => Some(
             circuit
-                .lines
+                .controllers
                 .iter()
-                .position(|l| l.from == node_name(n) || l.to == node_name(n))
-        };
-        let valve_on = |n: usize| circuit.valves.iter().position(|v| v.port == node_name(n));
-        channels.push(ChannelInstance {
-            name: ch.name.clone(),
-            master,
-            slave,
-            controller,
-            sensor,
-            end_effector: ee,
-            nodes: [nm[0], nm[1], ns[0], ns[1]],
-            lines: [line_from(nm[0]), line_from(nm[1])],
-            valves: [valve_on(nm[0]), valve_on(nm[1])],
-        });
-    }
-    Ok(RigInstance {
-        links,
-        colliders: link_colliders,
-        system,
-        channels,
-        mode,
+                .position(|c| &c.name == n)
+                .ok_or_else(|| {
+                    invalid(
+                        desc,
+                        "channel",
+                        &ch.name,
+                        "controller",
+                        format!("unknown controller `{n}`"),
+                    )
+                })?,
+        ),
+        None => None,
+    };
+    let ee = *links.get(&ch.end_effector).ok_or_else(|| {
+        invalid(
+            desc,
+            "channel",
+            &ch.name,
+            "end_effector",
+            format!("unknown link `{}`", ch.end_effector),
+        )
+    })?;
+    let sensor = ContactSensor {
+        colliders: link_colliders
+            .get(&ch.end_effector)
+            .cloned()
+            .unwrap_or_default(),
+    };
+    let nm = system.network.cylinder_nodes(master);
+    let ns = system.network.cylinder_nodes(slave);
+    let node_name = |i: usize| circuit.nodes[i].name.as_str();
+    let line_from = |n: usize| {
+        circuit
+            .lines
+            .iter()
+            .position(|l| l.from == node_name(n) || l.to == node_name(n))
+    };
+    let valve_on = |n: usize| circuit.valves.iter().position(|v| v.port == node_name(n));
+    Ok(ChannelInstance {
+        name: ch.name.clone(),
+        master,
+        slave,
+        controller,
+        sensor,
+        end_effector: ee,
+        nodes: [nm[0], nm[1], ns[0], ns[1]],
+        lines: [line_from(nm[0]), line_from(nm[1])],
+        valves: [valve_on(nm[0]), valve_on(nm[1])],
     })
 }

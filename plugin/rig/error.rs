@@ -64,7 +64,7 @@ pub enum RigError {
         file: String,
         /// The circuit's own error.
         #[source]
-        source: crate::pneumatics::CircuitError,
+        source: Box<crate::pneumatics::CircuitError>,
     },
 }
 

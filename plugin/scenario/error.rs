@@ -42,7 +42,7 @@ pub enum ScenarioError {
         file: String,
         /// The circuit's own error.
         #[source]
-        source: crate::pneumatics::CircuitError,
+        source: Box<crate::pneumatics::CircuitError>,
     },
     /// The Rapier-free reference could not be built for this scenario.
     #[error("{file}: reference: {source}")]
@@ -51,7 +51,7 @@ pub enum ScenarioError {
         file: String,
         /// The reference's own error.
         #[source]
-        source: crate::reference::ReferenceError,
+        source: Box<crate::reference::ReferenceError>,
     },
 }
 

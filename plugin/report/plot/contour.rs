@@ -250,117 +250,84 @@ pub(super) fn draw_boxed_text(
     Ok(())
 }
 
+/// The map's chart: data coordinates `f64 × f64` on the bitmap.
+type MapChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// What each grid cell of a contour map is: unstable, value undefined, or plain.
+struct CellClasses<'p> {
+    plot: &'p ContourPlot,
+}
+
+impl CellClasses<'_> {
+    fn unstable(&self, i: usize, j: usize) -> bool {
+        !self.plot.stable.is_empty() && !self.plot.stable[i][j]
+    }
+    fn undefined(&self, i: usize, j: usize) -> bool {
+        !self.plot.z[i][j].is_finite() && !self.unstable(i, j)
+    }
+    fn any(&self, f: impl Fn(usize, usize) -> bool) -> bool {
+        let (nx, ny) = (self.plot.xs.len(), self.plot.ys.len());
+        (0..nx).any(|i| (0..ny).any(|j| f(i, j)))
+    }
+}
+
+/// The finite iso-levels of `plot`, the colour of level `k` and its label text.
+struct Levels<'p> {
+    values: Vec<f64>,
+    unit: &'p str,
+}
+
+impl Levels<'_> {
+    fn color(&self, k: usize) -> RGBColor {
+        if self.values.len() <= 1 {
+            viridis(0.4)
+        } else {
+            viridis(k as f64 / (self.values.len() - 1) as f64)
+        }
+    }
+    fn text(&self, l: f64) -> String {
+        format!("{}{}", fmt_num(l), self.unit)
+    }
+}
+
 pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Result<(), Failure> {
     let (nx, ny) = (plot.xs.len(), plot.ys.len());
     let (gx0, gx1) = (plot.xs[0], plot.xs[nx - 1]);
     let (gy0, gy1) = (plot.ys[0], plot.ys[ny - 1]);
-    let grid_rect = (gx0, gy0, gx1, gy1);
-
-    let levels: Vec<f64> = plot
-        .levels
-        .iter()
-        .copied()
-        .filter(|l| l.is_finite())
-        .collect();
-    let level_color = |k: usize| {
-        if levels.len() <= 1 {
-            viridis(0.4)
-        } else {
-            viridis(k as f64 / (levels.len() - 1) as f64)
-        }
+    let levels = Levels {
+        values: plot
+            .levels
+            .iter()
+            .copied()
+            .filter(|l| l.is_finite())
+            .collect(),
+        unit: &plot.level_unit,
     };
-    let level_text = |l: f64| format!("{}{}", fmt_num(l), plot.level_unit);
-    let has_stability = !plot.stable.is_empty();
-    let is_unstable = |i: usize, j: usize| has_stability && !plot.stable[i][j];
-    let is_undefined = |i: usize, j: usize| !plot.z[i][j].is_finite() && !is_unstable(i, j);
-    let any_unstable = (0..nx).any(|i| (0..ny).any(|j| is_unstable(i, j)));
-    let any_stable = has_stability && (0..nx).any(|i| (0..ny).any(|j| !is_unstable(i, j)));
-    let any_undefined = (0..nx).any(|i| (0..ny).any(|j| is_undefined(i, j)));
-    let boundary = if has_stability {
+    let cells = CellClasses { plot };
+    let boundary = if plot.stable.is_empty() {
+        Vec::new()
+    } else {
         let indicator: Vec<Vec<f64>> = plot
             .stable
             .iter()
             .map(|r| r.iter().map(|&s| if s { 1.0 } else { 0.0 }).collect())
             .collect();
         iso_segments(&plot.xs, &plot.ys, &indicator, 0.5)
-    } else {
-        Vec::new()
     };
-
-    // Legend entries (the legend gets its own column to the right).
-    let lw = st.px(2.0).max(1) as u32;
-    let mut entries = Vec::new();
-    for (k, &l) in levels.iter().enumerate() {
-        entries.push(LegendEntry {
-            label: format!("iso-line {}", level_text(l)),
-            swatch: Swatch::Line {
-                color: level_color(k),
-                width: lw,
-                dashed: false,
-            },
-        });
-    }
-    if any_stable {
-        entries.push(LegendEntry {
-            label: "stable".into(),
-            swatch: Swatch::Fill(WHITE),
-        });
-    }
-    if any_unstable {
-        entries.push(LegendEntry {
-            label: "unstable".into(),
-            swatch: Swatch::Fill(UNSTABLE_FILL),
-        });
-    }
-    if !boundary.is_empty() {
-        entries.push(LegendEntry {
-            label: "stability boundary".into(),
-            swatch: Swatch::Line {
-                color: BLACK,
-                width: st.px(3.5) as u32,
-                dashed: false,
-            },
-        });
-    }
-    if any_undefined {
-        entries.push(LegendEntry {
-            label: "value undefined".into(),
-            swatch: Swatch::Fill(UNDEFINED_FILL),
-        });
-    }
     let marker = plot
         .marker
         .as_ref()
         .filter(|(x, y, _)| x.is_finite() && y.is_finite());
     let marker_inside =
         marker.is_some_and(|(x, y, _)| (gx0..=gx1).contains(x) && (gy0..=gy1).contains(y));
-    if let Some((_, _, label)) = marker {
-        let label = if label.is_empty() {
-            "operating point"
-        } else {
-            label
-        };
-        entries.push(LegendEntry {
-            label: if marker_inside {
-                label.to_string()
-            } else {
-                format!("{label} (outside the map)")
-            },
-            swatch: Swatch::Marker,
-        });
-    }
-    for (k, s) in plot.extra.iter().enumerate() {
-        if !s.label.is_empty() {
-            entries.push(LegendEntry {
-                label: s.label.clone(),
-                swatch: Swatch::Line {
-                    color: EXTRA_PALETTE[k % EXTRA_PALETTE.len()],
-                    width: lw,
-                    dashed: true,
-                },
-            });
-        }
-    }
+    let entries = contour_legend(plot, &levels, &cells, &boundary, marker_inside, st);
 
     let (w, _) = root.dim_in_pixel();
     let legend_w = if entries.is_empty() {
@@ -387,29 +354,7 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
     let mut chart = builder.build_cartesian_2d(gx0..gx1, gy0..gy1)?;
 
     // Shading first, so that the grid lines stay visible on top of it.
-    for i in 0..nx {
-        let (xa, xb) = cell_extent(&plot.xs, i);
-        let mut j = 0;
-        while j < ny {
-            let class = (is_unstable(i, j), is_undefined(i, j));
-            let start = j;
-            while j < ny && (is_unstable(i, j), is_undefined(i, j)) == class {
-                j += 1;
-            }
-            let fill = match class {
-                (true, _) => UNSTABLE_FILL,
-                (false, true) => UNDEFINED_FILL,
-                (false, false) => continue,
-            };
-            let (ya, _) = cell_extent(&plot.ys, start);
-            let (_, yb) = cell_extent(&plot.ys, j - 1);
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(xa, ya), (xb, yb)],
-                fill.filled(),
-            )))?;
-        }
-    }
-
+    shade_cells(&mut chart, plot, &cells)?;
     let (x_span, y_span) = (gx1 - gx0, gy1 - gy0);
     let fx = |v: &f64| fmt_tick(*v, x_span);
     let fy = |v: &f64| fmt_tick(*v, y_span);
@@ -428,19 +373,20 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
         .axis_style(BLACK.stroke_width(1))
         .draw()?;
 
+    let lw = st.px(2.0).max(1) as u32;
     // Iso-lines.
     let level_segments: Vec<Vec<Segment>> = levels
+        .values
         .iter()
         .map(|&l| iso_segments(&plot.xs, &plot.ys, &plot.z, l))
         .collect();
     for (k, segs) in level_segments.iter().enumerate() {
-        let style = level_color(k).stroke_width(lw);
+        let style = levels.color(k).stroke_width(lw);
         chart.draw_series(
             segs.iter()
                 .map(|&(a, b)| PathElement::new(vec![a, b], style)),
         )?;
     }
-
     // Stability boundary.
     let bstyle = BLACK.stroke_width(st.px(3.5) as u32);
     chart.draw_series(
@@ -448,32 +394,169 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
             .iter()
             .map(|&(a, b)| PathElement::new(vec![a, b], bstyle)),
     )?;
-
     // Extra reference curves, dashed and clipped to the map.
     for (k, s) in plot.extra.iter().enumerate() {
         let style = EXTRA_PALETTE[k % EXTRA_PALETTE.len()].stroke_width(lw);
-        for run in clip_polyline(&s.points, grid_rect) {
+        for run in clip_polyline(&s.points, (gx0, gy0, gx1, gy1)) {
             chart.draw_series(DashedLineSeries::new(run, st.px(10.0), st.px(6.0), style))?;
         }
     }
 
-    // Level labels: one per connected line long enough to carry it, placed where it overlaps
-    // the fewest other labels.
     let pa = chart.plotting_area();
     let (bx, by) = pa.get_base_pixel();
     let (pw, ph) = pa.dim_in_pixel();
-    let (px0, py0, px1, py1) = (
+    let frame = (
         f64::from(bx),
         f64::from(by),
         f64::from(bx + pw as i32),
         f64::from(by + ph as i32),
     );
-    let label_font = st.font(LABEL_PX);
-    let label_pad = st.px(3.0);
-    let mut placed: Vec<LabelBox> = Vec::new();
     let marker_px = marker
         .filter(|_| marker_inside)
         .map(|(x, y, _)| chart.backend_coord(&(*x, *y)));
+    let labels = place_level_labels(root, &chart, &levels, &level_segments, marker_px, frame, st)?;
+    for (text, c, size, color) in &labels {
+        draw_boxed_text(root, text, *c, *size, *color, st)?;
+    }
+    // Marker on top, with its label beside it.
+    if let (Some(m), Some((_, _, label))) = (marker_px, marker) {
+        draw_marker(root, m, st)?;
+        draw_marker_label(root, m, label, frame, st)?;
+    }
+    if !entries.is_empty() {
+        let (_, ly) = legend_area.get_base_pixel();
+        draw_legend(&legend_area, (st.px(4.0), by - ly), &entries, st, false)?;
+    }
+    Ok(())
+}
+
+/// The legend of a contour map: one entry per level, the stable/unstable regions, the
+/// boundary, undefined values, the marker and the extra curves (only those present).
+fn contour_legend(
+    plot: &ContourPlot,
+    levels: &Levels,
+    cells: &CellClasses,
+    boundary: &[Segment],
+    marker_inside: bool,
+    st: &Style,
+) -> Vec<LegendEntry> {
+    let lw = st.px(2.0).max(1) as u32;
+    let line = |color, width, dashed| Swatch::Line {
+        color,
+        width,
+        dashed,
+    };
+    let mut entries: Vec<LegendEntry> = levels
+        .values
+        .iter()
+        .enumerate()
+        .map(|(k, &l)| LegendEntry {
+            label: format!("iso-line {}", levels.text(l)),
+            swatch: line(levels.color(k), lw, false),
+        })
+        .collect();
+    let has_stability = !plot.stable.is_empty();
+    let mut push = |on: bool, label: &str, swatch: Swatch| {
+        if on {
+            entries.push(LegendEntry {
+                label: label.into(),
+                swatch,
+            });
+        }
+    };
+    push(
+        has_stability && cells.any(|i, j| !cells.unstable(i, j)),
+        "stable",
+        Swatch::Fill(WHITE),
+    );
+    push(
+        cells.any(|i, j| cells.unstable(i, j)),
+        "unstable",
+        Swatch::Fill(UNSTABLE_FILL),
+    );
+    push(
+        !boundary.is_empty(),
+        "stability boundary",
+        line(BLACK, st.px(3.5) as u32, false),
+    );
+    push(
+        cells.any(|i, j| cells.undefined(i, j)),
+        "value undefined",
+        Swatch::Fill(UNDEFINED_FILL),
+    );
+    if let Some((x, y, label)) = plot.marker.as_ref() {
+        if x.is_finite() && y.is_finite() {
+            let label = if label.is_empty() {
+                "operating point"
+            } else {
+                label
+            };
+            let label = if marker_inside {
+                label.to_string()
+            } else {
+                format!("{label} (outside the map)")
+            };
+            push(true, &label, Swatch::Marker);
+        }
+    }
+    for (k, s) in plot.extra.iter().enumerate() {
+        push(
+            !s.label.is_empty(),
+            &s.label,
+            line(EXTRA_PALETTE[k % EXTRA_PALETTE.len()], lw, true),
+        );
+    }
+    entries
+}
+
+/// Shades the unstable (red) and undefined (grey) cells, one rectangle per run of equal cells
+/// in a column.
+fn shade_cells(
+    chart: &mut MapChart,
+    plot: &ContourPlot,
+    cells: &CellClasses,
+) -> Result<(), Failure> {
+    let (nx, ny) = (plot.xs.len(), plot.ys.len());
+    for i in 0..nx {
+        let (xa, xb) = cell_extent(&plot.xs, i);
+        let mut j = 0;
+        while j < ny {
+            let class = (cells.unstable(i, j), cells.undefined(i, j));
+            let start = j;
+            while j < ny && (cells.unstable(i, j), cells.undefined(i, j)) == class {
+                j += 1;
+            }
+            let fill = match class {
+                (true, _) => UNSTABLE_FILL,
+                (false, true) => UNDEFINED_FILL,
+                (false, false) => continue,
+            };
+            let (ya, _) = cell_extent(&plot.ys, start);
+            let (_, yb) = cell_extent(&plot.ys, j - 1);
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(xa, ya), (xb, yb)],
+                fill.filled(),
+            )))?;
+        }
+    }
+    Ok(())
+}
+
+/// Level labels: one per connected iso-line long enough to carry it, placed inside the plot
+/// `frame` (pixels: x0, y0, x1, y1) where it overlaps the fewest labels already placed (and the
+/// marker at `marker_px`).
+fn place_level_labels(
+    root: &Area,
+    chart: &MapChart,
+    levels: &Levels,
+    level_segments: &[Vec<Segment>],
+    marker_px: Option<(i32, i32)>,
+    (px0, py0, px1, py1): (f64, f64, f64, f64),
+    st: &Style,
+) -> Result<Vec<PendingLabel>, Failure> {
+    let label_font = st.font(LABEL_PX);
+    let label_pad = st.px(3.0);
+    let mut placed: Vec<LabelBox> = Vec::new();
     if let Some(m) = marker_px {
         let r = f64::from(st.px(10.0));
         placed.push(LabelBox {
@@ -481,16 +564,17 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
             half: (r, r),
         });
     }
+    let to_px = |p: &(f64, f64)| {
+        let q = chart.backend_coord(p);
+        (f64::from(q.0), f64::from(q.1))
+    };
     let mut labels: Vec<PendingLabel> = Vec::new();
     for (k, segs) in level_segments.iter().enumerate() {
-        let text = level_text(levels[k]);
+        let text = levels.text(levels.values[k]);
         let (tw, th) = root.estimate_text_size(&text, &label_font)?;
         let size = (tw as i32 + 2 * label_pad, th as i32 + 2 * label_pad);
         let half = (f64::from(size.0) / 2.0, f64::from(size.1) / 2.0);
-        let to_px = |p: &(f64, f64)| {
-            let q = chart.backend_coord(p);
-            (f64::from(q.0), f64::from(q.1))
-        };
+        // Each connected line: its length in pixels and its segments' midpoints.
         let mut comps: Vec<(f64, Vec<(f64, f64)>)> = components(segs)
             .into_iter()
             .map(|g| {
@@ -507,17 +591,17 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
             })
             .collect();
         comps.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let fits = |c: &(f64, f64)| {
+            c.0 - half.0 >= px0 + 2.0
+                && c.0 + half.0 <= px1 - 2.0
+                && c.1 - half.1 >= py0 + 2.0
+                && c.1 + half.1 <= py1 - 2.0
+        };
         let mut labelled = false;
         for (len, mids) in comps {
             if len < 2.5 * f64::from(size.0) {
                 continue;
             }
-            let fits = |c: &(f64, f64)| {
-                c.0 - half.0 >= px0 + 2.0
-                    && c.0 + half.0 <= px1 - 2.0
-                    && c.1 - half.1 >= py0 + 2.0
-                    && c.1 + half.1 <= py1 - 2.0
-            };
             let best = mids
                 .iter()
                 .filter(|c| fits(c))
@@ -537,41 +621,41 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
                         text.clone(),
                         (c.0.round() as i32, c.1.round() as i32),
                         size,
-                        level_color(k),
+                        levels.color(k),
                     ));
                     labelled = true;
                 }
             }
         }
     }
-    for (text, c, size, color) in &labels {
-        draw_boxed_text(root, text, *c, *size, *color, st)?;
-    }
+    Ok(labels)
+}
 
-    // Marker on top, with its label beside it (left of it near the right edge).
-    if let (Some(m), Some((_, _, label))) = (marker_px, marker) {
-        draw_marker(root, m, st)?;
-        if !label.is_empty() {
-            let (tw, th) = root.estimate_text_size(label, &label_font)?;
-            let size = (tw as i32 + 2 * label_pad, th as i32 + 2 * label_pad);
-            let off = st.px(12.0);
-            let cx = if f64::from(m.0 + off + size.0) <= px1 {
-                m.0 + off + size.0 / 2
-            } else {
-                m.0 - off - size.0 / 2
-            };
-            let cy = if f64::from(m.1 - off - size.1) >= py0 {
-                m.1 - off - size.1 / 2
-            } else {
-                m.1 + off + size.1 / 2
-            };
-            draw_boxed_text(root, label, (cx, cy), size, BLACK, st)?;
-        }
+/// The marker's label in a box beside the marker at pixel `m` (to its left near the right edge
+/// of `frame`, below it near the top).
+fn draw_marker_label(
+    root: &Area,
+    m: (i32, i32),
+    label: &str,
+    (_, py0, px1, _): (f64, f64, f64, f64),
+    st: &Style,
+) -> Result<(), Failure> {
+    if label.is_empty() {
+        return Ok(());
     }
-
-    if !entries.is_empty() {
-        let (_, ly) = legend_area.get_base_pixel();
-        draw_legend(&legend_area, (st.px(4.0), by - ly), &entries, st, false)?;
-    }
-    Ok(())
+    let label_pad = st.px(3.0);
+    let (tw, th) = root.estimate_text_size(label, &st.font(LABEL_PX))?;
+    let size = (tw as i32 + 2 * label_pad, th as i32 + 2 * label_pad);
+    let off = st.px(12.0);
+    let cx = if f64::from(m.0 + off + size.0) <= px1 {
+        m.0 + off + size.0 / 2
+    } else {
+        m.0 - off - size.0 / 2
+    };
+    let cy = if f64::from(m.1 - off - size.1) >= py0 {
+        m.1 - off - size.1 / 2
+    } else {
+        m.1 + off + size.1 / 2
+    };
+    draw_boxed_text(root, label, (cx, cy), size, BLACK, st)
 }

@@ -369,7 +369,7 @@ impl Simulation {
         )
         .map_err(|source| ScenarioError::Reference {
             file: self.scenario.file.clone(),
-            source,
+            source: Box::new(source),
         })?;
         r.time = self.time;
         for c in 0..r.v.len() {

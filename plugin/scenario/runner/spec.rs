@@ -44,7 +44,7 @@ impl Scenario {
         let f = &self.file;
         let circuit = |source| ScenarioError::Circuit {
             file: f.clone(),
-            source,
+            source: Box::new(source),
         };
         self.circuit.validate().map_err(circuit)?;
         let mut checker = crate::pneumatics::params::BoundChecker::default();
