@@ -144,6 +144,8 @@ pub fn drive_scripts(mut rigs: Query<(&TeleopRigState, &ScriptedOperator, &mut O
 }
 
 /// Step 1 of the bracket: [`PneumaticSystem::pre_step`] and the operator's force.
+// Long (85 lines) on purpose: step 1 of the bracket for every rig: pre_step, then the operator's
+// load at the kick time; one pass over the rig's components.
 pub fn pre_step(
     mut rigs: Query<(
         &TeleopRig,
@@ -232,6 +234,8 @@ pub fn pre_step(
 
 /// Step 3 of the bracket: [`PneumaticSystem::post_step`], the force-driven hand, the contact
 /// force and the reflected mirrors.
+// Long (92 lines) on purpose: step 3 of the bracket for every rig: read the joints, integrate the
+// network, advance the hand, fill the readout components; one pass over the rig's components.
 #[allow(clippy::type_complexity)]
 pub fn post_step(
     mut rigs: Query<(

@@ -152,6 +152,8 @@ pub(super) fn link_ref(at: &At, joint: Node, tag: &str) -> Result<String, RigErr
     }
 }
 
+// Long (110 lines) on purpose: one URDF <joint> element: its attributes and children in the order
+// the format lists them, each validated where it is read.
 pub(super) fn parse_joint(file: &str, node: Node) -> Result<JointInfo, RigError> {
     let name = required_name(file, node, "joint")?;
     let at = At {
@@ -263,6 +265,8 @@ pub(super) fn parse_joint(file: &str, node: Node) -> Result<JointInfo, RigError>
     })
 }
 
+// Long (115 lines) on purpose: the tree checks one after another (roots, cycles, parents, prismatic
+// limits), each with its own typed error.
 pub(super) fn check_topology(
     file: &str,
     links: &[LinkInfo],

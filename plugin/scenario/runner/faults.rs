@@ -4,6 +4,7 @@
 use super::*;
 
 impl Scenario {
+    // Long (106 lines) on purpose: one match arm per fault kind, each validating its own keys.
     pub(super) fn check_fault(&self, i: usize, fault: &Fault) -> Result<(), ScenarioError> {
         let f = &self.file;
         let key = |k: &str| format!("faults[{i}].{k}");

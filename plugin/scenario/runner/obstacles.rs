@@ -55,6 +55,8 @@ pub(super) fn ee_extent(
     Some((hi, lo, lateral, (maxs - mins) * 0.5))
 }
 
+// Long (133 lines) on purpose: one match arm per obstacle kind (wall, box, plate, vise), each a
+// self-contained builder.
 pub(super) fn build_obstacles(
     scenario: &Scenario,
     world: &mut PhysicsWorld,

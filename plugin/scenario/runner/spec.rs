@@ -211,6 +211,8 @@ impl Scenario {
         Ok(())
     }
 
+    // Long (160 lines) on purpose: the scenario's cross-checks one after another (each key against
+    // the rig), each self-contained.
     pub(super) fn check(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
         let c = &self.config;

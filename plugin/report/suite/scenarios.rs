@@ -1,0 +1,148 @@
+//! One scenario of the suite: its run, figure and metrics.
+
+#[allow(unused_imports)]
+use super::*;
+
+pub(super) fn stem(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+pub(super) fn time_figure(path: &Path, name: &str, rows: &[TraceRow]) -> Result<(), SuiteError> {
+    let every = (rows.len() / 2000).max(1);
+    let pick = |f: &dyn Fn(&TraceRow) -> f64| -> Vec<(f64, f64)> {
+        rows.iter().step_by(every).map(|r| (r.t_s, f(r))).collect()
+    };
+    let pos = LinePlot {
+        title: format!("{name}: positions (cylinder coordinate)"),
+        x_label: "t [s]".into(),
+        y_label: "x [mm]".into(),
+        series: vec![
+            Series::dashed("hand x_h", pick(&|r| r.x_hand_m * 1e3)),
+            Series::new("master x_m", pick(&|r| r.x_master_m * 1e3)),
+            Series::new("slave x_s", pick(&|r| r.x_slave_m * 1e3)),
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    let forces = LinePlot {
+        title: "felt force vs contact force".into(),
+        x_label: "t [s]".into(),
+        y_label: "force [N]".into(),
+        series: vec![
+            Series::new("felt f_hand", pick(&|r| r.f_hand_n)),
+            Series::dashed("contact f_contact", pick(&|r| r.f_contact_n)),
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    let pressures = LinePlot {
+        title: "chamber pressures (absolute)".into(),
+        x_label: "t [s]".into(),
+        y_label: "P [bar]".into(),
+        series: vec![
+            Series::new("master 1", pick(&|r| r.p_m1_pa * 1e-5)),
+            Series::new("master 2", pick(&|r| r.p_m2_pa * 1e-5)),
+            Series::dashed("slave 1", pick(&|r| r.p_s1_pa * 1e-5)),
+            Series::dashed("slave 2", pick(&|r| r.p_s2_pa * 1e-5)),
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    panels(path, &[pos, forces, pressures], (1000, 1050))?;
+    Ok(())
+}
+
+/// The multisine window: the last whole base periods after the fade-in plus one second.
+pub(super) fn multisine_window(sc: &Scenario) -> Option<(Vec<f64>, f64, f64)> {
+    let Profile::Multisine {
+        components,
+        start,
+        fade,
+        ..
+    } = &sc.config.operator.profile
+    else {
+        return None;
+    };
+    let f0 = components
+        .iter()
+        .map(|c| c[0])
+        .fold(f64::INFINITY, f64::min);
+    let t_end = sc.config.duration;
+    let settled = start + fade + 1.0;
+    let n = ((t_end - settled) * f0).floor();
+    if n < 1.0 {
+        return None;
+    }
+    let freqs = components.iter().map(|c| c[0]).collect();
+    Some((freqs, t_end - n / f0, t_end))
+}
+
+pub(super) fn plate(sc: &Scenario) -> Option<Environment> {
+    sc.config.slave.obstacles.iter().find_map(|o| match o {
+        Obstacle::SpringPlate {
+            stiffness,
+            damping,
+            mass,
+            ..
+        } => Some(Environment {
+            stiffness: *stiffness,
+            damping: *damping,
+            mass: mass.unwrap_or(0.1),
+        }),
+        _ => None,
+    })
+}
+
+pub(super) fn run_one(
+    path: &Path,
+    opts: &SuiteOptions,
+    fig_dir: &Path,
+) -> Result<ScenarioResult, SuiteError> {
+    let sc = Scenario::from_file(path)?;
+    let name = stem(path);
+    let r = scenario::run(&sc, |_| {})?;
+    let dt = sc.config.physics_step * (r.summary.steps as f64 / (r.trace.len() - 1) as f64);
+    if opts.traces {
+        let d = opts.out.join(&name);
+        std::fs::create_dir_all(&d).map_err(ReportError::at(&d))?;
+        let f = std::fs::File::create(d.join("trace.csv"))?;
+        scenario::trace::write_csv(std::io::BufWriter::new(f), &r.trace)?;
+        std::fs::write(
+            d.join("summary.json"),
+            serde_json::to_string_pretty(&r.summary)?,
+        )?;
+    }
+    let figure = format!("{name}.png");
+    time_figure(&fig_dir.join(&figure), &name, &r.trace)?;
+    let (mut impedance, mut impedance_predicted) = (None, Vec::new());
+    if let (Some((freqs, t0, t1)), Some(env), Some(c)) = (
+        multisine_window(&sc),
+        plate(&sc),
+        sc.circuit.controllers.first(),
+    ) {
+        impedance = ImpedanceEstimate::from_trace(&r.trace, t0, t1, &freqs);
+        let l = stiffness_loop(&sc)?;
+        let kp = if c.enabled { c.kp.value } else { 0.0 };
+        impedance_predicted = predicted_zt(&l, &env, kp, c.ks.value, Timing::Sampled, &freqs)
+            .iter()
+            .map(|z| (z.re, z.im))
+            .collect();
+    }
+    Ok(ScenarioResult {
+        description: sc.config.description.clone().unwrap_or_default(),
+        steady_ratio: r
+            .summary
+            .transparency_error
+            .map(|_| r.summary.steady.f_hand_n / r.summary.steady.f_contact_n),
+        tracking: tracking_error(&r.trace, 0.0, f64::INFINITY, 1e-3),
+        master_port: PassivityObserver::master_port(&r.trace, dt),
+        two_port: PassivityObserver::two_port(&r.trace, dt),
+        summary: r.summary,
+        figure,
+        impedance,
+        impedance_predicted,
+        name,
+    })
+}
