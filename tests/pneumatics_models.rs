@@ -6,7 +6,8 @@
 
 use pneumatic_teleop::pneumatics::chamber::{self, ChamberSide};
 use pneumatic_teleop::pneumatics::controller::{bias_pressure, stiffness_law};
-use pneumatic_teleop::pneumatics::params::{fpmc2013, Fpmc2013, Param};
+use pneumatic_teleop::pneumatics::leakage::{self, ValveImperfections};
+use pneumatic_teleop::pneumatics::params::{fpmc2013, Param};
 use pneumatic_teleop::pneumatics::valve::{port_mass_flow, FlowLaw};
 use pneumatic_teleop::pneumatics::{
     CircuitSpec, CylinderMotion, CylinderSpec, Gas, HandParams, LineLump, LineSpec, Network,
@@ -26,62 +27,13 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Spec builders (fpmc2013 defaults)
+// Spec helpers (the component specs come from `presets`: ValveParams::fpmc2013(), …)
 // ---------------------------------------------------------------------------------------------
-
-fn valve_params(d: &Fpmc2013) -> ValveParams {
-    ValveParams {
-        sonic_conductance: d.sonic_conductance.clone(),
-        critical_ratio: d.critical_ratio.clone(),
-        laminar_ratio: d.laminar_ratio.clone(),
-    }
-}
-
-fn spool_params(d: &Fpmc2013) -> SpoolParams {
-    SpoolParams {
-        natural_frequency: d.spool_natural_frequency.clone(),
-        damping_ratio: d.spool_damping_ratio.clone(),
-        gain: d.spool_gain.clone(),
-        max_voltage: d.max_voltage.clone(),
-    }
-}
-
-fn hand_params(d: &Fpmc2013) -> HandParams {
-    HandParams {
-        mass: d.hand_mass.clone(),
-        damping: d.hand_damping.clone(),
-        stiffness: d.hand_stiffness.clone(),
-    }
-}
 
 fn node(name: &str, extra_volume: f64) -> NodeSpec {
     NodeSpec {
         name: name.into(),
         extra_volume: Param::new(extra_volume, Source::Assumption("test")),
-    }
-}
-
-fn cylinder(d: &Fpmc2013, name: &str, joint: &str, c1: &str, c2: &str) -> CylinderSpec {
-    CylinderSpec {
-        name: name.into(),
-        joint: joint.into(),
-        chamber1: c1.into(),
-        chamber2: c2.into(),
-        area: d.area.clone(),
-        dead_volume: d.dead_volume.clone(),
-        friction: d.friction.clone(),
-        stroke: d.stroke.clone(),
-    }
-}
-
-fn line_spec(d: &Fpmc2013, name: &str, from: &str, to: &str, lump: LineLump) -> LineSpec {
-    LineSpec {
-        name: name.into(),
-        from: from.into(),
-        to: to.into(),
-        length: d.line_length.clone(),
-        diameter: d.line_diameter.clone(),
-        lump,
     }
 }
 
@@ -117,8 +69,9 @@ fn paper_circuit(enabled: bool) -> CircuitSpec {
         port: port.into(),
         supply: "supply".into(),
         exhaust: "exhaust".into(),
-        flow: valve_params(&d),
-        spool: spool_params(&d),
+        flow: ValveParams::fpmc2013(),
+        spool: SpoolParams::fpmc2013(),
+        imperfections: ValveImperfections::none(),
     };
     let sensor = |name: &str, kind: SensorKind| SensorSpec {
         name: name.into(),
@@ -134,13 +87,13 @@ fn paper_circuit(enabled: bool) -> CircuitSpec {
             node("s2", 0.0),
         ],
         cylinders: vec![
-            cylinder(&d, "master", "master_joint", "m1", "m2"),
-            cylinder(&d, "slave", "slave_joint", "s1", "s2"),
+            CylinderSpec::fpmc2013("master", "master_joint", "m1", "m2"),
+            CylinderSpec::fpmc2013("slave", "slave_joint", "s1", "s2"),
         ],
         valves: vec![valve("v1", "m1"), valve("v2", "m2")],
         lines: vec![
-            line_spec(&d, "l1", "m1", "s2", LineLump::To),
-            line_spec(&d, "l2", "m2", "s1", LineLump::To),
+            LineSpec::fpmc2013("l1", "m1", "s2").lump(LineLump::To),
+            LineSpec::fpmc2013("l2", "m2", "s1").lump(LineLump::To),
         ],
         sensors: vec![
             sensor(
@@ -177,10 +130,9 @@ fn paper_circuit(enabled: bool) -> CircuitSpec {
 
 /// One cylinder whose chamber 1 is node `a` and chamber 2 node `b`; nothing else.
 fn single_cylinder_circuit() -> CircuitSpec {
-    let d = fpmc2013();
     CircuitSpec {
         nodes: vec![node("a", 0.0), node("b", 0.0)],
-        cylinders: vec![cylinder(&d, "cyl", "joint", "a", "b")],
+        cylinders: vec![CylinderSpec::fpmc2013("cyl", "joint", "a", "b")],
         ..empty_circuit()
     }
 }
@@ -207,7 +159,7 @@ fn my_iso_flow(c: f64, b: f64, rho0: f64, t0: f64, t: f64, pu: f64, pd: f64) -> 
 }
 
 fn default_law() -> FlowLaw {
-    valve_params(&fpmc2013()).flow_law()
+    ValveParams::fpmc2013().flow_law()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -699,7 +651,7 @@ fn steady_line_flow_gives_hagen_poiseuille_drop() {
     let big = 100.0;
     let spec = CircuitSpec {
         nodes: vec![node("a", big), node("b", big)],
-        lines: vec![line_spec(&d, "l", "a", "b", LineLump::Split)],
+        lines: vec![LineSpec::fpmc2013("l", "a", "b").lump(LineLump::Split)],
         ..empty_circuit()
     };
     let net = Network::new(&spec).unwrap();
@@ -790,7 +742,7 @@ fn steady_line_flow_gives_hagen_poiseuille_drop() {
 
 #[test]
 fn spool_acceleration_and_voltage_clamp() {
-    let sp = spool_params(&fpmc2013());
+    let sp = SpoolParams::fpmc2013();
     let (w, z, kv) = (2.0 * std::f64::consts::PI * 100.0, 0.7, 0.2);
     for &(x, v, u) in &[(0.0, 0.0, 1.0), (0.3, -20.0, 2.5), (-0.9, 150.0, -5.0)] {
         // ẍ = K_v ω² u − 2ζω ẋ − ω² x (eq. 9 solved for ẍ).
@@ -845,7 +797,7 @@ fn spool_step(sp: &SpoolParams, s: SpoolState, u: f64, h: f64) -> SpoolState {
 
 #[test]
 fn spool_saturates_without_windup() {
-    let mut sp = spool_params(&fpmc2013());
+    let mut sp = SpoolParams::fpmc2013();
     // Gain doubled so that full voltage asks for x = K_v·u_max = 2, twice beyond the stop:
     // a wound-up spool would have to travel back from 2 before it moved.
     sp.gain.value = 0.4;
@@ -1084,7 +1036,7 @@ fn cylinder_stiffness_matches_finite_difference_and_closed_form() {
 
 #[test]
 fn hand_force_and_static_equilibrium() {
-    let hand = hand_params(&fpmc2013());
+    let hand = HandParams::fpmc2013();
     let (m, b, k) = (0.5, 5.0, 500.0);
     assert_eq!(
         (hand.mass.value, hand.damping.value, hand.stiffness.value),
@@ -1195,5 +1147,166 @@ fn default_substep_resolves_the_stiffest_chamber_mode() {
     assert!(
         (p_def - p_ref).abs() < 1e-3 * (p_ref - p0).abs(),
         "default {p_def} Pa vs reference {p_ref} Pa (start {p0} Pa)"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Seal leakage, valve underlap and null offset (pneumatics::leakage, issue 16)
+// ---------------------------------------------------------------------------------------------
+
+/// A cylinder at rest at mid-stroke (equal chamber volumes) with the given seal gaps, and an
+/// exhaust reservoir at `P_T` that sets the ambient.
+fn leaky_cylinder(piston: f64, ambient: f64) -> (Network, f64) {
+    let mut spec = single_cylinder_circuit();
+    spec.reservoirs.push(reservoir("exhaust", P_T));
+    spec.cylinders[0].leakage.piston = Param::new(piston, Source::Assumption("test"));
+    spec.cylinders[0].leakage.ambient = Param::new(ambient, Source::Assumption("test"));
+    let x_mid = 0.5 * spec.cylinders[0].stroke.value;
+    (Network::new(&spec).unwrap(), x_mid)
+}
+
+#[test]
+fn rod_seal_leak_to_ambient_follows_the_closed_form_decay() {
+    // One chamber venting through a laminar gap: V·dP/dt = −C_a·(P² − P_a²)/(2μ), separable:
+    // (P − P_a)/(P + P_a) = A·exp(−P_a·C_a·t/(μ·V)), A = (P_0 − P_a)/(P_0 + P_a).
+    let g = Gas::default();
+    let mu = g.viscosity.value;
+    let (net0, x) = leaky_cylinder(0.0, 1.0);
+    let v = net0.node_volume(0, &[x]);
+    // C_a for a 1 s time constant 1/(P_a·C_a/(μ·V)).
+    let c_a = mu * v / P_T;
+    let (net, _) = leaky_cylinder(0.0, c_a);
+    let p0 = 6.0e5;
+    let mut state = net.initial_state(Some(p0), &[x]);
+    let a = (p0 - P_T) / (p0 + P_T);
+    let dt = 1e-3;
+    let mut worst = 0.0f64;
+    for k in 1..=5000 {
+        net.advance(&mut state, &[CylinderMotion { x0: x, v: 0.0 }], dt);
+        let t = k as f64 * dt;
+        let e = a * (-P_T * c_a * t / (mu * v)).exp();
+        let p_exact = P_T * (1.0 + e) / (1.0 - e);
+        for n in 0..2 {
+            worst = worst.max(rel(net.node_pressure(&state, n, &[x]), p_exact));
+        }
+    }
+    // RK4 at 0.25 ms on a 1 s time constant: local error ~ (h/τ)⁵ ≈ 1e-18 per step; the bound
+    // is set by rounding over 20 000 sub-steps (≈ 1e-12).
+    assert!(worst < 1e-9, "max relative deviation {worst:e}");
+}
+
+#[test]
+fn piston_seal_leak_equalises_chambers_exponentially_and_conserves_mass() {
+    // Equal volumes V: P_1 + P_2 is conserved and ΔP = P_1 − P_2 obeys
+    // dΔP/dt = −(C_p·(P_1 + P_2)/(μ·V))·ΔP exactly: ΔP(t) = ΔP_0·exp(−t/τ), τ = μ·V/(C_p·ΣP).
+    let g = Gas::default();
+    let (mu, rt) = (g.viscosity.value, g.rt());
+    let (net0, x) = leaky_cylinder(1.0, 0.0);
+    let v = net0.node_volume(0, &[x]);
+    assert!(
+        rel(net0.node_volume(1, &[x]), v) < 1e-12,
+        "mid-stroke: equal volumes"
+    );
+    let (p1, p2) = (5.0e5, 3.0e5);
+    let tau = 0.5;
+    let c_p = mu * v / (tau * (p1 + p2));
+    let (net, _) = leaky_cylinder(c_p, 0.0);
+    let mut state = net.initial_state(Some(p2), &[x]);
+    state.node_mass[0] = p1 * v / rt;
+    let m_total = net.total_mass(&state);
+    let dt = 1e-3;
+    let mut worst = 0.0f64;
+    for k in 1..=3000 {
+        net.advance(&mut state, &[CylinderMotion { x0: x, v: 0.0 }], dt);
+        let t = k as f64 * dt;
+        let dp = net.node_pressure(&state, 0, &[x]) - net.node_pressure(&state, 1, &[x]);
+        worst = worst.max((dp - (p1 - p2) * (-t / tau).exp()).abs() / (p1 - p2));
+        // What leaves one chamber enters the other: the total changes by rounding only.
+        assert!(rel(net.total_mass(&state), m_total) < 1e-13);
+    }
+    assert!(worst < 1e-9, "max deviation of ΔP {worst:e} of ΔP_0");
+}
+
+#[test]
+fn underlapped_centred_spool_holds_the_eq17_pressure_and_bleeds_through_both_edges() {
+    // Centred spool, underlap ε: the port settles where ε·ṁ(P_s→P) = ε·ṁ(P→P_T), the bias
+    // pressure of eq. 17 whatever ε; solved here independently by bisection on the ISO formula.
+    let d = fpmc2013();
+    let (c, b) = (d.sonic_conductance.value, d.critical_ratio.value);
+    let g = Gas::default();
+    let (rho0, t0, t) = (g.rho0.value, g.t0.value, g.temperature.value);
+    let fill = |p: f64| my_iso_flow(c, b, rho0, t0, t, P_S, p);
+    let vent = |p: f64| my_iso_flow(c, b, rho0, t0, t, p, P_T);
+    let (mut lo, mut hi) = (P_T, P_S);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if fill(mid) > vent(mid) {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let p_eq = 0.5 * (lo + hi);
+    let eps = 0.02;
+    let mut spec = single_cylinder_circuit();
+    spec.reservoirs = vec![reservoir("supply", P_S), reservoir("exhaust", P_T)];
+    let mut valve = pneumatic_teleop::pneumatics::ValveSpec {
+        name: "v".into(),
+        port: "a".into(),
+        supply: "supply".into(),
+        exhaust: "exhaust".into(),
+        flow: ValveParams::fpmc2013(),
+        spool: SpoolParams::fpmc2013(),
+        imperfections: ValveImperfections::none(),
+    };
+    valve.imperfections.underlap = Param::new(eps, Source::Assumption("test"));
+    spec.valves.push(valve);
+    let net = Network::new(&spec).unwrap();
+    let x = [0.5 * spec.cylinders[0].stroke.value];
+    // The edges alone, at the ends of the range (one edge passes nothing there): the flow
+    // into the port at P = P_T is ε·ṁ(P_s → P_T), at P = P_s it is −ε·ṁ(P_s → P_T).
+    let law = ValveParams::fpmc2013().flow_law();
+    let at = |p: f64| leakage::port_mass_flow(&law, 0.0, 0.0, eps, P_S, p, P_T, (rho0, t0, t));
+    // Pure ISO 6358 (no laminar region at these ratios): the same formula, a few roundings.
+    assert!(rel(at(P_T), eps * fill(P_T)) < 1e-12);
+    assert!(rel(at(P_S), -eps * vent(P_S)) < 1e-12);
+    // The node starts at ambient and fills through the underlap to P_eq (spool held at 0 V).
+    let mut state = net.initial_state(Some(P_T), &x);
+    for _ in 0..100_000 {
+        net.advance(&mut state, &[CylinderMotion { x0: x[0], v: 0.0 }], 1e-3);
+    }
+    let p = net.node_pressure(&state, 0, &x);
+    // Time constant of the fill near P_eq: (V/(R·T))/(ε·d(ṁ_vent − ṁ_fill)/dP) ≈ 3 s here;
+    // 100 s is > 30 τ, so the transient left is < 1e-13 of P_eq. The 1e-9 bound covers the
+    // bisections (to 1e-16 here, to 1e-9 in the code) and rounding.
+    assert!(rel(p, p_eq) < 1e-9, "P = {p} Pa, P_eq = {p_eq} Pa");
+    assert!(net.valve_flow(&state, 0, &x).abs() < 1e-6 * eps * fill(p_eq));
+}
+
+#[test]
+fn null_offset_shifts_the_flow_null_of_a_centred_spool() {
+    // x_0 > 0: a centred spool fills like the ideal valve opened to x_0 (paper eq. 8 at x_0).
+    let g = Gas::default();
+    let (rho0, t0, t) = (g.rho0.value, g.t0.value, g.temperature.value);
+    let d = fpmc2013();
+    let law = ValveParams::fpmc2013().flow_law();
+    let x0 = 0.03;
+    let p = 2.0e5;
+    let with_offset = leakage::port_mass_flow(&law, 0.0, x0, 0.0, P_S, p, P_T, (rho0, t0, t));
+    let expect = x0
+        * my_iso_flow(
+            d.sonic_conductance.value,
+            d.critical_ratio.value,
+            rho0,
+            t0,
+            t,
+            P_S,
+            p,
+        );
+    assert!(rel(with_offset, expect) < 1e-12);
+    // The spool at −x_0 passes nothing.
+    assert_eq!(
+        leakage::port_mass_flow(&law, -x0, x0, 0.0, P_S, p, P_T, (rho0, t0, t)),
+        0.0
     );
 }

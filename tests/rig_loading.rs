@@ -1196,3 +1196,49 @@ fn the_fpmc2013_channel_built_in_code_is_the_shipped_5_m_rigs_circuit() {
     let p_eq = |c: &CircuitSpec| Network::new(c).unwrap().controllers()[0].p_eq;
     assert_eq!(p_eq(&code), p_eq(&urdf));
 }
+
+#[test]
+fn valve_offset_underlap_and_seal_leakage_are_read_with_their_source_and_bounds() {
+    let text = edit(
+        "<valve name=\"v1\" port=\"m1\" supply=\"supply\" exhaust=\"exhaust\"/>",
+        "<valve name=\"v1\" port=\"m1\" supply=\"supply\" exhaust=\"exhaust\" \
+         null_offset=\"0.02\" underlap=\"0.01\"/>",
+    )
+    .replacen(
+        "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\"/>",
+        "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\" \
+         piston_leakage=\"1.5e-16\" ambient_leakage=\"2e-17\"/>",
+        1,
+    );
+    let rig = load_rig_str(&text, "leaky").unwrap();
+    let v = &rig.circuit.valves[0].imperfections;
+    assert_eq!((v.null_offset.value, v.underlap.value), (0.02, 0.01));
+    assert_eq!(
+        v.null_offset.source,
+        Source::Rig("leaky: <valve name=\"v1\"> null_offset".into())
+    );
+    let s = &rig.circuit.cylinders[1].leakage;
+    assert_eq!((s.piston.value, s.ambient.value), (1.5e-16, 2e-17));
+    // v2 keeps the ideal valve, the master tight seals.
+    assert!(rig.circuit.valves[1].imperfections.is_ideal());
+    assert_eq!(rig.circuit.cylinders[0].leakage.piston.value, 0.0);
+    // Out of bounds: typed, naming the element and attribute.
+    for (attr, bad) in [("underlap", "1.5"), ("null_offset", "-1"), ("underlap", "-0.1")] {
+        let e = load_rig_str(
+            &edit(
+                "<valve name=\"v1\" port=\"m1\" supply=\"supply\" exhaust=\"exhaust\"/>",
+                &format!(
+                    "<valve name=\"v1\" port=\"m1\" supply=\"supply\" exhaust=\"exhaust\" \
+                     {attr}=\"{bad}\"/>"
+                ),
+            ),
+            "bad",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.element(), e.name(), e.attribute()),
+            (Some("valve"), Some("v1"), Some(attr)),
+            "{e}"
+        );
+    }
+}

@@ -18,6 +18,7 @@
 //! The paper's one-channel rig is two cylinders, four nodes, two valves, two cross-coupled lines
 //! and one cascaded stiffness controller; a multi-axis rig is the same vocabulary, repeated.
 
+use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{Param, ParamVisitor};
 use super::{Gas, SpoolParams, ValveParams};
 
@@ -63,6 +64,8 @@ pub struct CylinderSpec {
     /// Stroke `l_cyl` \[m\], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
     /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader.
     pub stroke: Param,
+    /// Seal leakage across the piston and to ambient ([`super::leakage`]; none by default).
+    pub leakage: CylinderLeakage,
 }
 
 /// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
@@ -81,6 +84,8 @@ pub struct ValveSpec {
     pub flow: ValveParams,
     /// Spool dynamics.
     pub spool: SpoolParams,
+    /// Null offset and underlap ([`super::leakage`]; none by default).
+    pub imperfections: ValveImperfections,
 }
 
 /// Where a line's capacitance `A·L` is lumped.
@@ -321,10 +326,13 @@ impl CircuitSpec {
                 Closed(super::params::MIN_STROKE, super::params::MAX_STROKE),
                 &mut c.stroke,
             );
+            c.leakage.visit_params(&format!("cylinder.{}", c.name), v);
         }
         for va in &mut self.valves {
             va.flow.visit_params(&format!("valve.{}", va.name), v);
             va.spool.visit_params(&format!("valve.{}", va.name), v);
+            va.imperfections
+                .visit_params(&format!("valve.{}", va.name), v);
         }
         for l in &mut self.lines {
             use super::params::Bound::*;

@@ -16,6 +16,7 @@ use super::circuit::{
     CircuitSpec, CylinderSpec, LineLump, LineSpec, NodeSpec, ReservoirSpec, SensorKind, SensorSpec,
     StiffnessControllerSpec, ValveSpec,
 };
+use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{fpmc2013, Param, Source};
 use super::{Gas, HandParams, SpoolParams, ValveParams};
 
@@ -70,6 +71,7 @@ impl CylinderSpec {
             dead_volume: d.dead_volume,
             friction: d.friction,
             stroke: d.stroke,
+            leakage: CylinderLeakage::none(),
         }
     }
 }
@@ -114,6 +116,7 @@ impl CircuitSpec {
             exhaust: "exhaust".into(),
             flow: ValveParams::fpmc2013(),
             spool: SpoolParams::fpmc2013(),
+            imperfections: ValveImperfections::none(),
         };
         let sensor = |name: &str, kind: SensorKind| SensorSpec {
             name: name.into(),

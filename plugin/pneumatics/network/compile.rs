@@ -31,6 +31,8 @@ impl Network {
                     dead_volume: c.dead_volume.value,
                     stroke: c.stroke.value,
                     friction: c.friction.value,
+                    leak_piston: c.leakage.piston.value,
+                    leak_ambient: c.leakage.ambient.value,
                 }
             })
             .collect();
@@ -59,18 +61,22 @@ impl Network {
         let valves: Vec<ValveRes> = spec
             .valves
             .iter()
-            .map(|v| ValveRes {
-                port: idx(&v.port),
-                p_supply: (spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)].pressure)
-                    .value,
-                p_supply_nominal: (spec.reservoirs[spec.reservoir_index(&v.supply).unwrap_or(0)]
-                    .pressure)
-                    .value,
-                p_exhaust: (spec.reservoirs[spec.reservoir_index(&v.exhaust).unwrap_or(0)]
-                    .pressure)
-                    .value,
-                law: v.flow.flow_law(),
-                spool: v.spool.clone(),
+            .map(|v| {
+                let p_res = |name: &str| {
+                    spec.reservoirs[spec.reservoir_index(name).unwrap_or(0)]
+                        .pressure
+                        .value
+                };
+                ValveRes {
+                    port: idx(&v.port),
+                    p_supply: p_res(&v.supply),
+                    p_supply_nominal: p_res(&v.supply),
+                    p_exhaust: p_res(&v.exhaust),
+                    law: v.flow.flow_law(),
+                    spool: v.spool.clone(),
+                    null_offset: v.imperfections.null_offset.value,
+                    underlap: v.imperfections.underlap.value,
+                }
             })
             .collect();
         let sensors: Vec<SensorRes> = spec
@@ -131,6 +137,17 @@ impl Network {
             }
         }
         let faults = NetworkFaults::none(valves.len(), sensors.len());
+        let p_ambient = spec
+            .reservoirs
+            .iter()
+            .map(|r| r.pressure.value)
+            .fold(f64::INFINITY, f64::min);
+        let any_leakage = valves
+            .iter()
+            .any(|v| v.null_offset != 0.0 || v.underlap != 0.0)
+            || cyl
+                .iter()
+                .any(|c| c.leak_piston != 0.0 || c.leak_ambient != 0.0);
         Ok(Self {
             spec: spec.clone(),
             gas,
@@ -142,6 +159,12 @@ impl Network {
             controllers,
             node_fixed_volume,
             node_chambers,
+            p_ambient: if p_ambient.is_finite() {
+                p_ambient
+            } else {
+                101_325.0
+            },
+            any_leakage,
             h_max: 2.5e-4,
             faults,
         })

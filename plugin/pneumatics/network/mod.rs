@@ -43,6 +43,7 @@ use super::circuit::{CircuitError, CircuitSpec, LineLump, SensorKind};
 use super::controller;
 use super::dual::Scalar;
 use super::fault::NetworkFaults;
+use super::leakage;
 use super::spool::{SpoolParams, SpoolState};
 use super::valve::{self, FlowLaw};
 use super::{line, Gas};
@@ -54,6 +55,9 @@ struct CylRes {
     dead_volume: f64,
     stroke: f64,
     friction: f64,
+    /// Seal gap coefficients [m³] ([`super::leakage`]): across the piston, to ambient.
+    leak_piston: f64,
+    leak_ambient: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -64,6 +68,9 @@ struct ValveRes {
     p_exhaust: f64,
     law: FlowLaw,
     spool: SpoolParams,
+    /// Null offset and underlap [-] ([`super::leakage`]).
+    null_offset: f64,
+    underlap: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -121,6 +128,10 @@ pub struct Network {
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
     node_chambers: Vec<Vec<(usize, ChamberSide)>>,
+    /// Ambient pressure for seal leakage to ambient \[Pa\]: the lowest reservoir pressure.
+    p_ambient: f64,
+    /// Whether any valve is imperfect or any seal leaks (else the RHS skips those terms).
+    any_leakage: bool,
     /// Maximum RK4 sub-step \[s\].
     pub h_max: f64,
     /// Faults currently acting ([`super::fault`]); none after [`Network::new`].
@@ -324,15 +335,19 @@ impl Network {
     pub fn valve_flow(&self, state: &NetworkState, i: usize, x: &[f64]) -> f64 {
         let v = &self.valves[i];
         let p = self.node_pressure(state, v.port, x);
-        valve::port_mass_flow(
+        leakage::port_mass_flow(
             &v.law,
             state.spools[i].x,
+            v.null_offset,
+            v.underlap,
             v.p_supply,
             p,
             v.p_exhaust,
-            self.gas.rho0.value,
-            self.gas.t0.value,
-            self.gas.temperature.value,
+            (
+                self.gas.rho0.value,
+                self.gas.t0.value,
+                self.gas.temperature.value,
+            ),
         )
     }
 

@@ -32,18 +32,36 @@ impl Network {
             p[n] = chamber::pressure(m[n].max_c(0.0), self.node_volume_s(n, x), self.rt);
             dm[n] = S::cst(0.0);
         }
+        let gas_ref = (
+            self.gas.rho0.value,
+            self.gas.t0.value,
+            self.gas.temperature.value,
+        );
         for (i, v) in self.valves.iter().enumerate() {
-            dm[v.port] = dm[v.port]
-                + valve::port_mass_flow(
+            let flow = if self.any_leakage {
+                leakage::port_mass_flow(
+                    &v.law,
+                    xv[i],
+                    v.null_offset,
+                    v.underlap,
+                    v.p_supply,
+                    p[v.port],
+                    v.p_exhaust,
+                    gas_ref,
+                )
+            } else {
+                valve::port_mass_flow(
                     &v.law,
                     xv[i],
                     v.p_supply,
                     p[v.port],
                     v.p_exhaust,
-                    self.gas.rho0.value,
-                    self.gas.t0.value,
-                    self.gas.temperature.value,
-                );
+                    gas_ref.0,
+                    gas_ref.1,
+                    gas_ref.2,
+                )
+            };
+            dm[v.port] = dm[v.port] + flow;
             if self.faults.stuck.get(i).copied().unwrap_or(false) {
                 dxv[i] = S::cst(0.0);
                 dvv[i] = S::cst(0.0);
@@ -65,6 +83,20 @@ impl Network {
                     self.gas.t0.value,
                     self.gas.temperature.value,
                 );
+        }
+        if self.any_leakage {
+            let mu = self.gas.viscosity.value;
+            let p_amb = S::cst(self.p_ambient);
+            for c in &self.cyl {
+                let [a, b] = c.node;
+                let across = leakage::gap_mass_flow(c.leak_piston, p[a], p[b], mu, self.rt);
+                dm[a] = dm[a] - across;
+                dm[b] = dm[b] + across;
+                for n in [a, b] {
+                    dm[n] =
+                        dm[n] - leakage::gap_mass_flow(c.leak_ambient, p[n], p_amb, mu, self.rt);
+                }
+            }
         }
         for (i, l) in self.lines.iter().enumerate() {
             dm[l.from] = dm[l.from] - q[i];

@@ -203,6 +203,8 @@ fn parse_cylinder(
             "dead_volume",
             "friction",
             "stroke",
+            "piston_leakage",
+            "ambient_leakage",
         ],
     )?;
     let joint_name = e.req("joint")?;
@@ -243,6 +245,13 @@ fn parse_cylinder(
             stroke,
             Source::Rig(format!("{file}: joint `{joint_name}` limits")),
         ),
+        leakage: {
+            let none = CylinderLeakage::none();
+            CylinderLeakage {
+                piston: e.sourced("piston_leakage", &none.piston)?,
+                ambient: e.sourced("ambient_leakage", &none.ambient)?,
+            }
+        },
     })
 }
 
@@ -264,6 +273,8 @@ fn parse_valve(file: &str, c: Node, fp: &Fpmc2013) -> Result<ValveSpec, RigError
             "damping_ratio",
             "gain",
             "max_voltage",
+            "null_offset",
+            "underlap",
         ],
     )?;
     let flow = ValveParams {
@@ -289,6 +300,13 @@ fn parse_valve(file: &str, c: Node, fp: &Fpmc2013) -> Result<ValveSpec, RigError
             damping_ratio: e.sourced("damping_ratio", &fp.spool_damping_ratio)?,
             gain: e.sourced("gain", &fp.spool_gain)?,
             max_voltage: e.sourced("max_voltage", &fp.max_voltage)?,
+        },
+        imperfections: {
+            let none = ValveImperfections::none();
+            ValveImperfections {
+                null_offset: e.sourced("null_offset", &none.null_offset)?,
+                underlap: e.sourced("underlap", &none.underlap)?,
+            }
         },
     })
 }
