@@ -1223,7 +1223,11 @@ fn valve_offset_underlap_and_seal_leakage_are_read_with_their_source_and_bounds(
     assert!(rig.circuit.valves[1].imperfections.is_ideal());
     assert_eq!(rig.circuit.cylinders[0].leakage.piston.value, 0.0);
     // Out of bounds: typed, naming the element and attribute.
-    for (attr, bad) in [("underlap", "1.5"), ("null_offset", "-1"), ("underlap", "-0.1")] {
+    for (attr, bad) in [
+        ("underlap", "1.5"),
+        ("null_offset", "-1"),
+        ("underlap", "-0.1"),
+    ] {
         let e = load_rig_str(
             &edit(
                 "<valve name=\"v1\" port=\"m1\" supply=\"supply\" exhaust=\"exhaust\"/>",
