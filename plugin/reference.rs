@@ -152,6 +152,9 @@ pub enum ReferenceError {
         /// Cylinder count.
         want: usize,
     },
+    /// The rig has a feature the reference does not model.
+    #[error("the reference does not model {0}")]
+    Unsupported(&'static str),
     /// A mass or step is not finite and positive.
     #[error("`{what}` must be finite and > 0, got {value}")]
     NotPositive {

@@ -43,3 +43,58 @@ fn valve_null_offsets_give_the_closed_form_error_at_rest() {
         );
     }
 }
+
+#[test]
+fn slave_seal_friction_stops_the_slave_inside_the_stiction_band_and_holds_it() {
+    // Slave seal friction F_c = 1.7 N, F_b = 2.2 N; the hand moves 40 mm and holds. At rest the
+    // slave is held by stiction, so the rig is the held-slave case: the operator feels
+    // K_s·(x_m − x_s) (the transmission stiffness), and the slave stays only while that force
+    // is below break-away: |e| ≤ F_b/K_s. Both at the 1 ms step and at Bevy's 1/60 s.
+    for dt in [1e-3, 1.0 / 60.0] {
+        let mut sc = rig_scenario(
+            "\"cylinder.slave.coulomb_friction\" = 1.7\n\
+             \"cylinder.slave.breakaway_friction\" = 2.2\n\
+             \"cylinder.slave.stribeck_velocity\" = 0.005",
+            "drive = \"hand_position\"\n\
+             profile = { kind = \"ramp\", to = 0.1775, start = 0.2, duration = 2.0 }",
+            5.0,
+        );
+        sc.config.physics_step = dt;
+        let ks = sc.circuit.controllers[0].ks.value;
+        let r = scenario::run(&sc, |_| {}).unwrap();
+        assert!(r.summary.bounded, "dt {dt}: unbounded");
+        let last = r.trace.last().unwrap();
+        let e = last.x_master_m - last.x_slave_m;
+        assert!(
+            e.abs() <= 2.2 / ks,
+            "dt {dt}: rest error {e:e} m beyond F_b/K_s = {:e} m",
+            2.2 / ks
+        );
+        // Stuck: over the last second the slave does not move (f32 floor ≈ 1e-7 m) at 1 ms. At
+        // 1/60 s it creeps by ≈ 2e-5 m/s, against the pneumatic force on it: a drift of
+        // Rapier's sub-step solve of the friction lock beside the joint's gas-spring motor at
+        // that step (docs/model.md, limitations); bounded here at 5e-5 m over the second.
+        let creep_bound = if dt < 2e-3 { 1e-6 } else { 5e-5 };
+        let t_end = last.t_s;
+        let xs: Vec<f64> = r
+            .trace
+            .iter()
+            .filter(|row| row.t_s >= t_end - 1.0)
+            .map(|row| row.x_slave_m)
+            .collect();
+        let span = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - xs.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(
+            span < creep_bound,
+            "dt {dt}: slave crept {span:e} m at rest"
+        );
+        // Held by stiction: felt force = K_s·e. 1 %: the controller's steady state is exact,
+        // the residue is the master's settling and the hand damper (measured < 0.5 %).
+        let felt = last.f_hand_n;
+        assert!(
+            (felt - ks * e).abs() <= 0.01 * (ks * e).abs(),
+            "dt {dt}: felt {felt} N vs K_s·e = {} N",
+            ks * e
+        );
+    }
+}

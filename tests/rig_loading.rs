@@ -1246,3 +1246,52 @@ fn valve_offset_underlap_and_seal_leakage_are_read_with_their_source_and_bounds(
         );
     }
 }
+
+#[test]
+fn seal_friction_attributes_are_read_and_a_breakaway_below_coulomb_is_refused() {
+    let slave = "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\"/>";
+    let rig = load_rig_str(
+        &edit(
+            slave,
+            "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\" \
+             coulomb_friction=\"1.7\" breakaway_friction=\"2.2\" stribeck_velocity=\"0.005\"/>",
+        ),
+        "friction",
+    )
+    .unwrap();
+    let f = &rig.circuit.cylinders[1].seal_friction;
+    assert_eq!(
+        (
+            f.coulomb.value,
+            f.breakaway.value,
+            f.stribeck_velocity.value
+        ),
+        (1.7, 2.2, 0.005)
+    );
+    // Only F_c given: no Stribeck peak (break-away = Coulomb, with the same source).
+    let rig = load_rig_str(
+        &edit(
+            slave,
+            "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\" \
+             coulomb_friction=\"1.7\"/>",
+        ),
+        "friction",
+    )
+    .unwrap();
+    let f = &rig.circuit.cylinders[1].seal_friction;
+    assert_eq!(f.breakaway, f.coulomb);
+    let e = load_rig_str(
+        &edit(
+            slave,
+            "<cylinder name=\"slave\" joint=\"slave_slide\" chamber1=\"s1\" chamber2=\"s2\" \
+             coulomb_friction=\"2\" breakaway_friction=\"1\"/>",
+        ),
+        "friction",
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("cylinder"), Some("slave"), Some("breakaway_friction")),
+        "{e}"
+    );
+}

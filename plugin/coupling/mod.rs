@@ -3,12 +3,15 @@
 //! - [`prismatic`]: one pneumatic cylinder as a force generator on an impulse or multibody
 //!   prismatic joint (explicit pressure force + implicit gas-spring stiffness);
 //! - [`system`]: a whole network coupled to its joints, stepped around Rapier's step;
-//! - [`contact`]: the end effector's contact force, corrected for this Rapier's impulse bias.
+//! - [`contact`]: the end effector's contact force, corrected for this Rapier's impulse bias;
+//! - [`seal_friction`]: a cylinder's seal friction as an implicit Coulomb element.
 
 pub mod contact;
 pub mod prismatic;
+pub mod seal_friction;
 pub mod system;
 
 pub use contact::ContactSensor;
 pub use prismatic::{CouplingError, JointSample, PrismaticForceGenerator, PrismaticJointHandle};
+pub use seal_friction::SealFrictionJoint;
 pub use system::{CouplingScheme, PneumaticSystem};

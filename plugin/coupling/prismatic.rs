@@ -57,6 +57,9 @@ pub struct PrismaticForceGenerator {
     pub rod: RigidBodyHandle,
     /// Joint coordinate at cylinder coordinate `x = 0` (the lower limit) \[m\].
     pub q_min: f64,
+    /// The seal friction element, when the cylinder has seal friction
+    /// ([`super::seal_friction`]).
+    pub friction: Option<super::seal_friction::SealFrictionJoint>,
 }
 
 /// Errors when binding or reading a joint.
@@ -118,6 +121,7 @@ impl PrismaticForceGenerator {
             barrel,
             rod,
             q_min,
+            friction: None,
         })
     }
 

@@ -365,7 +365,19 @@ impl PneumaticSystem {
             self.applied_pair[i] = 0.0;
             self.applied_rod[i] = 0.0;
             self.commit(i, bodies, impulse_joints, multibody_joints);
+            if let Some(f) = &self.generators[i].friction {
+                f.pre_step(impulse_joints, v);
+            }
         }
+    }
+
+    /// Seal friction \[N\] on cylinder `c`'s rod along +x in the last sub-step of the last
+    /// step (0 without seal friction; [`super::seal_friction`]).
+    pub fn seal_friction_force(&self, c: usize, impulse_joints: &ImpulseJointSet) -> f64 {
+        self.generators[c]
+            .friction
+            .as_ref()
+            .map_or(0.0, |f| f.force(impulse_joints, self.h))
     }
 
     /// Recomputes cylinder `c`'s explicit forces and implicit element from its [`Parts`] and

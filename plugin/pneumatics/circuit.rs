@@ -20,6 +20,7 @@
 
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{Param, ParamVisitor};
+use super::seal_friction::SealFriction;
 use super::{Gas, SpoolParams, ValveParams};
 
 /// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
@@ -66,6 +67,9 @@ pub struct CylinderSpec {
     pub stroke: Param,
     /// Seal leakage across the piston and to ambient ([`super::leakage`]; none by default).
     pub leakage: CylinderLeakage,
+    /// Coulomb/Stribeck seal friction ([`super::seal_friction`]; none by default). Solved by
+    /// the Rapier coupling, not by the network.
+    pub seal_friction: SealFriction,
 }
 
 /// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
@@ -327,6 +331,8 @@ impl CircuitSpec {
                 &mut c.stroke,
             );
             c.leakage.visit_params(&format!("cylinder.{}", c.name), v);
+            c.seal_friction
+                .visit_params(&format!("cylinder.{}", c.name), v);
         }
         for va in &mut self.valves {
             va.flow.visit_params(&format!("valve.{}", va.name), v);
@@ -427,6 +433,18 @@ impl CircuitSpec {
                     kind: "cylinder",
                     element: c.name.clone(),
                     message: format!("both chambers on node `{}`", c.chamber1),
+                });
+            }
+            let f = &c.seal_friction;
+            if f.breakaway.value < f.coulomb.value {
+                return Err(CircuitError::Inconsistent {
+                    kind: "cylinder",
+                    element: c.name.clone(),
+                    message: format!(
+                        "`breakaway_friction` {} N is below coulomb_friction {} N (the Stribeck \
+                         curve falls from break-away to Coulomb)",
+                        f.breakaway.value, f.coulomb.value
+                    ),
                 });
             }
         }

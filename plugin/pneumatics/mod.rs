@@ -2,7 +2,8 @@
 //!
 //! One file per physical component, each with its equation, source and limitations:
 //! [`gas`], [`chamber`], [`valve`], [`spool`], [`line`](mod@line), [`hand`], [`controller`], and the fault
-//! models [`fault`]; valve null offset, underlap and seal leakage are [`leakage`]. The circuit description is [`circuit`], parameter provenance and the
+//! models [`fault`]; valve null offset, underlap and seal leakage are [`leakage`]; Coulomb/Stribeck seal
+//! friction is [`seal_friction`]. The circuit description is [`circuit`], parameter provenance and the
 //! `fpmc2013` set are [`params`], [`network`] compiles a circuit into an integrable model, and
 //! [`dual`] is the forward-mode dual number that gives the linearisation exact Jacobians. The
 //! model they implement is `docs/model.md`.
@@ -19,6 +20,7 @@ pub mod line;
 pub mod network;
 pub mod params;
 pub mod presets;
+pub mod seal_friction;
 pub mod spool;
 pub mod valve;
 

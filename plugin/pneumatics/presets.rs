@@ -18,6 +18,7 @@ use super::circuit::{
 };
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{fpmc2013, Param, Source};
+use super::seal_friction::SealFriction;
 use super::{Gas, HandParams, SpoolParams, ValveParams};
 
 impl ValveParams {
@@ -72,6 +73,7 @@ impl CylinderSpec {
             friction: d.friction,
             stroke: d.stroke,
             leakage: CylinderLeakage::none(),
+            seal_friction: SealFriction::none(),
         }
     }
 }

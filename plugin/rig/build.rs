@@ -10,6 +10,7 @@ use super::error::RigError;
 use super::urdf::{ChannelSpec, RigDescription};
 use crate::coupling::{
     ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
+    SealFrictionJoint,
 };
 use crate::pneumatics::{CircuitSpec, CylinderSpec, Network};
 use rapier3d::prelude::*;
@@ -281,7 +282,7 @@ fn cylinder_generator(
             format!("joint `{}` was not created", c.joint),
         )
     })?;
-    let g = PrismaticForceGenerator::new(jh, q_min, bodies, impulse_joints, multibody_joints)
+    let mut g = PrismaticForceGenerator::new(jh, q_min, bodies, impulse_joints, multibody_joints)
         .map_err(|e| invalid(desc, "cylinder", &c.name, "joint", e.to_string()))?;
     let x0 = initial_x
         .get(&c.name)
@@ -335,6 +336,17 @@ fn cylinder_generator(
                 mb.update_rigid_bodies(bodies, true);
             }
         }
+    }
+    if !c.seal_friction.is_none() {
+        g.friction = Some(
+            SealFrictionJoint::insert(
+                jh,
+                c.seal_friction.clone(),
+                impulse_joints,
+                multibody_joints,
+            )
+            .map_err(|e| invalid(desc, "cylinder", &c.name, "joint", e.to_string()))?,
+        );
     }
     Ok(g)
 }

@@ -205,6 +205,9 @@ fn parse_cylinder(
             "stroke",
             "piston_leakage",
             "ambient_leakage",
+            "coulomb_friction",
+            "breakaway_friction",
+            "stribeck_velocity",
         ],
     )?;
     let joint_name = e.req("joint")?;
@@ -250,6 +253,17 @@ fn parse_cylinder(
             CylinderLeakage {
                 piston: e.sourced("piston_leakage", &none.piston)?,
                 ambient: e.sourced("ambient_leakage", &none.ambient)?,
+            }
+        },
+        seal_friction: {
+            let none = SealFriction::none();
+            let coulomb = e.sourced("coulomb_friction", &none.coulomb)?;
+            // Break-away defaults to the Coulomb level (no Stribeck peak) when only F_c is given.
+            let breakaway = e.sourced("breakaway_friction", &coulomb)?;
+            SealFriction {
+                coulomb,
+                breakaway,
+                stribeck_velocity: e.sourced("stribeck_velocity", &none.stribeck_velocity)?,
             }
         },
     })

@@ -54,6 +54,7 @@ use roxmltree::{Document, Node, ParsingOptions};
 use super::error::RigError;
 use crate::pneumatics::leakage::{CylinderLeakage, ValveImperfections};
 use crate::pneumatics::params::{fpmc2013, Fpmc2013, Param};
+use crate::pneumatics::seal_friction::SealFriction;
 use crate::pneumatics::{
     CircuitError, CircuitSpec, CylinderSpec, Gas, LineLump, LineSpec, NodeSpec, ReservoirSpec,
     SensorKind, SensorSpec, Source, SpoolParams, StiffnessControllerSpec, ValveParams, ValveSpec,

@@ -321,6 +321,14 @@ impl Simulation {
         let cfg = &self.scenario.config;
         let ch = &self.rig.channels[self.channel];
         let sys = &self.rig.system;
+        if sys.generators.iter().any(|g| g.friction.is_some()) {
+            return Err(ScenarioError::Reference {
+                file: self.scenario.file.clone(),
+                source: Box::new(crate::reference::ReferenceError::Unsupported(
+                    "seal (Coulomb/Stribeck) friction",
+                )),
+            });
+        }
         let mass: Vec<f64> = sys
             .generators
             .iter()
