@@ -50,7 +50,12 @@ fn slave_seal_friction_stops_the_slave_inside_the_stiction_band_and_holds_it() {
     // slave is held by stiction, so the rig is the held-slave case: the operator feels
     // K_s·(x_m − x_s) (the transmission stiffness), and the slave stays only while that force
     // is below break-away: |e| ≤ F_b/K_s. Both at the 1 ms step and at Bevy's 1/60 s.
-    for dt in [1e-3, 1.0 / 60.0] {
+    use pneumatic_teleop::rig::build::JointMode;
+    for (dt, joints) in [
+        (1e-3, JointMode::Impulse),
+        (1.0 / 60.0, JointMode::Impulse),
+        (1e-3, JointMode::Multibody),
+    ] {
         let mut sc = rig_scenario(
             "\"cylinder.slave.coulomb_friction\" = 1.7\n\
              \"cylinder.slave.breakaway_friction\" = 2.2\n\
@@ -60,9 +65,10 @@ fn slave_seal_friction_stops_the_slave_inside_the_stiction_band_and_holds_it() {
             5.0,
         );
         sc.config.physics_step = dt;
+        sc.config.joints = joints;
         let ks = sc.circuit.controllers[0].ks.value;
         let r = scenario::run(&sc, |_| {}).unwrap();
-        assert!(r.summary.bounded, "dt {dt}: unbounded");
+        assert!(r.summary.bounded, "dt {dt} {joints:?}: unbounded");
         let last = r.trace.last().unwrap();
         let e = last.x_master_m - last.x_slave_m;
         assert!(

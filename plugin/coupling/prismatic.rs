@@ -76,6 +76,37 @@ pub enum CouplingError {
     NotPrismatic(PrismaticJointHandle),
 }
 
+/// A prismatic joint's data and its parent (barrel) and child (rod) bodies, from either set.
+pub(crate) fn joint_parts(
+    joint: PrismaticJointHandle,
+    impulse_joints: &ImpulseJointSet,
+    multibody_joints: &MultibodyJointSet,
+) -> Result<(GenericJoint, RigidBodyHandle, RigidBodyHandle), CouplingError> {
+    match joint {
+        PrismaticJointHandle::Impulse(h) => {
+            let j = impulse_joints
+                .get(h)
+                .ok_or(CouplingError::MissingJoint(joint))?;
+            Ok((j.data, j.body1(), j.body2()))
+        }
+        PrismaticJointHandle::Multibody(h) => {
+            let (mb, link_id) = multibody_joints
+                .get(h)
+                .ok_or(CouplingError::MissingJoint(joint))?;
+            let link = mb.link(link_id).ok_or(CouplingError::MissingJoint(joint))?;
+            let parent = link
+                .parent_id()
+                .and_then(|p| mb.link(p))
+                .ok_or(CouplingError::MissingJoint(joint))?;
+            Ok((
+                link.joint.data,
+                parent.rigid_body_handle(),
+                link.rigid_body_handle(),
+            ))
+        }
+    }
+}
+
 impl PrismaticForceGenerator {
     /// Creates a generator, checking the joint exists and is prismatic along `LinX`.
     pub fn new(
@@ -85,29 +116,7 @@ impl PrismaticForceGenerator {
         impulse_joints: &ImpulseJointSet,
         multibody_joints: &MultibodyJointSet,
     ) -> Result<Self, CouplingError> {
-        let (data, barrel, rod) = match joint {
-            PrismaticJointHandle::Impulse(h) => {
-                let j = impulse_joints
-                    .get(h)
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                (j.data, j.body1(), j.body2())
-            }
-            PrismaticJointHandle::Multibody(h) => {
-                let (mb, link_id) = multibody_joints
-                    .get(h)
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                let link = mb.link(link_id).ok_or(CouplingError::MissingJoint(joint))?;
-                let parent = link
-                    .parent_id()
-                    .and_then(|p| mb.link(p))
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                (
-                    link.joint.data,
-                    parent.rigid_body_handle(),
-                    link.rigid_body_handle(),
-                )
-            }
-        };
+        let (data, barrel, rod) = joint_parts(joint, impulse_joints, multibody_joints)?;
         if data.locked_axes.contains(JointAxesMask::LIN_X) {
             return Err(CouplingError::NotPrismatic(joint));
         }

@@ -22,7 +22,7 @@
 //! after the other in each sub-step. Impulse joints only carry it: a multibody rig gets the
 //! friction joint as an impulse joint between its two links (Rapier supports that mix).
 
-use super::prismatic::{CouplingError, PrismaticJointHandle};
+use super::prismatic::{joint_parts, CouplingError, PrismaticJointHandle};
 use crate::pneumatics::seal_friction::SealFriction;
 use rapier3d::prelude::*;
 
@@ -48,29 +48,7 @@ impl SealFrictionJoint {
         impulse_joints: &mut ImpulseJointSet,
         multibody_joints: &MultibodyJointSet,
     ) -> Result<Self, CouplingError> {
-        let (data, barrel, rod) = match joint {
-            PrismaticJointHandle::Impulse(h) => {
-                let j = impulse_joints
-                    .get(h)
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                (j.data, j.body1(), j.body2())
-            }
-            PrismaticJointHandle::Multibody(h) => {
-                let (mb, link_id) = multibody_joints
-                    .get(h)
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                let link = mb.link(link_id).ok_or(CouplingError::MissingJoint(joint))?;
-                let parent = link
-                    .parent_id()
-                    .and_then(|p| mb.link(p))
-                    .ok_or(CouplingError::MissingJoint(joint))?;
-                (
-                    link.joint.data,
-                    parent.rigid_body_handle(),
-                    link.rigid_body_handle(),
-                )
-            }
-        };
+        let (data, barrel, rod) = joint_parts(joint, impulse_joints, multibody_joints)?;
         let friction = GenericJointBuilder::new(JointAxesMask::empty())
             .local_frame1(data.local_frame1)
             .local_frame2(data.local_frame2)
