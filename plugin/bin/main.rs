@@ -606,6 +606,8 @@ fn reproduce(out: &Path) -> Res {
             md
         }
     };
+    let exp = reproduce::identify(&mut say)?;
+    let md = md + &reproduce::experiment_markdown(&exp);
     std::fs::create_dir_all(out)?;
     let path = out.join("reproduction.md");
     std::fs::write(&path, md)?;

@@ -220,7 +220,8 @@ pub(super) fn why_they_differ(s: &mut String, doc: &Reproduction) {
          - **Tracking error** ({:.3} mm vs ≈ 0.7 mm simulated, 2 mm measured). The model's only \
          friction is viscous; a free slave then needs almost no force, and the error is \
          `e ≈ (m_p·a + β·v)/K_s` plus the dynamic lag. A seal friction `F_c` adds `F_c/K_s` \
-         (0.7 mm at 2.4 N/mm needs F_c ≈ 1.7 N), which docs/model.md does not include. At rest the \
+         (0.7 mm at 2.4 N/mm needs F_c ≈ 1.7 N): the model has it as an option, off in this column \
+         (docs/model.md §4; identified in \"The experiment's numbers\" below). At rest the \
          error is zero, as in the paper's simulation ({:.1e} mm).\n\
          - **Line length**: longer lines add volume (lower passive stiffness), move the slave \
          resonance down and lower the crossover and bandwidth; the tracking error grows with them.\n",

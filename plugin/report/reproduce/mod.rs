@@ -19,7 +19,9 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+mod experiment;
 mod markdown;
+pub use experiment::*;
 pub use markdown::*;
 
 /// Any error of the reproduction (scenario, analysis, plotting, I/O), as text naming its cause.
