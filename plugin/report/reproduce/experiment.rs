@@ -117,7 +117,9 @@ fn solve(
     rel: f64,
 ) -> Result<f64, ReproError> {
     let (flo, fhi) = (f(lo)?, f(hi)?);
-    if !((flo - target) * (fhi - target) <= 0.0) {
+    // Not bracketed (or a NaN end): no solution in the interval.
+    let bracketed = (flo - target) * (fhi - target) <= 0.0;
+    if !bracketed {
         return Ok(f64::NAN);
     }
     let rising = fhi > flo;
