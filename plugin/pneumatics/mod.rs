@@ -17,6 +17,7 @@ pub mod gas;
 pub mod hand;
 pub mod leakage;
 pub mod line;
+pub mod line_exact;
 pub mod network;
 pub mod params;
 pub mod presets;
