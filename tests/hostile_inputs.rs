@@ -763,3 +763,38 @@ fn scenario_path_to_a_device_was_read_forever() {
         "{e}"
     );
 }
+
+#[test]
+fn laminar_ratio_below_the_critical_ratio_slipped_through_scenario_overrides() {
+    // Regression: only the XML parser checked r_l > b; an override (or calibration) set
+    // r_l ≤ b and the flow law clamped it silently. Now the circuit's one validation refuses it.
+    let (key, shown) = scenario_key(&base_scenario().replacen(
+        "[operator]",
+        "[parameters]\n\"valve.v1.laminar_ratio\" = 0.2\n[operator]",
+        1,
+    ));
+    assert_eq!(key, "parameters");
+    assert!(
+        shown.contains("laminar_ratio") && shown.contains("v1"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn a_node_connected_to_nothing_passed_params_and_failed_later_without_a_line() {
+    // Regression: an isolated <node> loaded, and `run` failed with an empty element name. Now
+    // the loader refuses it, naming the node, its attribute and its line.
+    let text = DEFAULT_RIG_URDF.replacen(
+        "<node name=\"m1\"/>",
+        "<node name=\"m1\"/>\n    <node name=\"orphan\"/>",
+        1,
+    );
+    assert_ne!(text, DEFAULT_RIG_URDF, "test bug: the node was not added");
+    let e = rig_error(&text);
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("node"), Some("orphan"), Some("name")),
+        "{e}"
+    );
+    assert!(e.to_string().contains("(line "), "{e}");
+}

@@ -162,7 +162,20 @@ impl From<TimingArg> for Timing {
     }
 }
 
+/// Restores the default action of SIGPIPE (Rust ignores it, so a write to a closed pipe
+/// returns an error that `println!` turns into a panic): output piped into `head` or `true`
+/// then ends the process quietly with status 141, as for standard Unix tools.
+fn quiet_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` with a valid signal number and `SIG_DFL` is async-signal-safe and
+    // called once, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         None => run_default(),

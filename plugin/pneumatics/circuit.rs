@@ -450,6 +450,17 @@ impl CircuitSpec {
         }
         for va in &self.valves {
             node("valve", &va.name, "port", &va.port)?;
+            // The laminar cubic must sit above the choked region (it starts at r_l > b); the
+            // flow law would otherwise clamp r_l silently. Checked here, so that the XML
+            // parser, scenario overrides, calibration and code-built circuits share it.
+            let (b, rl) = (va.flow.critical_ratio.value, va.flow.laminar_ratio.value);
+            if b > 0.0 && b < 1.0 && rl < 1.0 && rl <= b {
+                return Err(CircuitError::Inconsistent {
+                    kind: "valve",
+                    element: va.name.clone(),
+                    message: format!("`laminar_ratio` {rl} must be above critical_ratio {b}"),
+                });
+            }
             for (field, r) in [("supply", &va.supply), ("exhaust", &va.exhaust)] {
                 if self.reservoir_index(r).is_none() {
                     return Err(CircuitError::UnknownReference {
@@ -573,6 +584,27 @@ impl CircuitSpec {
                     bound: b.describe(),
                 }
                 .into());
+            }
+        }
+        // Every node holds gas something acts on: a chamber, a valve port or a line end. An
+        // isolated node is a typo (a misspelt reference elsewhere), not a model.
+        for n in &self.nodes {
+            let used = self
+                .cylinders
+                .iter()
+                .any(|c| c.chamber1 == n.name || c.chamber2 == n.name)
+                || self.valves.iter().any(|v| v.port == n.name)
+                || self
+                    .lines
+                    .iter()
+                    .any(|l| l.from == n.name || l.to == n.name);
+            if !used {
+                return Err(CircuitError::Inconsistent {
+                    kind: "node",
+                    element: n.name.clone(),
+                    message: "`name`: no cylinder chamber, valve port or line uses this node"
+                        .into(),
+                });
             }
         }
         Ok(())

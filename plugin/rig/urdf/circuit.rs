@@ -296,13 +296,7 @@ fn parse_valve(file: &str, c: Node, fp: &Fpmc2013) -> Result<ValveSpec, RigError
         critical_ratio: e.sourced("critical_ratio", &fp.critical_ratio)?,
         laminar_ratio: e.sourced("laminar_ratio", &fp.laminar_ratio)?,
     };
-    let (b, rl) = (flow.critical_ratio.value, flow.laminar_ratio.value);
-    if b > 0.0 && b < 1.0 && rl < 1.0 && rl <= b {
-        return Err(e.err(
-            "laminar_ratio",
-            format!("laminar_ratio {rl} must be above critical_ratio {b}"),
-        ));
-    }
+    // `laminar_ratio > critical_ratio` is checked with the circuit (`CircuitSpec::validate`).
     Ok(ValveSpec {
         name: e.name.clone(),
         port: e.req("port")?,
