@@ -430,11 +430,22 @@ fn fuzz_parsers_for_a_while() {
 
 #[test]
 fn the_targets_refuse_invalid_utf8_and_accept_the_seeds() {
+    // Regression: this test called the unit-returning libFuzzer entries only, so it could not
+    // fail on a seed the parser refused. The `_str` targets say whether the input loaded.
     targets::parse_rig(&[0xff, 0xfe, b'<']);
     targets::parse_scenario(&[0xc3, 0x28]);
+    assert!(
+        !targets::parse_rig_str("\u{fffd}<"),
+        "garbage loaded as a rig"
+    );
     let (rigs, scenarios) = corpus();
-    targets::parse_rig(rigs[0].as_bytes());
-    targets::parse_scenario(scenarios[0].as_bytes());
+    assert!(!rigs.is_empty() && !scenarios.is_empty());
+    for (i, r) in rigs.iter().enumerate() {
+        assert!(targets::parse_rig_str(r), "rig seed {i} refused");
+    }
+    for (i, sc) in scenarios.iter().enumerate() {
+        assert!(targets::parse_scenario_str(sc), "scenario seed {i} refused");
+    }
 }
 
 // ---- regression tests for findings ------------------------------------------------------------

@@ -798,3 +798,58 @@ fn a_node_connected_to_nothing_passed_params_and_failed_later_without_a_line() {
     );
     assert!(e.to_string().contains("(line "), "{e}");
 }
+
+fn tracking_at(step: &str, extra: &str) -> String {
+    format!(
+        "rig = \"builtin:teleop_5m\"\nduration = 5.0\nphysics_step = {step}\n{extra}\n\
+         [operator]\ndrive = \"hand_position\"\n\
+         profile = {{ kind = \"sine\", amplitude = 0.005, frequency = 0.5 }}\n\
+         [slave]\nmode = \"free\"\n"
+    )
+}
+
+#[test]
+fn a_half_second_step_ran_the_master_to_minus_155_m_and_said_bounded() {
+    // Regression: physics_step = 0.5 ran, the rod left its stroke by metres, and summary.json
+    // said "bounded": true. Now the step is refused above the rig's stable step (31 ms for the
+    // default hand: scenario::divergence::stable_step), naming the key and the limit…
+    let sc = Scenario::from_str(&tracking_at("0.5", ""), SCENARIO_LABEL, Path::new(".")).unwrap();
+    match pneumatic_teleop::scenario::run(&sc, |_| {}) {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            let shown = e.to_string();
+            assert!(
+                shown.contains("physics_step") && shown.contains("stable step"),
+                "{shown}"
+            );
+        }
+        other => panic!(
+            "expected a physics_step error, got {:?}",
+            other.map(|r| r.summary)
+        ),
+    }
+    // …and, forced with allow_unstable_step, the run stops at the first step out of bounds and
+    // says when, what and why.
+    let sc = Scenario::from_str(
+        &tracking_at("0.5", "allow_unstable_step = true"),
+        SCENARIO_LABEL,
+        Path::new("."),
+    )
+    .unwrap();
+    let r = pneumatic_teleop::scenario::run(&sc, |_| {}).unwrap();
+    assert!(!r.summary.bounded);
+    let d = r.summary.divergence.expect("a divergence record");
+    assert!(
+        d.t_s <= 5.0 && d.likely_cause.contains("allow_unstable_step"),
+        "{d:?}"
+    );
+    assert!(r.summary.steps < 10, "the run stopped at the violation");
+    // Bevy's 1/60 s stays accepted and bounded.
+    let sc = Scenario::from_str(
+        &tracking_at("0.0166666667", ""),
+        SCENARIO_LABEL,
+        Path::new("."),
+    )
+    .unwrap();
+    let r = pneumatic_teleop::scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded && r.summary.divergence.is_none());
+}

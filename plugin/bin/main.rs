@@ -415,6 +415,18 @@ fn run_file(path: &Path, out: &Path) -> Res {
         trace_path.display(),
         sum_path.display()
     );
+    if let Some(d) = &r.summary.divergence {
+        return Err(format!(
+            "{}: the run diverged at t = {} s: {} = {:e} (bound: {}); likely cause: {}",
+            path.display(),
+            d.t_s,
+            d.quantity,
+            d.value,
+            d.bound,
+            d.likely_cause
+        )
+        .into());
+    }
     Ok(())
 }
 

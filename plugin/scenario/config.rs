@@ -541,6 +541,10 @@ pub struct ScenarioConfig {
     /// Physics step \[s\] (default 1 ms).
     #[serde(default = "default_step")]
     pub physics_step: f64,
+    /// Run a `physics_step` above the rig's stable step anyway (default false; for experiments
+    /// on the scheme's limits, `scenario::divergence`).
+    #[serde(default)]
+    pub allow_unstable_step: bool,
     /// Trace output period \[s\] (default: every physics step).
     pub output_period: Option<f64>,
     /// Pneumatic RK4 sub-step bound \[s\] (default 0.25 ms; at least 1 µs,

@@ -1,6 +1,7 @@
 //! Scenarios: TOML configuration, the headless runner, traces and summaries.
 
 pub mod config;
+pub mod divergence;
 pub mod error;
 pub mod reference_check;
 pub mod runner;
@@ -38,8 +39,35 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
     let mut trace = Vec::with_capacity((steps / out_every + 2) as usize);
     trace.push(sim.row());
     let tick = (steps / 100).max(1);
+    let bounds = divergence::Bounds {
+        strokes: {
+            let ch = sim.channel();
+            let c = &scenario.circuit.cylinders;
+            [c[ch.master].stroke.value, c[ch.slave].stroke.value]
+        },
+        p_max: scenario
+            .circuit
+            .reservoirs
+            .iter()
+            .map(|r| r.pressure.value)
+            .fold(0.0, f64::max),
+    };
+    let mut diverged = None;
+    let mut steps_done = steps;
     for k in 1..=steps {
         let row = sim.step();
+        if let Some((quantity, value, bound)) = divergence::check_row(&row, &bounds) {
+            diverged = Some(divergence::Divergence {
+                t_s: row.t_s,
+                quantity,
+                value,
+                bound,
+                likely_cause: likely_cause(scenario),
+            });
+            trace.push(row);
+            steps_done = k;
+            break;
+        }
         if k % out_every == 0 {
             trace.push(row);
         }
@@ -72,6 +100,28 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
             })
             .collect(),
     };
-    let summary = summary::summarize(&trace, dt * out_every as f64, info);
+    let mut summary = summary::summarize(&trace, dt * out_every as f64, info);
+    if diverged.is_some() {
+        summary.bounded = false;
+        summary.steps = steps_done;
+    }
+    summary.divergence = diverged;
     Ok(RunResult { trace, summary })
+}
+
+/// The likeliest cause of a divergence of `scenario`, in words.
+fn likely_cause(scenario: &Scenario) -> String {
+    let cfg = &scenario.config;
+    if cfg.allow_unstable_step {
+        format!(
+            "physics_step {} s was allowed above the rig's stable step (allow_unstable_step)",
+            cfg.physics_step
+        )
+    } else if cfg.coupling == config::CouplingChoice::Explicit {
+        "the explicit coupling scheme is only conditionally stable (docs/coupling.md)".into()
+    } else {
+        "a load or obstacle beyond what the rig can hold (check the drive's size and the \
+         obstacles), or a rig parameter far from the fpmc2013 set"
+            .into()
+    }
 }

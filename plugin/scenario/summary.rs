@@ -8,7 +8,8 @@
 //!   put into the master port (the trapezoidal passivity observer of
 //!   `transparency::passivity`);
 //! - `gas_mass_drift_rel`: relative change of total gas mass (non-zero only through valves);
-//! - `bounded`: every trace value finite and pressures positive.
+//! - `bounded`: every step inside the bounds of [`super::divergence`] (a diverging run stops
+//!   there and `divergence` says when, what and why).
 
 use super::trace::TraceRow;
 
@@ -81,8 +82,11 @@ pub struct Summary {
     pub max_pressure_pa: f64,
     /// Relative gas-mass change over the run.
     pub gas_mass_drift_rel: f64,
-    /// Everything finite and pressures positive.
+    /// Every step inside the physical bounds of `scenario::divergence` (values finite, joints
+    /// inside their strokes, pressures and speeds bounded) and the run completed.
     pub bounded: bool,
+    /// Where and why the run left those bounds and stopped (null for a healthy run).
+    pub divergence: Option<super::divergence::Divergence>,
     /// Bias pressure of the channel's controller \[Pa\].
     pub p_eq_pa: Option<f64>,
     /// The scenario's faults.

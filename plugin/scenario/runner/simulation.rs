@@ -97,6 +97,35 @@ impl Simulation {
         let x_s0 = rig.system.positions()[chi.slave];
         let built = build_obstacles(scenario, &mut world, &rig, &chi, x_s0)
             .map_err(|m| ScenarioError::invalid(f, "slave", m))?;
+        // The explicit hand coupling's stable step (scenario::divergence).
+        let m_rod = rig
+            .system
+            .generators
+            .get(chi.master)
+            .and_then(|g| world.bodies.get(g.rod))
+            .map_or(f64::NAN, |b| {
+                let mut b = b.clone();
+                b.recompute_mass_properties_from_colliders(&world.colliders);
+                b.mass() as f64
+            });
+        let hand = &scenario.hand;
+        let dt_stable = crate::scenario::divergence::stable_step(
+            m_rod,
+            hand.stiffness.value,
+            hand.damping.value,
+        );
+        if cfg.physics_step > dt_stable && !cfg.allow_unstable_step {
+            return Err(ScenarioError::invalid(
+                f,
+                "physics_step",
+                format!(
+                    "{} s is above the rig's stable step {:.4} s (explicit hand spring \
+                     k_h = {} N/m and damper B_h = {} N·s/m on the {:.3} kg master rod); take \
+                     a smaller step, or set allow_unstable_step = true to run it anyway",
+                    cfg.physics_step, dt_stable, hand.stiffness.value, hand.damping.value, m_rod
+                ),
+            ));
+        }
         // Initial hand at the master.
         Ok(Self {
             world,
