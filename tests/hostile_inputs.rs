@@ -853,3 +853,24 @@ fn a_half_second_step_ran_the_master_to_minus_155_m_and_said_bounded() {
     let r = pneumatic_teleop::scenario::run(&sc, |_| {}).unwrap();
     assert!(r.summary.bounded && r.summary.divergence.is_none());
 }
+
+#[test]
+fn an_obstacle_overlapping_the_slave_at_t0_was_accepted_and_shoved_it() {
+    // Regression: a wall placed behind the slave's starting face loaded and ran, the contact
+    // solver pushing the slave out on the first step. Now refused before the run.
+    let text = "rig = \"builtin:teleop_5m\"\nduration = 0.5\n[operator]\ndrive = \"rod_force\"\n\
+                profile = { kind = \"hold\" }\n[slave]\nmode = \"obstacles\"\n\
+                obstacles = [{ kind = \"wall\", position = 0.10 }]\n";
+    let sc = Scenario::from_str(text, SCENARIO_LABEL, Path::new(".")).unwrap();
+    match pneumatic_teleop::scenario::run(&sc, |_| {}) {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            assert!(e.to_string().contains("overlaps the end effector"), "{e}")
+        }
+        other => panic!("expected a typed error, got {:?}", other.map(|r| r.summary)),
+    }
+    // At the slave's start (mid-stroke, 0.1375 m) or beyond it is fine.
+    let ok = text.replace("position = 0.10", "position = 0.1375");
+    let sc = Scenario::from_str(&ok, SCENARIO_LABEL, Path::new(".")).unwrap();
+    let r = pneumatic_teleop::scenario::run(&sc, |_| {});
+    assert!(r.is_ok(), "{:?}", r.err());
+}

@@ -102,6 +102,23 @@ pub(super) fn build_obstacles(
             built.bodies.push(wall(world, back_at(x), false));
         }
         SlaveMode::Obstacles => {
+            // Start-state check: an obstacle face behind the slave's initial face would overlap
+            // the end effector at t = 0 and shove it (or tunnel) on the first step.
+            for (i, o) in cfg.slave.obstacles.iter().enumerate() {
+                let p = match o {
+                    Obstacle::Wall { position }
+                    | Obstacle::Box { position, .. }
+                    | Obstacle::SpringPlate { position, .. } => *position,
+                };
+                // 1 µm: the initial position comes from Rapier's f32 pose (ulp ≈ 3e-8 m here).
+                if p < x_s0 - 1e-6 {
+                    return Err(format!(
+                        "obstacles[{i}] at position {p} m overlaps the end effector at t = 0 \
+                         (the slave starts at {x_s0:.6} m; place obstacles at ≥ that or set \
+                         initial_slave below {p} m)"
+                    ));
+                }
+            }
             for o in &cfg.slave.obstacles {
                 match o {
                     Obstacle::Wall { position } => {
