@@ -447,3 +447,26 @@ fn a_joint_that_cannot_carry_its_cylinder_gives_a_typed_bind_error() {
         other => panic!("expected a joint bind error, got {other:?}"),
     }
 }
+
+/// Seal friction needs a second joint the plugin does not spawn yet: the spawn refuses the rig
+/// with a typed error naming the cylinder and attribute instead of simulating without it.
+#[test]
+fn a_rig_with_seal_friction_is_refused_with_a_typed_error() {
+    let mut spec = TeleopRigSpec::default_rig().unwrap();
+    spec.circuit.cylinders[1].seal_friction.coulomb.value = 1.7;
+    spec.circuit.cylinders[1].seal_friction.breakaway.value = 2.0;
+    let mut app = app(true);
+    let world = app.world_mut();
+    let r = {
+        let mut commands = world.commands();
+        spawn_teleop_rig(&mut commands, &spec).map(|_| ())
+    };
+    match r {
+        Err(e) => assert_eq!(
+            (e.element(), e.name(), e.attribute()),
+            (Some("cylinder"), Some("slave"), Some("coulomb_friction")),
+            "{e}"
+        ),
+        Ok(()) => panic!("a rig with seal friction spawned"),
+    }
+}

@@ -157,6 +157,24 @@ fn transform_of(p: &rp::Pose) -> Transform {
 // (bodies, colliders, joints, visuals, the state component); each step needs the handle maps of the
 // ones before.
 pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result<Entity, RigError> {
+    // Seal friction is a second Rapier joint between barrel and rod (coupling::seal_friction),
+    // which this plugin does not spawn yet: refuse rather than simulate without it.
+    if let Some(c) = spec
+        .circuit
+        .cylinders
+        .iter()
+        .find(|c| !c.seal_friction.is_none())
+    {
+        return Err(RigError::Invalid {
+            file: spec.rig.file.clone(),
+            element: "cylinder".into(),
+            name: c.name.clone(),
+            attribute: "coulomb_friction".into(),
+            message: "seal friction is not supported by the Bevy plugin yet; run the rig \
+                      headless (scenario runner) or set it to 0"
+                .into(),
+        });
+    }
     // Scratch build: validation, rapier3d-urdf import and initial positions, as the runner does.
     let mut bodies = rp::RigidBodySet::new();
     let mut colliders = rp::ColliderSet::new();

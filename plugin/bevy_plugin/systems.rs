@@ -80,6 +80,7 @@ pub fn bind_rigs(
                         cylinder: c.name.clone(),
                         source,
                     };
+                    log::error!("pneumatic_teleop: {e}");
                     commands.entity(entity).insert(e);
                     break;
                 }
@@ -118,6 +119,7 @@ pub fn bind_rigs(
                     robot: rig.robot_name.clone(),
                     count: rig.cylinders.len(),
                 };
+                log::error!("pneumatic_teleop: {e}");
                 commands.entity(entity).insert(e);
             }
         }
