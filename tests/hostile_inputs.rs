@@ -874,3 +874,36 @@ fn an_obstacle_overlapping_the_slave_at_t0_was_accepted_and_shoved_it() {
     let r = pneumatic_teleop::scenario::run(&sc, |_| {});
     assert!(r.is_ok(), "{:?}", r.err());
 }
+
+#[test]
+fn contradictory_slave_settings_are_refused() {
+    // A hold position without the held mode, and a vise placed away from where the slave
+    // starts (it would overlap the end effector), are typed errors naming the key.
+    let base = "rig = \"builtin:teleop_5m\"\nduration = 0.2\n[operator]\ndrive = \"rod_force\"\n\
+                profile = { kind = \"hold\" }\n";
+    let (key, _) = scenario_key(&format!(
+        "{base}[slave]\nmode = \"free\"\nhold_position = 0.1\n"
+    ));
+    assert_eq!(key, "slave.hold_position");
+    let sc = Scenario::from_str(
+        &format!("{base}[slave]\nmode = \"held\"\nhold_position = 0.1\n"),
+        SCENARIO_LABEL,
+        Path::new("."),
+    )
+    .unwrap();
+    match pneumatic_teleop::scenario::run(&sc, |_| {}) {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            assert!(e.to_string().contains("would overlap"), "{e}")
+        }
+        other => panic!("expected a typed error, got {:?}", other.map(|r| r.summary)),
+    }
+    // Consistent: the slave starts where the vise holds it.
+    let sc = Scenario::from_str(
+        &format!("initial_slave = 0.1\n{base}[slave]\nmode = \"held\"\nhold_position = 0.1\n"),
+        SCENARIO_LABEL,
+        Path::new("."),
+    )
+    .unwrap();
+    let r = pneumatic_teleop::scenario::run(&sc, |_| {});
+    assert!(r.is_ok(), "{:?}", r.err());
+}

@@ -98,6 +98,14 @@ pub(super) fn build_obstacles(
                     "hold_position {x} m outside the stroke [0, {stroke}] m"
                 ));
             }
+            // The vise closes on the slave where it starts; elsewhere it would overlap the end
+            // effector (1 µm: the start comes from Rapier's f32 pose).
+            if (x - x_s0).abs() > 1e-6 {
+                return Err(format!(
+                    "hold_position {x} m differs from the slave's initial position {x_s0:.6} m: \
+                     the vise would overlap the end effector (set initial_slave = {x})"
+                ));
+            }
             built.bodies.push(wall(world, face_at(x), true));
             built.bodies.push(wall(world, back_at(x), false));
         }

@@ -338,6 +338,13 @@ impl Scenario {
         for (i, fault) in c.faults.iter().enumerate() {
             self.check_fault(i, fault)?;
         }
+        if c.slave.mode != SlaveMode::Held && c.slave.hold_position.is_some() {
+            return Err(ScenarioError::invalid(
+                f,
+                "slave.hold_position",
+                "hold_position needs slave.mode = \"held\"".into(),
+            ));
+        }
         if c.slave.mode != SlaveMode::Obstacles && !c.slave.obstacles.is_empty() {
             return Err(ScenarioError::invalid(
                 f,
