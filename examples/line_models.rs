@@ -4,14 +4,20 @@
 //! `pneumatics::line_exact`) against the single lumped element the rig uses (paper eq. 10–14)
 //! and against chains of 4 and 16 lumped segments, from 0.25 to 30 Hz.
 //!
-//! Run: `cargo run --release --example line_models > docs/lines_table.md`.
+//! Then the stiffness loop's margins (sampled 1 kHz, paper gains) with the rig's lines as 1, 4
+//! and 16 segments, at 5, 10 and 15 m.
+//!
+//! Run: `cargo run --release --example line_models`.
 
 use nalgebra::Complex;
+use pneumatic_teleop::analysis::{self, Timing};
 use pneumatic_teleop::pneumatics::line_exact::{
     lumped_blocked_transfer, segmented_blocked_transfer, LineState,
 };
 use pneumatic_teleop::pneumatics::params::fpmc2013;
 use pneumatic_teleop::pneumatics::{controller, Gas, ValveParams};
+use pneumatic_teleop::scenario::Scenario;
+use std::path::Path;
 
 fn main() {
     let gas = Gas::default();
@@ -64,6 +70,38 @@ fn main() {
                 err(lumped_blocked_transfer(&l, s)),
                 err(segmented_blocked_transfer(&l, 4, s)),
                 err(segmented_blocked_transfer(&l, 16, s)),
+            );
+        }
+    }
+    println!(
+        "\n**Stiffness-loop margins** (K_p = 2.9 V/bar, K_s = 2.4 N/mm, sampled 1 kHz, hand held, \
+         slave free; `analysis::stiffness_loop` on the rig with every line split into N \
+         segments)\n"
+    );
+    println!("| line [m] | N | phase margin [°] | crossover [Hz] | gain margin [dB] | phase crossover [Hz] |");
+    println!("|---|---|---|---|---|---|");
+    for length in [5.0, 10.0, 15.0] {
+        for n in [1usize, 4, 16] {
+            let text = format!(
+                "rig = \"builtin:teleop_5m\"\nduration = 1.0\n[parameters]\n\"line.*.length\" = {length}\n\
+                 [operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n"
+            );
+            let mut sc = Scenario::from_str(&text, "line_models.toml", Path::new(".")).unwrap();
+            for l in &mut sc.circuit.lines {
+                l.segments = n;
+            }
+            let lp = analysis::stiffness_loop(&sc).unwrap();
+            let c = &lp.plant.network.controllers()[lp.controller];
+            let a = lp.analyse(
+                c.kp,
+                c.ks,
+                Timing::Sampled,
+                &lp.default_grid(Timing::Sampled),
+            );
+            let m = &a.margins;
+            println!(
+                "| {length} | {n} | {:.1} | {:.2} | {:.2} | {:.2} |",
+                m.phase_margin_deg, m.crossover_hz, m.gain_margin_db, m.phase_crossover_hz
             );
         }
     }

@@ -1295,3 +1295,38 @@ fn seal_friction_attributes_are_read_and_a_breakaway_below_coulomb_is_refused() 
         "{e}"
     );
 }
+
+#[test]
+fn line_segments_are_read_and_bad_counts_refused() {
+    let l1 = "<line name=\"l1\" from=\"m1\" to=\"s2\" length=\"5\"/>";
+    let rig = load_rig_str(
+        &edit(
+            l1,
+            "<line name=\"l1\" from=\"m1\" to=\"s2\" length=\"5\" segments=\"16\"/>",
+        ),
+        "seg",
+    )
+    .unwrap();
+    assert_eq!(rig.circuit.lines[0].segments, 16);
+    assert_eq!(
+        rig.circuit.lines[1].segments, 1,
+        "default: the paper's single element"
+    );
+    for bad in ["0", "2.5", "1000", "-3"] {
+        let e = load_rig_str(
+            &edit(
+                l1,
+                &format!(
+                    "<line name=\"l1\" from=\"m1\" to=\"s2\" length=\"5\" segments=\"{bad}\"/>"
+                ),
+            ),
+            "seg",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.element(), e.name(), e.attribute()),
+            (Some("line"), Some("l1"), Some("segments")),
+            "{bad}: {e}"
+        );
+    }
+}

@@ -103,7 +103,11 @@ pub enum LineLump {
     Split,
 }
 
-/// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14).
+/// Most segments a line may be split into.
+pub const MAX_LINE_SEGMENTS: usize = 256;
+
+/// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14), or a
+/// ladder of `segments` of them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LineSpec {
     /// Unique name.
@@ -116,8 +120,13 @@ pub struct LineSpec {
     pub length: Param,
     /// Inner diameter `D` \[m\], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
     pub diameter: Param,
-    /// Where the line volume is lumped.
+    /// Where the line volume is lumped (single element only).
     pub lump: LineLump,
+    /// Number of lumped segments `N` (1 = the paper's single element, the default; at most
+    /// [`MAX_LINE_SEGMENTS`]). With `N > 1` the line is a ladder of `N` elements of length
+    /// `L/N`, each followed by its capacitance `A·(L/N)/(R·T)` at an internal node (the last at
+    /// the `to` node); accuracy against the exact line: `docs/lines.md`.
+    pub segments: usize,
 }
 
 /// What a sensor measures.
@@ -474,6 +483,16 @@ impl CircuitSpec {
             }
         }
         for l in &self.lines {
+            if l.segments == 0 || l.segments > MAX_LINE_SEGMENTS {
+                return Err(CircuitError::Inconsistent {
+                    kind: "line",
+                    element: l.name.clone(),
+                    message: format!(
+                        "`segments` {} must be in 1..={MAX_LINE_SEGMENTS}",
+                        l.segments
+                    ),
+                });
+            }
             node("line", &l.name, "from", &l.from)?;
             node("line", &l.name, "to", &l.to)?;
             if l.from == l.to {

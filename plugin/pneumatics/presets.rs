@@ -89,6 +89,7 @@ impl LineSpec {
             length: d.line_length,
             diameter: d.line_diameter,
             lump: LineLump::To,
+            segments: 1,
         }
     }
 }
@@ -219,6 +220,13 @@ param_setters!(HandParams {
 param_setters!(StiffnessControllerSpec { kp, ks, period });
 
 impl LineSpec {
+    /// Sets the number of lumped segments (1 = the paper's single element).
+    #[must_use]
+    pub fn segments(mut self, n: usize) -> Self {
+        self.segments = n;
+        self
+    }
+
     /// Sets where the line's volume is lumped.
     #[must_use]
     pub fn lump(mut self, lump: LineLump) -> Self {

@@ -36,12 +36,19 @@ impl Network {
                 }
             })
             .collect();
-        let lines: Vec<LineRes> = spec
-            .lines
-            .iter()
-            .map(|l| {
-                let (from, to) = (idx(&l.from), idx(&l.to));
-                let vol = line::volume(l.diameter.value, l.length.value);
+        // Lines: a spec line's first (or only) element keeps the spec's index; the further
+        // segments of a ladder, and its internal nodes, are appended after the spec's.
+        let mut node_names: Vec<String> = spec.nodes.iter().map(|n| n.name.clone()).collect();
+        let mut line_names: Vec<String> = spec.lines.iter().map(|l| l.name.clone()).collect();
+        let mut lines: Vec<LineRes> = Vec::with_capacity(spec.lines.len());
+        let mut extra_lines: Vec<LineRes> = Vec::new();
+        let mut extra_line_names: Vec<String> = Vec::new();
+        for l in &spec.lines {
+            let (from, to) = (idx(&l.from), idx(&l.to));
+            let (d, len) = (l.diameter.value, l.length.value);
+            let n = l.segments.max(1);
+            if n == 1 {
+                let vol = line::volume(d, len);
                 match l.lump {
                     LineLump::From => node_fixed_volume[from] += vol,
                     LineLump::To => node_fixed_volume[to] += vol,
@@ -50,14 +57,44 @@ impl Network {
                         node_fixed_volume[to] += 0.5 * vol;
                     }
                 }
-                LineRes {
+                lines.push(LineRes {
                     from,
                     to,
-                    d: l.diameter.value,
-                    l: l.length.value,
+                    d,
+                    l: len,
+                });
+                continue;
+            }
+            let seg = len / n as f64;
+            let vol = line::volume(d, seg);
+            let mut upstream = from;
+            for k in 1..=n {
+                let downstream = if k == n {
+                    to
+                } else {
+                    node_fixed_volume.push(0.0);
+                    node_chambers.push(Vec::new());
+                    node_names.push(format!("{}#{k}", l.name));
+                    node_fixed_volume.len() - 1
+                };
+                node_fixed_volume[downstream] += vol;
+                let r = LineRes {
+                    from: upstream,
+                    to: downstream,
+                    d,
+                    l: seg,
+                };
+                if k == 1 {
+                    lines.push(r);
+                } else {
+                    extra_lines.push(r);
+                    extra_line_names.push(format!("{}#{k}", l.name));
                 }
-            })
-            .collect();
+                upstream = downstream;
+            }
+        }
+        lines.extend(extra_lines);
+        line_names.extend(extra_line_names);
         let valves: Vec<ValveRes> = spec
             .valves
             .iter()
@@ -130,7 +167,7 @@ impl Network {
             if node_chambers[i].is_empty() && *v <= 0.0 {
                 return Err(CircuitError::Inconsistent {
                     kind: "node",
-                    element: spec.nodes[i].name.clone(),
+                    element: node_names[i].clone(),
                     message: "has no volume: no chamber, no lumped line volume, no extra_volume"
                         .into(),
                 });
@@ -159,6 +196,8 @@ impl Network {
             controllers,
             node_fixed_volume,
             node_chambers,
+            node_names,
+            line_names,
             p_ambient: if p_ambient.is_finite() {
                 p_ambient
             } else {

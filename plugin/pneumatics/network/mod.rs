@@ -128,6 +128,10 @@ pub struct Network {
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
     node_chambers: Vec<Vec<(usize, ChamberSide)>>,
+    /// Node names: the spec's, then the internal nodes of segmented lines (`line#k`).
+    node_names: Vec<String>,
+    /// Line-element names: the spec's, then the further segments (`line#k`).
+    line_names: Vec<String>,
     /// Ambient pressure for seal leakage to ambient \[Pa\]: the lowest reservoir pressure.
     p_ambient: f64,
     /// Whether any valve is imperfect or any seal leaks (else the RHS skips those terms).
@@ -356,11 +360,11 @@ impl Network {
     /// velocities `vv(valve)` [1/s].
     pub fn state_names(&self) -> Vec<(String, &'static str)> {
         let mut v = Vec::new();
-        for n in &self.spec.nodes {
-            v.push((format!("m({})", n.name), "kg"));
+        for n in &self.node_names {
+            v.push((format!("m({n})"), "kg"));
         }
-        for l in &self.spec.lines {
-            v.push((format!("mdot({})", l.name), "kg/s"));
+        for l in &self.line_names {
+            v.push((format!("mdot({l})"), "kg/s"));
         }
         for s in &self.spec.valves {
             v.push((format!("xv({})", s.name), "1"));

@@ -326,7 +326,7 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
         c,
         "line",
         true,
-        &["from", "to", "length", "diameter", "lump"],
+        &["from", "to", "length", "diameter", "lump", "segments"],
     )?;
     let lump = match e.opt("lump") {
         None | Some("to") => LineLump::To,
@@ -336,6 +336,16 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
             return Err(e.err("lump", format!("`{other}` is not one of to, from, split")))
         }
     };
+    let segments = match e.num("segments")? {
+        None => 1,
+        Some(n) if n.fract() == 0.0 && (1.0..=MAX_LINE_SEGMENTS as f64).contains(&n) => n as usize,
+        Some(n) => {
+            return Err(e.err(
+                "segments",
+                format!("{n} is not a whole number in 1..={MAX_LINE_SEGMENTS}"),
+            ))
+        }
+    };
     Ok(LineSpec {
         name: e.name.clone(),
         from: e.req("from")?,
@@ -343,6 +353,7 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
         length: e.sourced("length", &fp.line_length)?,
         diameter: e.sourced("diameter", &fp.line_diameter)?,
         lump,
+        segments,
     })
 }
 
