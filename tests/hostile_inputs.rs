@@ -827,22 +827,30 @@ fn a_half_second_step_ran_the_master_to_minus_155_m_and_said_bounded() {
             other.map(|r| r.summary)
         ),
     }
-    // …and, forced with allow_unstable_step, the run stops at the first step out of bounds and
-    // says when, what and why.
+    // …and, forced with allow_unstable_step, it runs (the end stops keep the rods on their
+    // strokes; the result is the user's experiment). A state that does leave physical bounds —
+    // a 100 kN push on the master rod squeezes its chamber beyond 100 × the supply pressure —
+    // stops the run at that step, with when, what and why in the summary.
     let sc = Scenario::from_str(
         &tracking_at("0.5", "allow_unstable_step = true"),
         SCENARIO_LABEL,
         Path::new("."),
     )
     .unwrap();
+    assert!(pneumatic_teleop::scenario::run(&sc, |_| {}).is_ok());
+    let push = "rig = \"builtin:teleop_5m\"\nduration = 1.0\n[operator]\ndrive = \"rod_force\"\n\
+                profile = { kind = \"step\", from = 0.0, to = -1e5, at = 0.1 }\n\
+                [slave]\nmode = \"free\"\n";
+    let sc = Scenario::from_str(push, SCENARIO_LABEL, Path::new(".")).unwrap();
     let r = pneumatic_teleop::scenario::run(&sc, |_| {}).unwrap();
     assert!(!r.summary.bounded);
     let d = r.summary.divergence.expect("a divergence record");
     assert!(
-        d.t_s <= 5.0 && d.likely_cause.contains("allow_unstable_step"),
+        d.quantity.starts_with("p_") || d.quantity.starts_with("x_"),
         "{d:?}"
     );
-    assert!(r.summary.steps < 10, "the run stopped at the violation");
+    assert!(d.t_s >= 0.1 && d.t_s < 1.0, "{d:?}");
+    assert!(r.summary.steps < 1000, "the run stopped at the violation");
     // Bevy's 1/60 s stays accepted and bounded.
     let sc = Scenario::from_str(
         &tracking_at("0.0166666667", ""),

@@ -437,3 +437,60 @@ fn force_driven_hand_settles_on_its_muscle_force() {
         s.f_contact_n
     );
 }
+
+#[test]
+fn world_mounted_barrels_are_fixed_bodies_and_carried_ones_stay_dynamic() {
+    // Issue 17: a barrel held to the world by a fixed joint becomes a fixed body (no joint for
+    // the solver to hold); one mounted on a moving carriage must stay dynamic, or its reaction
+    // force (and the carriage's motion) would be lost.
+    use pneumatic_teleop::rig::DEFAULT_RIG_URDF;
+    let build = |urdf: &str| {
+        let dir = std::env::temp_dir().join(format!("pt-carriage-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rig = dir.join(format!("rig{}.urdf", urdf.len()));
+        std::fs::write(&rig, urdf).unwrap();
+        let text = format!(
+            "rig = {:?}\nduration = 0.1\n[operator]\ndrive = \"rod_force\"\n\
+             profile = {{ kind = \"hold\" }}\n[slave]\nmode = \"free\"\n",
+            rig.display().to_string()
+        );
+        let sc = Scenario::from_str(&text, "carriage.toml", Path::new(".")).unwrap();
+        pneumatic_teleop::scenario::Simulation::new(&sc).unwrap()
+    };
+    let sim = build(DEFAULT_RIG_URDF);
+    for g in &sim.system().generators {
+        assert!(
+            sim.world.bodies[g.barrel].is_fixed(),
+            "world-mounted barrel not fixed"
+        );
+        assert!(sim.world.bodies[g.rod].is_dynamic());
+    }
+    let carried = DEFAULT_RIG_URDF
+        .replacen(
+            "<link name=\"master_barrel\">",
+            "<link name=\"carriage\">\n    <inertial><mass value=\"2.0\"/>\
+             <inertia ixx=\"1e-3\" ixy=\"0\" ixz=\"0\" iyy=\"1e-3\" iyz=\"0\" izz=\"1e-3\"/>\
+             </inertial>\n  </link>\n  <joint name=\"carriage_slide\" type=\"prismatic\">\n    \
+             <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n    <parent link=\"world\"/>\n    \
+             <child link=\"carriage\"/>\n    <axis xyz=\"0 0 1\"/>\n    \
+             <limit lower=\"-0.1\" upper=\"0.1\" effort=\"100\" velocity=\"1\"/>\n  </joint>\n\n  \
+             <link name=\"master_barrel\">",
+            1,
+        )
+        .replacen(
+            "<parent link=\"world\"/>\n    <child link=\"master_barrel\"/>",
+            "<parent link=\"carriage\"/>\n    <child link=\"master_barrel\"/>",
+            1,
+        );
+    assert!(carried.contains("carriage_slide") && carried.contains("<parent link=\"carriage\"/>"));
+    let sim = build(&carried);
+    let g = &sim.system().generators;
+    assert!(
+        sim.world.bodies[g[0].barrel].is_dynamic(),
+        "carried barrel made fixed"
+    );
+    assert!(
+        sim.world.bodies[g[1].barrel].is_fixed(),
+        "slave barrel still world-mounted"
+    );
+}

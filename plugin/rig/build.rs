@@ -7,7 +7,7 @@
 //! whole circuit a [`PneumaticSystem`].
 
 use super::error::RigError;
-use super::urdf::{ChannelSpec, RigDescription};
+use super::urdf::{ChannelSpec, JointKind, RigDescription};
 use crate::coupling::{
     ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
     SealFrictionJoint,
@@ -24,10 +24,9 @@ pub enum JointMode {
     /// Maximal coordinates, constraint impulses (`ImpulseJointSet`).
     #[default]
     Impulse,
-    /// Reduced coordinates (`MultibodyJointSet`): 4–7× cheaper per step and, with the
-    /// second-order coupling, as accurate against the Rapier-free reference as impulse joints
-    /// (`docs/coupling.md`; the 25 % small-signal gap of the old scheme is gone). Not yet the
-    /// default: that choice is made on cost evidence (`docs/performance.md`).
+    /// Reduced coordinates (`MultibodyJointSet`): with the second-order coupling as accurate
+    /// against the Rapier-free reference as impulse joints (`docs/coupling.md`), and, since
+    /// world-mounted barrels are fixed bodies, about as cheap (`docs/performance.md`).
     Multibody,
 }
 
@@ -171,6 +170,42 @@ pub fn build_rig(
     })
 }
 
+/// Links held rigidly to the world (a root, or the child of a `fixed` joint whose parent is
+/// one) become fixed bodies: the same physics — they cannot move either way — without a fixed
+/// joint for the solver to hold them with (issue 17: the shipped rig's barrels cost 3/4 of the
+/// step as dynamic bodies on fixed joints). A barrel carried by a moving link stays dynamic.
+/// Impulse joints only (a multibody link cannot change its body type).
+fn fix_world_mounted_links(
+    desc: &RigDescription,
+    links: &HashMap<String, RigidBodyHandle>,
+    bodies: &mut RigidBodySet,
+) {
+    let is_child = |name: &str| desc.joints.iter().any(|j| j.child == name);
+    let mut fixed: Vec<String> = desc
+        .links
+        .iter()
+        .filter(|l| !is_child(&l.name))
+        .map(|l| l.name.clone())
+        .collect();
+    let mut k = 0;
+    while k < fixed.len() {
+        let parent = fixed[k].clone();
+        for j in &desc.joints {
+            if j.parent == parent && j.kind == JointKind::Fixed && !fixed.contains(&j.child) {
+                fixed.push(j.child.clone());
+            }
+        }
+        k += 1;
+    }
+    for name in &fixed {
+        if let Some(rb) = links.get(name).and_then(|h| bodies.get_mut(*h)) {
+            if rb.is_dynamic() {
+                rb.set_body_type(RigidBodyType::Fixed, true);
+            }
+        }
+    }
+}
+
 /// Link name → body, link name → colliders, joint name → prismatic joint handle.
 type Inserted = (
     HashMap<String, RigidBodyHandle>,
@@ -222,6 +257,7 @@ fn insert_robot(
             for (j, jh) in desc.joints.iter().zip(&h.joints) {
                 joint_handles.insert(j.name.clone(), PrismaticJointHandle::Impulse(jh.joint));
             }
+            fix_world_mounted_links(desc, &links, bodies);
         }
         JointMode::Multibody => {
             let h = robot.insert_using_multibody_joints(
