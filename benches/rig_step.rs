@@ -133,8 +133,39 @@ fn interleaved(rounds: usize, n: usize, mut f: impl FnMut(), mut g: impl FnMut()
     (med(&mut a), med(&mut b))
 }
 
+/// The peer's time per 1 ms step [s] from `../shared/peers/mujoco_numba_rig.py` (run with
+/// `$PEER_PYTHON`, default `python3`), or why it could not be run.
+fn peer_step() -> Result<f64, String> {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/peers/mujoco_numba_rig.py");
+    if !script.exists() {
+        return Err(format!("{} not found", script.display()));
+    }
+    let python = std::env::var("PEER_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .output()
+        .map_err(|e| format!("{python}: {e}"))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("").to_string();
+        return Err(format!(
+            "{python} failed ({last}); set PEER_PYTHON to a Python with mujoco and numba"
+        ));
+    }
+    // "…, 9.2 us/step, …"
+    text.split(',')
+        .find_map(|f| f.trim().strip_suffix(" us/step"))
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .map(|us| us * 1e-6)
+        .ok_or_else(|| format!("no \"us/step\" in the peer's output: {text}"))
+}
+
 fn ratios() {
     println!();
+    // The peer first and last, around our measurement (the machines are noisy).
+    let peer_before = peer_step();
     for joints in [JointMode::Impulse, JointMode::Multibody] {
         let mut bare = settled_wall_with(joints);
         let mut full = settled_wall_with(joints);
@@ -153,6 +184,19 @@ fn ratios() {
             tf * 1e6,
             100.0 * (tf / tb - 1.0)
         );
+        let peer_after = peer_step();
+        match (peer_before.as_ref(), peer_after.as_ref()) {
+            (Ok(a), Ok(b)) => {
+                let peer = 0.5 * (a + b);
+                println!(
+                    "  against the peer (MuJoCo + numba, {:.2} µs, mean of a run before and \
+                     after): {:.2}× its time (goal ≤ 0.8×)",
+                    peer * 1e6,
+                    tf / peer
+                );
+            }
+            (Err(e), _) | (_, Err(e)) => println!("  peer not run: {e}"),
+        }
     }
     let sim = settled_wall();
     let st = &sim.system().state;
