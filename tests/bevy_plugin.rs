@@ -470,3 +470,33 @@ fn a_rig_with_seal_friction_is_refused_with_a_typed_error() {
         Ok(()) => panic!("a rig with seal friction spawned"),
     }
 }
+
+/// A fixed physics rate too slow for the explicit hand coupling (25 Hz: 40 ms, above the 31 ms
+/// stable step of the default hand on the 0.2 kg rod, `scenario::divergence::stable_step`)
+/// gives a typed bind error instead of a diverging rig; 64 Hz binds.
+#[test]
+fn a_physics_step_above_the_stable_step_gives_a_typed_bind_error() {
+    use pneumatic_teleop::bevy_plugin::TeleopBindError;
+    let s = scenario("wall_5m.toml");
+    let mut slow = app_with(true, PneumaticTeleopPlugin::with_rate(25.0), 0.04);
+    let rig = spawn(&mut slow, &TeleopRigSpec::from_scenario(&s), None);
+    for _ in 0..5 {
+        slow.update();
+    }
+    assert!(slow.world().get::<TeleopRigState>(rig).is_none());
+    match slow.world().get::<TeleopBindError>(rig) {
+        Some(TeleopBindError::UnstableStep { dt, limit, .. }) => {
+            assert!(
+                (dt - 0.04).abs() < 1e-6 && *limit < 0.04 && *limit > 0.02,
+                "{dt} {limit}"
+            )
+        }
+        other => panic!("expected an unstable-step bind error, got {other:?}"),
+    }
+    let mut ok = app_with(true, PneumaticTeleopPlugin::with_rate(64.0), 1.0 / 64.0);
+    let rig = spawn(&mut ok, &TeleopRigSpec::from_scenario(&s), None);
+    for _ in 0..5 {
+        ok.update();
+    }
+    assert!(ok.world().get::<TeleopRigState>(rig).is_some());
+}

@@ -132,6 +132,20 @@ pub enum TeleopBindError {
         #[source]
         source: crate::coupling::CouplingError,
     },
+    /// The fixed physics step is above the rig's stable step (`scenario::divergence`: the
+    /// explicit hand spring and damper on the master rod).
+    #[error(
+        "rig `{robot}`: the physics step {dt} s is above the stable step {limit:.4} s of its hand \
+         coupling; run physics at a higher rate"
+    )]
+    UnstableStep {
+        /// Robot name.
+        robot: String,
+        /// The physics step \[s\].
+        dt: f64,
+        /// The largest stable step \[s\].
+        limit: f64,
+    },
     /// The joints were found but the system could not sample them.
     #[error("rig `{robot}`: the pneumatic system could not read its {count} joints")]
     System {

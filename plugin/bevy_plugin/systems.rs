@@ -45,7 +45,11 @@ fn context_of(
 #[allow(clippy::type_complexity)]
 pub fn bind_rigs(
     mut commands: Commands,
-    rigs: Query<(Entity, &TeleopRig), (Without<TeleopRigState>, Without<TeleopBindError>)>,
+    rigs: Query<
+        (Entity, &TeleopRig, Option<&HandParameters>),
+        (Without<TeleopRigState>, Without<TeleopBindError>),
+    >,
+    timestep: Option<Res<TimestepMode>>,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
     contexts: Query<(
@@ -54,7 +58,7 @@ pub fn bind_rigs(
         &RapierContextColliders,
     )>,
 ) {
-    for (entity, rig) in &rigs {
+    for (entity, rig, hand) in &rigs {
         let Some(ctx) = context_of(rig, &ctx_links, &default_ctx) else {
             continue;
         };
@@ -107,6 +111,39 @@ pub fn bind_rigs(
             &joints.multibody_joints,
         ) {
             Some(sys) => {
+                // The explicit hand coupling's stable step against the fixed physics step.
+                let dt = match timestep.as_deref() {
+                    Some(TimestepMode::Fixed { dt, substeps }) => {
+                        (*dt as f64) / (*substeps).max(1) as f64
+                    }
+                    _ => 0.0,
+                };
+                let m_rod = sys
+                    .generators
+                    .get(rig.channel.master)
+                    .and_then(|g| bodies.bodies.get(g.rod))
+                    .map_or(f64::NAN, |b| {
+                        let mut b = b.clone();
+                        b.recompute_mass_properties_from_colliders(&colliders.colliders);
+                        b.mass() as f64
+                    });
+                let hand =
+                    hand.map_or_else(crate::pneumatics::HandParams::fpmc2013, |h| h.0.clone());
+                let limit = crate::scenario::divergence::stable_step(
+                    m_rod,
+                    hand.stiffness.value,
+                    hand.damping.value,
+                );
+                if dt > limit {
+                    let e = TeleopBindError::UnstableStep {
+                        robot: rig.robot_name.clone(),
+                        dt,
+                        limit,
+                    };
+                    log::error!("pneumatic_teleop: {e}");
+                    commands.entity(entity).insert(e);
+                    continue;
+                }
                 let x_m = sys.positions()[rig.channel.master];
                 commands.entity(entity).insert(TeleopRigState::new(
                     sys,
