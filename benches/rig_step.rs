@@ -15,6 +15,121 @@ use pneumatic_teleop::scenario::{self, Scenario, Simulation};
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// `n` independent rigs in one Rapier world (1 m apart along y, no contact between them), each
+/// with its own pneumatic system and a hand holding its master: a fleet in a game.
+struct Fleet {
+    pipeline: rapier3d::prelude::PhysicsPipeline,
+    islands: rapier3d::prelude::IslandManager,
+    broad: rapier3d::prelude::DefaultBroadPhase,
+    narrow: rapier3d::prelude::NarrowPhase,
+    ccd: rapier3d::prelude::CCDSolver,
+    bodies: rapier3d::prelude::RigidBodySet,
+    colliders: rapier3d::prelude::ColliderSet,
+    impulse: rapier3d::prelude::ImpulseJointSet,
+    multibody: rapier3d::prelude::MultibodyJointSet,
+    params: rapier3d::prelude::IntegrationParameters,
+    rigs: Vec<(pneumatic_teleop::rig::build::RigInstance, f64)>,
+    hand: pneumatic_teleop::pneumatics::HandParams,
+}
+
+impl Fleet {
+    fn new(n: usize) -> Self {
+        use rapier3d::prelude::*;
+        let desc = pneumatic_teleop::rig::load_rig_str(
+            pneumatic_teleop::rig::DEFAULT_RIG_URDF,
+            "fleet.urdf",
+        )
+        .unwrap();
+        let (mut bodies, mut colliders) = (RigidBodySet::new(), ColliderSet::new());
+        let (mut impulse, mut multibody) = (ImpulseJointSet::new(), MultibodyJointSet::new());
+        let rigs = (0..n)
+            .map(|k| {
+                let origin = Pose::from_translation(Vector::new(0.0, k as Real * 1.0, 0.0));
+                let r = pneumatic_teleop::rig::build::build_rig_at(
+                    &desc,
+                    &desc.circuit,
+                    JointMode::Impulse,
+                    &Default::default(),
+                    origin,
+                    &mut bodies,
+                    &mut colliders,
+                    &mut impulse,
+                    &mut multibody,
+                )
+                .unwrap();
+                let x_m = r.system.positions()[r.channels[0].master];
+                (r, x_m)
+            })
+            .collect();
+        // As the runner does: rig parts touch obstacles only (here there are none).
+        for (_, co) in colliders.iter_mut() {
+            co.set_collision_groups(InteractionGroups::new(
+                Group::GROUP_1,
+                Group::GROUP_2,
+                InteractionTestMode::And,
+            ));
+        }
+        Self {
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad: DefaultBroadPhase::new(),
+            narrow: NarrowPhase::new(),
+            ccd: CCDSolver::new(),
+            bodies,
+            colliders,
+            impulse,
+            multibody,
+            params: IntegrationParameters::default(),
+            rigs,
+            hand: pneumatic_teleop::pneumatics::HandParams::fpmc2013(),
+        }
+    }
+
+    fn step(&mut self) {
+        use rapier3d::prelude::*;
+        for (r, x_h) in &mut self.rigs {
+            let m = r.channels[0].master;
+            let sys = &mut r.system;
+            sys.pre_step(
+                &self.params,
+                &mut self.bodies,
+                &mut self.impulse,
+                &mut self.multibody,
+            );
+            let f = sys.hand_force_at_kick(m, &self.hand, *x_h, 0.0);
+            sys.add_rod_load(
+                &mut self.bodies,
+                &mut self.impulse,
+                &mut self.multibody,
+                m,
+                f,
+                0.0,
+                0.0,
+                0.0,
+            );
+        }
+        self.pipeline.step(
+            Vector::new(0.0, 0.0, -9.81),
+            &self.params,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse,
+            &mut self.multibody,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        let dt = self.params.dt as f64;
+        for (r, _) in &mut self.rigs {
+            r.system
+                .post_step(&self.bodies, &self.impulse, &self.multibody, dt);
+        }
+    }
+}
+
 /// The default wall scenario advanced into steady contact (the hand has stopped at 2.2 s),
 /// with impulse joints (the default) or multibody joints.
 fn settled_wall_with(joints: JointMode) -> Simulation {
@@ -164,6 +279,35 @@ fn peer_step() -> Result<f64, String> {
 
 fn ratios() {
     println!();
+    // Many rigs in one world: cost per rig-step, N = 1 … 256 (median of 11 batches).
+    let mut one = 0.0;
+    for n in [1usize, 4, 16, 64, 256] {
+        let mut f = Fleet::new(n);
+        for _ in 0..50 {
+            f.step();
+        }
+        let steps = (2000 / n).max(5);
+        let mut t: Vec<f64> = (0..11)
+            .map(|_| {
+                let t0 = Instant::now();
+                for _ in 0..steps {
+                    f.step();
+                }
+                t0.elapsed().as_secs_f64() / (steps * n) as f64
+            })
+            .collect();
+        t.sort_by(|a, b| a.total_cmp(b));
+        let per = t[t.len() / 2];
+        if n == 1 {
+            one = per;
+        }
+        println!(
+            "fleet of {n:3} rigs in one world: {:.2} µs per rig-step, {:.2}× one rig's (goal: no \
+             superlinear growth, ≤ 1×)",
+            per * 1e6,
+            per / one
+        );
+    }
     // The peer first and last, around our measurement (the machines are noisy).
     let peer_before = peer_step();
     for joints in [JointMode::Impulse, JointMode::Multibody] {

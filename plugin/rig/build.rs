@@ -114,12 +114,40 @@ pub fn build_rig(
     impulse_joints: &mut ImpulseJointSet,
     multibody_joints: &mut MultibodyJointSet,
 ) -> Result<RigInstance, RigError> {
+    build_rig_at(
+        desc,
+        circuit,
+        mode,
+        initial_x,
+        Pose::IDENTITY,
+        bodies,
+        colliders,
+        impulse_joints,
+        multibody_joints,
+    )
+}
+
+/// [`build_rig`] with the whole rig placed at `origin` (world pose of the URDF's world frame):
+/// several rigs in one world (a fleet in a game, `benches/rig_step.rs`'s fleet group).
+#[allow(clippy::too_many_arguments)]
+pub fn build_rig_at(
+    desc: &RigDescription,
+    circuit: &CircuitSpec,
+    mode: JointMode,
+    initial_x: &HashMap<String, f64>,
+    origin: Pose,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    impulse_joints: &mut ImpulseJointSet,
+    multibody_joints: &mut MultibodyJointSet,
+) -> Result<RigInstance, RigError> {
     let network = Network::new(circuit).map_err(|source| RigError::Circuit {
         file: desc.file.clone(),
         source: Box::new(source),
     })?;
     let (links, link_colliders, joint_handles) = insert_robot(
         desc,
+        origin,
         mode,
         bodies,
         colliders,
@@ -216,6 +244,7 @@ type Inserted = (
 /// Inserts the robot's links and joints (impulse or multibody) and maps them by name.
 fn insert_robot(
     desc: &RigDescription,
+    origin: Pose,
     mode: JointMode,
     bodies: &mut RigidBodySet,
     colliders: &mut ColliderSet,
@@ -236,8 +265,10 @@ fn insert_robot(
             .friction_combine_rule(CoefficientCombineRule::Min),
         ..Default::default()
     };
-    let (robot, _) = UrdfRobot::from_str(&desc.urdf_text, options, std::path::Path::new("."))
-        .map_err(|e| invalid(desc, "robot", &desc.robot_name, "", e.to_string()))?;
+    let (mut robot, _) =
+        UrdfRobot::from_str(&desc.urdf_text, options, std::path::Path::new("."))
+            .map_err(|e| invalid(desc, "robot", &desc.robot_name, "", e.to_string()))?;
+    robot.append_transform(&origin);
     if robot.links.len() != desc.links.len() || robot.joints.len() != desc.joints.len() {
         return Err(invalid(
             desc,
