@@ -79,7 +79,10 @@ impl Fleet {
             colliders,
             impulse,
             multibody,
-            params: IntegrationParameters::default(),
+            params: IntegrationParameters {
+                dt: 1e-3,
+                ..Default::default()
+            },
             rigs,
             hand: pneumatic_teleop::pneumatics::HandParams::fpmc2013(),
         }
