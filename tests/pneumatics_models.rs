@@ -11,8 +11,7 @@ use pneumatic_teleop::pneumatics::params::{fpmc2013, Param};
 use pneumatic_teleop::pneumatics::valve::{port_mass_flow, FlowLaw};
 use pneumatic_teleop::pneumatics::{
     CircuitSpec, CylinderMotion, CylinderSpec, Gas, HandParams, LineLump, LineSpec, Network,
-    NodeSpec, ReservoirSpec, SensorKind, SensorSpec, Source, SpoolParams, SpoolState,
-    StiffnessControllerSpec, ValveParams,
+    NodeSpec, ReservoirSpec, Source, SpoolParams, SpoolState, ValveParams,
 };
 
 /// Supply pressure of the paper circuit (6 bar gauge) [Pa].
@@ -63,69 +62,18 @@ fn empty_circuit() -> CircuitSpec {
 /// between 7.013 bar supply and ambient exhaust; cylinder 0 = master (m1, m2), 1 = slave
 /// (s1, s2); one cascaded stiffness controller with `P_eq` solved from eq. 17.
 fn paper_circuit(enabled: bool) -> CircuitSpec {
-    let d = fpmc2013();
-    let valve = |name: &str, port: &str| pneumatic_teleop::pneumatics::ValveSpec {
-        name: name.into(),
-        port: port.into(),
-        supply: "supply".into(),
-        exhaust: "exhaust".into(),
-        flow: ValveParams::fpmc2013(),
-        spool: SpoolParams::fpmc2013(),
-        imperfections: ValveImperfections::none(),
-    };
-    let sensor = |name: &str, kind: SensorKind| SensorSpec {
-        name: name.into(),
-        kind,
-    };
-    CircuitSpec {
-        gas: Gas::default(),
-        reservoirs: vec![reservoir("supply", P_S), reservoir("exhaust", P_T)],
-        nodes: vec![
-            node("m1", 0.0),
-            node("m2", 0.0),
-            node("s1", 0.0),
-            node("s2", 0.0),
-        ],
-        cylinders: vec![
-            CylinderSpec::fpmc2013("master", "master_joint", "m1", "m2"),
-            CylinderSpec::fpmc2013("slave", "slave_joint", "s1", "s2"),
-        ],
-        valves: vec![valve("v1", "m1"), valve("v2", "m2")],
-        lines: vec![
-            LineSpec::fpmc2013("l1", "m1", "s2").lump(LineLump::To),
-            LineSpec::fpmc2013("l2", "m2", "s1").lump(LineLump::To),
-        ],
-        sensors: vec![
-            sensor(
-                "xm",
-                SensorKind::Position {
-                    cylinder: "master".into(),
-                },
-            ),
-            sensor(
-                "xs",
-                SensorKind::Position {
-                    cylinder: "slave".into(),
-                },
-            ),
-            sensor("pm1", SensorKind::Pressure { node: "m1".into() }),
-            sensor("pm2", SensorKind::Pressure { node: "m2".into() }),
-        ],
-        controllers: vec![StiffnessControllerSpec {
-            name: "ctrl".into(),
-            master_position: "xm".into(),
-            slave_position: "xs".into(),
-            pressures: ["pm1".into(), "pm2".into()],
-            valves: ["v1".into(), "v2".into()],
-            kp: d.kp.clone(),
-            ks: d.ks.clone(),
-            period: d.control_period.clone(),
-            p_eq: None,
-            area: None,
-            enabled,
-        }],
-        initial_pressure: None,
-    }
+    // The preset is this circuit (CircuitSpec::fpmc2013_channel; the rig-equality test in
+    // presets checks it against the shipped URDF).
+    let mut c = CircuitSpec::fpmc2013_channel("master_joint", "slave_joint");
+    assert_eq!(
+        (
+            c.reservoirs[0].pressure.value,
+            c.reservoirs[1].pressure.value
+        ),
+        (P_S, P_T)
+    );
+    c.controllers[0].enabled = enabled;
+    c
 }
 
 /// One cylinder whose chamber 1 is node `a` and chamber 2 node `b`; nothing else.

@@ -121,11 +121,8 @@ pub fn bind_rigs(
                 let m_rod = sys
                     .generators
                     .get(rig.channel.master)
-                    .and_then(|g| bodies.bodies.get(g.rod))
-                    .map_or(f64::NAN, |b| {
-                        let mut b = b.clone();
-                        b.recompute_mass_properties_from_colliders(&colliders.colliders);
-                        b.mass() as f64
+                    .map_or(f64::NAN, |g| {
+                        g.rod_mass(&bodies.bodies, &colliders.colliders)
                     });
                 let hand =
                     hand.map_or_else(crate::pneumatics::HandParams::fpmc2013, |h| h.0.clone());

@@ -108,6 +108,17 @@ pub(crate) fn joint_parts(
 }
 
 impl PrismaticForceGenerator {
+    /// The rod body's mass \[kg\] as Rapier steps it (its own inertial plus its colliders').
+    /// Rapier folds the colliders in at the first step; a recomputed copy gives that value
+    /// before it. NaN if the body is gone.
+    pub fn rod_mass(&self, bodies: &RigidBodySet, colliders: &ColliderSet) -> f64 {
+        bodies.get(self.rod).map_or(f64::NAN, |b| {
+            let mut b = b.clone();
+            b.recompute_mass_properties_from_colliders(colliders);
+            b.mass() as f64
+        })
+    }
+
     /// Creates a generator, checking the joint exists and is prismatic along `LinX`.
     pub fn new(
         joint: PrismaticJointHandle,

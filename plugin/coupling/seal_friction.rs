@@ -63,9 +63,16 @@ impl SealFrictionJoint {
 
     /// Sets this step's force bound from the rod's start velocity `v` [m/s]: `F_s(v)` \[N\].
     pub fn pre_step(&self, impulse_joints: &mut ImpulseJointSet, v: f64) {
-        if let Some(j) = impulse_joints.get_mut(self.handle, false) {
-            j.data
-                .set_motor_max_force(JointAxis::LinX, self.law.magnitude(v) as Real);
+        let f = self.law.magnitude(v) as Real;
+        // Touch the joint only when the bound changes (at rest and beyond the Stribeck
+        // region it is constant): `get_mut` marks the joint modified for Rapier.
+        let same = impulse_joints
+            .get(self.handle)
+            .is_some_and(|j| j.data.motors[JointAxis::LinX as usize].max_force == f);
+        if !same {
+            if let Some(j) = impulse_joints.get_mut(self.handle, false) {
+                j.data.set_motor_max_force(JointAxis::LinX, f);
+            }
         }
     }
 

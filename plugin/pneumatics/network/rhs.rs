@@ -38,29 +38,17 @@ impl Network {
             self.gas.temperature.value,
         );
         for (i, v) in self.valves.iter().enumerate() {
-            let flow = if self.any_leakage {
-                leakage::port_mass_flow(
-                    &v.law,
-                    xv[i],
-                    v.null_offset,
-                    v.underlap,
-                    v.p_supply,
-                    p[v.port],
-                    v.p_exhaust,
-                    gas_ref,
-                )
-            } else {
-                valve::port_mass_flow(
-                    &v.law,
-                    xv[i],
-                    v.p_supply,
-                    p[v.port],
-                    v.p_exhaust,
-                    gas_ref.0,
-                    gas_ref.1,
-                    gas_ref.2,
-                )
-            };
+            // The ideal valve (no offset, zero-lap) is paper eq. 8 itself there.
+            let flow = leakage::port_mass_flow(
+                &v.law,
+                xv[i],
+                v.null_offset,
+                v.underlap,
+                v.p_supply,
+                p[v.port],
+                v.p_exhaust,
+                gas_ref,
+            );
             dm[v.port] = dm[v.port] + flow;
             if self.faults.stuck.get(i).copied().unwrap_or(false) {
                 dxv[i] = S::cst(0.0);

@@ -77,33 +77,51 @@ fn with(base: &ParamSet, extra: &[(String, f64)]) -> ParamSet {
     p
 }
 
-/// Simulates the three measured figures for `params`.
-fn measure(label: &str, params: &ParamSet) -> Result<ExperimentRow, ReproError> {
-    let run = |name: &str, top: &str, body: &str| -> Result<scenario::Summary, ReproError> {
-        Ok(scenario::run(&scenario(name, top, body, params, &[])?, |_| {})?.summary)
-    };
-    let tracking = run("experiment-tracking", "duration = 10.0", TRACKING)?;
-    let rest = run(
+fn run(
+    name: &str,
+    top: &str,
+    body: &str,
+    params: &ParamSet,
+) -> Result<scenario::Summary, ReproError> {
+    Ok(scenario::run(&scenario(name, top, body, params, &[])?, |_| {})?.summary)
+}
+
+/// Mean |x_m − x_s| of the 25 mm / 0.4 Hz tracking run \[m\] (NaN if it left its bounds).
+fn tracking(params: &ParamSet) -> Result<f64, ReproError> {
+    let t = run("experiment-tracking", "duration = 10.0", TRACKING, params)?;
+    Ok(if t.bounded {
+        t.tracking_error_mean_abs_m
+    } else {
+        f64::NAN
+    })
+}
+
+/// |x_m − x_s| at rest after a 12.5 mm move \[m\].
+fn rest(params: &ParamSet) -> Result<f64, ReproError> {
+    let r = run(
         "experiment-rest",
         "duration = 4.0",
         "[operator]\ndrive = \"hand_position\"\n\
          profile = { kind = \"ramp\", to = 0.15, start = 0.2, duration = 1.0 }\n\
          [slave]\nmode = \"free\"\n",
+        params,
     )?;
+    Ok(r.steady.error_m.abs())
+}
+
+/// Simulates the three measured figures for `params`.
+fn measure(label: &str, params: &ParamSet) -> Result<ExperimentRow, ReproError> {
     let passive = run(
         "experiment-passive",
         "duration = 4.0",
         &format!("[controller]\nenabled = false\n{HELD}"),
+        params,
     )?;
     Ok(ExperimentRow {
         label: label.into(),
         params: params.clone(),
-        tracking: if tracking.bounded {
-            tracking.tracking_error_mean_abs_m
-        } else {
-            f64::NAN
-        },
-        rest: rest.steady.error_m.abs(),
+        tracking: tracking(params)?,
+        rest: rest(params)?,
         passive: passive.steady_stiffness_n_per_m.unwrap_or(f64::NAN),
     })
 }
@@ -159,11 +177,13 @@ pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError
     };
     e.rows
         .push(measure("base (supply fitted to 0.23 N/mm)", &base)?);
+    // The base's resolved parameters (gains, hand, valve, area), read once.
+    let base_sc = scenario("experiment-base", "duration = 1.0", TRACKING, &base, &[])?;
 
     // Seal friction: the tracking error grows with F_c (≈ F_c/K_s); 0.2–5 N brackets 2 mm.
     progress("experiment: seal friction for 2 mm tracking");
     e.coulomb = solve(
-        |fc| Ok(measure("", &with(&base, &friction(fc)))?.tracking),
+        |fc| tracking(&with(&base, &friction(fc))),
         MEASURED.0,
         (0.2, 5.0),
         2e-3,
@@ -177,15 +197,14 @@ pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError
     }
     // With the documented hand a stuck slave caps the error: the master then moves only as far
     // as the hand spring yields against K_s.
-    let sc0 = scenario("experiment-cap", "duration = 1.0", TRACKING, &base, &[])?;
     let (kh, ks) = (
-        sc0.hand.stiffness.value,
-        sc0.circuit.controllers[0].ks.value,
+        base_sc.hand.stiffness.value,
+        base_sc.circuit.controllers[0].ks.value,
     );
     e.stuck_cap = 2.0 / std::f64::consts::PI * 0.0125 * kh / (kh + ks);
     progress("experiment: slave seal friction for 2 mm tracking, firm grip");
     e.coulomb_firm = solve(
-        |fc| Ok(measure("", &with(&base, &slave_friction_firm_grip(fc)))?.tracking),
+        |fc| tracking(&with(&base, &slave_friction_firm_grip(fc))),
         MEASURED.0,
         (0.5, 20.0),
         2e-3,
@@ -202,11 +221,10 @@ pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError
     }
     // Null offset: e_rest = A_p·(x_0,1 − x_0,2)/(K_s·K_v·K_p) (docs/model.md), split ±.
     progress("experiment: valve null offset for 0.6 mm at rest");
-    let sc = scenario("experiment-offset", "duration = 1.0", TRACKING, &base, &[])?;
     let (c, v, cy) = (
-        &sc.circuit.controllers[0],
-        &sc.circuit.valves[0],
-        &sc.circuit.cylinders[0],
+        &base_sc.circuit.controllers[0],
+        &base_sc.circuit.valves[0],
+        &base_sc.circuit.cylinders[0],
     );
     e.offset = MEASURED.1 * c.ks.value * v.spool.gain.value * c.kp.value / cy.area.value;
     let offset = [
@@ -226,7 +244,7 @@ pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError
     progress("experiment: slave piston leakage for 0.6 mm at rest");
     let leak = |c: f64| [("cylinder.slave.piston_leakage".to_string(), c)];
     e.leak = solve(
-        |lc| Ok(measure("", &with(&base, &leak(lc)))?.rest),
+        |lc| rest(&with(&base, &leak(lc))),
         MEASURED.1,
         (1e-17, 1e-12),
         2e-3,
@@ -251,7 +269,7 @@ pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError
         )?);
         // The offset refitted with the friction present, for 0.6 mm at rest in total.
         e.offset_with_friction = solve(
-            |dx| Ok(measure("", &with(&base, &both(dx)))?.rest),
+            |dx| rest(&with(&base, &both(dx))),
             MEASURED.1,
             (0.0, e.offset),
             2e-3,

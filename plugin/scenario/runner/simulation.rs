@@ -102,12 +102,7 @@ impl Simulation {
             .system
             .generators
             .get(chi.master)
-            .and_then(|g| world.bodies.get(g.rod))
-            .map_or(f64::NAN, |b| {
-                let mut b = b.clone();
-                b.recompute_mass_properties_from_colliders(&world.colliders);
-                b.mass() as f64
-            });
+            .map_or(f64::NAN, |g| g.rod_mass(&world.bodies, &world.colliders));
         let hand = &scenario.hand;
         let dt_stable = crate::scenario::divergence::stable_step(
             m_rod,
@@ -361,15 +356,7 @@ impl Simulation {
         let mass: Vec<f64> = sys
             .generators
             .iter()
-            .map(|g| {
-                // Rapier folds the URDF inertial and the colliders into the body's mass at its
-                // first step; a copy recomputed now gives the same value before that.
-                self.world.bodies.get(g.rod).map_or(f64::NAN, |b| {
-                    let mut b = b.clone();
-                    b.recompute_mass_properties_from_colliders(&self.world.colliders);
-                    b.mass() as f64
-                })
-            })
+            .map(|g| g.rod_mass(&self.world.bodies, &self.world.colliders))
             .collect();
         let load = match cfg.slave.mode {
             SlaveMode::Free => ReferenceLoad::Free,
