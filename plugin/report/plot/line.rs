@@ -251,9 +251,20 @@ where
     let mut chart = builder.build_cartesian_2d(x_spec, y_spec)?;
 
     let (x_span, y_span) = (x.1 - x.0, y.1 - y.0);
+    // On a log axis spanning more than a decade, label only the 1-2-3-5 ticks of each decade:
+    // all nine collide near the decade's top (0.07 0.08 0.09 0.1).
+    let many_decades = plot.log_x && x.1 > 10.0 * x.0;
     let fx = |v: &f64| {
         if plot.log_x {
-            fmt_num(*v)
+            let mantissa = *v / 10f64.powf(v.log10().floor());
+            let keep = [1.0, 2.0, 3.0, 5.0]
+                .iter()
+                .any(|m| (mantissa - m).abs() < 1e-6 * m);
+            if many_decades && !keep {
+                String::new()
+            } else {
+                fmt_num(*v)
+            }
         } else {
             fmt_tick(*v, x_span)
         }
