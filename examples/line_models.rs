@@ -2,19 +2,23 @@
 //! blocked-end pressure transfer `P₂/P₁` of the 4 mm line at 5, 10 and 15 m from the exact
 //! dissipative model (Bessel functions, viscous and thermal frequency dependence;
 //! `pneumatics::line_exact`) against the single lumped element the rig uses (paper eq. 10–14)
-//! and against chains of 4 and 16 lumped segments, from 0.25 to 30 Hz.
+//! against chains of 4 and 16 lumped segments, and against the distributed line
+//! (`pneumatics::line_distributed`, built for 30 Hz), from 0.25 to 30 Hz.
 //!
 //! Then the stiffness loop's margins (sampled 1 kHz, paper gains) with the rig's lines as 1, 4
-//! and 16 segments, at 5, 10 and 15 m.
+//! and 16 lumped segments and as distributed lines built for 10 and 20 Hz, at 5, 10 and 15 m.
 //!
 //! Run: `cargo run --release --example line_models`.
 
 use nalgebra::Complex;
 use pneumatic_teleop::analysis::{self, Timing};
+use pneumatic_teleop::pneumatics::circuit::{CircuitSpec, LineModel};
+use pneumatic_teleop::pneumatics::line_distributed;
 use pneumatic_teleop::pneumatics::line_exact::{
     lumped_blocked_transfer, segmented_blocked_transfer, LineState,
 };
 use pneumatic_teleop::pneumatics::params::fpmc2013;
+use pneumatic_teleop::pneumatics::params::{Param, Source};
 use pneumatic_teleop::pneumatics::{controller, Gas, ValveParams};
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
@@ -49,11 +53,18 @@ fn main() {
             kappa: 1.4,
             prandtl: 0.71,
         };
+        // The design the network builds for this line in the rig (terms at the rig's highest
+        // pressure, the 7 bar supply; band 30 Hz).
+        let rig = rig_circuit(length);
+        let mut line = rig.lines[0].clone();
+        line.segments = 0; // from the band
+        let design = rig.distributed_design(&line, 30.0);
         println!("\n**{length} m**\n");
         println!(
-            "| f [Hz] | exact \\|P₂/P₁\\| | exact phase [°] | 1 element (rig) | 4 segments | 16 segments |"
+            "| f [Hz] | exact \\|P₂/P₁\\| | exact phase [°] | 1 element (rig) | 4 segments | 16 segments | distributed (N = {}) |",
+            design.segments
         );
-        println!("|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|");
         for f in freqs {
             let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f);
             let e = l.blocked_transfer(s);
@@ -63,13 +74,16 @@ fn main() {
                 dp = (dp + 180.0).rem_euclid(360.0) - 180.0;
                 format!("{dm:+.1} % / {dp:+.1}°")
             };
+            let dist =
+                Complex::new(1.0, 0.0) / line_distributed::transfer_matrix(&l, &design, s)[0][0];
             println!(
-                "| {f} | {:.3} | {:.1} | {} | {} | {} |",
+                "| {f} | {:.3} | {:.1} | {} | {} | {} | {} |",
                 e.norm(),
                 e.arg().to_degrees(),
                 err(lumped_blocked_transfer(&l, s)),
                 err(segmented_blocked_transfer(&l, 4, s)),
                 err(segmented_blocked_transfer(&l, 16, s)),
+                err(dist),
             );
         }
     }
@@ -81,14 +95,21 @@ fn main() {
     println!("| line [m] | N | phase margin [°] | crossover [Hz] | gain margin [dB] | phase crossover [Hz] |");
     println!("|---|---|---|---|---|---|");
     for length in [5.0, 10.0, 15.0] {
-        for n in [1usize, 4, 16] {
-            let text = format!(
-                "rig = \"builtin:teleop_5m\"\nduration = 1.0\n[parameters]\n\"line.*.length\" = {length}\n\
-                 [operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n"
-            );
-            let mut sc = Scenario::from_str(&text, "line_models.toml", Path::new(".")).unwrap();
+        for (n, f_max) in [
+            (1usize, None),
+            (4, None),
+            (16, None),
+            (0, Some(10.0)),
+            (0, Some(20.0)),
+        ] {
+            let mut sc = scenario(length);
             for l in &mut sc.circuit.lines {
                 l.segments = n;
+                if let Some(f) = f_max {
+                    l.model = LineModel::Distributed {
+                        max_frequency: Param::new(f, Source::Code),
+                    };
+                }
             }
             let lp = analysis::stiffness_loop(&sc).unwrap();
             let c = &lp.plant.network.controllers()[lp.controller];
@@ -99,10 +120,33 @@ fn main() {
                 &lp.default_grid(Timing::Sampled),
             );
             let m = &a.margins;
+            let label = match f_max {
+                None => format!("{n}"),
+                Some(f) => format!(
+                    "distributed {f} Hz (N = {})",
+                    sc.circuit
+                        .distributed_design(&sc.circuit.lines[0], f)
+                        .segments
+                ),
+            };
             println!(
-                "| {length} | {n} | {:.1} | {:.2} | {:.2} | {:.2} |",
+                "| {length} | {label} | {:.1} | {:.2} | {:.2} | {:.2} |",
                 m.phase_margin_deg, m.crossover_hz, m.gain_margin_db, m.phase_crossover_hz
             );
         }
     }
+}
+
+/// The hold scenario on the shipped rig with both lines `length` \[m\] long.
+fn scenario(length: f64) -> Scenario {
+    let text = format!(
+        "rig = \"builtin:teleop_5m\"\nduration = 1.0\n[parameters]\n\"line.*.length\" = {length}\n\
+         [operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n"
+    );
+    Scenario::from_str(&text, "line_models.toml", Path::new(".")).unwrap()
+}
+
+/// The shipped rig's circuit with both lines `length` \[m\] long.
+fn rig_circuit(length: f64) -> CircuitSpec {
+    scenario(length).circuit
 }

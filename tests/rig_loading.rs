@@ -1330,3 +1330,50 @@ fn line_segments_are_read_and_bad_counts_refused() {
         );
     }
 }
+
+#[test]
+fn distributed_lines_are_read_and_contradictions_refused() {
+    use pneumatic_teleop::pneumatics::circuit::LineModel;
+    let l1 = "<line name=\"l1\" from=\"m1\" to=\"s2\" length=\"5\"/>";
+    let with = |attrs: &str| {
+        load_rig_str(
+            &edit(
+                l1,
+                &format!("<line name=\"l1\" from=\"m1\" to=\"s2\" length=\"5\" {attrs}/>"),
+            ),
+            "dist",
+        )
+    };
+    let rig = with("model=\"distributed\" max_frequency=\"12\"").unwrap();
+    let l = &rig.circuit.lines[0];
+    assert!(
+        matches!(&l.model, LineModel::Distributed { max_frequency } if max_frequency.value == 12.0)
+    );
+    assert_eq!(l.segments, 0, "segment count from the band");
+    assert_eq!(rig.circuit.lines[1].model, LineModel::Lumped);
+    // Default band 30 Hz; an explicit segment count is kept.
+    let rig = with("model=\"distributed\" segments=\"20\"").unwrap();
+    assert_eq!(rig.circuit.lines[0].segments, 20);
+    assert!(matches!(&rig.circuit.lines[0].model,
+        LineModel::Distributed { max_frequency } if max_frequency.value == 30.0));
+    for (attrs, field) in [
+        ("model=\"bessel\"", "model"),
+        ("max_frequency=\"10\"", "max_frequency"),
+        (
+            "model=\"distributed\" max_frequency=\"-1\"",
+            "max_frequency",
+        ),
+        (
+            "model=\"distributed\" max_frequency=\"5000\"",
+            "max_frequency",
+        ),
+        ("model=\"distributed\" segments=\"2000\"", "segments"),
+    ] {
+        let e = with(attrs).unwrap_err();
+        assert_eq!(
+            (e.element(), e.name(), e.attribute()),
+            (Some("line"), Some("l1"), Some(field)),
+            "{attrs}: {e}"
+        );
+    }
+}

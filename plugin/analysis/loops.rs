@@ -227,7 +227,8 @@ impl StiffnessLoop {
     /// Margins, stability and poles at `(kp, ks)`.
     pub fn analyse(&self, kp: f64, ks: f64, timing: Timing, freqs: &[f64]) -> LoopAnalysis {
         let inner = self.inner(kp, timing);
-        let h: Vec<Complex<f64>> = freqs.iter().map(|&f| self.h(&inner, f)).collect();
+        let ev = inner.evaluator();
+        let h: Vec<Complex<f64>> = freqs.iter().map(|&f| ev.freq_response(f, 0, 0)).collect();
         self.analyse_with(&inner, &h, kp, ks, freqs)
     }
 
@@ -243,7 +244,8 @@ impl StiffnessLoop {
     ) -> LoopAnalysis {
         let k = -ks / self.area;
         let vals: Vec<Complex<f64>> = h.iter().map(|z| z * k).collect();
-        let lf = |f: f64| self.h(inner, f) * k;
+        let ev = inner.evaluator();
+        let lf = |f: f64| ev.freq_response(f, 0, 0) * k;
         let margins = margins_from_samples(&lf, freqs, &vals);
         let cl = self.close_outer(inner, ks);
         let poles = cl.poles();

@@ -79,6 +79,111 @@ pub struct Margins {
     pub phase_crossover_hz: f64,
 }
 
+/// Largest order evaluated by the direct LU solve ([`Lti::eval_at`]); above it,
+/// [`Lti::evaluator`] reduces to Hessenberg form once.
+pub const DIRECT_EVAL_MAX_ORDER: usize = 64;
+
+/// An [`Lti`] prepared for repeated frequency evaluation ([`Lti::evaluator`]).
+#[derive(Clone, Debug)]
+pub enum FreqEvaluator {
+    /// Small models: the direct solve of [`Lti::eval_at`].
+    Direct(Lti),
+    /// Balanced model in Hessenberg coordinates.
+    Hessenberg {
+        /// Upper Hessenberg state matrix.
+        h: DMatrix<f64>,
+        /// Input matrix in those coordinates.
+        b: DMatrix<f64>,
+        /// Output matrix in those coordinates.
+        c: DMatrix<f64>,
+        /// Feed-through.
+        d: DMatrix<f64>,
+        /// Continuous or sampled.
+        domain: Domain,
+    },
+}
+
+impl FreqEvaluator {
+    /// `G(v)[out, inp]` at the frequency variable `v` (as [`Lti::eval_at`]; NaN at a pole).
+    pub fn eval_at(&self, v: Complex<f64>, out: usize, inp: usize) -> Complex<f64> {
+        let (h, b, c, d) = match self {
+            FreqEvaluator::Direct(g) => return g.eval_at(v, out, inp),
+            FreqEvaluator::Hessenberg { h, b, c, d, .. } => (h, b, c, d),
+        };
+        let n = h.nrows();
+        let d = Complex::new(d[(out, inp)], 0.0);
+        if n == 0 {
+            return d;
+        }
+        // (vI − H)·y = b by Gaussian elimination with partial pivoting between adjacent rows:
+        // H is upper Hessenberg, so each column has one sub-diagonal entry to eliminate.
+        let zero = Complex::new(0.0, 0.0);
+        let mut m: Vec<Complex<f64>> = (0..n * n)
+            .map(|k| {
+                let (i, j) = (k / n, k % n);
+                let diag = if i == j { v } else { zero };
+                if i > j + 1 {
+                    zero
+                } else {
+                    diag - Complex::new(h[(i, j)], 0.0)
+                }
+            })
+            .collect();
+        let mut y: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(b[(i, inp)], 0.0)).collect();
+        for k in 0..n.saturating_sub(1) {
+            if m[(k + 1) * n + k].norm() > m[k * n + k].norm() {
+                for j in k..n {
+                    m.swap(k * n + j, (k + 1) * n + j);
+                }
+                y.swap(k, k + 1);
+            }
+            let piv = m[k * n + k];
+            if piv.norm() == 0.0 {
+                continue;
+            }
+            let f = m[(k + 1) * n + k] / piv;
+            if f.norm() != 0.0 {
+                for j in k..n {
+                    let t = m[k * n + j];
+                    m[(k + 1) * n + j] -= f * t;
+                }
+                let t = y[k];
+                y[k + 1] -= f * t;
+            }
+        }
+        for k in (0..n).rev() {
+            let mut s = y[k];
+            for j in k + 1..n {
+                s -= m[k * n + j] * y[j];
+            }
+            let piv = m[k * n + k];
+            if piv.norm() == 0.0 {
+                return Complex::new(f64::NAN, f64::NAN);
+            }
+            y[k] = s / piv;
+        }
+        let mut s = d;
+        for (i, yi) in y.iter().enumerate() {
+            s += Complex::new(c[(out, i)], 0.0) * yi;
+        }
+        s
+    }
+
+    /// `G(f)[out, inp]` at `freq_hz` \[Hz\] (as [`Lti::freq_response`]).
+    pub fn freq_response(&self, freq_hz: f64, out: usize, inp: usize) -> Complex<f64> {
+        let domain = match self {
+            FreqEvaluator::Direct(g) => g.domain,
+            FreqEvaluator::Hessenberg { domain, .. } => *domain,
+        };
+        let w = 2.0 * std::f64::consts::PI * freq_hz;
+        let v = match domain {
+            Domain::Continuous => Complex::new(0.0, w),
+            Domain::Sampled(t) => Complex::from_polar(1.0, w * t),
+        };
+        self.eval_at(v, out, inp)
+    }
+}
+
 /// A logarithmic frequency grid \[Hz\] from `f_lo` to `f_hi` with `per_decade` points per decade.
 pub fn log_grid(f_lo: f64, f_hi: f64, per_decade: usize) -> Vec<f64> {
     let (a, b) = (f_lo.log10(), f_hi.log10());
@@ -98,6 +203,24 @@ impl Lti {
     pub fn poles(&self) -> Vec<Complex<f64>> {
         if self.order() == 0 {
             return Vec::new();
+        }
+        if let Domain::Sampled(_) = self.domain {
+            // Sampled models of stiff plants have their eigenvalues z = e^{λT} clustered near
+            // 1, where the QR iteration converges slowly (minutes for a few hundred states).
+            // The Cayley transform W = (Φ − I)·(Φ + I)⁻¹ maps them to w = (z − 1)/(z + 1)
+            // ≈ λT/2, well separated again; z = (1 + w)/(1 − w). (Φ + I singular means a pole
+            // at z = −1 exactly: then the direct route.)
+            let n = self.order();
+            let id = DMatrix::<f64>::identity(n, n);
+            if let Some(inv) = (&self.a + &id).try_inverse() {
+                let w = (&self.a - &id) * inv;
+                let one = Complex::new(1.0, 0.0);
+                return w
+                    .complex_eigenvalues()
+                    .iter()
+                    .map(|&w| (one + w) / (one - w))
+                    .collect();
+            }
         }
         self.a
             .clone()
@@ -162,6 +285,69 @@ impl Lti {
         }
     }
 
+    /// A precomputed form for many frequency evaluations: the state matrix reduced once to
+    /// upper Hessenberg form `A = Q·H·Qᵀ` (O(n³)), after which each evaluation is one O(n²)
+    /// Hessenberg solve instead of an O(n³) LU. Models with distributed lines have hundreds of
+    /// states, where this is the difference between milliseconds and seconds per frequency.
+    pub fn evaluator(&self) -> FreqEvaluator {
+        let n = self.order();
+        if n <= DIRECT_EVAL_MAX_ORDER {
+            return FreqEvaluator::Direct(self.clone());
+        }
+        // Balance first (Parlett & Reinsch: powers-of-two diagonal scaling until rows and
+        // columns have comparable norms): the rig's states span masses of 1e-5 kg to positions
+        // and pressures, and an orthogonal reduction of the unbalanced matrix loses the small
+        // components' relative accuracy. D⁻¹·A·D, D⁻¹·B, C·D leave G unchanged.
+        let mut a = self.a.clone();
+        let mut scale = vec![1.0f64; n];
+        for _ in 0..100 {
+            let mut done = true;
+            for i in 0..n {
+                let (mut c, mut r) = (0.0f64, 0.0f64);
+                for j in 0..n {
+                    if j != i {
+                        c += a[(j, i)].abs();
+                        r += a[(i, j)].abs();
+                    }
+                }
+                if c == 0.0 || r == 0.0 {
+                    continue;
+                }
+                // Radix-2 steps until c·f and r/f are within a factor 2 (c·f² tracked as cf2).
+                let (s0, mut f, mut cf2) = (c + r, 1.0f64, c);
+                while cf2 < r / 2.0 {
+                    f *= 2.0;
+                    cf2 *= 4.0;
+                }
+                while cf2 >= r * 2.0 {
+                    f /= 2.0;
+                    cf2 /= 4.0;
+                }
+                if (cf2 + r) / f < 0.95 * s0 {
+                    done = false;
+                    scale[i] *= f;
+                    for j in 0..n {
+                        a[(i, j)] /= f;
+                        a[(j, i)] *= f;
+                    }
+                }
+            }
+            if done {
+                break;
+            }
+        }
+        let b = DMatrix::from_fn(n, self.b.ncols(), |i, j| self.b[(i, j)] / scale[i]);
+        let c = DMatrix::from_fn(self.c.nrows(), n, |i, j| self.c[(i, j)] * scale[j]);
+        let (q, h) = a.hessenberg().unpack();
+        FreqEvaluator::Hessenberg {
+            b: q.transpose() * b,
+            c: c * &q,
+            h,
+            d: self.d.clone(),
+            domain: self.domain,
+        }
+    }
+
     /// Frequency response `G(f)[out, inp]` at `freq_hz` \[Hz\].
     pub fn freq_response(&self, freq_hz: f64, out: usize, inp: usize) -> Complex<f64> {
         self.eval_at(self.freq_var(freq_hz), out, inp)
@@ -169,11 +355,12 @@ impl Lti {
 
     /// Bode data at `freqs` \[Hz\] (ascending), phase unwrapped from the first frequency.
     pub fn bode(&self, freqs: &[f64], out: usize, inp: usize) -> Vec<BodePoint> {
+        let ev = self.evaluator();
         let g: Vec<Complex<f64>> = freqs
             .iter()
-            .map(|&f| self.freq_response(f, out, inp))
+            .map(|&f| ev.freq_response(f, out, inp))
             .collect();
-        let ph = unwrap_phase_refined(&|f| self.freq_response(f, out, inp), freqs, &g);
+        let ph = unwrap_phase_refined(&|f| ev.freq_response(f, out, inp), freqs, &g);
         freqs
             .iter()
             .zip(&g)
@@ -445,6 +632,49 @@ mod tests {
     }
 
     // ZOH of a/(s + a): Φ = e^{−aT}, Γ = 1 − e^{−aT} exactly (FPW §4.3.3).
+    #[test]
+    fn the_hessenberg_evaluator_equals_the_direct_solve() {
+        // A dense, non-symmetric 80-state MIMO model (entries from a fixed LCG) whose states are
+        // scaled by 1e-4 … 1e4 (as the rig's masses, flows and positions are), both domains:
+        // the balanced Hessenberg path and the direct LU solve the same system, so they agree
+        // to rounding amplified by the condition of jωI − A (≈ 1e3 here): 1e-10.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 80;
+        assert!(n > DIRECT_EVAL_MAX_ORDER);
+        let sc = |i: usize| 10f64.powi((i % 9) as i32 - 4);
+        let a0 = DMatrix::from_fn(n, n, |i, j| rnd() - if i == j { 8.0 } else { 0.0 });
+        let a = DMatrix::from_fn(n, n, |i, j| a0[(i, j)] * sc(j) / sc(i));
+        let b = DMatrix::from_fn(n, 2, |i, _| rnd() / sc(i));
+        let c = DMatrix::from_fn(3, n, |_, j| rnd() * sc(j));
+        let d = DMatrix::from_fn(3, 2, |_, _| rnd());
+        for domain in [Domain::Continuous, Domain::Sampled(0.01)] {
+            let g = Lti {
+                a: a.clone(),
+                b: b.clone(),
+                c: c.clone(),
+                d: d.clone(),
+                domain,
+            };
+            let ev = g.evaluator();
+            assert!(matches!(ev, FreqEvaluator::Hessenberg { .. }));
+            for f in [0.01, 0.3, 7.0, 40.0] {
+                for (o, i) in [(0, 0), (2, 1), (1, 0)] {
+                    let (x, y) = (g.freq_response(f, o, i), ev.freq_response(f, o, i));
+                    assert!(
+                        (x - y).norm() < 1e-10 * x.norm().max(1.0),
+                        "{f} Hz: {x} vs {y}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn zoh_of_first_order_lag_is_exact() {
         let (a, t) = (30.0, 1e-3);

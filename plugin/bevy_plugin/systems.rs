@@ -412,7 +412,7 @@ fn mirror(
         .enumerate()
         .map(|(i, l)| LineState {
             name: l.name.clone(),
-            mass_flow: sys.state.line_flow[i],
+            mass_flow: net.line_inlet_flow(&sys.state, i),
             p_from: node(&l.from).map_or(f64::NAN, |n| sys.node_pressure(n)),
             p_to: node(&l.to).map_or(f64::NAN, |n| sys.node_pressure(n)),
         })

@@ -103,8 +103,26 @@ pub enum LineLump {
     Split,
 }
 
-/// Most segments a line may be split into.
+/// Most segments a lumped-segment line may be split into.
 pub const MAX_LINE_SEGMENTS: usize = 256;
+
+/// Most segments a distributed line may have (explicit or from its `max_frequency`).
+pub const MAX_DISTRIBUTED_SEGMENTS: usize = 1024;
+
+/// Which model a line uses.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LineModel {
+    /// The paper's lumped element (eq. 10–14), or `segments` of them: steady laminar friction,
+    /// isothermal capacitance ([`super::line`]).
+    Lumped,
+    /// Frequency-dependent friction and heat transfer ([`super::line_distributed`]), accurate up
+    /// to `max_frequency`.
+    Distributed {
+        /// Upper end of the band the line is built for, `f_max` \[Hz\], in `(0, 1000]`; it
+        /// sets the segment count (unless `segments` is given) and the kept terms.
+        max_frequency: Param,
+    },
+}
 
 /// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14), or a
 /// ladder of `segments` of them.
@@ -125,8 +143,12 @@ pub struct LineSpec {
     /// Number of lumped segments `N` (1 = the paper's single element, the default; at most
     /// [`MAX_LINE_SEGMENTS`]). With `N > 1` the line is a ladder of `N` elements of length
     /// `L/N`, each followed by its capacitance `A·(L/N)/(R·T)` at an internal node (the last at
-    /// the `to` node); accuracy against the exact line: `docs/lines.md`.
+    /// the `to` node); accuracy against the exact line: `docs/lines.md`. For a
+    /// [`LineModel::Distributed`] line, `0` means "from `max_frequency`"
+    /// ([`super::line_distributed::Design::new`]), else at most [`MAX_DISTRIBUTED_SEGMENTS`].
     pub segments: usize,
+    /// The line model (default [`LineModel::Lumped`]).
+    pub model: LineModel,
 }
 
 /// What a sensor measures.
@@ -262,6 +284,35 @@ fn check_unique<'a>(
 }
 
 impl CircuitSpec {
+    /// The pressure a distributed line's term set is chosen at \[Pa\]: the highest of the
+    /// reservoir pressures and the initial pressure (the smallest kinematic viscosity, so the
+    /// most terms; [`super::line_distributed`]).
+    pub fn line_reference_pressure(&self) -> f64 {
+        self.reservoirs
+            .iter()
+            .map(|r| r.pressure.value)
+            .chain(self.initial_pressure)
+            .fold(101_325.0, f64::max)
+    }
+
+    /// The layout the network builds for distributed line `l` with band `f_max` \[Hz\].
+    pub fn distributed_design(&self, l: &LineSpec, f_max: f64) -> super::line_distributed::Design {
+        let g = &self.gas;
+        super::line_distributed::Design::new(
+            l.diameter.value,
+            l.length.value,
+            &super::line_distributed::LineGas {
+                rt: g.rt(),
+                mu: g.viscosity.value,
+                kappa: g.kappa.value,
+                prandtl: g.prandtl.value,
+            },
+            self.line_reference_pressure(),
+            f_max,
+            (l.segments > 0).then_some(l.segments),
+        )
+    }
+
     /// Index of the node called `name`.
     pub fn node_index(&self, name: &str) -> Option<usize> {
         self.nodes.iter().position(|n| n.name == name)
@@ -363,6 +414,14 @@ impl CircuitSpec {
                 PositiveAtMost(super::params::MAX_LINE_DIAMETER),
                 &mut l.diameter,
             );
+            if let LineModel::Distributed { max_frequency } = &mut l.model {
+                v.visit(
+                    &format!("line.{}.max_frequency", l.name),
+                    "Hz",
+                    PositiveAtMost(1000.0),
+                    max_frequency,
+                );
+            }
         }
         for c in &mut self.controllers {
             use super::params::Bound::*;
@@ -483,14 +542,32 @@ impl CircuitSpec {
             }
         }
         for l in &self.lines {
-            if l.segments == 0 || l.segments > MAX_LINE_SEGMENTS {
+            let bad_segments = match &l.model {
+                LineModel::Lumped => {
+                    (l.segments == 0 || l.segments > MAX_LINE_SEGMENTS).then(|| {
+                        format!(
+                            "`segments` {} must be in 1..={MAX_LINE_SEGMENTS}",
+                            l.segments
+                        )
+                    })
+                }
+                LineModel::Distributed { max_frequency } => {
+                    let n = self.distributed_design(l, max_frequency.value).segments;
+                    (!(2..=MAX_DISTRIBUTED_SEGMENTS).contains(&n)).then(|| {
+                        format!(
+                            "a distributed line needs 2..={MAX_DISTRIBUTED_SEGMENTS} segments; \
+                             this one has {n} (`segments`, or from `max_frequency` = {} Hz and \
+                             length {} m)",
+                            max_frequency.value, l.length.value
+                        )
+                    })
+                }
+            };
+            if let Some(message) = bad_segments {
                 return Err(CircuitError::Inconsistent {
                     kind: "line",
                     element: l.name.clone(),
-                    message: format!(
-                        "`segments` {} must be in 1..={MAX_LINE_SEGMENTS}",
-                        l.segments
-                    ),
+                    message,
                 });
             }
             node("line", &l.name, "from", &l.from)?;

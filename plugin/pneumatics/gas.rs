@@ -29,6 +29,11 @@ pub struct Gas {
     pub rho0: Param,
     /// ISO 8778 reference temperature `T_0` \[K\].
     pub t0: Param,
+    /// Ratio of specific heats `κ = c_p/c_v` \[-\], in `(1, 1.7)`; used where heat exchange
+    /// is modelled (distributed lines, [`super::line_distributed`]).
+    pub kappa: Param,
+    /// Prandtl number `σ = μ·c_p/λ` \[-\]; used by the distributed line's heat exchange.
+    pub prandtl: Param,
 }
 
 impl Default for Gas {
@@ -48,6 +53,11 @@ impl Default for Gas {
                 293.15,
                 Source::Standard("ISO 8778 reference temperature 293.15 K"),
             ),
+            kappa: Param::new(
+                1.4,
+                Source::Standard("dry air, κ = 1.40 (diatomic ideal gas)"),
+            ),
+            prandtl: Param::new(0.71, Source::Standard("air at 20 °C, Pr = 0.71")),
         }
     }
 }
@@ -78,5 +88,7 @@ impl Gas {
         );
         v.visit("gas.rho0", "kg/m^3", Bound::Positive, &mut self.rho0);
         v.visit("gas.t0", "K", Bound::Positive, &mut self.t0);
+        v.visit("gas.kappa", "1", Bound::Open(1.0, 1.7), &mut self.kappa);
+        v.visit("gas.prandtl", "1", Bound::Positive, &mut self.prandtl);
     }
 }

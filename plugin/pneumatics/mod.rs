@@ -17,6 +17,7 @@ pub mod gas;
 pub mod hand;
 pub mod leakage;
 pub mod line;
+pub mod line_distributed;
 pub mod line_exact;
 pub mod network;
 pub mod params;
@@ -26,8 +27,8 @@ pub mod spool;
 pub mod valve;
 
 pub use circuit::{
-    CircuitError, CircuitSpec, CylinderSpec, LineLump, LineSpec, NodeSpec, ReservoirSpec,
-    SensorKind, SensorSpec, StiffnessControllerSpec, ValveSpec,
+    CircuitError, CircuitSpec, CylinderSpec, LineLump, LineModel, LineSpec, NodeSpec,
+    ReservoirSpec, SensorKind, SensorSpec, StiffnessControllerSpec, ValveSpec,
 };
 pub use gas::Gas;
 pub use hand::HandParams;

@@ -13,8 +13,8 @@
 //! ```
 
 use super::circuit::{
-    CircuitSpec, CylinderSpec, LineLump, LineSpec, NodeSpec, ReservoirSpec, SensorKind, SensorSpec,
-    StiffnessControllerSpec, ValveSpec,
+    CircuitSpec, CylinderSpec, LineLump, LineModel, LineSpec, NodeSpec, ReservoirSpec, SensorKind,
+    SensorSpec, StiffnessControllerSpec, ValveSpec,
 };
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{fpmc2013, Param, Source};
@@ -90,6 +90,7 @@ impl LineSpec {
             diameter: d.line_diameter,
             lump: LineLump::To,
             segments: 1,
+            model: LineModel::Lumped,
         }
     }
 }
@@ -224,6 +225,18 @@ impl LineSpec {
     #[must_use]
     pub fn segments(mut self, n: usize) -> Self {
         self.segments = n;
+        self
+    }
+
+    /// Makes the line distributed ([`crate::pneumatics::line_distributed`]), built for the band
+    /// up to `max_frequency` \[Hz\], its segment count from that band (`segments(0)`); set
+    /// `segments` after this to fix it instead.
+    #[must_use]
+    pub fn distributed(mut self, max_frequency: f64) -> Self {
+        self.model = LineModel::Distributed {
+            max_frequency: Param::new(max_frequency, Source::Code),
+        };
+        self.segments = 0;
         self
     }
 

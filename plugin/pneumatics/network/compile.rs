@@ -43,9 +43,103 @@ impl Network {
         let mut lines: Vec<LineRes> = Vec::with_capacity(spec.lines.len());
         let mut extra_lines: Vec<LineRes> = Vec::new();
         let mut extra_line_names: Vec<String> = Vec::new();
-        for l in &spec.lines {
+        let mut links: Vec<LinkRes> = Vec::new();
+        let mut h_limit = f64::INFINITY;
+        let line_gas = super::super::line_distributed::LineGas {
+            rt,
+            mu: gas.viscosity.value,
+            kappa: gas.kappa.value,
+            prandtl: gas.prandtl.value,
+        };
+        let p_lowest = spec
+            .reservoirs
+            .iter()
+            .map(|r| r.pressure.value)
+            .fold(spec.line_reference_pressure(), f64::min);
+        for (group, l) in spec.lines.iter().enumerate() {
             let (from, to) = (idx(&l.from), idx(&l.to));
             let (d, len) = (l.diameter.value, l.length.value);
+            let element = |from: usize, to: usize, l: f64, inlet: bool| LineRes {
+                from,
+                to,
+                d,
+                l,
+                gain: 1.0,
+                tau_scale: 1.0,
+                group,
+                inlet,
+            };
+            let mut push = |r: LineRes, name: String, first: bool| {
+                if first {
+                    lines.push(r);
+                } else {
+                    extra_lines.push(r);
+                    extra_line_names.push(name);
+                }
+            };
+            if let LineModel::Distributed { max_frequency } = &l.model {
+                // Symmetric ladder (line_distributed.rs): ½ series, N × (node, series), the
+                // last series element a half too; per main node its heat side nodes.
+                let design = spec.distributed_design(l, max_frequency.value);
+                let n = design.segments;
+                let dx = len / n as f64;
+                let vseg = line::volume(d, dx);
+                let kappa = gas.kappa.value;
+                let mut mains = Vec::with_capacity(n);
+                for k in 1..=n {
+                    node_fixed_volume.push(vseg / kappa);
+                    node_chambers.push(Vec::new());
+                    node_names.push(format!("{}#{k}", l.name));
+                    let main = node_fixed_volume.len() - 1;
+                    mains.push(main);
+                    for (ti, t) in design.thermal.iter().enumerate() {
+                        let v_side = vseg * (kappa - 1.0) * t.weight / kappa;
+                        node_fixed_volume.push(v_side);
+                        node_chambers.push(Vec::new());
+                        node_names.push(format!("{}#{k}.heat{}", l.name, ti + 1));
+                        links.push(LinkRes {
+                            a: main,
+                            b: node_fixed_volume.len() - 1,
+                            v_side,
+                            tau_factor: t.tau_factor,
+                            d,
+                        });
+                    }
+                }
+                let mut first = true;
+                for k in 0..=n {
+                    let up = if k == 0 { from } else { mains[k - 1] };
+                    let down = if k == n { to } else { mains[k] };
+                    let seg = if k == 0 || k == n { 0.5 * dx } else { dx };
+                    for (vi, t) in design.viscous.iter().enumerate() {
+                        let mut r = element(up, down, seg, k == 0);
+                        r.gain = t.weight;
+                        r.tau_scale = 8.0 * t.tau_factor;
+                        push(r, format!("{}#{}.f{}", l.name, k + 1, vi + 1), first);
+                        first = false;
+                    }
+                }
+                // RK4 sub-step bound (real-axis/imaginary-axis limits ≈ 2.8): the ladder's
+                // highest acoustic mode ≈ 2.2·c/Δx, and the fastest friction/heat term at the
+                // lowest pressure of the circuit, 1.4/τ (κ·the term's own rate, side node
+                // included).
+                let c = (kappa * rt).sqrt();
+                let tau0 = super::super::line_distributed::viscous_tau0(d, p_lowest, &line_gas);
+                let fastest = design
+                    .viscous
+                    .iter()
+                    .map(|t| t.tau_factor * tau0)
+                    .chain(
+                        design
+                            .thermal
+                            .iter()
+                            .map(|t| t.tau_factor * tau0 * gas.prandtl.value),
+                    )
+                    .fold(f64::INFINITY, f64::min);
+                let lambda = (2.2 * c / dx).max(1.4 / fastest);
+                h_limit = h_limit.min(2.0 / lambda);
+                continue;
+            }
             let n = l.segments.max(1);
             if n == 1 {
                 let vol = line::volume(d, len);
@@ -57,12 +151,7 @@ impl Network {
                         node_fixed_volume[to] += 0.5 * vol;
                     }
                 }
-                lines.push(LineRes {
-                    from,
-                    to,
-                    d,
-                    l: len,
-                });
+                push(element(from, to, len, true), String::new(), true);
                 continue;
             }
             let seg = len / n as f64;
@@ -78,18 +167,11 @@ impl Network {
                     node_fixed_volume.len() - 1
                 };
                 node_fixed_volume[downstream] += vol;
-                let r = LineRes {
-                    from: upstream,
-                    to: downstream,
-                    d,
-                    l: seg,
-                };
-                if k == 1 {
-                    lines.push(r);
-                } else {
-                    extra_lines.push(r);
-                    extra_line_names.push(format!("{}#{k}", l.name));
-                }
+                push(
+                    element(upstream, downstream, seg, k == 1),
+                    format!("{}#{k}", l.name),
+                    k == 1,
+                );
                 upstream = downstream;
             }
         }
@@ -192,6 +274,8 @@ impl Network {
             cyl,
             valves,
             lines,
+            links,
+            line_gas,
             sensors,
             controllers,
             node_fixed_volume,
@@ -204,7 +288,7 @@ impl Network {
                 101_325.0
             },
             any_leakage,
-            h_max: 2.5e-4,
+            h_max: h_limit.min(2.5e-4),
             faults,
         })
     }

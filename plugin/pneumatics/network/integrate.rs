@@ -136,24 +136,24 @@ impl Network {
             k4,
             tmp,
             x,
-            ..
+            p,
         } = ws;
         set_x(x, t);
-        self.derivative(y, voltage, x, k1);
+        self.derivative(y, voltage, x, k1, p);
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k1[i];
         }
         set_x(x, t + 0.5 * h);
-        self.derivative(tmp, voltage, x, k2);
+        self.derivative(tmp, voltage, x, k2, p);
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k2[i];
         }
-        self.derivative(tmp, voltage, x, k3);
+        self.derivative(tmp, voltage, x, k3, p);
         for i in 0..n {
             tmp[i] = y[i] + h * k3[i];
         }
         set_x(x, t + h);
-        self.derivative(tmp, voltage, x, k4);
+        self.derivative(tmp, voltage, x, k4, p);
         for i in 0..n {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -253,6 +253,8 @@ pub struct Workspace {
     pub(super) k4: Vec<f64>,
     pub(super) tmp: Vec<f64>,
     pub(super) x: Vec<f64>,
+    /// Node pressures of networks above 64 nodes \[Pa\].
+    pub(super) p: Vec<f64>,
 }
 
 impl Workspace {
@@ -264,6 +266,7 @@ impl Workspace {
     /// Buffers sized for `net`.
     pub fn new(net: &Network) -> Self {
         let n = net.node_fixed_volume.len() + net.lines.len() + 2 * net.valves.len();
+        let nn = net.node_fixed_volume.len();
         Self {
             y: Vec::with_capacity(n),
             k1: vec![0.0; n],
@@ -272,6 +275,7 @@ impl Workspace {
             k4: vec![0.0; n],
             tmp: vec![0.0; n],
             x: vec![0.0; net.cyl.len()],
+            p: if nn > 64 { vec![0.0; nn] } else { Vec::new() },
         }
     }
 }

@@ -13,6 +13,11 @@
 //! ẍ_v      = K_v·ω²·u − 2ζω·ẋ_v − ω²·x_v                                          (spool.rs, eq. 9)
 //! ```
 //!
+//! A distributed line ([`super::line_distributed`]) is the same kinds of element: its series
+//! terms are line elements with an inertance weight `w` and time-constant factor, `d(ṁ)/dt =
+//! w·(A/L)·ΔP − ṁ/(c·τ_f)`, its segments are nodes, and its heat exchange adds stateless links
+//! `ṁ = G(P̄)·(P_a − P_b)` to side nodes.
+//!
 //! Mass states make the chamber equation (paper eq. 4–7) exact in the piston coordinate and make
 //! total gas mass a sum of exactly cancelling line terms: with valves shut it is conserved to
 //! round-off. A node that a line's inertia drains completely within a sub-step is refilled from
@@ -31,6 +36,9 @@
 //! controller reads its sensors and holds its voltages (zero-order hold). Spool end stops are
 //! enforced after every sub-step (no windup). The cylinders move linearly across the step
 //! (`x_c(τ) = x_c0 + ẋ_c·τ`), which is how the Rapier coupling hands over the piston path.
+//! Distributed lines lower `h_max` where their fastest mode needs it (the ladder's acoustic
+//! mode ≈ 2.2·c/Δx and the fastest friction or heat term at the circuit's lowest pressure, kept
+//! below 2.0/h).
 //!
 //! # Limitations
 //! Fixed-step explicit RK4: very small volumes (dead volume ≪ 1 cm³) or very high spool
@@ -39,7 +47,7 @@
 //! model limits.
 
 use super::chamber::{self, ChamberSide};
-use super::circuit::{CircuitError, CircuitSpec, LineLump, SensorKind};
+use super::circuit::{CircuitError, CircuitSpec, LineLump, LineModel, SensorKind};
 use super::controller;
 use super::dual::Scalar;
 use super::fault::NetworkFaults;
@@ -79,6 +87,29 @@ struct LineRes {
     to: usize,
     d: f64,
     l: f64,
+    /// Inertance weight `w` \[-\] (1 for a lumped element; a friction term's weight in a
+    /// distributed line, [`super::line_distributed`]).
+    gain: f64,
+    /// Time constant over the steady `τ_f` \[-\] (1 lumped; `8·c_k` for a friction term).
+    tau_scale: f64,
+    /// Index of the spec line this element belongs to.
+    group: usize,
+    /// Whether the element leaves the spec line's `from` node (its flow is the line's inlet flow).
+    inlet: bool,
+}
+
+/// A heat-exchange link of a distributed line: mass flow `G(P̄)·(P_a − P_b)` from the main node
+/// `a` to its side node `b` (no state; [`super::line_distributed::heat_conductance`]).
+#[derive(Clone, Debug)]
+struct LinkRes {
+    a: usize,
+    b: usize,
+    /// Effective volume of the side node \[m³\].
+    v_side: f64,
+    /// Thermal time-constant factor `c_k` \[-\].
+    tau_factor: f64,
+    /// Line diameter \[m\].
+    d: f64,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -124,6 +155,8 @@ pub struct Network {
     cyl: Vec<CylRes>,
     valves: Vec<ValveRes>,
     lines: Vec<LineRes>,
+    links: Vec<LinkRes>,
+    line_gas: super::line_distributed::LineGas,
     sensors: Vec<SensorRes>,
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
@@ -245,7 +278,7 @@ impl Network {
     pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
         self.pack(state, &mut ws.y);
         ws.k1.resize(ws.y.len(), 0.0);
-        self.derivative(&ws.y, &state.voltage, x, &mut ws.k1);
+        self.derivative(&ws.y, &state.voltage, x, &mut ws.k1, &mut ws.p);
     }
 
     /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).
@@ -328,6 +361,18 @@ impl Network {
     /// Number of sensors.
     pub fn num_sensors(&self) -> usize {
         self.sensors.len()
+    }
+
+    /// Mass flow [kg/s] entering spec line `i` at its `from` node (positive towards `to`): the
+    /// line's own state for a lumped line, the sum of the first series element's friction
+    /// terms for a distributed one.
+    pub fn line_inlet_flow(&self, state: &NetworkState, i: usize) -> f64 {
+        self.lines
+            .iter()
+            .zip(&state.line_flow)
+            .filter(|(l, _)| l.group == i && l.inlet)
+            .map(|(_, q)| q)
+            .sum()
     }
 
     /// Total gas mass in the network \[kg\].

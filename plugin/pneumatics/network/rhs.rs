@@ -10,6 +10,20 @@ impl Network {
     /// so [`crate::pneumatics::dual::Dual`] gives exact Jacobians (used by the linearisation).
     /// `dy` must have the length of `y`.
     pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], dy: &mut [S]) {
+        let mut p_heap = Vec::new();
+        self.rhs_with(y, voltage, x, dy, &mut p_heap);
+    }
+
+    /// [`Self::rhs`] with a caller-owned pressure buffer for networks of more than 64 nodes
+    /// (distributed lines), so the integrator does not allocate per evaluation.
+    pub(super) fn rhs_with<S: Scalar>(
+        &self,
+        y: &[S],
+        voltage: &[S],
+        x: &[S],
+        dy: &mut [S],
+        p_heap: &mut Vec<S>,
+    ) {
         let nn = self.node_fixed_volume.len();
         let nl = self.lines.len();
         let nv = self.valves.len();
@@ -21,12 +35,11 @@ impl Network {
         let (dxv, dvv) = drest.split_at_mut(nv);
         // Pressures.
         let mut p = [S::cst(0.0); 64];
-        let mut p_heap = Vec::new();
         let p: &mut [S] = if nn <= 64 {
             &mut p[..nn]
         } else {
             p_heap.resize(nn, S::cst(0.0));
-            &mut p_heap
+            &mut p_heap[..]
         };
         for n in 0..nn {
             p[n] = chamber::pressure(m[n].max_c(0.0), self.node_volume_s(n, x), self.rt);
@@ -86,23 +99,39 @@ impl Network {
                 }
             }
         }
+        let mu = self.gas.viscosity.value;
         for (i, l) in self.lines.iter().enumerate() {
             dm[l.from] = dm[l.from] - q[i];
             dm[l.to] = dm[l.to] + q[i];
-            dq[i] = line::mass_flow_rate_derivative(
-                l.d,
-                l.l,
-                p[l.from],
-                p[l.to],
-                q[i],
-                self.rt,
-                self.gas.viscosity.value,
+            // Paper eq. 13 (line.rs) with the element's inertance weight and time-constant
+            // factor (both 1 for a lumped element: bit-for-bit eq. 13).
+            let tau = line::friction_time_constant(l.d, (p[l.from] + p[l.to]) * 0.5, self.rt, mu)
+                * l.tau_scale;
+            dq[i] = (p[l.from] - p[l.to]) * (line::area(l.d) * l.gain / l.l) - q[i] / tau;
+        }
+        for k in &self.links {
+            let g = crate::pneumatics::line_distributed::heat_conductance(
+                k.v_side,
+                k.tau_factor,
+                k.d,
+                (p[k.a] + p[k.b]) * 0.5,
+                &self.line_gas,
             );
+            let flow = g * (p[k.a] - p[k.b]);
+            dm[k.a] = dm[k.a] - flow;
+            dm[k.b] = dm[k.b] + flow;
         }
     }
 
-    pub(super) fn derivative(&self, y: &[f64], voltage: &[f64], x: &[f64], dy: &mut [f64]) {
-        self.rhs(y, voltage, x, dy);
+    pub(super) fn derivative(
+        &self,
+        y: &[f64],
+        voltage: &[f64],
+        x: &[f64],
+        dy: &mut [f64],
+        p: &mut Vec<f64>,
+    ) {
+        self.rhs_with(y, voltage, x, dy, p);
     }
 
     /// [`Self::node_volume`], generic over the scalar.

@@ -319,15 +319,57 @@ fn parse_valve(file: &str, c: Node, fp: &Fpmc2013) -> Result<ValveSpec, RigError
     })
 }
 
-/// `<line name from to length diameter lump>`.
+/// `<line name from to length diameter lump segments model max_frequency>`.
 fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> {
     let e = El::new(
         file,
         c,
         "line",
         true,
-        &["from", "to", "length", "diameter", "lump", "segments"],
+        &[
+            "from",
+            "to",
+            "length",
+            "diameter",
+            "lump",
+            "segments",
+            "model",
+            "max_frequency",
+        ],
     )?;
+    let model = match e.opt("model") {
+        None | Some("lumped") => {
+            if e.opt("max_frequency").is_some() {
+                return Err(e.err(
+                    "max_frequency",
+                    "only a `model=\"distributed\"` line has a `max_frequency`".into(),
+                ));
+            }
+            LineModel::Lumped
+        }
+        Some("distributed") => {
+            let max_frequency = e.sourced(
+                "max_frequency",
+                &Param::new(
+                    30.0,
+                    Source::Assumption(
+                        "distributed line built for 0–30 Hz (the band docs/lines.md validates)",
+                    ),
+                ),
+            )?;
+            let f = max_frequency.value;
+            if !(f > 0.0 && f <= 1000.0) {
+                return Err(e.err("max_frequency", format!("{f} Hz is not in (0, 1000]")));
+            }
+            LineModel::Distributed { max_frequency }
+        }
+        Some(other) => {
+            return Err(e.err(
+                "model",
+                format!("`{other}` is not one of lumped, distributed"),
+            ))
+        }
+    };
     let lump = match e.opt("lump") {
         None | Some("to") => LineLump::To,
         Some("from") => LineLump::From,
@@ -336,13 +378,20 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
             return Err(e.err("lump", format!("`{other}` is not one of to, from, split")))
         }
     };
+    let distributed = matches!(model, LineModel::Distributed { .. });
+    let max_segments = if distributed {
+        MAX_DISTRIBUTED_SEGMENTS
+    } else {
+        MAX_LINE_SEGMENTS
+    };
     let segments = match e.num("segments")? {
+        None if distributed => 0,
         None => 1,
-        Some(n) if n.fract() == 0.0 && (1.0..=MAX_LINE_SEGMENTS as f64).contains(&n) => n as usize,
+        Some(n) if n.fract() == 0.0 && (1.0..=max_segments as f64).contains(&n) => n as usize,
         Some(n) => {
             return Err(e.err(
                 "segments",
-                format!("{n} is not a whole number in 1..={MAX_LINE_SEGMENTS}"),
+                format!("{n} is not a whole number in 1..={max_segments}"),
             ))
         }
     };
@@ -354,6 +403,7 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
         diameter: e.sourced("diameter", &fp.line_diameter)?,
         lump,
         segments,
+        model,
     })
 }
 

@@ -52,7 +52,7 @@ use std::path::Path;
 use roxmltree::{Document, Node, ParsingOptions};
 
 use super::error::RigError;
-use crate::pneumatics::circuit::MAX_LINE_SEGMENTS;
+use crate::pneumatics::circuit::{LineModel, MAX_DISTRIBUTED_SEGMENTS, MAX_LINE_SEGMENTS};
 use crate::pneumatics::leakage::{CylinderLeakage, ValveImperfections};
 use crate::pneumatics::params::{fpmc2013, Fpmc2013, Param};
 use crate::pneumatics::seal_friction::SealFriction;

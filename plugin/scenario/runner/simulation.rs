@@ -293,7 +293,8 @@ impl Simulation {
             axis,
         );
         let p = |n: usize| sys.node_pressure(n);
-        let line = |l: Option<usize>| l.map_or(f64::NAN, |i| sys.state.line_flow[i]);
+        let line =
+            |l: Option<usize>| l.map_or(f64::NAN, |i| sys.network.line_inlet_flow(&sys.state, i));
         let spool = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.spools[i].x);
         let volt = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.voltage[i]);
         // Line flow sign: positive from master towards slave.
