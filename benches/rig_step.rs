@@ -2,10 +2,12 @@
 //! pneumatic post-step alone, the 50×50 phase-margin map, and a parallel nonlinear sweep on one
 //! and two threads.
 //!
-//! `cargo bench --bench rig_step` runs them and, after criterion's report, prints the two
-//! ratios the goals are stated in: the pneumatic overhead over the bare step (goal ≤ 25 %) and
-//! the sweep's speed-up on two threads (goal ≥ 1.8×), measured by interleaved batches so that
-//! both sides see the same machine state. Method and results: `docs/performance.md`.
+//! `cargo bench --bench rig_step` runs them and, after criterion's report, prints the ratios
+//! the goals are stated in: the pneumatic overhead over the bare step (goal ≤ 25 %), the ratio
+//! to the MuJoCo peer, the cost per rig-step of N rigs in one world and of N worlds on a rayon
+//! pool (N = 1 … 256; with `SCALING_PLOT=path.png` also plotted), and the sweeps' speed-up on
+//! two threads (4 runs: goal ≥ 1.8×; 256 runs: ≥ 1.9×), measured by interleaved batches so
+//! that both sides see the same machine state. Method and results: `docs/performance.md`.
 
 use criterion::{black_box, Criterion};
 use pneumatic_teleop::analysis::map::{linspace, phase_margin_map};
@@ -198,12 +200,18 @@ fn bench_map(c: &mut Criterion) {
 
 /// Four 1 s wall runs with different K_s, in a pool of `threads`.
 fn sweep(threads: usize) -> f64 {
+    sweep_runs(threads, 4, 1.0)
+}
+
+/// `runs` wall runs of `duration` \[s\] with K_s spread over 1.5–3 N/mm, in a pool of
+/// `threads`; returns the sum of their steady hand forces (so nothing is optimised away).
+fn sweep_runs(threads: usize, runs: usize, duration: f64) -> f64 {
     let base = Scenario::default_wall().unwrap();
-    let cases: Vec<Scenario> = (0..4)
+    let cases: Vec<Scenario> = (0..runs)
         .map(|i| {
             let mut s = base.clone();
-            s.config.duration = 1.0;
-            s.circuit.controllers[0].ks.value = 1500.0 + 500.0 * i as f64;
+            s.config.duration = duration;
+            s.circuit.controllers[0].ks.value = 1500.0 + 1500.0 * i as f64 / runs as f64;
             s
         })
         .collect();
@@ -280,10 +288,64 @@ fn peer_step() -> Result<f64, String> {
         .ok_or_else(|| format!("no \"us/step\" in the peer's output: {text}"))
 }
 
+/// Cost per rig-step [s] of `n` independent worlds (one rig each, settled in wall contact)
+/// stepped together on a rayon pool of `threads`: a Monte Carlo or sweep in lock-step. Median
+/// of 7 batches.
+fn pool_per_rig_step(n: usize, threads: usize) -> f64 {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let mut sims: Vec<Simulation> = (0..n).map(|_| settled_wall()).collect();
+    let steps = (4000 / n).max(20);
+    let mut t: Vec<f64> = (0..7)
+        .map(|_| {
+            let t0 = Instant::now();
+            pool.install(|| {
+                sims.par_iter_mut().for_each(|s| {
+                    for _ in 0..steps {
+                        black_box(s.step());
+                    }
+                })
+            });
+            t0.elapsed().as_secs_f64() / (steps * n) as f64
+        })
+        .collect();
+    t.sort_by(|a, b| a.total_cmp(b));
+    t[t.len() / 2]
+}
+
+/// Writes the scaling figure (cost per rig-step against N, both ways) to `path`.
+fn scaling_plot(path: &str, fleet: &[(f64, f64)], pool: &[(f64, f64)], threads: usize) {
+    use pneumatic_teleop::report::{line_plot, LinePlot, Series};
+    let plot = LinePlot {
+        title: "Cost per rig-step at 1 kHz against the number of rigs".into(),
+        x_label: "rigs N".into(),
+        y_label: "time per rig-step [µs]".into(),
+        series: vec![
+            Series::new(
+                "N rigs in one Rapier world (1 thread), free, hand holding the master",
+                fleet.to_vec(),
+            ),
+            Series::new(
+                format!("N worlds on a rayon pool ({threads} threads), wall contact"),
+                pool.to_vec(),
+            ),
+        ],
+        log_x: true,
+        log_y: false,
+    };
+    match line_plot(std::path::Path::new(path), &plot, (900, 500)) {
+        Ok(()) => println!("scaling plot written to {path}"),
+        Err(e) => println!("scaling plot not written: {e}"),
+    }
+}
+
 fn ratios() {
     println!();
     // Many rigs in one world: cost per rig-step, N = 1 … 256 (median of 11 batches).
     let mut one = 0.0;
+    let mut fleet_points = Vec::new();
     for n in [1usize, 4, 16, 64, 256] {
         let mut f = Fleet::new(n);
         for _ in 0..50 {
@@ -304,12 +366,27 @@ fn ratios() {
         if n == 1 {
             one = per;
         }
+        fleet_points.push((n as f64, per * 1e6));
         println!(
             "fleet of {n:3} rigs in one world: {:.2} µs per rig-step, {:.2}× one rig's (goal: no \
              superlinear growth, ≤ 1×)",
             per * 1e6,
             per / one
         );
+    }
+    // Many worlds on a pool: the same N, each rig its own world, stepped in parallel.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut pool_points = Vec::new();
+    for n in [1usize, 4, 16, 64, 256] {
+        let per = pool_per_rig_step(n, threads);
+        pool_points.push((n as f64, per * 1e6));
+        println!(
+            "{n:3} worlds on a rayon pool of {threads}: {:.2} µs per rig-step (wall contact)",
+            per * 1e6
+        );
+    }
+    if let Ok(path) = std::env::var("SCALING_PLOT") {
+        scaling_plot(&path, &fleet_points, &pool_points, threads);
     }
     // The peer first and last, around our measurement (the machines are noisy).
     let peer_before = peer_step();
@@ -373,6 +450,21 @@ fn ratios() {
         t2,
         t1 / t2,
         std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    let (t1, t2) = interleaved(
+        3,
+        1,
+        || {
+            black_box(sweep_runs(1, 256, 0.25));
+        },
+        || {
+            black_box(sweep_runs(2, 256, 0.25));
+        },
+    );
+    println!(
+        "nonlinear sweep (256 runs of 0.25 s): 1 thread {t1:.2} s, 2 threads {t2:.2} s, speed-up \
+         {:.2}x (goal ≥ 1.9x on 2 cores)",
+        t1 / t2
     );
 }
 
