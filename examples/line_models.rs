@@ -6,7 +6,8 @@
 //! (`pneumatics::line_distributed`, built for 30 Hz), from 0.25 to 30 Hz.
 //!
 //! Then the stiffness loop's margins (sampled 1 kHz, paper gains) with the rig's lines as 1, 4
-//! and 16 lumped segments and as distributed lines built for 10 and 20 Hz, at 5, 10 and 15 m.
+//! and 16 lumped segments and as distributed lines built for 10 and 20 Hz, at 5, 10 and 15 m;
+//! and the transmitted impedance felt at the master with either line model.
 //!
 //! Run: `cargo run --release --example line_models`.
 
@@ -133,6 +134,45 @@ fn main() {
                 "| {length} | {label} | {:.1} | {:.2} | {:.2} | {:.2} |",
                 m.phase_margin_deg, m.crossover_hz, m.gain_margin_db, m.phase_crossover_hz
             );
+        }
+    }
+    println!(
+        "\n**Transmitted impedance** `|Z_t|` [N·s/m] felt at the master (paper gains, sampled \
+         1 kHz; `transparency::zwidth::rendered_range`): slave free / slave held rigidly, with \
+         the paper's single element and with distributed lines (10 Hz band)\n"
+    );
+    let freqs = [0.5, 1.0, 2.0, 5.0, 10.0];
+    println!(
+        "| line [m] | model | {} |",
+        freqs.map(|f| format!("{f} Hz")).join(" | ")
+    );
+    println!("|---|---|{}", "---|".repeat(freqs.len()));
+    for length in [5.0, 15.0] {
+        for dist in [false, true] {
+            let mut sc = scenario(length);
+            if dist {
+                for l in &mut sc.circuit.lines {
+                    l.segments = 0;
+                    l.model = LineModel::Distributed {
+                        max_frequency: Param::new(10.0, Source::Code),
+                    };
+                }
+            }
+            let lp = analysis::stiffness_loop(&sc).unwrap();
+            let c = &lp.plant.network.controllers()[lp.controller];
+            let z = pneumatic_teleop::transparency::zwidth::rendered_range(
+                &lp,
+                c.kp,
+                c.ks,
+                Timing::Sampled,
+                &freqs,
+            );
+            let cells: Vec<String> = z
+                .iter()
+                .map(|(_, free, rigid)| format!("{free:.1} / {rigid:.0}"))
+                .collect();
+            let model = if dist { "distributed" } else { "1 element" };
+            println!("| {length} | {model} | {} |", cells.join(" | "));
         }
     }
 }
