@@ -3,8 +3,9 @@
 //! linearisation against that ladder, and its steady and conservative behaviour in the time
 //! domain. Every expected value comes from the exact line, a closed form or a conservation law.
 
-use nalgebra::{Complex, DMatrix, DVector};
-use pneumatic_teleop::pneumatics::dual::Dual;
+mod common;
+
+use nalgebra::Complex;
 use pneumatic_teleop::pneumatics::line_distributed::{self, Design, LineGas};
 use pneumatic_teleop::pneumatics::line_exact::{lumped_blocked_transfer, LineState};
 use pneumatic_teleop::pneumatics::params::Param;
@@ -140,24 +141,6 @@ fn below_the_papers_bound_the_distributed_line_recovers_the_lumped_element() {
     }
 }
 
-/// Exact Jacobian of the network's right-hand side at `y0` (one dual direction per state).
-fn jacobian(net: &Network, y0: &[f64]) -> DMatrix<f64> {
-    let dim = y0.len();
-    let volt = vec![Dual::new(0.0, 0.0); net.num_valves()];
-    let mut jac = DMatrix::<f64>::zeros(dim, dim);
-    let mut y: Vec<Dual> = y0.iter().map(|&v| Dual::new(v, 0.0)).collect();
-    let mut dy = vec![Dual::new(0.0, 0.0); dim];
-    for j in 0..dim {
-        y[j].d = 1.0;
-        net.rhs(&y, &volt, &[], &mut dy);
-        for i in 0..dim {
-            jac[(i, j)] = dy[i].d;
-        }
-        y[j].d = 0.0;
-    }
-    jac
-}
-
 #[test]
 fn the_network_linearises_to_the_distributed_ladder_transfer() {
     // The time-domain element is the ladder of `line_distributed::transfer_matrix`: the
@@ -178,22 +161,11 @@ fn the_network_linearises_to_the_distributed_ladder_transfer() {
             2 + design.num_states(),
             "states: the two end nodes and the line's"
         );
-        let jac = jacobian(&net, &y0);
-        let keep: Vec<usize> = (1..y0.len()).collect();
-        let v_in = net.node_volume(0, &[]);
+        let jac = common::jacobian(&net, &y0);
         let l = line_state(length);
         for f in [0.5, 2.0, 0.5 * f_max, f_max] {
             let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f);
-            let m = keep.len();
-            let a = DMatrix::<Complex<f64>>::from_fn(m, m, |i, j| {
-                let diag = if i == j { s } else { Complex::new(0.0, 0.0) };
-                diag - Complex::new(jac[(keep[i], keep[j])], 0.0)
-            });
-            let b = DVector::<Complex<f64>>::from_fn(m, |i, _| {
-                Complex::new(jac[(keep[i], 0)] * v_in / g.rt(), 0.0)
-            });
-            let x = a.lu().solve(&b).expect("regular");
-            let p_out = x[0] * (g.rt() / v_out);
+            let p_out = common::node_pressure_transfer(&net, &jac, g.rt(), s);
             let t = line_distributed::transfer_matrix(&l, &design, s);
             let ladder = Complex::new(1.0, 0.0) / (t[0][0] + t[0][1] * s * (v_out / P_BAR));
             // The same linear system written two ways; LU on ≤ 230 states with time constants

@@ -4,6 +4,8 @@
 //! computation written out here (never from the code under test), and every tolerance says why it
 //! has its size. Numbers are SI throughout; pressures are absolute.
 
+mod common;
+
 use pneumatic_teleop::pneumatics::chamber::{self, ChamberSide};
 use pneumatic_teleop::pneumatics::controller::{bias_pressure, stiffness_law};
 use pneumatic_teleop::pneumatics::leakage::{self, ValveImperfections};
@@ -1269,8 +1271,7 @@ fn a_segmented_line_linearises_to_the_lumped_ladder_transfer() {
     // no flow), with the inlet node's mass taken as the input: P₂/P₁(jω) from
     // C·(jωI − A)⁻¹·B must equal the ladder formula of `line_exact::segmented_blocked_transfer`
     // (an independent chain-matrix computation) for N = 1, 4, 16 segments.
-    use nalgebra::{Complex, DMatrix, DVector};
-    use pneumatic_teleop::pneumatics::dual::Dual;
+    use nalgebra::Complex;
     use pneumatic_teleop::pneumatics::line_exact::{segmented_blocked_transfer, LineState};
     let g = Gas::default();
     let p_bar = 5.3e5;
@@ -1286,24 +1287,7 @@ fn a_segmented_line_linearises_to_the_lumped_ladder_transfer() {
         let net = Network::new(&spec).unwrap();
         let state = net.initial_state(Some(p_bar), &[]);
         let y0 = net.pack_state(&state);
-        let dim = y0.len();
-        let volt = vec![Dual::new(0.0, 0.0); net.num_valves()];
-        // Exact Jacobian, one dual direction per state.
-        let mut jac = DMatrix::<f64>::zeros(dim, dim);
-        for j in 0..dim {
-            let y: Vec<Dual> = (0..dim)
-                .map(|i| Dual::new(y0[i], if i == j { 1.0 } else { 0.0 }))
-                .collect();
-            let mut dy = vec![Dual::new(0.0, 0.0); dim];
-            net.rhs(&y, &volt, &[], &mut dy);
-            for i in 0..dim {
-                jac[(i, j)] = dy[i].d;
-            }
-        }
-        // State 0 is m(in) (the input), state 1 is m(out) (the output); the rest follow.
-        let keep: Vec<usize> = (1..dim).collect();
-        let v_in = net.node_volume(0, &[]);
-        let v_out = net.node_volume(1, &[]);
+        let jac = common::jacobian(&net, &y0);
         let l = LineState {
             diameter: 0.004,
             length: 15.0,
@@ -1315,17 +1299,7 @@ fn a_segmented_line_linearises_to_the_lumped_ladder_transfer() {
         };
         for f in [0.5, 2.0, 5.0, 20.0] {
             let s = Complex::new(0.0, 2.0 * std::f64::consts::PI * f);
-            let m = keep.len();
-            let a = DMatrix::<Complex<f64>>::from_fn(m, m, |i, j| {
-                let diag = if i == j { s } else { Complex::new(0.0, 0.0) };
-                diag - Complex::new(jac[(keep[i], keep[j])], 0.0)
-            });
-            // ∂ṁ/∂m_in · dm_in/dP_in (= V_in/(RT)) for a unit inlet pressure.
-            let b = DVector::<Complex<f64>>::from_fn(m, |i, _| {
-                Complex::new(jac[(keep[i], 0)] * v_in / g.rt(), 0.0)
-            });
-            let x = a.lu().solve(&b).expect("regular");
-            let p_out = x[0] * (g.rt() / v_out);
+            let p_out = common::node_pressure_transfer(&net, &jac, g.rt(), s);
             let ladder = segmented_blocked_transfer(&l, n, s);
             // Both are the same linear system written two ways: agreement to rounding of the
             // LU solve on up to 32 states (condition ≈ 1e6) — 1e-7 relative.

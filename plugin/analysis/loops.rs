@@ -27,7 +27,7 @@
 //! openings and end stops are absent. The sampled model has no computation delay (as the
 //! simulation).
 
-use super::lti::{log_grid, margins_from_samples, Domain, Lti, Margins};
+use super::lti::{log_grid, margins_from_samples, Domain, FreqEvaluator, Lti, Margins};
 use super::plant::{Load, RigPlant};
 use nalgebra::{Complex, DMatrix};
 
@@ -229,7 +229,7 @@ impl StiffnessLoop {
         let inner = self.inner(kp, timing);
         let ev = inner.evaluator();
         let h: Vec<Complex<f64>> = freqs.iter().map(|&f| ev.freq_response(f, 0, 0)).collect();
-        self.analyse_with(&inner, &h, kp, ks, freqs)
+        self.analyse_evaluated(&inner, &ev, &h, kp, ks, freqs)
     }
 
     /// [`Self::analyse`] with the inner loop and `H` on `freqs` precomputed (for maps: `H`
@@ -242,9 +242,22 @@ impl StiffnessLoop {
         ks: f64,
         freqs: &[f64],
     ) -> LoopAnalysis {
+        self.analyse_evaluated(inner, &inner.evaluator(), h, kp, ks, freqs)
+    }
+
+    /// [`Self::analyse_with`] with the inner loop's evaluator already built (it is the O(n³)
+    /// part for models with distributed lines).
+    fn analyse_evaluated(
+        &self,
+        inner: &Lti,
+        ev: &FreqEvaluator,
+        h: &[Complex<f64>],
+        kp: f64,
+        ks: f64,
+        freqs: &[f64],
+    ) -> LoopAnalysis {
         let k = -ks / self.area;
         let vals: Vec<Complex<f64>> = h.iter().map(|z| z * k).collect();
-        let ev = inner.evaluator();
         let lf = |f: f64| ev.freq_response(f, 0, 0) * k;
         let margins = margins_from_samples(&lf, freqs, &vals);
         let cl = self.close_outer(inner, ks);

@@ -1,0 +1,49 @@
+//! Helpers shared by test crates: the network's dual-number linearisation about a state, and
+//! the pressure transfer between two of its nodes read from it.
+
+use nalgebra::{Complex, DMatrix, DVector};
+use pneumatic_teleop::pneumatics::dual::Dual;
+use pneumatic_teleop::pneumatics::Network;
+
+/// Exact Jacobian of the network's right-hand side at the packed state `y0` (one dual
+/// direction per state), no cylinders, valves at zero voltage.
+pub fn jacobian(net: &Network, y0: &[f64]) -> DMatrix<f64> {
+    let dim = y0.len();
+    let volt = vec![Dual::new(0.0, 0.0); net.num_valves()];
+    let mut jac = DMatrix::<f64>::zeros(dim, dim);
+    let mut y: Vec<Dual> = y0.iter().map(|&v| Dual::new(v, 0.0)).collect();
+    let mut dy = vec![Dual::new(0.0, 0.0); dim];
+    for j in 0..dim {
+        y[j].d = 1.0;
+        net.rhs(&y, &volt, &[], &mut dy);
+        for i in 0..dim {
+            jac[(i, j)] = dy[i].d;
+        }
+        y[j].d = 0.0;
+    }
+    jac
+}
+
+/// `P_out/P_in(s)` of the linearised network `jac`, with node 0's pressure the input (its mass
+/// state held, driven as `V_in/(R·T)·P_in`) and node 1 the output: `C·(sI − A)⁻¹·B` on the
+/// remaining states, by one LU solve. `rt` is `R·T` [J/kg].
+pub fn node_pressure_transfer(
+    net: &Network,
+    jac: &DMatrix<f64>,
+    rt: f64,
+    s: Complex<f64>,
+) -> Complex<f64> {
+    let keep: Vec<usize> = (1..jac.nrows()).collect();
+    let (v_in, v_out) = (net.node_volume(0, &[]), net.node_volume(1, &[]));
+    let m = keep.len();
+    let a = DMatrix::<Complex<f64>>::from_fn(m, m, |i, j| {
+        let diag = if i == j { s } else { Complex::new(0.0, 0.0) };
+        diag - Complex::new(jac[(keep[i], keep[j])], 0.0)
+    });
+    // ∂ṁ/∂m_in · dm_in/dP_in (= V_in/(RT)) for a unit inlet pressure.
+    let b = DVector::<Complex<f64>>::from_fn(m, |i, _| {
+        Complex::new(jac[(keep[i], 0)] * v_in / rt, 0.0)
+    });
+    let x = a.lu().solve(&b).expect("regular");
+    x[0] * (rt / v_out)
+}
