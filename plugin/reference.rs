@@ -275,7 +275,7 @@ impl RigReference {
         let (vs, hand) = rest.split_at(nc);
         xbuf.copy_from_slice(xs);
         let (dyn_, dmech) = dz.split_at_mut(ny);
-        self.network.rhs(yn, &self.state.voltage, xbuf, dyn_);
+        self.network.rhs(yn, &self.state.voltage, xbuf, vs, dyn_);
         let (dx, drest) = dmech.split_at_mut(nc);
         let (dv, dhand) = drest.split_at_mut(nc);
         let (x_h, v_h) = (hand[0], hand[1]);

@@ -1377,3 +1377,50 @@ fn distributed_lines_are_read_and_contradictions_refused() {
         );
     }
 }
+
+#[test]
+fn thermal_chambers_are_read_and_contradictions_refused() {
+    use pneumatic_teleop::pneumatics::thermal::ChamberThermal;
+    let c = "<cylinder name=\"master\" joint=\"master_slide\" chamber1=\"m1\" chamber2=\"m2\"/>";
+    let with = |attrs: &str| {
+        load_rig_str(
+            &edit(
+                c,
+                &format!(
+                    "<cylinder name=\"master\" joint=\"master_slide\" chamber1=\"m1\" \
+                     chamber2=\"m2\" {attrs}/>"
+                ),
+            ),
+            "thermal",
+        )
+    };
+    let rig = with("thermal=\"energy\" heat_transfer=\"25\"").unwrap();
+    assert_eq!(rig.circuit.cylinders[0].thermal.heat_transfer(), Some(25.0));
+    assert_eq!(rig.circuit.cylinders[1].thermal, ChamberThermal::Isothermal);
+    assert_eq!(
+        with("thermal=\"isothermal\"").unwrap().circuit.cylinders[0].thermal,
+        ChamberThermal::Isothermal
+    );
+    for (attrs, field) in [
+        ("thermal=\"polytropic\"", "thermal"),
+        ("heat_transfer=\"25\"", "heat_transfer"),
+        ("thermal=\"energy\"", "heat_transfer"),
+        ("thermal=\"energy\" heat_transfer=\"hot\"", "heat_transfer"),
+        ("thermal=\"energy\" heat_transfer=\"NaN\"", "heat_transfer"),
+    ] {
+        let e = with(attrs).unwrap_err();
+        assert_eq!(
+            (e.element(), e.name(), e.attribute()),
+            (Some("cylinder"), Some("master"), Some(field)),
+            "{attrs}: {e}"
+        );
+    }
+    // Out of [0, 1e5] W/(m²·K): refused by the shared parameter bounds, naming the parameter.
+    for h in ["-1", "1e7"] {
+        let e = with(&format!("thermal=\"energy\" heat_transfer=\"{h}\"")).unwrap_err();
+        assert!(
+            e.to_string().contains("cylinder.master.heat_transfer"),
+            "{h}: {e}"
+        );
+    }
+}

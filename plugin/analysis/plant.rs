@@ -32,7 +32,7 @@
 
 use super::lti::{Domain, Lti};
 use crate::pneumatics::dual::{Dual, Scalar};
-use crate::pneumatics::{chamber, Network, NetworkState};
+use crate::pneumatics::{Network, NetworkState};
 use nalgebra::DMatrix;
 
 /// What holds a cylinder's rod besides the gas.
@@ -262,12 +262,12 @@ impl RigPlant {
         let nv = net.num_valves();
         let (x, v) = self.cylinders(z, w);
         let y = &z[self.net_offset..];
-        net.rhs(y, &w[..nv], &x, &mut dz[self.net_offset..]);
+        net.rhs(y, &w[..nv], &x, &v, &mut dz[self.net_offset..]);
         for c in 0..x.len() {
             let Some(i) = self.cyl_state[c] else { continue };
             let [n1, n2] = net.cylinder_nodes(c);
-            let p1 = chamber::pressure(y[n1], net.node_volume_s(n1, &x), net.gas().rt());
-            let p2 = chamber::pressure(y[n2], net.node_volume_s(n2, &x), net.gas().rt());
+            let p1 = net.packed_node_pressure(y, n1, &x);
+            let p2 = net.packed_node_pressure(y, n2, &x);
             let mut f =
                 (p1 - p2) * net.cylinder_area(c) - v[c] * net.cylinder_friction(c) + w[nv + c];
             if let Load::Spring { stiffness, damping } = self.loads[c] {
@@ -286,7 +286,7 @@ impl RigPlant {
         let ns = net.spec().sensors.len();
         for (s, o) in out.iter_mut().enumerate().take(ns) {
             *o = match (net.sensor_node(s), net.sensor_cylinder(s)) {
-                (Some(n), _) => chamber::pressure(y[n], net.node_volume_s(n, &x), net.gas().rt()),
+                (Some(n), _) => net.packed_node_pressure(y, n, &x),
                 (None, Some(c)) => x[c],
                 (None, None) => S::cst(f64::NAN),
             };

@@ -354,9 +354,9 @@ impl PneumaticSystem {
             };
             p.pneumatic = match self.scheme {
                 CouplingScheme::Predicted => {
-                    let f_flow = self
-                        .network
-                        .flow_force_rate(self.ws.rates(), i, &self.x_buf);
+                    let f_flow =
+                        self.network
+                            .flow_force_rate(&self.state, self.ws.rates(), i, &self.x_buf);
                     f_p + theta_dt * f_flow - beta * v
                 }
                 CouplingScheme::SemiImplicit => f_p,

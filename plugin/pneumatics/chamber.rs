@@ -13,7 +13,8 @@
 //! Paper §3.2, eq. 4–7 (after Richer & Hurmuzlu 1999).
 //!
 //! # Limitations
-//! Isothermal (see [`super::gas`]); no leakage past the piston; the dead volume is constant.
+//! Isothermal (see [`super::gas`]; [`super::thermal`] is the energy-equation option); the
+//! dead volume is constant; seal leakage is [`super::leakage`].
 
 use super::dual::Scalar;
 /// Which end of the cylinder a chamber is at.

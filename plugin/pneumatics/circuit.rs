@@ -21,6 +21,7 @@
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{Param, ParamVisitor};
 use super::seal_friction::SealFriction;
+use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
 
 /// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
@@ -70,6 +71,8 @@ pub struct CylinderSpec {
     /// Coulomb/Stribeck seal friction ([`super::seal_friction`]; none by default). Solved by
     /// the Rapier coupling, not by the network.
     pub seal_friction: SealFriction,
+    /// Thermal model of both chambers ([`super::thermal`]; isothermal by default).
+    pub thermal: ChamberThermal,
 }
 
 /// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
@@ -393,6 +396,7 @@ impl CircuitSpec {
             c.leakage.visit_params(&format!("cylinder.{}", c.name), v);
             c.seal_friction
                 .visit_params(&format!("cylinder.{}", c.name), v);
+            c.thermal.visit_params(&format!("cylinder.{}", c.name), v);
         }
         for va in &mut self.valves {
             va.flow.visit_params(&format!("valve.{}", va.name), v);
@@ -502,6 +506,24 @@ impl CircuitSpec {
                     element: c.name.clone(),
                     message: format!("both chambers on node `{}`", c.chamber1),
                 });
+            }
+            if c.thermal != ChamberThermal::Isothermal {
+                // One temperature per thermal chamber: its node may hold no other chamber.
+                for node_name in [&c.chamber1, &c.chamber2] {
+                    let shared = self.cylinders.iter().any(|o| {
+                        o.name != c.name && (&o.chamber1 == node_name || &o.chamber2 == node_name)
+                    });
+                    if shared {
+                        return Err(CircuitError::Inconsistent {
+                            kind: "cylinder",
+                            element: c.name.clone(),
+                            message: format!(
+                                "`thermal` chambers need a node of their own; `{node_name}` \
+                                 also holds another cylinder's chamber"
+                            ),
+                        });
+                    }
+                }
             }
             let f = &c.seal_friction;
             if f.breakaway.value < f.coulomb.value {

@@ -11,7 +11,8 @@
 //!
 //! # Limitations
 //! Isothermal: compression heating is ignored, which under-predicts the gas-spring stiffness of
-//! fast motions by up to the ratio of specific heats (κ = 1.4, the adiabatic limit). The viscosity
+//! fast motions by up to the ratio of specific heats (κ = 1.4, the adiabatic limit); thermal
+//! chambers ([`super::thermal`]) are the option that models it. The viscosity
 //! is constant (no temperature dependence).
 
 use super::params::{Bound, Param, ParamVisitor, Source};

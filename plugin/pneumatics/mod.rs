@@ -3,7 +3,7 @@
 //! One file per physical component, each with its equation, source and limitations:
 //! [`gas`], [`chamber`], [`valve`], [`spool`], [`line`](mod@line), [`hand`], [`controller`], and the fault
 //! models [`fault`]; valve null offset, underlap and seal leakage are [`leakage`]; Coulomb/Stribeck seal
-//! friction is [`seal_friction`]. The circuit description is [`circuit`], parameter provenance and the
+//! friction is [`seal_friction`]; thermal chambers (energy equation, wall heat) are [`thermal`]. The circuit description is [`circuit`], parameter provenance and the
 //! `fpmc2013` set are [`params`], [`network`] compiles a circuit into an integrable model, and
 //! [`dual`] is the forward-mode dual number that gives the linearisation exact Jacobians. The
 //! model they implement is `docs/model.md`.
@@ -24,6 +24,7 @@ pub mod params;
 pub mod presets;
 pub mod seal_friction;
 pub mod spool;
+pub mod thermal;
 pub mod valve;
 
 pub use circuit::{

@@ -19,6 +19,7 @@ use super::circuit::{
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{fpmc2013, Param, Source};
 use super::seal_friction::SealFriction;
+use super::thermal::ChamberThermal;
 use super::{Gas, HandParams, SpoolParams, ValveParams};
 
 impl ValveParams {
@@ -58,6 +59,22 @@ impl HandParams {
     }
 }
 
+impl ValveSpec {
+    /// An ideal `fpmc2013` valve named `name` on node `port`, fed from reservoir `supply` and
+    /// venting to reservoir `exhaust`.
+    pub fn fpmc2013(name: &str, port: &str, supply: &str, exhaust: &str) -> Self {
+        Self {
+            name: name.into(),
+            port: port.into(),
+            supply: supply.into(),
+            exhaust: exhaust.into(),
+            flow: ValveParams::fpmc2013(),
+            spool: SpoolParams::fpmc2013(),
+            imperfections: ValveImperfections::none(),
+        }
+    }
+}
+
 impl CylinderSpec {
     /// An `fpmc2013` cylinder named `name` on the prismatic joint `joint`, chamber 1 at node
     /// `chamber1`, chamber 2 at node `chamber2`.
@@ -74,6 +91,7 @@ impl CylinderSpec {
             stroke: d.stroke,
             leakage: CylinderLeakage::none(),
             seal_friction: SealFriction::none(),
+            thermal: ChamberThermal::Isothermal,
         }
     }
 }
@@ -113,15 +131,7 @@ impl CircuitSpec {
                 ),
             ),
         };
-        let valve = |name: &str, port: &str| ValveSpec {
-            name: name.into(),
-            port: port.into(),
-            supply: "supply".into(),
-            exhaust: "exhaust".into(),
-            flow: ValveParams::fpmc2013(),
-            spool: SpoolParams::fpmc2013(),
-            imperfections: ValveImperfections::none(),
-        };
+        let valve = |name: &str, port: &str| ValveSpec::fpmc2013(name, port, "supply", "exhaust");
         let sensor = |name: &str, kind: SensorKind| SensorSpec {
             name: name.into(),
             kind,

@@ -15,7 +15,7 @@ pub fn jacobian(net: &Network, y0: &[f64]) -> DMatrix<f64> {
     let mut dy = vec![Dual::new(0.0, 0.0); dim];
     for j in 0..dim {
         y[j].d = 1.0;
-        net.rhs(&y, &volt, &[], &mut dy);
+        net.rhs(&y, &volt, &[], &[], &mut dy);
         for i in 0..dim {
             jac[(i, j)] = dy[i].d;
         }

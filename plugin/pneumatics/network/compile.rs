@@ -261,6 +261,41 @@ impl Network {
             .iter()
             .map(|r| r.pressure.value)
             .fold(f64::INFINITY, f64::min);
+        // Thermal chambers (validated: one chamber per thermal node), in cylinder order.
+        let tgas = super::super::thermal::ThermalGas {
+            r: gas.r.value,
+            kappa: gas.kappa.value,
+            t_wall: gas.temperature.value,
+        };
+        let mut thermal = Vec::new();
+        let mut node_thermal = vec![None; node_fixed_volume.len()];
+        for (i, c) in spec.cylinders.iter().enumerate() {
+            let Some(h) = c.thermal.heat_transfer() else {
+                continue;
+            };
+            for (k, side) in [ChamberSide::One, ChamberSide::Two].into_iter().enumerate() {
+                let node = cyl[i].node[k];
+                node_thermal[node] = Some(thermal.len());
+                thermal.push(ThermalRes {
+                    node,
+                    cyl: i,
+                    side,
+                    h,
+                });
+            }
+            // RK4 sub-step bound: the wall relaxation at the dead volume and the lowest
+            // pressure of the circuit (thermal.rs), kept below 2/rate.
+            let rate = super::super::thermal::relaxation_rate(
+                cyl[i].area,
+                cyl[i].dead_volume,
+                p_lowest,
+                h,
+                &tgas,
+            );
+            if rate > 0.0 {
+                h_limit = h_limit.min(2.0 / rate);
+            }
+        }
         let any_leakage = valves
             .iter()
             .any(|v| v.null_offset != 0.0 || v.underlap != 0.0)
@@ -276,6 +311,9 @@ impl Network {
             lines,
             links,
             line_gas,
+            thermal,
+            node_thermal,
+            tgas,
             sensors,
             controllers,
             node_fixed_volume,

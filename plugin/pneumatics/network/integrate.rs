@@ -4,10 +4,10 @@
 use super::*;
 
 impl Network {
-    pub(super) fn sensor_value(&self, s: usize, m: &[f64], x: &[f64]) -> f64 {
+    pub(super) fn sensor_value(&self, s: usize, state: &NetworkState, x: &[f64]) -> f64 {
         match self.sensors[s] {
             SensorRes::Position(c) => x[c],
-            SensorRes::Pressure(n) => chamber::pressure(m[n], self.node_volume(n, x), self.rt),
+            SensorRes::Pressure(n) => self.node_pressure(state, n, x),
         }
     }
 
@@ -18,7 +18,7 @@ impl Network {
         if f.sensor_dropout.get(s).copied().unwrap_or(false) {
             return state.sensor_held[s];
         }
-        let mut v = self.sensor_value(s, &state.node_mass, x);
+        let mut v = self.sensor_value(s, state, x);
         if let Some(&b) = f.sensor_bias.get(s) {
             v += b;
         }
@@ -82,6 +82,10 @@ impl Network {
         let t_end = t_start + dt;
         let nc = self.cyl.len();
         ws.x.resize(nc, 0.0);
+        ws.v.resize(nc, 0.0);
+        for (c, mo) in motion.iter().enumerate().take(nc) {
+            ws.v[c] = mo.v;
+        }
         let pos = |ws_x: &mut Vec<f64>, t: f64| {
             for (c, mo) in motion.iter().enumerate().take(nc) {
                 ws_x[c] = mo.x0 + mo.v * (t - t_start);
@@ -136,24 +140,25 @@ impl Network {
             k4,
             tmp,
             x,
+            v,
             p,
         } = ws;
         set_x(x, t);
-        self.derivative(y, voltage, x, k1, p);
+        self.derivative(y, voltage, x, v, k1, p);
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k1[i];
         }
         set_x(x, t + 0.5 * h);
-        self.derivative(tmp, voltage, x, k2, p);
+        self.derivative(tmp, voltage, x, v, k2, p);
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k2[i];
         }
-        self.derivative(tmp, voltage, x, k3, p);
+        self.derivative(tmp, voltage, x, v, k3, p);
         for i in 0..n {
             tmp[i] = y[i] + h * k3[i];
         }
         set_x(x, t + h);
-        self.derivative(tmp, voltage, x, k4, p);
+        self.derivative(tmp, voltage, x, v, k4, p);
         for i in 0..n {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -209,6 +214,14 @@ impl Network {
                 *m = 0.0;
             }
         }
+        // A chamber temperature cannot leave (0, ∞); guard an RK4 overshoot of a node that a
+        // sub-step nearly emptied (its temperature then carries no energy).
+        let off = nn + nl + 2 * nv;
+        for t in &mut y[off..] {
+            if t.is_nan() || *t < 1.0 {
+                *t = 1.0;
+            }
+        }
         for i in 0..nv {
             let mut s = SpoolState {
                 x: y[nn + nl + i],
@@ -226,6 +239,7 @@ impl Network {
         y.extend_from_slice(&s.line_flow);
         y.extend(s.spools.iter().map(|s| s.x));
         y.extend(s.spools.iter().map(|s| s.v));
+        y.extend_from_slice(&s.chamber_temperature);
     }
 
     pub(crate) fn unpack(&self, y: &[f64], s: &mut NetworkState) {
@@ -240,6 +254,8 @@ impl Network {
                 v: y[nn + nl + nv + i],
             };
         }
+        let (off, nt) = (nn + nl + 2 * nv, s.chamber_temperature.len());
+        s.chamber_temperature.copy_from_slice(&y[off..off + nt]);
     }
 }
 
@@ -253,6 +269,8 @@ pub struct Workspace {
     pub(super) k4: Vec<f64>,
     pub(super) tmp: Vec<f64>,
     pub(super) x: Vec<f64>,
+    /// Cylinder velocities over the step [m/s].
+    pub(super) v: Vec<f64>,
     /// Node pressures of networks above 64 nodes \[Pa\].
     pub(super) p: Vec<f64>,
 }
@@ -265,7 +283,10 @@ impl Workspace {
 
     /// Buffers sized for `net`.
     pub fn new(net: &Network) -> Self {
-        let n = net.node_fixed_volume.len() + net.lines.len() + 2 * net.valves.len();
+        let n = net.node_fixed_volume.len()
+            + net.lines.len()
+            + 2 * net.valves.len()
+            + net.thermal.len();
         let nn = net.node_fixed_volume.len();
         Self {
             y: Vec::with_capacity(n),
@@ -275,6 +296,7 @@ impl Workspace {
             k4: vec![0.0; n],
             tmp: vec![0.0; n],
             x: vec![0.0; net.cyl.len()],
+            v: vec![0.0; net.cyl.len()],
             p: if nn > 64 { vec![0.0; nn] } else { Vec::new() },
         }
     }

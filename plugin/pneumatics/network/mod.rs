@@ -13,6 +13,11 @@
 //! ẍ_v      = K_v·ω²·u − 2ζω·ẋ_v − ω²·x_v                                          (spool.rs, eq. 9)
 //! ```
 //!
+//! A node holding a thermal chamber ([`super::thermal`]) has one more state, the chamber gas
+//! temperature `T_c` \[K\] (packed after the spools); its pressure is
+//! `P = m·R/(V_f/T_w + V_c/T_c)` and `Ṫ_c` follows from the energy equation, which needs the
+//! piston velocities (the `v` argument of [`Network::rhs`]).
+//!
 //! A distributed line ([`super::line_distributed`]) is the same kinds of element: its series
 //! terms are line elements with an inertance weight `w` and time-constant factor, `d(ṁ)/dt =
 //! w·(A/L)·ΔP − ṁ/(c·τ_f)`, its segments are nodes, and its heat exchange adds stateless links
@@ -112,6 +117,16 @@ struct LinkRes {
     d: f64,
 }
 
+/// A thermal chamber ([`super::thermal`]): the node it sits on and its cylinder.
+#[derive(Clone, Debug)]
+struct ThermalRes {
+    node: usize,
+    cyl: usize,
+    side: ChamberSide,
+    /// Heat-transfer coefficient `h` [W/(m²·K)].
+    h: f64,
+}
+
 #[derive(Clone, Copy, Debug)]
 enum SensorRes {
     Position(usize),
@@ -157,6 +172,10 @@ pub struct Network {
     lines: Vec<LineRes>,
     links: Vec<LinkRes>,
     line_gas: super::line_distributed::LineGas,
+    thermal: Vec<ThermalRes>,
+    /// Per node: its index in `thermal` (a thermal chamber's node), else `None`.
+    node_thermal: Vec<Option<usize>>,
+    tgas: super::thermal::ThermalGas,
     sensors: Vec<SensorRes>,
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
@@ -186,6 +205,9 @@ pub struct NetworkState {
     pub spools: Vec<SpoolState>,
     /// Held (clamped) input voltage per valve \[V\].
     pub voltage: Vec<f64>,
+    /// Gas temperature of every thermal chamber \[K\], in the circuit's cylinder order (chamber
+    /// 1, chamber 2 of each thermal cylinder); empty when all chambers are isothermal.
+    pub chamber_temperature: Vec<f64>,
     /// Simulated time \[s\].
     pub time: f64,
     /// Index of the next sample per controller (sample `k` is at `k·period`).
@@ -210,6 +232,7 @@ mod integrate;
 mod rhs;
 
 pub use integrate::Workspace;
+pub use rhs::ChamberEnergy;
 
 impl Network {
     /// The circuit this network was compiled from.
@@ -263,7 +286,55 @@ impl Network {
 
     /// Pressure of node `n` \[Pa\] in `state` at cylinder coordinates `x` \[m\].
     pub fn node_pressure(&self, state: &NetworkState, n: usize, x: &[f64]) -> f64 {
-        chamber::pressure(state.node_mass[n], self.node_volume(n, x), self.rt)
+        let t = self.node_thermal[n].map(|k| state.chamber_temperature[k]);
+        self.pressure_of(n, state.node_mass[n], t, x)
+    }
+
+    /// Pressure \[Pa\] of node `n` holding gas mass `m` \[kg\], its thermal chamber (if any) at
+    /// `t_c` \[K\]: `m·R·T/V` (isothermal) or [`super::thermal::pressure`].
+    fn pressure_of<S: Scalar>(&self, n: usize, m: S, t_c: Option<S>, x: &[S]) -> S {
+        match (self.node_thermal[n], t_c) {
+            (Some(k), Some(t_c)) => {
+                let th = &self.thermal[k];
+                let cy = &self.cyl[th.cyl];
+                let v_c = chamber::volume(th.side, cy.area, cy.dead_volume, cy.stroke, x[th.cyl]);
+                super::thermal::pressure(m, t_c, v_c, self.node_fixed_volume[n], &self.tgas)
+            }
+            _ => chamber::pressure(m, self.node_volume_s(n, x), self.rt),
+        }
+    }
+
+    /// Offset of the chamber temperatures in the packed state (after the spool velocities).
+    fn thermal_offset(&self) -> usize {
+        self.node_fixed_volume.len() + self.lines.len() + 2 * self.valves.len()
+    }
+
+    /// Pressure of node `n` \[Pa\] in a packed state `y` (see [`Self::rhs`]) at cylinder
+    /// coordinates `x` \[m\], generic over the scalar.
+    pub fn packed_node_pressure<S: Scalar>(&self, y: &[S], n: usize, x: &[S]) -> S {
+        let t = self.node_thermal[n].map(|k| y[self.thermal_offset() + k]);
+        self.pressure_of(n, y[n].max_c(0.0), t, x)
+    }
+
+    /// Gas temperature \[K\] of the chamber on node `n` in `state`: its state for a thermal
+    /// chamber, the gas temperature `T` for every other node.
+    pub fn node_temperature(&self, state: &NetworkState, n: usize) -> f64 {
+        self.node_thermal[n].map_or(self.gas.temperature.value, |k| state.chamber_temperature[k])
+    }
+
+    /// Whether node `n` holds a thermal chamber ([`super::thermal`]).
+    pub fn is_thermal_node(&self, n: usize) -> bool {
+        self.node_thermal[n].is_some()
+    }
+
+    /// The thermal gas (`R`, `κ`, wall temperature).
+    pub fn thermal_gas(&self) -> &super::thermal::ThermalGas {
+        &self.tgas
+    }
+
+    /// Heat-transfer coefficient \[W/(m²·K)\] of the thermal chamber on node `n`, else `None`.
+    pub fn node_heat_transfer(&self, n: usize) -> Option<f64> {
+        self.node_thermal[n].map(|k| self.thermal[k].h)
     }
 
     /// Pressure force `A_p·(P_1 − P_2)` \[N\] on cylinder `c`'s rod along +x (friction excluded).
@@ -278,22 +349,48 @@ impl Network {
     pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
         self.pack(state, &mut ws.y);
         ws.k1.resize(ws.y.len(), 0.0);
-        self.derivative(&ws.y, &state.voltage, x, &mut ws.k1, &mut ws.p);
+        // Volumes frozen: no piston velocity (the rates of gas flow and wall heat alone).
+        ws.v.clear();
+        self.derivative(&ws.y, &state.voltage, x, &ws.v, &mut ws.k1, &mut ws.p);
     }
 
     /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).
     pub(crate) fn packed_pressure_force(&self, y: &[f64], c: usize, x: &[f64]) -> f64 {
         let cy = &self.cyl[c];
-        let p = |n: usize| chamber::pressure(y[n].max(0.0), self.node_volume(n, x), self.rt);
+        let p = |n: usize| self.packed_node_pressure(y, n, x);
         cy.area * (p(cy.node[0]) - p(cy.node[1]))
     }
 
     /// Rate of cylinder `c`'s pressure force [N/s] caused by gas flow alone (node mass rates
     /// `dm` [kg/s] of a packed derivative, volumes frozen at `x`): `A_p·R·T·(ṁ_1/V_1 − ṁ_2/V_2)`.
     /// The part of `dF/dt` that the piston's own motion does not explain.
-    pub(crate) fn flow_force_rate(&self, dm: &[f64], c: usize, x: &[f64]) -> f64 {
+    /// `state` is the state the rates were taken at (thermal nodes need its temperatures).
+    pub(crate) fn flow_force_rate(
+        &self,
+        state: &NetworkState,
+        dm: &[f64],
+        c: usize,
+        x: &[f64],
+    ) -> f64 {
         let cy = &self.cyl[c];
-        let r = |n: usize| self.rt * dm[n] / self.node_volume(n, x);
+        let r = |n: usize| match self.node_thermal[n] {
+            // P = m·R/D with D = V_f/T_w + V_c/T_c: Ṗ/P = ṁ/m + (V_c·Ṫ_c/T_c²)/D at frozen volumes.
+            Some(k) => {
+                let th = &self.thermal[k];
+                let t_c = state.chamber_temperature[k];
+                let dt_c = dm[self.thermal_offset() + k];
+                let v_c = chamber::volume(th.side, cy.area, cy.dead_volume, cy.stroke, x[c]);
+                let d = self.node_fixed_volume[n] / self.tgas.t_wall + v_c / t_c;
+                let m = state.node_mass[n];
+                let p = self.node_pressure(state, n, x);
+                if m <= 0.0 {
+                    0.0
+                } else {
+                    p * (dm[n] / m + v_c * dt_c / (t_c * t_c * d))
+                }
+            }
+            None => self.rt * dm[n] / self.node_volume(n, x),
+        };
         cy.area * (r(cy.node[0]) - r(cy.node[1]))
     }
 
@@ -303,15 +400,34 @@ impl Network {
         let (n1, n2) = (cy.node[0], cy.node[1]);
         let (v1, v2) = (self.node_volume(n1, x), self.node_volume(n2, x));
         let (p1, p2) = (
-            chamber::pressure(state.node_mass[n1], v1, self.rt),
-            chamber::pressure(state.node_mass[n2], v2, self.rt),
+            self.node_pressure(state, n1, x),
+            self.node_pressure(state, n2, x),
         );
         // ∂P_n/∂x_c = ∓P_n·A_p/V_n with V_n the whole node volume. Beyond the end stops the
         // chamber volume no longer changes with x (chamber.rs clamps it).
         if x[c] < 0.0 || x[c] > cy.stroke {
             return 0.0;
         }
-        chamber::gas_spring_stiffness(cy.area, p1, v1, p2, v2)
+        if self.node_thermal[n1].is_none() && self.node_thermal[n2].is_none() {
+            return chamber::gas_spring_stiffness(cy.area, p1, v1, p2, v2);
+        }
+        // Thermal chambers: the adiabatic bulk modulus over the step (thermal.rs), i.e. an
+        // effective volume P/bulk per node.
+        let bulk = |n: usize, p: f64, v: f64| match self.node_thermal[n] {
+            Some(k) => {
+                let th = &self.thermal[k];
+                let v_c = chamber::volume(th.side, cy.area, cy.dead_volume, cy.stroke, x[c]);
+                super::thermal::adiabatic_bulk(
+                    p,
+                    state.chamber_temperature[k],
+                    v_c,
+                    self.node_fixed_volume[n],
+                    &self.tgas,
+                )
+            }
+            None => p / v,
+        };
+        cy.area * cy.area * (bulk(n1, p1, v1) + bulk(n2, p2, v2))
     }
 
     /// Initial state: every node at `p` \[Pa\] (or the spec's initial pressure / first controller's
@@ -328,6 +444,7 @@ impl Network {
                 .map(|n| chamber::mass(p, self.node_volume(n, x), self.rt))
                 .collect(),
             line_flow: vec![0.0; self.lines.len()],
+            chamber_temperature: vec![self.tgas.t_wall; self.thermal.len()],
             spools: vec![SpoolState::default(); self.valves.len()],
             voltage: vec![0.0; self.valves.len()],
             time: 0.0,
@@ -336,7 +453,7 @@ impl Network {
             rng: 0x9E37_79B9_7F4A_7C15,
         };
         st.sensor_held = (0..self.sensors.len())
-            .map(|s| self.sensor_value(s, &st.node_mass, x))
+            .map(|s| self.sensor_value(s, &st, x))
             .collect();
         st
     }
@@ -401,8 +518,8 @@ impl Network {
     }
 
     /// Names and units of the packed state of [`Self::rhs`]: node masses `m(node)` \[kg\], line
-    /// flows `mdot(line)` [kg/s] (from → to), spool positions `xv(valve)` \[1\] and spool
-    /// velocities `vv(valve)` [1/s].
+    /// flows `mdot(line)` [kg/s] (from → to), spool positions `xv(valve)` \[1\], spool
+    /// velocities `vv(valve)` [1/s], and the temperatures `T(node)` \[K\] of thermal chambers.
     pub fn state_names(&self) -> Vec<(String, &'static str)> {
         let mut v = Vec::new();
         for n in &self.node_names {
@@ -416,6 +533,9 @@ impl Network {
         }
         for s in &self.spec.valves {
             v.push((format!("vv({})", s.name), "1/s"));
+        }
+        for th in &self.thermal {
+            v.push((format!("T({})", self.node_names[th.node]), "K"));
         }
         v
     }

@@ -3,15 +3,33 @@
 #[allow(unused_imports)]
 use super::*;
 
+/// Energy flows of a thermal chamber ([`Network::chamber_energy_flows`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChamberEnergy {
+    /// Enthalpy carried into the chamber gas `c_p·T_up·ṁ_c` \[W\].
+    pub enthalpy_in: f64,
+    /// Heat from the wall into the chamber gas `h·A_w·(T_w − T_c)` \[W\].
+    pub heat_in: f64,
+    /// Work done by the chamber gas on the piston `P·V̇_c` \[W\].
+    pub work_out: f64,
+    /// Internal energy of the chamber gas `U_c = P·V_c/(κ − 1)` \[J\].
+    pub internal_energy: f64,
+    /// Mass flow into the chamber gas `ṁ_c` [kg/s].
+    pub chamber_mass_rate: f64,
+}
+
 impl Network {
     /// Time derivative of the continuous state, packed as
-    /// `[node masses | line flows | spool x | spool v]` (see [`Self::state_names`]), for held
-    /// valve voltages `voltage` \[V\] and cylinder coordinates `x` \[m\]. Generic over the scalar,
-    /// so [`crate::pneumatics::dual::Dual`] gives exact Jacobians (used by the linearisation).
-    /// `dy` must have the length of `y`.
-    pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], dy: &mut [S]) {
+    /// `[node masses | line flows | spool x | spool v | thermal chamber temperatures]` (see
+    /// [`Self::state_names`]), for held valve voltages `voltage` \[V\], cylinder coordinates `x`
+    /// \[m\] and cylinder velocities `v` [m/s]. The velocities enter only the energy equation of
+    /// thermal chambers ([`crate::pneumatics::thermal`]); an isothermal network ignores them
+    /// (its mass states take the volume change through `x` alone), so `v` may then be empty.
+    /// Generic over the scalar, so [`crate::pneumatics::dual::Dual`] gives exact Jacobians (used
+    /// by the linearisation). `dy` must have the length of `y`.
+    pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], v: &[S], dy: &mut [S]) {
         let mut p_heap = Vec::new();
-        self.rhs_with(y, voltage, x, dy, &mut p_heap);
+        self.rhs_with(y, voltage, x, v, dy, &mut p_heap);
     }
 
     /// [`Self::rhs`] with a caller-owned pressure buffer for networks of more than 64 nodes
@@ -21,6 +39,7 @@ impl Network {
         y: &[S],
         voltage: &[S],
         x: &[S],
+        vel: &[S],
         dy: &mut [S],
         p_heap: &mut Vec<S>,
     ) {
@@ -29,10 +48,12 @@ impl Network {
         let nv = self.valves.len();
         let (m, rest) = y.split_at(nn);
         let (q, rest) = rest.split_at(nl);
-        let (xv, vv) = rest.split_at(nv);
+        let (xv, rest) = rest.split_at(nv);
+        let (vv, temps) = rest.split_at(nv);
         let (dm, drest) = dy.split_at_mut(nn);
         let (dq, drest) = drest.split_at_mut(nl);
-        let (dxv, dvv) = drest.split_at_mut(nv);
+        let (dxv, drest) = drest.split_at_mut(nv);
+        let (dvv, dtemps) = drest.split_at_mut(nv);
         // Pressures.
         let mut p = [S::cst(0.0); 64];
         let p: &mut [S] = if nn <= 64 {
@@ -44,6 +65,9 @@ impl Network {
         for n in 0..nn {
             p[n] = chamber::pressure(m[n].max_c(0.0), self.node_volume_s(n, x), self.rt);
             dm[n] = S::cst(0.0);
+        }
+        for (k, th) in self.thermal.iter().enumerate() {
+            p[th.node] = self.pressure_of(th.node, m[th.node].max_c(0.0), Some(temps[k]), x);
         }
         let gas_ref = (
             self.gas.rho0.value,
@@ -121,6 +145,84 @@ impl Network {
             dm[k.a] = dm[k.a] - flow;
             dm[k.b] = dm[k.b] + flow;
         }
+        for (k, th) in self.thermal.iter().enumerate() {
+            let r = self.thermal_rates(th, temps[k], p[th.node], dm[th.node], x, vel);
+            dtemps[k] = r.dt_c;
+        }
+    }
+
+    /// The energy balance of thermal chamber `th` ([`crate::pneumatics::thermal::rates`]) at
+    /// temperature `t_c` \[K\], node pressure `p` \[Pa\] and net node inflow `dm` [kg/s].
+    fn thermal_rates<S: Scalar>(
+        &self,
+        th: &ThermalRes,
+        t_c: S,
+        p: S,
+        dm: S,
+        x: &[S],
+        vel: &[S],
+    ) -> crate::pneumatics::thermal::ThermalRates<S> {
+        let cy = &self.cyl[th.cyl];
+        let (v_c, dv_c) = self.chamber_volume_and_rate(th, x, vel);
+        let ha = crate::pneumatics::thermal::wall_area(cy.area, v_c) * th.h;
+        crate::pneumatics::thermal::rates(
+            &crate::pneumatics::thermal::ThermalNode {
+                p,
+                t_c,
+                v_c,
+                dv_c,
+                v_f: self.node_fixed_volume[th.node],
+                dm,
+                ha,
+            },
+            &self.tgas,
+        )
+    }
+
+    /// Volume \[m³\] and volume rate [m³/s] of thermal chamber `th`; the rate is zero at the end
+    /// stop the piston presses into (as [`chamber::volume_rate`]).
+    fn chamber_volume_and_rate<S: Scalar>(&self, th: &ThermalRes, x: &[S], vel: &[S]) -> (S, S) {
+        let cy = &self.cyl[th.cyl];
+        let xc = x[th.cyl];
+        let v_c = chamber::volume(th.side, cy.area, cy.dead_volume, cy.stroke, xc);
+        let v = vel.get(th.cyl).copied().unwrap_or(S::cst(0.0));
+        let clamped = (xc.re() <= 0.0 && v.re() < 0.0) || (xc.re() >= cy.stroke && v.re() > 0.0);
+        let dv_c = match (clamped, th.side) {
+            (true, _) => S::cst(0.0),
+            (false, ChamberSide::One) => v * cy.area,
+            (false, ChamberSide::Two) => -v * cy.area,
+        };
+        (v_c, dv_c)
+    }
+
+    /// Energy flows of the thermal chamber on node `n` in `state` at cylinder coordinates `x`
+    /// \[m\] and velocities `v` [m/s] (`None` for an isothermal node): the enthalpy carried in,
+    /// the wall heat in, and the work done on the piston `P·V̇_c`, all \[W\]; `U_c = P·V_c/(κ − 1)`
+    /// \[J\] is the chamber gas's internal energy. The first law `dU_c/dt = H + Q̇ − P·V̇_c` is what
+    /// the integrator conserves (tests/thermal_chambers.rs closes it to 1e-6).
+    pub fn chamber_energy_flows(
+        &self,
+        state: &NetworkState,
+        n: usize,
+        x: &[f64],
+        v: &[f64],
+    ) -> Option<ChamberEnergy> {
+        let k = self.node_thermal[n]?;
+        let th = &self.thermal[k];
+        let y = self.pack_state(state);
+        let mut dy = vec![0.0; y.len()];
+        let mut buf = Vec::new();
+        self.rhs_with(&y, &state.voltage, x, v, &mut dy, &mut buf);
+        let p = self.node_pressure(state, n, x);
+        let r = self.thermal_rates(th, state.chamber_temperature[k], p, dy[n], x, v);
+        let (v_c, dv_c) = self.chamber_volume_and_rate(th, x, v);
+        Some(ChamberEnergy {
+            enthalpy_in: r.enthalpy,
+            heat_in: r.heat,
+            work_out: p * dv_c,
+            internal_energy: p * v_c / (self.tgas.kappa - 1.0),
+            chamber_mass_rate: r.dm_c,
+        })
     }
 
     pub(super) fn derivative(
@@ -128,10 +230,11 @@ impl Network {
         y: &[f64],
         voltage: &[f64],
         x: &[f64],
+        v: &[f64],
         dy: &mut [f64],
         p: &mut Vec<f64>,
     ) {
-        self.rhs_with(y, voltage, x, dy, p);
+        self.rhs_with(y, voltage, x, v, dy, p);
     }
 
     /// [`Self::node_volume`], generic over the scalar.

@@ -208,6 +208,8 @@ fn parse_cylinder(
             "coulomb_friction",
             "breakaway_friction",
             "stribeck_velocity",
+            "thermal",
+            "heat_transfer",
         ],
     )?;
     let joint_name = e.req("joint")?;
@@ -236,6 +238,36 @@ fn parse_cylinder(
             ));
         }
     }
+    let thermal = match e.opt("thermal") {
+        None | Some("isothermal") => {
+            if e.opt("heat_transfer").is_some() {
+                return Err(e.err(
+                    "heat_transfer",
+                    "is only read with thermal=\"energy\" (the chambers are isothermal)".into(),
+                ));
+            }
+            ChamberThermal::Isothermal
+        }
+        Some("energy") => {
+            let Some(h) = e.num("heat_transfer")? else {
+                return Err(e.err(
+                    "heat_transfer",
+                    "thermal=\"energy\" needs the wall heat-transfer coefficient \
+                     heat_transfer [W/(m^2*K)] (0 for adiabatic chambers)"
+                        .into(),
+                ));
+            };
+            ChamberThermal::Energy {
+                heat_transfer: Param::new(h, Source::Rig(format!("{file}: cylinder `{}`", e.name))),
+            }
+        }
+        Some(other) => {
+            return Err(e.err(
+                "thermal",
+                format!("unknown thermal model `{other}` (expected `isothermal` or `energy`)"),
+            ))
+        }
+    };
     Ok(CylinderSpec {
         name: e.name.clone(),
         joint: joint_name.clone(),
@@ -266,6 +298,7 @@ fn parse_cylinder(
                 stribeck_velocity: e.sourced("stribeck_velocity", &none.stribeck_velocity)?,
             }
         },
+        thermal,
     })
 }
 

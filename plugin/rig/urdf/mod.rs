@@ -56,6 +56,7 @@ use crate::pneumatics::circuit::{LineModel, MAX_DISTRIBUTED_SEGMENTS, MAX_LINE_S
 use crate::pneumatics::leakage::{CylinderLeakage, ValveImperfections};
 use crate::pneumatics::params::{fpmc2013, Fpmc2013, Param};
 use crate::pneumatics::seal_friction::SealFriction;
+use crate::pneumatics::thermal::ChamberThermal;
 use crate::pneumatics::{
     CircuitError, CircuitSpec, CylinderSpec, Gas, LineLump, LineSpec, NodeSpec, ReservoirSpec,
     SensorKind, SensorSpec, Source, SpoolParams, StiffnessControllerSpec, ValveParams, ValveSpec,
