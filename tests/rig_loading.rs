@@ -203,6 +203,40 @@ fn shipped_15m_rig_loads() {
 }
 
 #[test]
+fn shipped_distributed_rigs_load_and_differ_only_in_the_line_model() {
+    use pneumatic_teleop::pneumatics::circuit::LineModel;
+    for (f, base, length) in [
+        ("teleop_5m_distributed.urdf", "teleop_5m.urdf", 5.0),
+        ("teleop_15m_distributed.urdf", "teleop_15m.urdf", 15.0),
+    ] {
+        let rig = load_rig_file(&shipped(f)).unwrap();
+        let lumped = load_rig_file(&shipped(base)).unwrap();
+        let mut c = rig.circuit.clone();
+        for l in &mut c.lines {
+            assert!(
+                matches!(&l.model, LineModel::Distributed { max_frequency } if max_frequency.value == 30.0),
+                "{f}: {:?}",
+                l.model
+            );
+            assert_eq!(l.length.value, length);
+            l.model = LineModel::Lumped;
+            l.segments = 1;
+        }
+        // Parameter sources name the file; compare values.
+        let values = |c: &pneumatic_teleop::pneumatics::CircuitSpec| {
+            let mut lister = pneumatic_teleop::pneumatics::params::ParamLister::default();
+            c.clone().visit_params(&mut lister);
+            lister
+                .rows
+                .into_iter()
+                .map(|r| (r.name, r.value))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(values(&c), values(&lumped.circuit), "{f}");
+    }
+}
+
+#[test]
 fn embedded_default_is_the_5m_file() {
     let from_file = std::fs::read_to_string(shipped("teleop_5m.urdf")).unwrap();
     assert_eq!(DEFAULT_RIG_URDF, from_file);

@@ -190,6 +190,7 @@ fn a_well_cooled_chamber_approaches_the_isothermal_chamber_as_one_over_h() {
     // within the 0.5 % at h = 2e4 W/(m²·K) and halve (within 10 %, the O(1/h²) rest)
     // when h doubles.
     let (g1, g2) = (isothermal_gap(1e4), isothermal_gap(2e4));
+    eprintln!("isothermal gap: {g1:e} at h = 1e4, {g2:e} at 2e4");
     assert!(g2 < 0.005, "gap at h = 2e4: {g2}");
     let ratio = g1 / g2;
     assert!(
