@@ -410,6 +410,20 @@ fn run_file(path: &Path, out: &Path) -> Res {
     let sum_path = out.join("summary.json");
     std::fs::write(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
     print_summary(&r.summary);
+    // A multi-axis rig's other channels: the same files, suffixed with the channel name.
+    for c in &r.channels {
+        let t = out.join(format!("trace_{}.csv", c.name));
+        scenario::trace::write_csv(
+            std::io::BufWriter::new(std::fs::File::create(&t)?),
+            &c.trace,
+        )?;
+        let s = out.join(format!("summary_{}.json", c.name));
+        std::fs::write(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        println!();
+        println!("channel `{}`", c.name);
+        print_summary(&c.summary);
+        println!("wrote                 {} and {}", t.display(), s.display());
+    }
     println!(
         "wrote                 {} and {}",
         trace_path.display(),

@@ -578,8 +578,13 @@ pub struct ScenarioConfig {
     /// Controller settings.
     #[serde(default)]
     pub controller: ControllerConfig,
-    /// Operator.
+    /// Operator of the scenario's channel.
     pub operator: OperatorConfig,
+    /// Operators of the rig's other channels, by channel name (`[drives.y]` tables with the
+    /// keys of `[operator]`). A channel with none has a free master (no hand on it). Each
+    /// channel's trace and summary are written beside the main ones (`trace_<channel>.csv`).
+    #[serde(default)]
+    pub drives: BTreeMap<String, OperatorConfig>,
     /// Slave.
     #[serde(default)]
     pub slave: SlaveConfig,

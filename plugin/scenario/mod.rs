@@ -22,6 +22,20 @@ pub struct RunResult {
     pub trace: Vec<TraceRow>,
     /// Metrics.
     pub summary: Summary,
+    /// The rig's other channels (multi-axis rigs; empty for one channel), in rig order.
+    pub channels: Vec<ChannelRun>,
+}
+
+/// Trace and metrics of one of the rig's other channels (the same columns and metrics as the
+/// scenario's channel; its `divergence` is the run's).
+#[derive(Clone, Debug)]
+pub struct ChannelRun {
+    /// Channel name.
+    pub name: String,
+    /// Rows at the output period.
+    pub trace: Vec<TraceRow>,
+    /// Metrics.
+    pub summary: Summary,
 }
 
 /// Runs `scenario` to its duration; `progress(fraction)` is called about 100 times.
@@ -38,25 +52,50 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
     let start = std::time::Instant::now();
     let mut trace = Vec::with_capacity((steps / out_every + 2) as usize);
     trace.push(sim.row());
+    let names = sim.other_channels();
+    let mut traces: Vec<Vec<TraceRow>> = names
+        .iter()
+        .map(|_| Vec::with_capacity((steps / out_every + 2) as usize))
+        .collect();
+    sim.channel_rows(|k, r| traces[k].push(r));
     let tick = (steps / 100).max(1);
-    let bounds = divergence::Bounds {
-        strokes: {
-            let ch = sim.channel();
-            let c = &scenario.circuit.cylinders;
-            [c[ch.master].stroke.value, c[ch.slave].stroke.value]
-        },
-        p_max: scenario
-            .circuit
-            .reservoirs
-            .iter()
-            .map(|r| r.pressure.value)
-            .fold(0.0, f64::max),
+    let p_max = scenario
+        .circuit
+        .reservoirs
+        .iter()
+        .map(|r| r.pressure.value)
+        .fold(0.0, f64::max);
+    let bounds_of = |ch: &crate::rig::build::ChannelInstance| {
+        let c = &scenario.circuit.cylinders;
+        divergence::Bounds {
+            strokes: [c[ch.master].stroke.value, c[ch.slave].stroke.value],
+            p_max,
+        }
     };
+    let bounds = bounds_of(sim.channel());
+    let channel_bounds: Vec<divergence::Bounds> = names
+        .iter()
+        .map(|n| {
+            let ch = sim.rig.channels.iter().find(|c| &c.name == n);
+            ch.map_or(bounds, bounds_of)
+        })
+        .collect();
     let mut diverged = None;
     let mut steps_done = steps;
     for k in 1..=steps {
         let row = sim.step();
-        if let Some((quantity, value, bound)) = divergence::check_row(&row, &bounds) {
+        let mut broken = divergence::check_row(&row, &bounds);
+        let keep = k % out_every == 0;
+        sim.channel_rows(|i, r| {
+            if broken.is_none() {
+                broken = divergence::check_row(&r, &channel_bounds[i])
+                    .map(|(q, v, b)| (format!("{q} (channel {})", names[i]), v, b));
+            }
+            if keep || broken.is_some() {
+                traces[i].push(r);
+            }
+        });
+        if let Some((quantity, value, bound)) = broken {
             diverged = Some(divergence::Divergence {
                 t_s: row.t_s,
                 quantity,
@@ -68,7 +107,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
             steps_done = k;
             break;
         }
-        if k % out_every == 0 {
+        if keep {
             trace.push(row);
         }
         if k % tick == 0 {
@@ -100,13 +139,30 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
             })
             .collect(),
     };
-    let mut summary = summary::summarize(&trace, dt * out_every as f64, info);
-    if diverged.is_some() {
-        summary.bounded = false;
-        summary.steps = steps_done;
-    }
-    summary.divergence = diverged;
-    Ok(RunResult { trace, summary })
+    let finish = |trace: &[TraceRow], info: summary::RunInfo| {
+        let mut summary = summary::summarize(trace, dt * out_every as f64, info);
+        if diverged.is_some() {
+            summary.bounded = false;
+            summary.steps = steps_done;
+        }
+        summary.divergence = diverged.clone();
+        summary
+    };
+    let channels = names
+        .into_iter()
+        .zip(traces)
+        .map(|(name, trace)| ChannelRun {
+            summary: finish(&trace, info.clone()),
+            name,
+            trace,
+        })
+        .collect();
+    let summary = finish(&trace, info);
+    Ok(RunResult {
+        trace,
+        summary,
+        channels,
+    })
 }
 
 /// The likeliest cause of a divergence of `scenario`, in words.

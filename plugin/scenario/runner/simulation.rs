@@ -27,6 +27,102 @@ pub struct Simulation {
     pub(super) fault_active: Vec<bool>,
     pub(super) fault_target: Vec<usize>,
     pub(super) faults_active: usize,
+    /// The rig's other channels, in rig order, each with its operator (if any).
+    pub(super) drives: Vec<ChannelDrive>,
+}
+
+/// A channel other than the scenario's: its operator (`[drives.<name>]`, or none: a free
+/// master) and that operator's state.
+#[derive(Clone, Debug)]
+pub(super) struct ChannelDrive {
+    /// Channel index in the rig.
+    pub(super) channel: usize,
+    /// Master cylinder index.
+    pub(super) master: usize,
+    pub(super) op: Option<OperatorConfig>,
+    /// Force-driven hand state (position \[m\], velocity [m/s]).
+    pub(super) hand: (f64, f64),
+    pub(super) x_m_initial: f64,
+    /// Master coordinate at the start of the step \[m\].
+    pub(super) x_m_start: f64,
+    pub(super) last_force: f64,
+    pub(super) last_pos: f64,
+}
+
+/// The operator `op`'s load \[N\] on master `m` for the step from `t`: the force at the scheme's
+/// kick time and its jump at `t` (a drive that starts or steps there). `hand_now` is a
+/// force-driven hand's state, `x0` the master's initial coordinate (hand-position profiles are
+/// relative to it).
+fn operator_load(
+    sys: &PneumaticSystem,
+    hand: &HandParams,
+    op: &OperatorConfig,
+    m: usize,
+    t: f64,
+    hand_now: (f64, f64),
+    x0: f64,
+) -> (f64, f64) {
+    let tk = t + sys.kick_time();
+    // The drive's value at time `ta`, a force-driven hand at `hand_xv`.
+    let load_at = |ta: f64, (hx, hv): (f64, f64)| -> f64 {
+        match op.drive {
+            Drive::HandPosition => {
+                let (xh, vh) = op.profile.eval(ta, x0);
+                sys.hand_force_at_kick(m, hand, xh, vh)
+            }
+            Drive::HandForce => sys.hand_force_at_kick(m, hand, hx, hv),
+            Drive::RodForce => op.profile.eval(ta, 0.0).0,
+        }
+    };
+    let hand_kick = match op.drive {
+        Drive::HandForce => {
+            let f_h = op.profile.eval(t, 0.0).0;
+            sys.hand_at_kick(m, hand, f_h, hand_now)
+        }
+        _ => hand_now,
+    };
+    let mut f_load = load_at(tk, hand_kick);
+    // A drive that starts or steps at t (the hand's state is continuous).
+    let eps = 1e-9 * t.abs().max(1.0);
+    let mut jump = load_at(t + eps, hand_now) - load_at(t - eps, hand_now);
+    if let Some(p) = op.disturbance.as_ref() {
+        f_load += p.eval(tk, 0.0).0;
+        jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
+    }
+    (f_load, jump)
+}
+
+/// After the Rapier step from `t` to `t + dt`: advances a force-driven hand (`hand`, from the
+/// master's start coordinate `x_m` \[m\]) and returns what the trace reports at `t + dt`, the
+/// hand's force on the rod \[N\] and the hand position \[m\].
+#[allow(clippy::too_many_arguments)] // the operator's state, each a separate physical input
+fn operator_end(
+    sys: &PneumaticSystem,
+    hand_p: &HandParams,
+    op: &OperatorConfig,
+    m: usize,
+    (t, dt): (f64, f64),
+    hand: &mut (f64, f64),
+    x_m: f64,
+    x0: f64,
+) -> (f64, f64) {
+    let x_m1 = sys.positions()[m];
+    if op.drive == Drive::HandForce {
+        let v_path = (x_m1 - x_m) / dt;
+        let f_h = op.profile.eval(t + 0.5 * dt, 0.0).0;
+        *hand = hand_p.step_force_driven(f_h, hand.0, hand.1, x_m, v_path, dt);
+    }
+    // The hand force at t + dt, from the end positions and the end velocity (second-order
+    // estimate).
+    let t1 = t + dt;
+    match op.drive {
+        Drive::HandPosition => {
+            let (xh, vh) = op.profile.eval(t1, x0);
+            (sys.hand_force_at_end(m, hand_p, xh, vh), xh)
+        }
+        Drive::HandForce => (sys.hand_force_at_end(m, hand_p, hand.0, hand.1), hand.0),
+        Drive::RodForce => (op.profile.eval(t1, 0.0).0, x_m1),
+    }
 }
 
 impl Simulation {
@@ -121,6 +217,26 @@ impl Simulation {
                 ),
             ));
         }
+        // The other channels, with their operators.
+        let drives = rig
+            .channels
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != channel)
+            .map(|(i, c)| {
+                let x0 = rig.system.positions()[c.master];
+                ChannelDrive {
+                    channel: i,
+                    master: c.master,
+                    op: cfg.drives.get(&c.name).cloned(),
+                    hand: (x0, 0.0),
+                    x_m_initial: x0,
+                    x_m_start: x0,
+                    last_force: 0.0,
+                    last_pos: x0,
+                }
+            })
+            .collect();
         // Initial hand at the master.
         Ok(Self {
             world,
@@ -154,6 +270,7 @@ impl Simulation {
                 })
                 .collect(),
             faults_active: 0,
+            drives,
         })
     }
 
@@ -204,36 +321,17 @@ impl Simulation {
         // The operator's load, explicit: evaluated at the scheme's kick time with the rod in
         // its predicted kick state (`PneumaticSystem::kick_state`).
         let sys = &self.rig.system;
-        let tk = t + sys.kick_time();
         let x_m = sys.start[ch_master].q - sys.generators[ch_master].q_min;
         let hand = &self.scenario.hand;
-        // The drive's value at time `ta`, a force-driven hand at `hand_xv`.
-        let load_at = |ta: f64, (hx, hv): (f64, f64)| -> f64 {
-            match cfg.operator.drive {
-                Drive::HandPosition => {
-                    let (xh, vh) = cfg.operator.profile.eval(ta, self.x_m_initial);
-                    sys.hand_force_at_kick(ch_master, hand, xh, vh)
-                }
-                Drive::HandForce => sys.hand_force_at_kick(ch_master, hand, hx, hv),
-                Drive::RodForce => cfg.operator.profile.eval(ta, 0.0).0,
-            }
-        };
-        let hand_now = (self.hand_x, self.hand_v);
-        let hand_kick = match cfg.operator.drive {
-            Drive::HandForce => {
-                let f_h = cfg.operator.profile.eval(t, 0.0).0;
-                sys.hand_at_kick(ch_master, hand, f_h, hand_now)
-            }
-            _ => hand_now,
-        };
-        let mut f_load = load_at(tk, hand_kick);
-        // A drive that starts or steps at t (the hand's state is continuous).
-        let eps = 1e-9 * t.abs().max(1.0);
-        let mut jump = load_at(t + eps, hand_now) - load_at(t - eps, hand_now);
-        if let Some(p) = cfg.operator.disturbance.as_ref() {
-            f_load += p.eval(tk, 0.0).0;
-            jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
-        }
+        let (f_load, jump) = operator_load(
+            sys,
+            hand,
+            &cfg.operator,
+            ch_master,
+            t,
+            (self.hand_x, self.hand_v),
+            self.x_m_initial,
+        );
         self.rig.system.add_rod_load(
             &mut w.bodies,
             &mut w.impulse_joints,
@@ -246,35 +344,57 @@ impl Simulation {
             0.0,
             0.0,
         );
+        // The other channels' operators, the same way.
+        for d in &mut self.drives {
+            let sys = &self.rig.system;
+            d.x_m_start = sys.start[d.master].q - sys.generators[d.master].q_min;
+            let Some(op) = &d.op else { continue };
+            let (f, j) = operator_load(sys, hand, op, d.master, t, d.hand, d.x_m_initial);
+            self.rig.system.add_rod_load(
+                &mut w.bodies,
+                &mut w.impulse_joints,
+                &mut w.multibody_joints,
+                d.master,
+                f,
+                j,
+                0.0,
+                0.0,
+            );
+        }
         w.step();
         self.rig
             .system
             .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
-        let x_m1 = self.rig.system.positions()[ch_master];
-        if cfg.operator.drive == Drive::HandForce {
-            let v_path = (x_m1 - x_m) / dt;
-            let f_h = cfg.operator.profile.eval(t + 0.5 * dt, 0.0).0;
-            let (x, v) = hand.step_force_driven(f_h, self.hand_x, self.hand_v, x_m, v_path, dt);
-            self.hand_x = x;
-            self.hand_v = v;
-        }
-        // What the trace reports at the end of the step, t + dt: the hand force at that
-        // instant, from the end positions and the end velocity (second-order estimate).
-        let t1 = t + dt;
         let sys = &self.rig.system;
-        let (f_hand, x_hand) = match cfg.operator.drive {
-            Drive::HandPosition => {
-                let (xh, vh) = cfg.operator.profile.eval(t1, self.x_m_initial);
-                (sys.hand_force_at_end(ch_master, hand, xh, vh), xh)
-            }
-            Drive::HandForce => (
-                sys.hand_force_at_end(ch_master, hand, self.hand_x, self.hand_v),
-                self.hand_x,
-            ),
-            Drive::RodForce => (cfg.operator.profile.eval(t1, 0.0).0, x_m1),
-        };
+        let mut hand_state = (self.hand_x, self.hand_v);
+        let (f_hand, x_hand) = operator_end(
+            sys,
+            hand,
+            &cfg.operator,
+            ch_master,
+            (t, dt),
+            &mut hand_state,
+            x_m,
+            self.x_m_initial,
+        );
+        (self.hand_x, self.hand_v) = hand_state;
         self.last_hand_force = f_hand;
         self.last_hand_pos = x_hand;
+        for d in &mut self.drives {
+            (d.last_force, d.last_pos) = match &d.op {
+                Some(op) => operator_end(
+                    sys,
+                    hand,
+                    op,
+                    d.master,
+                    (t, dt),
+                    &mut d.hand,
+                    d.x_m_start,
+                    d.x_m_initial,
+                ),
+                None => (0.0, sys.positions()[d.master]),
+            };
+        }
         self.time = (self.steps + 1) as f64 * dt;
         self.steps += 1;
         self.row()
@@ -282,9 +402,33 @@ impl Simulation {
 }
 
 impl Simulation {
-    /// The trace row for the current state (forces: those of the last step).
+    /// The trace row of the scenario's channel for the current state (forces: those of the
+    /// last step).
     pub fn row(&self) -> TraceRow {
-        let ch = &self.rig.channels[self.channel];
+        self.row_of(self.channel, self.last_hand_force, self.last_hand_pos)
+    }
+
+    /// Names of the rig's other channels, in the order of [`Self::channel_rows`].
+    pub fn other_channels(&self) -> Vec<String> {
+        self.drives
+            .iter()
+            .map(|d| self.rig.channels[d.channel].name.clone())
+            .collect()
+    }
+
+    /// Calls `f(k, row)` with the trace row of each of the rig's other channels (`k` in the
+    /// order of [`Self::other_channels`]); a channel without an operator reports zero hand
+    /// force and the master's position as the hand's.
+    pub fn channel_rows(&self, mut f: impl FnMut(usize, TraceRow)) {
+        for (k, d) in self.drives.iter().enumerate() {
+            f(k, self.row_of(d.channel, d.last_force, d.last_pos));
+        }
+    }
+
+    /// The trace row of channel `ci` with the hand force `f_hand` \[N\] and position `x_hand`
+    /// \[m\] of its operator.
+    fn row_of(&self, ci: usize, f_hand: f64, x_hand: f64) -> TraceRow {
+        let ch = &self.rig.channels[ci];
         let sys = &self.rig.system;
         let axis = sys.end[ch.slave].axis;
         let f_contact = ch.sensor.axial_force(
@@ -312,12 +456,12 @@ impl Simulation {
         let _ = line;
         TraceRow {
             t_s: self.time,
-            x_hand_m: self.last_hand_pos,
+            x_hand_m: x_hand,
             x_master_m: sys.positions()[ch.master],
             x_slave_m: sys.positions()[ch.slave],
             v_master_m_s: sys.velocity(ch.master),
             v_slave_m_s: sys.velocity(ch.slave),
-            f_hand_n: self.last_hand_force,
+            f_hand_n: f_hand,
             f_contact_n: f_contact,
             p_m1_pa: p(ch.nodes[0]),
             p_m2_pa: p(ch.nodes[1]),

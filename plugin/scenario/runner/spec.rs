@@ -353,6 +353,27 @@ impl Scenario {
             ));
         }
         let ch = self.channel_spec()?;
+        for name in c.drives.keys() {
+            let field = format!("drives.{name}");
+            if name == &ch.name {
+                return Err(ScenarioError::invalid(
+                    f,
+                    &field,
+                    format!("channel `{name}` is the scenario's channel: its drive is [operator]"),
+                ));
+            }
+            if !self.rig.channels.iter().any(|k| &k.name == name) {
+                let known: Vec<&str> = self.rig.channels.iter().map(|k| k.name.as_str()).collect();
+                return Err(ScenarioError::invalid(
+                    f,
+                    &field,
+                    format!(
+                        "the rig has no channel `{name}` (channels: {})",
+                        known.join(", ")
+                    ),
+                ));
+            }
+        }
         self.check_parameters()?;
         // Initial cylinder coordinates must lie on the stroke (after overrides). Checked here so
         // that the error names the scenario key, not the rig file at build time.
