@@ -123,3 +123,98 @@ fn drives_name_other_channels_of_the_rig() {
         assert!(msg.contains("drives.toml") && msg.contains(key), "{msg}");
     }
 }
+
+/// Margins and closed-loop stability of `scenario`'s channel (sampled, the controller's gains).
+fn margins(sc: &Scenario) -> (f64, f64, bool) {
+    use pneumatic_teleop::analysis::{self, Timing};
+    let l = analysis::stiffness_loop(sc).unwrap();
+    let c = l.plant.network.controllers()[l.controller].clone();
+    let a = l.analyse(
+        c.kp,
+        c.ks,
+        Timing::Sampled,
+        &l.default_grid(Timing::Sampled),
+    );
+    (
+        a.margins.phase_margin_deg,
+        a.margins.gain_margin_db,
+        a.closed_loop_stable,
+    )
+}
+
+#[test]
+fn each_gantry_axis_is_the_one_axis_rig_with_the_mass_it_moves() {
+    // Orthogonal translations: the gantry's mass matrix is diagonal in the joint coordinates,
+    // and the axes share only the fixed-pressure reservoirs, so each channel's loop is exactly
+    // the one-axis rig's with that axis's moving mass: x carries its rod, the y barrel and the
+    // y rod (0.2 + 0.5 + 0.2 kg), y its rod (0.2 kg). Built independently: the shipped one-axis
+    // rig with those rod masses and that axis's K_p. Same equations, so equal to round-off
+    // (1e-9 of the margin).
+    use pneumatic_teleop::analysis::rod_mass;
+    let gantry = load_rig_file(&shipped("urdf/gantry_xy_5m.urdf")).unwrap();
+    assert!((rod_mass(&gantry, "master_x_slide").unwrap() - 0.9).abs() < 1e-12);
+    assert!((rod_mass(&gantry, "slave_y_slide").unwrap() - 0.2).abs() < 1e-12);
+    let one_axis = std::fs::read_to_string(shipped("urdf/teleop_5m.urdf")).unwrap();
+    let dir = std::env::temp_dir().join(format!("multi_axis_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (channel, mass, kp) in [("x", 0.9, 5e-6), ("y", 0.2, 2.9e-5)] {
+        let scenario = |rig: &str, extra: &str| {
+            format!(
+                "rig = \"{rig}\"\nduration = 1.0\n{extra}\n[controller]\nkp_v_per_pa = {kp}\n\
+                 [operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n"
+            )
+        };
+        let g = Scenario::from_str(
+            &scenario(
+                &shipped("urdf/gantry_xy_5m.urdf").display().to_string(),
+                &format!("channel = \"{channel}\""),
+            ),
+            "gantry.toml",
+            &dir,
+        )
+        .unwrap();
+        let rig = one_axis.replace(
+            "<mass value=\"0.2\"/>",
+            &format!("<mass value=\"{mass}\"/>"),
+        );
+        std::fs::write(dir.join("one_axis.urdf"), rig).unwrap();
+        let o = Scenario::from_str(&scenario("one_axis.urdf", ""), "one_axis.toml", &dir).unwrap();
+        let (pg, gg, sg) = margins(&g);
+        let (po, go, so) = margins(&o);
+        assert!(sg && so, "{channel}: stable");
+        assert!(
+            (pg - po).abs() <= 1e-9 * po.abs() && (gg - go).abs() <= 1e-9 * go.abs(),
+            "{channel}: gantry {pg}° / {gg} dB, one-axis {po}° / {go} dB"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_paper_gains_on_the_heavy_x_axis_are_unstable_in_the_model_and_in_rapier() {
+    // The reason for the gantry's lower x K_p, in both worlds: at the paper's 2.9 V/bar the
+    // 0.9 kg x loop has a negative gain margin, and the Rapier run diverges from rest into a
+    // growing oscillation (the hand holds still; nothing else excites it).
+    let dir = shipped("assets/scenarios/multi_axis");
+    let text = std::fs::read_to_string(dir.join("gantry_x_only_5m.toml"))
+        .unwrap()
+        .replace(
+            "[operator]",
+            "[controller]\nkp_v_per_pa = 2.9e-5\n\n[operator]",
+        );
+    let sc = Scenario::from_str(&text, "paper_gains.toml", &dir).unwrap();
+    let (_, gm, stable) = margins(&sc);
+    assert!(!stable && gm < 0.0, "gain margin {gm} dB");
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let swing = r
+        .trace
+        .iter()
+        .map(|row| (row.x_slave_m - row.x_master_m).abs())
+        .fold(0.0, f64::max);
+    // The stable gantry's largest |x_m − x_s| on this run is 0.58 mm; unstable, the error
+    // grows past 5 mm (or the run is stopped as diverged).
+    assert!(
+        swing > 5e-3 || !r.summary.bounded,
+        "largest error {swing} m"
+    );
+}

@@ -46,8 +46,43 @@ pub enum AnalysisError {
     },
 }
 
-/// Moving mass \[kg\] of the rod of the cylinder on `joint`: its child link plus every link fixed
-/// to it. Errors if the barrel side is not fixed to the root, or a link has no mass.
+/// World-frame rotation of `link` at zero joint coordinates: the product of the joint origins'
+/// `rpy` from the root (URDF fixed-axis roll-pitch-yaw, `R = R_z(y)·R_y(p)·R_x(r)`).
+fn link_rotation(rig: &RigDescription, link: &str) -> nalgebra::Rotation3<f64> {
+    let mut r = nalgebra::Rotation3::identity();
+    let mut l = link.to_string();
+    for _ in 0..=rig.joints.len() {
+        let Some(up) = rig.joints.iter().find(|k| k.child == l) else {
+            break;
+        };
+        let [ro, pi, ya] = up.origin_rpy;
+        r = nalgebra::Rotation3::from_euler_angles(ro, pi, ya) * r;
+        l = up.parent.clone();
+    }
+    r
+}
+
+/// Unit world-frame axis of joint `j` at zero joint coordinates.
+fn world_axis(rig: &RigDescription, j: &crate::rig::urdf::JointInfo) -> nalgebra::Vector3<f64> {
+    let [ro, pi, ya] = j.origin_rpy;
+    let local = nalgebra::Vector3::new(j.axis[0], j.axis[1], j.axis[2]).normalize();
+    link_rotation(rig, &j.parent) * (nalgebra::Rotation3::from_euler_angles(ro, pi, ya) * local)
+}
+
+/// Largest |cos| between two prismatic axes still counted as orthogonal: 1e-9 (1e-9 rad).
+const ORTHOGONAL_COS: f64 = 1e-9;
+
+/// Moving mass \[kg\] along the axis of the cylinder on `joint`: its rod (the joint's child
+/// link) with everything the rod carries, i.e. every link below it through fixed joints and
+/// through prismatic joints orthogonal to this axis (a gantry's next axis: it translates with
+/// the rod along this axis and slides freely across it).
+///
+/// The barrel side may be fixed to the root, or carried by prismatic joints orthogonal to this
+/// axis (a gantry's upper axis). For orthogonal translations the rig's mass matrix is
+/// diagonal in the joint coordinates (no rotation, so no Coriolis or centrifugal terms), so each
+/// axis is exactly this one-degree-of-freedom mass and the channels' loops decouple
+/// mechanically. Any other chain (a revolute joint, a prismatic joint not orthogonal to this
+/// one) couples the axes and is refused with a typed error, as is a rod link without a mass.
 pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError> {
     let err = |m: String| AnalysisError::Unsupported {
         file: rig.file.clone(),
@@ -59,14 +94,20 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
         .iter()
         .find(|j| j.name == joint)
         .ok_or_else(|| err("no such joint".into()))?;
-    // Barrel side: every joint from the parent up to the root must be fixed.
+    let axis = world_axis(rig, j);
+    let orthogonal = |k: &crate::rig::urdf::JointInfo| {
+        k.kind == JointKind::Prismatic && world_axis(rig, k).dot(&axis).abs() <= ORTHOGONAL_COS
+    };
+    // Barrel side: every joint from the parent up to the root fixed, or prismatic across this
+    // axis.
     let mut link = j.parent.clone();
     let mut depth = 0;
     while let Some(up) = rig.joints.iter().find(|k| k.child == link) {
-        if up.kind != JointKind::Fixed {
+        if up.kind != JointKind::Fixed && !orthogonal(up) {
             return Err(err(format!(
-                "the barrel link `{}` moves through joint `{}`: the linear analysis needs barrels \
-                 fixed to the world",
+                "the barrel link `{}` moves through joint `{}`, which is not a prismatic joint \
+                 orthogonal to this one: the axes are coupled, and the linear analysis needs \
+                 barrels fixed to the world or carried across the axis",
                 j.parent, up.name
             )));
         }
@@ -76,7 +117,7 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
             return Err(err("joint cycle".into()));
         }
     }
-    // Rod side: child link and its fixed descendants.
+    // Rod side: child link and what it carries.
     let mut total = 0.0;
     let mut stack = vec![j.child.clone()];
     let mut seen = 0;
@@ -94,12 +135,110 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
             None => {}
         }
         for k in rig.joints.iter().filter(|k| k.parent == l) {
-            if k.kind == JointKind::Fixed {
+            if k.kind == JointKind::Fixed || orthogonal(k) {
                 stack.push(k.child.clone());
+            } else {
+                return Err(err(format!(
+                    "the rod carries joint `{}` ({}), which is not fixed or a prismatic joint \
+                     orthogonal to this one: the axes are coupled",
+                    k.name,
+                    k.kind.as_str()
+                )));
             }
         }
     }
     Ok(total)
+}
+
+/// The part of `spec` that belongs to the channel of cylinders `master` and `slave` and
+/// controller `controller`: their chamber nodes and every node, line and valve connected to
+/// them, the sensors reading those cylinders and nodes, the reservoirs of those valves, and the
+/// one controller; element order is kept, so a one-channel circuit comes back unchanged. Two
+/// channels share nothing but fixed-pressure reservoirs, so the channel's linear model is exact
+/// without the others (which, uncontrolled in a one-channel analysis, would only add their
+/// conserved gas masses as marginal modes).
+pub fn channel_circuit(
+    spec: &crate::pneumatics::CircuitSpec,
+    master: &str,
+    slave: &str,
+    controller: &str,
+) -> crate::pneumatics::CircuitSpec {
+    use crate::pneumatics::SensorKind;
+    use std::collections::BTreeSet;
+    let cyls: Vec<_> = spec
+        .cylinders
+        .iter()
+        .filter(|c| c.name == master || c.name == slave)
+        .cloned()
+        .collect();
+    let mut nodes: BTreeSet<String> = cyls
+        .iter()
+        .flat_map(|c| [c.chamber1.clone(), c.chamber2.clone()])
+        .collect();
+    // Close over lines (both ends).
+    loop {
+        let before = nodes.len();
+        for l in &spec.lines {
+            if nodes.contains(&l.from) || nodes.contains(&l.to) {
+                nodes.insert(l.from.clone());
+                nodes.insert(l.to.clone());
+            }
+        }
+        if nodes.len() == before {
+            break;
+        }
+    }
+    let valves: Vec<_> = spec
+        .valves
+        .iter()
+        .filter(|v| nodes.contains(&v.port))
+        .cloned()
+        .collect();
+    let reservoirs = spec
+        .reservoirs
+        .iter()
+        .filter(|r| {
+            valves
+                .iter()
+                .any(|v| v.supply == r.name || v.exhaust == r.name)
+        })
+        .cloned()
+        .collect();
+    let sensors = spec
+        .sensors
+        .iter()
+        .filter(|s| match &s.kind {
+            SensorKind::Position { cylinder } => cylinder == master || cylinder == slave,
+            SensorKind::Pressure { node } => nodes.contains(node),
+        })
+        .cloned()
+        .collect();
+    crate::pneumatics::CircuitSpec {
+        gas: spec.gas.clone(),
+        reservoirs,
+        nodes: spec
+            .nodes
+            .iter()
+            .filter(|n| nodes.contains(&n.name))
+            .cloned()
+            .collect(),
+        cylinders: cyls,
+        valves,
+        lines: spec
+            .lines
+            .iter()
+            .filter(|l| nodes.contains(&l.from))
+            .cloned()
+            .collect(),
+        sensors,
+        controllers: spec
+            .controllers
+            .iter()
+            .filter(|c| c.name == controller)
+            .cloned()
+            .collect(),
+        initial_pressure: spec.initial_pressure,
+    }
 }
 
 /// The linear model of a scenario's channel about docs/model.md's equilibrium: cylinders at the
@@ -107,11 +246,6 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
 /// master held by the hand (`k_h`, `B_h` to ground), slave free.
 pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisError> {
     let file = scenario.file.clone();
-    let net =
-        crate::pneumatics::Network::new(&scenario.circuit).map_err(|e| AnalysisError::Circuit {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
     let unsupported = |element: &str, message: &str| AnalysisError::Unsupported {
         file: file.clone(),
         element: element.to_string(),
@@ -126,13 +260,17 @@ pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisErro
         .controller
         .as_ref()
         .ok_or_else(|| unsupported("channel", "the channel has no controller to analyse"))?;
-    let ci = scenario
-        .circuit
+    // The channel alone (a multi-axis rig's other channels share only reservoirs with it).
+    let spec = &channel_circuit(&scenario.circuit, &ch.master, &ch.slave, ctrl_name);
+    let net = crate::pneumatics::Network::new(spec).map_err(|e| AnalysisError::Circuit {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    let ci = spec
         .controllers
         .iter()
         .position(|c| &c.name == ctrl_name)
         .ok_or_else(|| unsupported("controller", "not found in the circuit"))?;
-    let spec = &scenario.circuit;
     let cyl_index = |name: &str| spec.cylinder_index(name);
     let (m, s) = (
         cyl_index(&ch.master).ok_or_else(|| unsupported("channel", "unknown master cylinder"))?,
