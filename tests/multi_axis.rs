@@ -218,3 +218,68 @@ fn the_paper_gains_on_the_heavy_x_axis_are_unstable_in_the_model_and_in_rapier()
         "largest error {swing} m"
     );
 }
+
+#[test]
+fn against_a_45_degree_wall_the_operator_feels_the_contact_force_vector() {
+    // Frictionless plane at 45° (normal −(1, 1)/√2), the tool's front corner 10 mm from it
+    // along each axis; both hands move 20 mm per axis and hold. At rest the slave is on the
+    // wall (it travelled 10 mm per axis; frictionless, it slides until the tangential forces
+    // balance, which by symmetry is where it meets the wall), each axis a series of the hand
+    // spring k_h and the stiffness K_s, so per axis
+    //   F = (x_h − x_s)/(1/k_h + 1/K_s) = 10 mm/(1/k_h + 1/K_s),
+    // equal on x and y, felt = contact per component. Bounds: felt vs contact 1 % per component
+    // (the figure; measured 0.003 %); x vs y 1 %; F vs the closed form 1 %: Rapier's
+    // soft contact stops the tool ≈ 0.05 mm short of the exact plane (measured 0.45 %).
+    let sc = load("assets/scenarios/multi_axis/gantry_wall45_5m.toml");
+    let k_h = sc.hand.stiffness.value;
+    let ks = sc.circuit.controllers[0].ks.value;
+    assert_eq!(ks, sc.circuit.controllers[1].ks.value);
+    let expect = 0.010 / (1.0 / k_h + 1.0 / ks);
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded && r.channels[0].summary.bounded);
+    let (x, y) = (&r.summary.steady, &r.channels[0].summary.steady);
+    let felt = [x.f_hand_n, y.f_hand_n];
+    let contact = [x.f_contact_n, y.f_contact_n];
+    for i in 0..2 {
+        assert!(
+            (felt[i] - contact[i]).abs() <= 0.01 * contact[i].abs(),
+            "axis {i}: felt {} N vs contact {} N",
+            felt[i],
+            contact[i]
+        );
+        assert!(
+            (contact[i] - expect).abs() <= 0.01 * expect,
+            "axis {i}: contact {} N vs closed form {expect} N",
+            contact[i]
+        );
+    }
+    assert!((contact[0] - contact[1]).abs() <= 0.01 * contact[0]);
+    // Vector transparency |F_felt − F_contact|/|F_contact|.
+    let diff = ((felt[0] - contact[0]).powi(2) + (felt[1] - contact[1]).powi(2)).sqrt();
+    let mag = (contact[0].powi(2) + contact[1].powi(2)).sqrt();
+    assert!(
+        diff <= 0.01 * mag,
+        "vector transparency error {}",
+        diff / mag
+    );
+}
+
+#[test]
+fn a_plane_that_cuts_the_tool_at_the_start_is_refused() {
+    let dir = shipped("assets/scenarios/multi_axis");
+    let text = std::fs::read_to_string(dir.join("gantry_wall45_5m.toml"))
+        .unwrap()
+        .replace(
+            "point = [0.315, 0.3275, 0.3]",
+            "point = [0.295, 0.3075, 0.3]",
+        );
+    let e = Scenario::from_str(&text, "cut.toml", &dir)
+        .and_then(|sc| scenario::Simulation::new(&sc).map(|_| ()))
+        .unwrap_err();
+    assert!(e.to_string().contains("cuts the end effector"), "{e}");
+    let zero = std::fs::read_to_string(dir.join("gantry_wall45_5m.toml"))
+        .unwrap()
+        .replace("normal = [-1.0, -1.0, 0.0]", "normal = [0.0, 0.0, 0.0]");
+    let e = Scenario::from_str(&zero, "zero.toml", &dir).unwrap_err();
+    assert!(e.to_string().contains("slave.obstacles[0].normal"), "{e}");
+}

@@ -338,6 +338,19 @@ pub enum Obstacle {
         /// Contact position \[m\].
         position: f64,
     },
+    /// A fixed half-space in world coordinates, a wall at any angle (for multi-axis rigs): its
+    /// boundary plane passes through `point` \[m\] and `normal` (any length, normalised) points
+    /// out of it, towards the tool. Unlike the other obstacles it is not placed along the
+    /// slave axis: every channel's end effector can touch it.
+    Plane {
+        /// A point of the boundary plane, world frame \[m\].
+        point: [f64; 3],
+        /// Outward normal, world frame \[-\].
+        normal: [f64; 3],
+        /// Coulomb friction coefficient of the contact \[-\] (default 0: frictionless, the
+        /// contact force is along the normal).
+        friction: Option<f64>,
+    },
     /// A box resting on a floor with Coulomb friction.
     Box {
         /// Contact position \[m\].

@@ -25,27 +25,12 @@ pub(super) fn ee_extent(
     let mut hi = f64::NEG_INFINITY;
     let mut mins = Vector::splat(Real::MAX);
     let mut maxs = Vector::splat(-Real::MAX);
-    for &c in &ch.sensor.colliders {
-        let co = world.colliders.get(c)?;
-        // Collider poses are only synced from their bodies during a step; the rig was just
-        // moved to its initial positions, so compose the body pose with the local pose.
-        let pose = match (co.parent(), co.position_wrt_parent()) {
-            (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
-            _ => *co.position(),
-        };
-        let aabb = co.shape().compute_aabb(&pose);
-        mins = mins.min(aabb.mins);
-        maxs = maxs.max(aabb.maxs);
-        for i in 0..8 {
-            let p = Vector::new(
-                if i & 1 == 0 { aabb.mins.x } else { aabb.maxs.x },
-                if i & 2 == 0 { aabb.mins.y } else { aabb.maxs.y },
-                if i & 4 == 0 { aabb.mins.z } else { aabb.maxs.z },
-            );
-            let d = p.dot(axis) as f64;
-            lo = lo.min(d);
-            hi = hi.max(d);
-        }
+    for p in ee_corners(world, ch)? {
+        mins = mins.min(p);
+        maxs = maxs.max(p);
+        let d = p.dot(axis) as f64;
+        lo = lo.min(d);
+        hi = hi.max(d);
     }
     if !lo.is_finite() {
         return None;
@@ -53,6 +38,34 @@ pub(super) fn ee_extent(
     let centre = (mins + maxs) * 0.5;
     let lateral = centre - axis * centre.dot(axis);
     Some((hi, lo, lateral, (maxs - mins) * 0.5))
+}
+
+/// Unit vector along `n` (checked non-zero by the scenario loader).
+fn plane_normal(n: &[f64; 3]) -> Vector {
+    Vector::new(n[0] as Real, n[1] as Real, n[2] as Real).normalize()
+}
+
+/// World-frame corners of the end effector colliders' bounding boxes at the rig's initial pose.
+/// Collider poses are only synced from their bodies during a step; the rig was just moved to
+/// its initial positions, so the body pose is composed with the local pose.
+fn ee_corners(world: &PhysicsWorld, ch: &ChannelInstance) -> Option<Vec<Vector>> {
+    let mut out = Vec::new();
+    for &c in &ch.sensor.colliders {
+        let co = world.colliders.get(c)?;
+        let pose = match (co.parent(), co.position_wrt_parent()) {
+            (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
+            _ => *co.position(),
+        };
+        let aabb = co.shape().compute_aabb(&pose);
+        for i in 0..8 {
+            out.push(Vector::new(
+                if i & 1 == 0 { aabb.mins.x } else { aabb.maxs.x },
+                if i & 2 == 0 { aabb.mins.y } else { aabb.maxs.y },
+                if i & 4 == 0 { aabb.mins.z } else { aabb.maxs.z },
+            ));
+        }
+    }
+    (!out.is_empty()).then_some(out)
 }
 
 // Long (133 lines) on purpose: one match arm per obstacle kind (wall, box, plate, vise), each a
@@ -117,6 +130,25 @@ pub(super) fn build_obstacles(
                     Obstacle::Wall { position }
                     | Obstacle::Box { position, .. }
                     | Obstacle::SpringPlate { position, .. } => *position,
+                    Obstacle::Plane { point, normal, .. } => {
+                        // Every corner of the end effector's box on the outer side.
+                        let n = plane_normal(normal);
+                        let p0 = Vector::new(point[0] as Real, point[1] as Real, point[2] as Real);
+                        let depth = ee_corners(world, ch)
+                            .ok_or("the end effector has no collider")?
+                            .iter()
+                            .map(|c| (*c - p0).dot(n) as f64)
+                            .fold(f64::INFINITY, f64::min);
+                        if depth < -1e-6 {
+                            return Err(format!(
+                                "obstacles[{i}] (plane) cuts the end effector at t = 0: its \
+                                 deepest corner is {:.6} m inside (move `point` along the \
+                                 normal, or check the normal's sign: it points towards the tool)",
+                                -depth
+                            ));
+                        }
+                        continue;
+                    }
                 };
                 // 1 µm: the initial position comes from Rapier's f32 pose (ulp ≈ 3e-8 m here).
                 if p < x_s0 - 1e-6 {
@@ -131,6 +163,24 @@ pub(super) fn build_obstacles(
                 match o {
                     Obstacle::Wall { position } => {
                         built.bodies.push(wall(world, face_at(*position), true))
+                    }
+                    Obstacle::Plane {
+                        point,
+                        normal,
+                        friction,
+                    } => {
+                        let p0 = Vector::new(point[0] as Real, point[1] as Real, point[2] as Real);
+                        let body = world.insert_body(RigidBodyBuilder::fixed().translation(p0));
+                        world.insert_collider(
+                            ColliderBuilder::new(SharedShape::halfspace(plane_normal(normal)))
+                                .friction(friction.unwrap_or(0.0) as Real)
+                                // The plane's coefficient is the contact's (not averaged with
+                                // the end effector's default 0.5).
+                                .friction_combine_rule(CoefficientCombineRule::Min)
+                                .collision_groups(obstacle_groups),
+                            Some(body),
+                        );
+                        built.bodies.push(body);
                     }
                     Obstacle::Box {
                         position,

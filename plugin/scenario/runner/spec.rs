@@ -307,6 +307,29 @@ impl Scenario {
             let nonneg = |k: &str, v: f64| check(k, v, Bound::NonNegative);
             match o {
                 Obstacle::Wall { position } => fin("position", *position)?,
+                Obstacle::Plane {
+                    point,
+                    normal,
+                    friction,
+                } => {
+                    for (k, v) in point.iter().enumerate() {
+                        fin(&format!("point[{k}]"), *v)?;
+                    }
+                    for (k, v) in normal.iter().enumerate() {
+                        fin(&format!("normal[{k}]"), *v)?;
+                    }
+                    let len = normal.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if len <= 1e-12 {
+                        return Err(ScenarioError::invalid(
+                            f,
+                            &key("normal"),
+                            "the normal must not be zero".into(),
+                        ));
+                    }
+                    if let Some(mu) = friction {
+                        nonneg("friction", *mu)?;
+                    }
+                }
                 Obstacle::Box {
                     position,
                     mass,
