@@ -283,3 +283,126 @@ fn a_plane_that_cuts_the_tool_at_the_start_is_refused() {
     let e = Scenario::from_str(&zero, "zero.toml", &dir).unwrap_err();
     assert!(e.to_string().contains("slave.obstacles[0].normal"), "{e}");
 }
+
+#[test]
+fn the_xyz_gantry_carries_the_weight_through_the_air_and_the_hand_feels_it() {
+    // z vertical, gravity g = 9.81 m/s² along −z (the scenario world's), every hand holding
+    // still, slave free. At rest the lines carry no flow, so the slave's chambers have the
+    // master's pressures crossed (P_s1 = P_m2, P_s2 = P_m1) and
+    //   slave:  A·(P_s1 − P_s2) = m_s·g            (the air holds the slave rod up)
+    //   master: F_hand + A·(P_m1 − P_m2) = m_m·g  ⇒ F_hand = (m_m + m_s)·g
+    //   controller at rest (P = P_ref): A·(P_m1 − P_m2) = −K_s·(x_m − x_s) ⇒ x_m − x_s = m_s·g/K_s
+    //   hand spring: x_h − x_m = F_hand/k_h.
+    // Masses from the URDF (analysis::rod_mass: the z rods carry nothing). Bounds 0.5 % of each
+    // figure: the steady window's mean after 8 s (slowest closed-loop mode ≈ 1 s) and the
+    // f32 position floor (1e-7 m against 0.8 mm).
+    use pneumatic_teleop::analysis::rod_mass;
+    let sc = load("assets/scenarios/multi_axis/gantry_xyz_hold_5m.toml");
+    let g = 9.81;
+    let m_m = rod_mass(&sc.rig, "master_z_slide").unwrap();
+    let m_s = rod_mass(&sc.rig, "slave_z_slide").unwrap();
+    let ks = sc
+        .circuit
+        .controllers
+        .iter()
+        .find(|c| c.name == "stiffness_z")
+        .unwrap()
+        .ks
+        .value;
+    let k_h = sc.hand.stiffness.value;
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded);
+    let z = &r.summary.steady;
+    let f_expect = (m_m + m_s) * g;
+    let e_expect = m_s * g / ks;
+    assert!(
+        (z.f_hand_n - f_expect).abs() <= 0.005 * f_expect,
+        "felt {} N vs the two rods' weight {f_expect} N",
+        z.f_hand_n
+    );
+    assert!(
+        (z.error_m - e_expect).abs() <= 0.005 * e_expect,
+        "x_m − x_s = {} m vs m_s·g/K_s = {e_expect} m",
+        z.error_m
+    );
+    let last = r.trace.last().unwrap();
+    let sag = last.x_hand_m - last.x_master_m;
+    assert!(
+        (sag - f_expect / k_h).abs() <= 0.005 * f_expect / k_h,
+        "hand − master {sag} m vs F/k_h = {} m",
+        f_expect / k_h
+    );
+    // The horizontal axes carry no load: they stay where the hand holds them.
+    for c in &r.channels {
+        assert!(c.summary.bounded);
+        assert!(
+            c.summary.steady.f_hand_n.abs() < 1e-3,
+            "{}: {:?}",
+            c.name,
+            c.summary.steady
+        );
+    }
+}
+
+/// Least-squares fit of `a·sin(ωt) + b·cos(ωt) + c` to `(t, v)`: the amplitude `√(a² + b²)`.
+fn sine_amplitude(samples: &[(f64, f64)], w: f64) -> f64 {
+    use nalgebra::{DMatrix, DVector};
+    let a = DMatrix::from_fn(samples.len(), 3, |i, j| {
+        let t = samples[i].0;
+        [(w * t).sin(), (w * t).cos(), 1.0][j]
+    });
+    let b = DVector::from_iterator(samples.len(), samples.iter().map(|s| s.1));
+    let x = a.svd(true, true).solve(&b, 1e-12).unwrap();
+    x[0].hypot(x[1])
+}
+
+#[test]
+fn tracing_a_circle_each_axis_lags_as_its_linear_model_predicts() {
+    // 12.5 mm circle at 0.4 Hz, tool free. With the master's motion X (fitted), the slave
+    // follows as G(jω) = x_s/x_m of the channel's linear model (master prescribed, slave free;
+    // analysis::tracking_response with that channel's masses and gains), so the steady
+    // tracking error x_m − x_s has amplitude |1 − G|·X. Fitted over [5, 10) s (two whole
+    // periods, 5 s after the start: the slowest closed-loop mode, ≈ 1 s, has died out).
+    // The continuous-controller model is the right one here: the error is the difference of
+    // two 12.7 mm motions, and the sampled model holds the *prescribed master motion* over each
+    // 1 ms period (a half-sample delay of x_m, ω·T/2·X ≈ 0.016 mm, 16 % of this error), while
+    // the rig's master moves continuously; the controller's own sampling changes the loop at
+    // 0.4 Hz by O((ω·T)²) ≈ 6e-6. Measured: 0.04 % (x) and 0.005 % (y) from the prediction, the
+    // same ratio with a 1 mm circle (so not an amplitude effect). Bound 2 %.
+    use pneumatic_teleop::analysis::{self, loops::tracking_response, Timing};
+    let sc = load("assets/scenarios/multi_axis/gantry_circle_5m.toml");
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded);
+    let w = 2.0 * std::f64::consts::PI * 0.4;
+    let dir = shipped("assets/scenarios/multi_axis");
+    for (name, trace) in [("x", &r.trace), ("y", &r.channels[0].trace)] {
+        let window: Vec<_> = trace.iter().filter(|row| row.t_s >= 5.0).collect();
+        let xm: Vec<(f64, f64)> = window.iter().map(|r| (r.t_s, r.x_master_m)).collect();
+        let err: Vec<(f64, f64)> = window
+            .iter()
+            .map(|r| (r.t_s, r.x_master_m - r.x_slave_m))
+            .collect();
+        let (a_m, a_e) = (sine_amplitude(&xm, w), sine_amplitude(&err, w));
+        // The channel's loop: the same scenario with this channel as the scenario's.
+        let text = std::fs::read_to_string(dir.join("gantry_circle_5m.toml"))
+            .unwrap()
+            .replace("channel = \"x\"", &format!("channel = \"{name}\""))
+            .replace(
+                "[drives.y]",
+                if name == "x" {
+                    "[drives.y]"
+                } else {
+                    "[drives.x]"
+                },
+            );
+        let l = analysis::stiffness_loop(&Scenario::from_str(&text, "circle.toml", &dir).unwrap())
+            .unwrap();
+        let c = l.plant.network.controllers()[l.controller].clone();
+        let g = tracking_response(&l, c.kp, c.ks, Timing::Continuous, 0.4);
+        let expect = (nalgebra::Complex::new(1.0, 0.0) - g).norm() * a_m;
+        assert!(
+            (a_e - expect).abs() <= 0.02 * expect,
+            "{name}: error amplitude {a_e:e} m vs |1 − G|·X = {expect:e} m (X = {a_m:e} m)"
+        );
+    }
+}

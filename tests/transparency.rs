@@ -530,6 +530,7 @@ fn suite_writes_its_report_figures_and_json() {
         out: tmp.join("out"),
         traces: true,
         sweeps: false,
+        shard: None,
     };
     let r = run_suite(&opts, &|_, _, _| {}).unwrap();
     assert_eq!(r.scenarios.len(), 1);

@@ -304,6 +304,35 @@ pub fn held_stiffness(template: &StiffnessLoop, kp: f64, ks: f64) -> f64 {
     1.0 / cl.freq_response(1e-6, 1, 1).re
 }
 
+/// Tracking response `x_s/x_m` [-] at `f` \[Hz\] with the master's motion prescribed and the
+/// slave free (NaN if the loop cannot be built): the complex gain from a sinusoidal master
+/// motion to the slave's, so a master amplitude `X` leaves a tracking error `|1 − G|·X`.
+pub fn tracking_response(
+    template: &StiffnessLoop,
+    kp: f64,
+    ks: f64,
+    timing: Timing,
+    f: f64,
+) -> Complex<f64> {
+    let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {
+        return Complex::new(f64::NAN, f64::NAN);
+    };
+    tracking_gain(&l.closed(kp, ks, timing), f)
+}
+
+/// `x_s/x_m` at `f` \[Hz\] of a closed loop built with the master fixed (prescribed).
+fn tracking_gain(cl: &Lti, f: f64) -> Complex<f64> {
+    let v = cl.freq_var(f);
+    let w = 2.0 * std::f64::consts::PI * f;
+    // Prescribed motion X with V = s·X (continuous) — for the sampled model use the
+    // backward difference the held samples imply: V = (1 − z⁻¹)/T·X.
+    let sv = match cl.domain {
+        Domain::Continuous => Complex::new(0.0, w),
+        Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
+    };
+    cl.eval_at(v, 2, 2) + cl.eval_at(v, 2, 3) * sv
+}
+
 /// Tracking bandwidth \[Hz\]: the master prescribed, the lowest frequency where
 /// `|x_s/x_m|` is 3 dB below its value at the lowest grid frequency (NaN if not reached).
 pub fn tracking_bandwidth(template: &StiffnessLoop, kp: f64, ks: f64, timing: Timing) -> f64 {
@@ -312,17 +341,7 @@ pub fn tracking_bandwidth(template: &StiffnessLoop, kp: f64, ks: f64, timing: Ti
     };
     let cl = l.closed(kp, ks, timing);
     let grid = l.default_grid(timing);
-    let g = |f: f64| {
-        let v = cl.freq_var(f);
-        let w = 2.0 * std::f64::consts::PI * f;
-        // Prescribed motion X with V = s·X (continuous) — for the sampled model use the
-        // backward difference the held samples imply: V = (1 − z⁻¹)/T·X.
-        let sv = match cl.domain {
-            Domain::Continuous => Complex::new(0.0, w),
-            Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
-        };
-        cl.eval_at(v, 2, 2) + cl.eval_at(v, 2, 3) * sv
-    };
+    let g = |f: f64| tracking_gain(&cl, f);
     let g0 = g(grid[0]).norm();
     let target = g0 / 2f64.sqrt();
     let mut prev = (grid[0], g0);

@@ -87,6 +87,17 @@ enum Command {
         /// Skip the felt-stiffness sweep and the Z-width analysis.
         #[arg(long)]
         no_sweeps: bool,
+        /// Run only shard K of N (K in 0..N) and write OUT/shard-K-of-N.toml; `merge` then
+        /// writes the report (for a Slurm array or a Kubernetes indexed Job; README).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+    },
+    /// Assemble the suite report from the shard-K-of-N.toml parts in a folder (written by
+    /// `suite --shard K/N`): the same suite.md, summary.json and figures as an unsharded run.
+    Merge {
+        /// The folder the shards wrote to (their --out).
+        #[arg(long, default_value = "out/suite")]
+        out: PathBuf,
     },
     /// Accuracy per cost: tracking and wall scenarios at physics steps 0.25 ms … 1/60 s and
     /// several pneumatic sub-steps against a converged run; accuracy.csv, PNGs, a table.
@@ -190,7 +201,9 @@ fn main() -> ExitCode {
             out,
             no_traces,
             no_sweeps,
-        }) => suite(&dir, &out, !no_traces, !no_sweeps),
+            shard,
+        }) => suite(&dir, &out, !no_traces, !no_sweeps, shard.as_deref()),
+        Some(Command::Merge { out }) => merge(&out),
         Some(Command::Stability {
             file,
             kp,
@@ -277,13 +290,18 @@ fn accuracy(dir: &Path, out: &Path) -> Res {
     Ok(())
 }
 
-fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool) -> Res {
-    use pneumatic_teleop::report::suite::{run_suite, SuiteOptions};
+fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool, shard: Option<&str>) -> Res {
+    use pneumatic_teleop::report::suite::{run_suite, Shard, SuiteOptions};
+    let shard = shard
+        .map(Shard::parse)
+        .transpose()
+        .map_err(|e| format!("--shard: {e}"))?;
     let opts = SuiteOptions {
         dir: dir.to_path_buf(),
         out: out.to_path_buf(),
         traces,
         sweeps,
+        shard,
     };
     let t0 = std::time::Instant::now();
     let bar = |done: usize, total: usize, what: &str| {
@@ -296,6 +314,28 @@ fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool) -> Res {
         );
     };
     let r = run_suite(&opts, &bar).map_err(|e| e.to_string())?;
+    print_suite(&r);
+    match shard {
+        Some(s) => println!(
+            "shard {}/{}: {}",
+            s.index,
+            s.count,
+            out.join(format!("shard-{}-of-{}.toml", s.index, s.count))
+                .display()
+        ),
+        None => println!("report: {}", out.join("suite.md").display()),
+    }
+    Ok(())
+}
+
+fn merge(out: &Path) -> Res {
+    let r = pneumatic_teleop::report::suite::merge_suite(out).map_err(|e| e.to_string())?;
+    print_suite(&r);
+    println!("report: {}", out.join("suite.md").display());
+    Ok(())
+}
+
+fn print_suite(r: &pneumatic_teleop::report::suite::SuiteReport) {
     println!(
         "{:<26} {:>7} {:>10} {:>10} {:>9} {:>10} {:>10} {:>6}",
         "scenario", "bounded", "felt [N]", "contact[N]", "ratio", "|e| [mm]", "E_min [J]", "RTF"
@@ -313,8 +353,6 @@ fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool) -> Res {
             s.summary.real_time_factor
         );
     }
-    println!("report: {}", out.join("suite.md").display());
-    Ok(())
 }
 
 fn print_summary(s: &Summary) {

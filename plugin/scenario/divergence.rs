@@ -70,7 +70,7 @@ pub fn stable_step(m: f64, k_h: f64, b_h: f64) -> f64 {
 }
 
 /// A run that left physical bounds.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Divergence {
     /// Simulated time of the first violation \[s\].
     pub t_s: f64,

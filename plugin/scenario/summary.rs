@@ -14,7 +14,7 @@
 use super::trace::TraceRow;
 
 /// Steady-state means.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Steady {
     /// Hand force \[N\].
     pub f_hand_n: f64,
@@ -29,7 +29,7 @@ pub struct Steady {
 }
 
 /// A fault of the run, as scheduled (the trace's `faults_active` column counts the active ones).
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FaultRecord {
     /// Fault kind (`leak`, `supply_loss`, …).
     pub kind: String,
@@ -42,7 +42,7 @@ pub struct FaultRecord {
 }
 
 /// Metrics of one run.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Scenario file.
     pub scenario: String,

@@ -82,7 +82,7 @@ pub fn predicted_zt(
 }
 
 /// One excitation line of a measurement.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImpedancePoint {
     /// Frequency \[Hz\].
     pub freq_hz: f64,
@@ -110,7 +110,7 @@ impl ImpedancePoint {
 }
 
 /// A measured `Z_t/Z_e`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImpedanceEstimate {
     /// Window start \[s\].
     pub t0_s: f64,

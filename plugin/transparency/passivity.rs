@@ -27,7 +27,7 @@
 use crate::scenario::TraceRow;
 
 /// A running energy sum.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PassivityObserver {
     /// Energy into the port so far \[J\].
     pub energy_j: f64,

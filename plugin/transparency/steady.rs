@@ -64,7 +64,7 @@ pub fn series(k1: f64, k2: f64) -> f64 {
 }
 
 /// Tracking error of `x_m − x_s` \[m\].
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrackingError {
     /// Mean absolute error \[m\].
     pub mean_abs_m: f64,

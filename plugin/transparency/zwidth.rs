@@ -93,7 +93,7 @@ pub fn max_stable_ks(
 /// Stable intervals `[K_lo, K_hi]` of environment stiffness [N/m] on `grid` (ascending,
 /// finite and > 0) at fixed gains; `rigid` tells whether the rigid wall is stable too.
 /// Interval ends are grid points (the resolution is the grid's).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StiffnessRanges {
     /// Stable intervals [N/m].
     pub stable: Vec<(f64, f64)>,

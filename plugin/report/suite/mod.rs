@@ -55,10 +55,78 @@ pub struct SuiteOptions {
     pub traces: bool,
     /// Run the felt-stiffness sweep and the Z-width analysis.
     pub sweeps: bool,
+    /// Run only this shard's share and write it as `out/shard-K-of-N.toml` (for a scheduler's
+    /// array job); [`merge_suite`] assembles the shards' report. `None`: the whole suite.
+    pub shard: Option<Shard>,
+}
+
+/// Shard `index` of `count` (`--shard K/N`, `K` in `0..N`): work item `i` (the `i`-th scenario
+/// file in name order, then the felt-stiffness sweep, then the Z-width analysis) belongs to the
+/// shard with `i mod N = K`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// This shard, `0..count`.
+    pub index: usize,
+    /// Number of shards, ≥ 1.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `K/N` with `0 ≤ K < N` (a Slurm array's `$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`,
+    /// a Kubernetes indexed Job's `$JOB_COMPLETION_INDEX/N`).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let bad = || format!("`{text}` is not a shard K/N with 0 ≤ K < N");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (
+            k.trim().parse::<usize>().map_err(|_| bad())?,
+            n.trim().parse::<usize>().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+    /// Whether work item `i` is this shard's.
+    pub fn takes(&self, i: usize) -> bool {
+        i % self.count == self.index
+    }
+    fn file_name(&self) -> String {
+        format!("shard-{}-of-{}.toml", self.index, self.count)
+    }
+}
+
+/// What one shard of a suite computed, written as `shard-K-of-N.toml` (TOML keeps NaN and ±∞,
+/// which the report holds, and prints every float so that it reads back to the same bits).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SuitePart {
+    /// The shard.
+    pub shard: Shard,
+    /// File stems of the whole suite, in order (the work items' meaning).
+    pub files: Vec<String>,
+    /// Whether the suite includes the sweeps (work items `files.len()` and `files.len() + 1`).
+    pub sweeps: bool,
+    /// This shard's scenarios with their work-item index.
+    pub scenarios: Vec<IndexedResult>,
+    /// The felt-stiffness sweep, if this shard ran it.
+    pub felt: Option<Vec<FeltPoint>>,
+    /// The Z-width rows and the rendered band, if this shard ran them.
+    pub zwidth: Option<ZWidthPart>,
+}
+
+/// The Z-width work item's results: the rows and the rendered band (as in [`SuiteReport`]).
+pub type ZWidthPart = (Vec<ZWidthRow>, Vec<(f64, f64, f64)>);
+
+/// A scenario result with its work-item index.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct IndexedResult {
+    /// Work-item index (position in the suite's file order).
+    pub index: usize,
+    /// The result.
+    pub result: ScenarioResult,
 }
 
 /// One scenario's result.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ScenarioResult {
     /// File stem.
     pub name: String,
@@ -83,7 +151,7 @@ pub struct ScenarioResult {
 }
 
 /// One point of the felt-stiffness sweep.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FeltPoint {
     /// Environment stiffness `K_e` [N/m].
     pub k_env_n_per_m: f64,
@@ -96,7 +164,7 @@ pub struct FeltPoint {
 }
 
 /// The Z-width of one line length.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ZWidthRow {
     /// Line length \[m\].
     pub line_length_m: f64,
@@ -109,7 +177,7 @@ pub struct ZWidthRow {
 }
 
 /// The suite's results.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct SuiteReport {
     /// Per scenario, in file-name order.
     pub scenarios: Vec<ScenarioResult>,
@@ -147,15 +215,24 @@ pub fn run_suite(
     let files = scenario_files(&opts.dir)?;
     let fig_dir = opts.out.join("figures");
     std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
-    let total = files.len() + if opts.sweeps { 2 } else { 0 };
+    let n_files = files.len();
+    let takes = |i: usize| opts.shard.is_none_or(|s| s.takes(i));
+    let total = (0..n_files + if opts.sweeps { 2 } else { 0 })
+        .filter(|&i| takes(i))
+        .count();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = |what: &str| {
         let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         progress(n, total, what);
     };
-    let scenarios: Vec<ScenarioResult> = files
+    let mine: Vec<(usize, &PathBuf)> = files
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| takes(*i))
+        .collect();
+    let scenarios: Vec<ScenarioResult> = mine
         .par_iter()
-        .map(|p| {
+        .map(|(_, p)| {
             // Its errors name the file they concern (scenario, figure or folder).
             let r = run_one(p, opts, &fig_dir);
             tick(&stem(p));
@@ -163,13 +240,15 @@ pub fn run_suite(
         })
         .collect::<Result<_, _>>()?;
     let (mut felt, mut zwidth, mut rendered) = (Vec::new(), Vec::new(), Vec::new());
-    if opts.sweeps {
+    if opts.sweeps && takes(n_files) {
         let plate_file = opts.dir.join("soft_plate_5m.toml");
         if plate_file.exists() {
             let base = Scenario::from_file(&plate_file)?;
             felt = felt_stiffness_sweep(&base, &[200.0, 500.0, 1000.0, 2000.0, 5000.0, 2e4])?;
         }
         tick("felt-stiffness sweep");
+    }
+    if opts.sweeps && takes(n_files + 1) {
         let wall = Scenario::from_file(&opts.dir.join("wall_5m.toml"))?;
         zwidth = zwidth_rows(&wall, &[5.0, 10.0, 15.0])?;
         let l = stiffness_loop(&wall)?;
@@ -183,17 +262,120 @@ pub fn run_suite(
         );
         tick("Z-width");
     }
+    if let Some(shard) = opts.shard {
+        let part = SuitePart {
+            shard,
+            files: files.iter().map(|p| stem(p)).collect(),
+            sweeps: opts.sweeps,
+            scenarios: mine
+                .iter()
+                .zip(&scenarios)
+                .map(|((index, _), r)| IndexedResult {
+                    index: *index,
+                    result: r.clone(),
+                })
+                .collect(),
+            felt: (opts.sweeps && shard.takes(n_files)).then(|| felt.clone()),
+            zwidth: (opts.sweeps && shard.takes(n_files + 1))
+                .then(|| (zwidth.clone(), rendered.clone())),
+        };
+        let path = opts.out.join(shard.file_name());
+        let text = toml::to_string(&part)
+            .map_err(|e| ReportError::input(path.display().to_string(), e.to_string()))?;
+        std::fs::write(&path, text).map_err(ReportError::at(&path))?;
+        return Ok(SuiteReport {
+            scenarios,
+            felt,
+            zwidth,
+            rendered,
+        });
+    }
     let report = SuiteReport {
         scenarios,
         felt,
         zwidth,
         rendered,
     };
-    write_figures(&report, &fig_dir)?;
+    write_report(&report, &opts.out)?;
+    Ok(report)
+}
+
+/// Writes the figures, `summary.json` and `suite.md` of `report` into `out`.
+fn write_report(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
+    let fig_dir = out.join("figures");
+    std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
+    write_figures(report, &fig_dir)?;
     std::fs::write(
-        opts.out.join("summary.json"),
-        serde_json::to_string_pretty(&report)?,
+        out.join("summary.json"),
+        serde_json::to_string_pretty(report)?,
     )?;
-    std::fs::write(opts.out.join("suite.md"), markdown(&report))?;
+    std::fs::write(out.join("suite.md"), markdown(report))?;
+    Ok(())
+}
+
+/// Assembles the shards' parts in `out` (`shard-K-of-N.toml`, written by [`run_suite`] with
+/// [`SuiteOptions::shard`]) into the suite's report, and writes it as an unsharded run does:
+/// the same `summary.json`, `suite.md` and figures, bit for bit except the timing fields
+/// (`wall_time_s`, `real_time_factor`), which measure each run's machine. Every shard `0..N`
+/// must be there exactly once, all from the same suite.
+pub fn merge_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
+    let bad = |m: String| ReportError::input(out.display().to_string(), m);
+    let mut parts: Vec<SuitePart> = Vec::new();
+    for e in std::fs::read_dir(out).map_err(ReportError::at(out))? {
+        let p = e.map_err(ReportError::at(out))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("shard-") && name.ends_with(".toml") {
+            let text = std::fs::read_to_string(&p).map_err(ReportError::at(&p))?;
+            let part: SuitePart = toml::from_str(&text)
+                .map_err(|e| ReportError::input(p.display().to_string(), e.to_string()))?;
+            parts.push(part);
+        }
+    }
+    let Some(first) = parts.first().cloned() else {
+        return Err(bad("no shard-K-of-N.toml parts to merge".into()));
+    };
+    let n = first.shard.count;
+    let mut seen = vec![false; n];
+    for p in &parts {
+        if p.shard.count != n || p.files != first.files || p.sweeps != first.sweeps {
+            return Err(bad(format!(
+                "shard {}/{} is from another suite (shard count, scenario files or sweeps differ)",
+                p.shard.index, p.shard.count
+            )));
+        }
+        if std::mem::replace(&mut seen[p.shard.index], true) {
+            return Err(bad(format!("shard {}/{n} is there twice", p.shard.index)));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(bad(format!("shard {k}/{n} is missing")));
+    }
+    let mut slots: Vec<Option<ScenarioResult>> = vec![None; first.files.len()];
+    let (mut felt, mut zwidth, mut rendered) = (Vec::new(), Vec::new(), Vec::new());
+    for p in parts {
+        for r in p.scenarios {
+            if let Some(slot) = slots.get_mut(r.index) {
+                *slot = Some(r.result);
+            }
+        }
+        if let Some(f) = p.felt {
+            felt = f;
+        }
+        if let Some((z, r)) = p.zwidth {
+            (zwidth, rendered) = (z, r);
+        }
+    }
+    let scenarios = slots
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| s.ok_or_else(|| bad(format!("no shard holds scenario {}", first.files[i]))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let report = SuiteReport {
+        scenarios,
+        felt,
+        zwidth,
+        rendered,
+    };
+    write_report(&report, out)?;
     Ok(report)
 }

@@ -1,0 +1,119 @@
+//! Sharded suites (issue 17, part 4): `suite --shard K/N` on N machines, then `merge`, gives
+//! the report of one unsharded run, bit for bit except the fields that time the run.
+
+use pneumatic_teleop::report::suite::{merge_suite, run_suite, Shard, SuiteOptions};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+/// `value` without the keys that measure the machine (`wall_time_s`, `real_time_factor`).
+fn untimed(mut value: serde_json::Value) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("wall_time_s");
+                m.remove("real_time_factor");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut value);
+    value
+}
+
+/// `suite.md` without the summary table's last column (the real-time factor).
+fn untimed_md(md: &str) -> String {
+    md.lines()
+        .map(|l| {
+            if l.starts_with("| `") {
+                let t = l.trim_end_matches('|').trim_end();
+                t[..t.rfind('|').unwrap()].to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn read_json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+#[test]
+fn three_shards_merged_equal_the_unsharded_suite() {
+    // Four scenarios (wall, tracking, the multisine impedance measurement: NaN-free floats,
+    // options, nested estimates) and both sweeps (the Z-width holds K_e = ∞): 6 work items on
+    // 3 shards, so every shard has scenarios and one shard a sweep.
+    let tmp = std::env::temp_dir().join(format!("pt_shard_{}", std::process::id()));
+    let dir = tmp.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig = root().join("urdf/teleop_5m.urdf").display().to_string();
+    for (name, cut) in [
+        ("wall_5m", Some(("duration = 5.0", "duration = 2.5"))),
+        ("tracking_5m", None),
+        ("impedance_5m", None),
+        ("soft_plate_5m", None),
+    ] {
+        let mut text =
+            std::fs::read_to_string(root().join(format!("assets/scenarios/{name}.toml")))
+                .unwrap()
+                .replace("../../urdf/teleop_5m.urdf", &rig);
+        if let Some((a, b)) = cut {
+            text = text.replace(a, b);
+        }
+        std::fs::write(dir.join(format!("{name}.toml")), text).unwrap();
+    }
+    let opts = |out: &str, shard: Option<Shard>| SuiteOptions {
+        dir: dir.clone(),
+        out: tmp.join(out),
+        traces: false,
+        sweeps: true,
+        shard,
+    };
+    let whole = opts("whole", None);
+    run_suite(&whole, &|_, _, _| {}).unwrap();
+    for k in 0..3 {
+        let shard = Shard { index: k, count: 3 };
+        run_suite(&opts("sharded", Some(shard)), &|_, _, _| {}).unwrap();
+        assert!(tmp.join(format!("sharded/shard-{k}-of-3.toml")).exists());
+    }
+    let merged = merge_suite(&tmp.join("sharded")).unwrap();
+    assert_eq!(merged.scenarios.len(), 4);
+    assert!(!merged.zwidth.is_empty() && !merged.felt.is_empty());
+    assert_eq!(
+        untimed(read_json(&tmp.join("whole/summary.json"))),
+        untimed(read_json(&tmp.join("sharded/summary.json")))
+    );
+    let md = |d: &str| std::fs::read_to_string(tmp.join(d).join("suite.md")).unwrap();
+    assert_eq!(untimed_md(&md("whole")), untimed_md(&md("sharded")));
+    // Every figure, byte for byte.
+    let mut figs: Vec<_> = std::fs::read_dir(tmp.join("whole/figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    figs.sort();
+    assert!(figs.len() >= 6, "{figs:?}");
+    for f in &figs {
+        let a = std::fs::read(tmp.join("whole/figures").join(f)).unwrap();
+        let b = std::fs::read(tmp.join("sharded/figures").join(f)).unwrap();
+        assert!(a == b, "figure {f:?} differs");
+    }
+    // A missing shard is refused, naming it.
+    std::fs::remove_file(tmp.join("sharded/shard-1-of-3.toml")).unwrap();
+    let e = merge_suite(&tmp.join("sharded")).unwrap_err().to_string();
+    assert!(e.contains("shard 1/3 is missing"), "{e}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn shard_specs_are_checked() {
+    assert_eq!(Shard::parse("2/5"), Ok(Shard { index: 2, count: 5 }));
+    for bad in ["5/5", "1/0", "a/2", "3", "-1/2"] {
+        assert!(Shard::parse(bad).is_err(), "{bad}");
+    }
+}
