@@ -406,3 +406,98 @@ fn tracing_a_circle_each_axis_lags_as_its_linear_model_predicts() {
         );
     }
 }
+
+#[test]
+fn in_a_corner_each_wall_takes_one_axis_and_the_operator_feels_the_reaction_vector() {
+    // Two frictionless walls facing −x and −y, 5 mm and 10 mm ahead of the tool; both hands
+    // move 20 mm. Each axis then meets its own wall: per axis the hand spring and K_s in series,
+    // F_x = 15 mm/(1/k_h + 1/K_s), F_y = 10 mm/(1/k_h + 1/K_s). Bounds as for the 45° wall: felt
+    // vs contact 1 % per component, contact vs closed form 1 % (Rapier's soft contact; measured
+    // 0.07 % and 0.35 % low).
+    let sc = load("assets/scenarios/multi_axis/gantry_corner_5m.toml");
+    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[0].ks.value);
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    for (steady, expect) in [
+        (&r.summary.steady, 0.015 * k_eff),
+        (&r.channels[0].summary.steady, 0.010 * k_eff),
+    ] {
+        assert!((steady.f_hand_n - steady.f_contact_n).abs() <= 0.01 * steady.f_contact_n);
+        assert!(
+            (steady.f_contact_n - expect).abs() <= 0.01 * expect,
+            "contact {} N vs closed form {expect} N",
+            steady.f_contact_n
+        );
+    }
+}
+
+#[test]
+fn against_a_turned_box_the_felt_force_is_normal_to_its_face() {
+    // Frictionless box face turned 30° (outward normal −(cos 30°, sin 30°)), 10 mm ahead of the
+    // tool's front corner along both axes, the hands 20 mm along both. With equal per-axis
+    // stiffness K_eff = 1/(1/k_h + 1/K_s), the steady force is K_eff times the hand's
+    // penetration of the face along its normal: |F| = K_eff·(0.02 − 0.01)·(cos 30° + sin 30°),
+    // pointing along the normal, F_y/F_x = tan 30°. Bounds: direction 0.5 % (measured 0.004 %),
+    // magnitude 1 % (Rapier's soft contact; measured 0.3 %), felt = contact 1 % per component.
+    let sc = load("assets/scenarios/multi_axis/gantry_box30_5m.toml");
+    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[0].ks.value);
+    let th = 30f64.to_radians();
+    let f = k_eff * 0.01 * (th.cos() + th.sin());
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let (x, y) = (&r.summary.steady, &r.channels[0].summary.steady);
+    for (s, expect) in [(x, f * th.cos()), (y, f * th.sin())] {
+        assert!((s.f_hand_n - s.f_contact_n).abs() <= 0.01 * s.f_contact_n);
+        assert!(
+            (s.f_contact_n - expect).abs() <= 0.01 * expect,
+            "contact {} N vs {expect} N",
+            s.f_contact_n
+        );
+    }
+    let ratio = y.f_contact_n / x.f_contact_n;
+    assert!((ratio / th.tan() - 1.0).abs() < 0.005, "F_y/F_x = {ratio}");
+}
+
+#[test]
+fn a_sphere_ahead_of_the_tool_pushes_back_along_y_only() {
+    // A fixed frictionless sphere (r = 50 mm) 10 mm ahead of the centre of the tool's +y face;
+    // the y hand moves 20 mm, the x hand holds. The sphere touches the flat face, whose normal is
+    // +y, so F_y = K_eff·10 mm and F_x = 0 (bounds: 1 % and 1 % of F_y).
+    let dir = shipped("assets/scenarios/multi_axis");
+    let text = std::fs::read_to_string(dir.join("gantry_box30_5m.toml"))
+        .unwrap()
+        .replace(
+            "profile = { kind = \"ramp\", to = 0.1575, start = 0.2, duration = 2.0 }\n\n[drives.y]",
+            "profile = { kind = \"hold\" }\n\n[drives.y]",
+        );
+    let a = text.find("obstacles = [").unwrap();
+    // Stiff contact (300 Hz; see impedance_5m.toml): at Rapier's default the one-point contact
+    // is a ≈ 7 kN/m spring in series with K_eff, 1.4 % here; at 300 Hz 0.06 %.
+    let text = format!(
+        "contact_frequency = 300.0\n{}obstacles = [{{ kind = \"sphere\", centre = [0.275, 0.3775, 0.3], radius = 0.05 }}]\n",
+        &text[..a]
+    );
+    let sc = Scenario::from_str(&text, "sphere.toml", &dir).unwrap();
+    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[1].ks.value);
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    let (x, y) = (&r.summary.steady, &r.channels[0].summary.steady);
+    let expect = 0.010 * k_eff;
+    assert!(
+        (y.f_contact_n - expect).abs() <= 0.01 * expect,
+        "F_y {} N vs {expect} N",
+        y.f_contact_n
+    );
+    assert!((y.f_hand_n - y.f_contact_n).abs() <= 0.01 * expect);
+    assert!(
+        x.f_contact_n.abs() <= 0.01 * expect,
+        "F_x {} N",
+        x.f_contact_n
+    );
+    // A sphere that starts inside the tool is refused.
+    let inside = text.replace(
+        "centre = [0.275, 0.3775, 0.3]",
+        "centre = [0.275, 0.35, 0.3]",
+    );
+    let e = Scenario::from_str(&inside, "inside.toml", &dir)
+        .and_then(|sc| scenario::Simulation::new(&sc).map(|_| ()))
+        .unwrap_err();
+    assert!(e.to_string().contains("overlaps the end effector"), "{e}");
+}

@@ -351,6 +351,27 @@ pub enum Obstacle {
         /// contact force is along the normal).
         friction: Option<f64>,
     },
+    /// A fixed box in world coordinates: centre `centre` \[m\], half extents `half_extents`
+    /// \[m\] along its own axes, turned by `yaw_deg` \[°\] about world z (default 0).
+    Cuboid {
+        /// Centre, world frame \[m\].
+        centre: [f64; 3],
+        /// Half extents along the box's axes \[m\], each > 0.
+        half_extents: [f64; 3],
+        /// Rotation about world z \[°\].
+        yaw_deg: Option<f64>,
+        /// Coulomb friction coefficient \[-\] (default 0).
+        friction: Option<f64>,
+    },
+    /// A fixed sphere in world coordinates.
+    Sphere {
+        /// Centre, world frame \[m\].
+        centre: [f64; 3],
+        /// Radius \[m\], > 0.
+        radius: f64,
+        /// Coulomb friction coefficient \[-\] (default 0).
+        friction: Option<f64>,
+    },
     /// A box resting on a floor with Coulomb friction.
     Box {
         /// Contact position \[m\].

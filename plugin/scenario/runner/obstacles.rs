@@ -40,6 +40,62 @@ pub(super) fn ee_extent(
     Some((hi, lo, lateral, (maxs - mins) * 0.5))
 }
 
+/// Pose and shape of a world-space solid obstacle (cuboid, sphere); `None` for other kinds.
+fn world_solid(o: &Obstacle) -> Option<(Pose, SharedShape)> {
+    let v = |c: &[f64; 3]| Vector::new(c[0] as Real, c[1] as Real, c[2] as Real);
+    match o {
+        Obstacle::Cuboid {
+            centre,
+            half_extents: h,
+            yaw_deg,
+            ..
+        } => {
+            let rot = Rotation::from_rotation_z(yaw_deg.unwrap_or(0.0).to_radians() as Real);
+            Some((
+                Pose::from_parts(v(centre), rot),
+                SharedShape::cuboid(h[0] as Real, h[1] as Real, h[2] as Real),
+            ))
+        }
+        Obstacle::Sphere { centre, radius, .. } => Some((
+            Pose::from_translation(v(centre)),
+            SharedShape::ball(*radius as Real),
+        )),
+        _ => None,
+    }
+}
+
+/// Whether `shape` at `pose` intersects any end-effector collider at the rig's initial pose.
+fn touches_ee(
+    world: &PhysicsWorld,
+    ch: &ChannelInstance,
+    pose: &Pose,
+    shape: &dyn Shape,
+) -> Result<bool, String> {
+    for &c in &ch.sensor.colliders {
+        let co = world
+            .colliders
+            .get(c)
+            .ok_or("end-effector collider missing")?;
+        let ee_pose = match (co.parent(), co.position_wrt_parent()) {
+            (Some(b), Some(local)) => {
+                *world
+                    .bodies
+                    .get(b)
+                    .ok_or("end-effector body missing")?
+                    .position()
+                    * *local
+            }
+            _ => *co.position(),
+        };
+        let hit = rapier3d::parry::query::intersection_test(&ee_pose, co.shape(), pose, shape)
+            .map_err(|_| "unsupported shape pair for the start-state check".to_string())?;
+        if hit {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
 /// Unit vector along `n` (checked non-zero by the scenario loader).
 fn plane_normal(n: &[f64; 3]) -> Vector {
     Vector::new(n[0] as Real, n[1] as Real, n[2] as Real).normalize()
@@ -149,6 +205,16 @@ pub(super) fn build_obstacles(
                         }
                         continue;
                     }
+                    Obstacle::Cuboid { .. } | Obstacle::Sphere { .. } => {
+                        let (pose, shape) = world_solid(o).ok_or("not a world solid")?;
+                        if touches_ee(world, ch, &pose, &*shape)? {
+                            return Err(format!(
+                                "obstacles[{i}] overlaps the end effector at t = 0 (move it \
+                                 away from the tool)"
+                            ));
+                        }
+                        continue;
+                    }
                 };
                 // 1 µm: the initial position comes from Rapier's f32 pose (ulp ≈ 3e-8 m here).
                 if p < x_s0 - 1e-6 {
@@ -176,6 +242,18 @@ pub(super) fn build_obstacles(
                                 .friction(friction.unwrap_or(0.0) as Real)
                                 // The plane's coefficient is the contact's (not averaged with
                                 // the end effector's default 0.5).
+                                .friction_combine_rule(CoefficientCombineRule::Min)
+                                .collision_groups(obstacle_groups),
+                            Some(body),
+                        );
+                        built.bodies.push(body);
+                    }
+                    Obstacle::Cuboid { friction, .. } | Obstacle::Sphere { friction, .. } => {
+                        let (pose, shape) = world_solid(o).ok_or("not a world solid")?;
+                        let body = world.insert_body(RigidBodyBuilder::fixed().pose(pose));
+                        world.insert_collider(
+                            ColliderBuilder::new(shape)
+                                .friction(friction.unwrap_or(0.0) as Real)
                                 .friction_combine_rule(CoefficientCombineRule::Min)
                                 .collision_groups(obstacle_groups),
                             Some(body),

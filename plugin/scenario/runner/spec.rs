@@ -305,6 +305,12 @@ impl Scenario {
             let fin = |k: &str, v: f64| check(k, v, finite);
             let posv = |k: &str, v: f64| check(k, v, Bound::Positive);
             let nonneg = |k: &str, v: f64| check(k, v, Bound::NonNegative);
+            let each = |k: &str, a: &[f64; 3], b: Bound| {
+                a.iter()
+                    .enumerate()
+                    .try_for_each(|(j, v)| check(&format!("{k}[{j}]"), *v, b))
+            };
+            let friction_ok = |mu: &Option<f64>| mu.map_or(Ok(()), |m| nonneg("friction", m));
             match o {
                 Obstacle::Wall { position } => fin("position", *position)?,
                 Obstacle::Plane {
@@ -312,12 +318,8 @@ impl Scenario {
                     normal,
                     friction,
                 } => {
-                    for (k, v) in point.iter().enumerate() {
-                        fin(&format!("point[{k}]"), *v)?;
-                    }
-                    for (k, v) in normal.iter().enumerate() {
-                        fin(&format!("normal[{k}]"), *v)?;
-                    }
+                    each("point", point, finite)?;
+                    each("normal", normal, finite)?;
                     let len = normal.iter().map(|v| v * v).sum::<f64>().sqrt();
                     if len <= 1e-12 {
                         return Err(ScenarioError::invalid(
@@ -326,9 +328,29 @@ impl Scenario {
                             "the normal must not be zero".into(),
                         ));
                     }
-                    if let Some(mu) = friction {
-                        nonneg("friction", *mu)?;
+                    friction_ok(friction)?;
+                }
+                Obstacle::Cuboid {
+                    centre,
+                    half_extents,
+                    yaw_deg,
+                    friction,
+                } => {
+                    each("centre", centre, finite)?;
+                    each("half_extents", half_extents, Bound::Positive)?;
+                    if let Some(y) = yaw_deg {
+                        fin("yaw_deg", *y)?;
                     }
+                    friction_ok(friction)?;
+                }
+                Obstacle::Sphere {
+                    centre,
+                    radius,
+                    friction,
+                } => {
+                    each("centre", centre, finite)?;
+                    posv("radius", *radius)?;
+                    friction_ok(friction)?;
                 }
                 Obstacle::Box {
                     position,
