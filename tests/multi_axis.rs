@@ -501,3 +501,46 @@ fn a_sphere_ahead_of_the_tool_pushes_back_along_y_only() {
         .unwrap_err();
     assert!(e.to_string().contains("overlaps the end effector"), "{e}");
 }
+
+#[test]
+fn a_wall_read_as_a_triangle_mesh_gives_the_planes_forces() {
+    // assets/meshes/wall45.obj is a 2 mm slab whose front face is the plane of
+    // gantry_wall45_5m.toml; the tool only meets that face, so the steady forces are the
+    // plane's (1 %: a mesh face and a half-space are different contact generators in Rapier).
+    let mesh = scenario::run(
+        &load("assets/scenarios/multi_axis/gantry_mesh_wall_5m.toml"),
+        |_| {},
+    )
+    .unwrap();
+    let plane = scenario::run(
+        &load("assets/scenarios/multi_axis/gantry_wall45_5m.toml"),
+        |_| {},
+    )
+    .unwrap();
+    for (m, p) in [
+        (&mesh.summary.steady, &plane.summary.steady),
+        (
+            &mesh.channels[0].summary.steady,
+            &plane.channels[0].summary.steady,
+        ),
+    ] {
+        assert!(p.f_contact_n > 1.0);
+        assert!(
+            (m.f_contact_n - p.f_contact_n).abs() <= 0.01 * p.f_contact_n,
+            "mesh {} N vs plane {} N",
+            m.f_contact_n,
+            p.f_contact_n
+        );
+        assert!((m.f_hand_n - m.f_contact_n).abs() <= 0.01 * m.f_contact_n);
+    }
+    // A missing or broken mesh file is a typed error naming the scenario key and the file.
+    let dir = shipped("assets/scenarios/multi_axis");
+    let text = std::fs::read_to_string(dir.join("gantry_mesh_wall_5m.toml")).unwrap();
+    let e = Scenario::from_str(&text.replace("wall45.obj", "nope.obj"), "m.toml", &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("slave.obstacles[0].file") && e.contains("nope.obj"),
+        "{e}"
+    );
+}

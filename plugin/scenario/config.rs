@@ -363,6 +363,18 @@ pub enum Obstacle {
         /// Coulomb friction coefficient \[-\] (default 0).
         friction: Option<f64>,
     },
+    /// A fixed triangle mesh in world coordinates, read from a Wavefront OBJ file (`v` and `f`
+    /// lines; `runner::mesh`), scaled by `scale` (default 1) and then moved by `offset` \[m\].
+    Mesh {
+        /// OBJ file, relative to the scenario file.
+        file: String,
+        /// Translation added to every (scaled) vertex, world frame \[m\] (default 0).
+        offset: Option<[f64; 3]>,
+        /// Scale of the file's coordinates to metres \[-\] (default 1), > 0.
+        scale: Option<f64>,
+        /// Coulomb friction coefficient \[-\] (default 0).
+        friction: Option<f64>,
+    },
     /// A fixed sphere in world coordinates.
     Sphere {
         /// Centre, world frame \[m\].

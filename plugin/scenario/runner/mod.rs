@@ -36,6 +36,7 @@ pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../assets/scenarios/
 pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
 
 mod faults;
+pub mod mesh;
 mod obstacles;
 mod simulation;
 mod spec;

@@ -40,9 +40,25 @@ pub(super) fn ee_extent(
     Some((hi, lo, lateral, (maxs - mins) * 0.5))
 }
 
-/// Pose and shape of a world-space solid obstacle (cuboid, sphere); `None` for other kinds.
-fn world_solid(o: &Obstacle) -> Option<(Pose, SharedShape)> {
+/// Pose and shape of a world-space solid obstacle (cuboid, sphere, mesh with its loaded
+/// triangles `mesh`).
+fn world_solid(
+    o: &Obstacle,
+    mesh: Option<&Option<super::mesh::TriangleMesh>>,
+) -> Result<(Pose, SharedShape), String> {
     let v = |c: &[f64; 3]| Vector::new(c[0] as Real, c[1] as Real, c[2] as Real);
+    if let Obstacle::Mesh { offset, scale, .. } = o {
+        let m = mesh.and_then(Option::as_ref).ok_or("mesh not loaded")?;
+        let (k, d) = (scale.unwrap_or(1.0), offset.unwrap_or([0.0; 3]));
+        let verts = m
+            .vertices
+            .iter()
+            .map(|p| v(&[p[0] * k + d[0], p[1] * k + d[1], p[2] * k + d[2]]))
+            .collect();
+        let shape = SharedShape::trimesh(verts, m.triangles.clone())
+            .map_err(|e| format!("the mesh is not a valid triangle mesh: {e:?}"))?;
+        return Ok((Pose::IDENTITY, shape));
+    }
     match o {
         Obstacle::Cuboid {
             centre,
@@ -51,16 +67,16 @@ fn world_solid(o: &Obstacle) -> Option<(Pose, SharedShape)> {
             ..
         } => {
             let rot = Rotation::from_rotation_z(yaw_deg.unwrap_or(0.0).to_radians() as Real);
-            Some((
+            Ok((
                 Pose::from_parts(v(centre), rot),
                 SharedShape::cuboid(h[0] as Real, h[1] as Real, h[2] as Real),
             ))
         }
-        Obstacle::Sphere { centre, radius, .. } => Some((
+        Obstacle::Sphere { centre, radius, .. } => Ok((
             Pose::from_translation(v(centre)),
             SharedShape::ball(*radius as Real),
         )),
-        _ => None,
+        _ => Err("not a world-space solid".into()),
     }
 }
 
@@ -205,8 +221,8 @@ pub(super) fn build_obstacles(
                         }
                         continue;
                     }
-                    Obstacle::Cuboid { .. } | Obstacle::Sphere { .. } => {
-                        let (pose, shape) = world_solid(o).ok_or("not a world solid")?;
+                    Obstacle::Cuboid { .. } | Obstacle::Sphere { .. } | Obstacle::Mesh { .. } => {
+                        let (pose, shape) = world_solid(o, scenario.meshes.get(i))?;
                         if touches_ee(world, ch, &pose, &*shape)? {
                             return Err(format!(
                                 "obstacles[{i}] overlaps the end effector at t = 0 (move it \
@@ -225,7 +241,7 @@ pub(super) fn build_obstacles(
                     ));
                 }
             }
-            for o in &cfg.slave.obstacles {
+            for (i, o) in cfg.slave.obstacles.iter().enumerate() {
                 match o {
                     Obstacle::Wall { position } => {
                         built.bodies.push(wall(world, face_at(*position), true))
@@ -248,8 +264,10 @@ pub(super) fn build_obstacles(
                         );
                         built.bodies.push(body);
                     }
-                    Obstacle::Cuboid { friction, .. } | Obstacle::Sphere { friction, .. } => {
-                        let (pose, shape) = world_solid(o).ok_or("not a world solid")?;
+                    Obstacle::Cuboid { friction, .. }
+                    | Obstacle::Sphere { friction, .. }
+                    | Obstacle::Mesh { friction, .. } => {
+                        let (pose, shape) = world_solid(o, scenario.meshes.get(i))?;
                         let body = world.insert_body(RigidBodyBuilder::fixed().pose(pose));
                         world.insert_collider(
                             ColliderBuilder::new(shape)

@@ -16,6 +16,9 @@ pub struct Scenario {
     pub circuit: CircuitSpec,
     /// Hand parameters with overrides applied.
     pub hand: HandParams,
+    /// The triangle meshes of `mesh` obstacles, aligned with `config.slave.obstacles` (`None`
+    /// for other kinds), read when the scenario is loaded.
+    pub meshes: Vec<Option<super::mesh::TriangleMesh>>,
 }
 
 impl Scenario {
@@ -115,12 +118,14 @@ impl Scenario {
             let p: PathBuf = base.join(&config.rig);
             load_rig_file(&p)?
         };
+        let meshes = super::mesh::load_meshes(&config.slave.obstacles, file, base)?;
         let mut s = Self {
             file: file.to_string(),
             circuit: rig.circuit.clone(),
             rig,
             config,
             hand: HandParams::fpmc2013(),
+            meshes,
         };
         s.apply_overrides()?;
         s.check()?;
@@ -340,6 +345,20 @@ impl Scenario {
                     each("half_extents", half_extents, Bound::Positive)?;
                     if let Some(y) = yaw_deg {
                         fin("yaw_deg", *y)?;
+                    }
+                    friction_ok(friction)?;
+                }
+                Obstacle::Mesh {
+                    offset,
+                    scale,
+                    friction,
+                    ..
+                } => {
+                    if let Some(o) = offset {
+                        each("offset", o, finite)?;
+                    }
+                    if let Some(k) = scale {
+                        posv("scale", *k)?;
                     }
                     friction_ok(friction)?;
                 }
