@@ -117,3 +117,49 @@ fn shard_specs_are_checked() {
         assert!(Shard::parse(bad).is_err(), "{bad}");
     }
 }
+
+#[test]
+fn a_sharded_stability_map_merges_into_the_unsharded_files_byte_for_byte() {
+    // `stability` on the 5 m rig, a 7 × 5 grid: once whole, once as shards 0/3, 1/3, 2/3 and
+    // `merge`. Each row depends only on its K_p, so the CSV and the PNG must be identical bytes.
+    let bin = env!("CARGO_BIN_EXE_pneumatic-teleop");
+    let tmp = std::env::temp_dir().join(format!("pt_map_shard_{}", std::process::id()));
+    let rig = root().join("urdf/teleop_5m.urdf");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(bin).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let grid = ["--kp", "0.5:6:7", "--ks", "0.2:6:5"];
+    let whole = tmp.join("whole");
+    let sharded = tmp.join("sharded");
+    let mut args = vec!["stability", rig.to_str().unwrap()];
+    args.extend(grid);
+    run(&[&args[..], &["--out", whole.to_str().unwrap()]].concat());
+    for k in 0..3 {
+        let s = format!("{k}/3");
+        run(&[
+            &args[..],
+            &["--out", sharded.to_str().unwrap(), "--shard", &s],
+        ]
+        .concat());
+    }
+    run(&["merge", "--out", sharded.to_str().unwrap()]);
+    for f in ["stability.csv", "stability.png"] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        let b = std::fs::read(sharded.join(f)).unwrap();
+        assert!(a == b, "{f} differs");
+    }
+    // A missing shard is refused.
+    std::fs::remove_file(sharded.join("stability-shard-2-of-3.toml")).unwrap();
+    let o = std::process::Command::new(bin)
+        .args(["merge", "--out", sharded.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shard 2/3 is missing"));
+    let _ = std::fs::remove_dir_all(&tmp);
+}

@@ -11,7 +11,7 @@ use nalgebra::Complex;
 use rayon::prelude::*;
 
 /// One grid point of the map.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MapPoint {
     /// Inner gain [V/Pa].
     pub kp: f64,
@@ -93,4 +93,80 @@ pub fn phase_margin_map(
         row
     })
     .collect()
+}
+
+/// The rows of a map one shard computed (`stability --shard K/N`: the rows `i` of the `K_p` grid
+/// with `i mod N = K`), with what [`assemble_map`] and the figure need. Written as TOML, which
+/// keeps NaN and ±∞ and prints every float so that it reads back to the same bits.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MapPart {
+    /// This shard, `0..count`.
+    pub shard: usize,
+    /// Number of shards.
+    pub count: usize,
+    /// The whole `K_p` grid [V/Pa].
+    pub kps: Vec<f64>,
+    /// The whole `K_s` grid [N/m].
+    pub kss: Vec<f64>,
+    /// The controller's own `(K_p [V/Pa], K_s [N/m])`, marked on the figure.
+    pub operating_point: (f64, f64),
+    /// Rig or scenario the map is of.
+    pub source: String,
+    /// Whether the controller is sampled (else continuous).
+    pub sampled: bool,
+    /// This shard's rows with their index in the `K_p` grid.
+    pub rows: Vec<(usize, Vec<MapPoint>)>,
+}
+
+/// The indices of the `K_p` rows of shard `shard` of `count`.
+pub fn shard_rows(n_rows: usize, shard: usize, count: usize) -> Vec<usize> {
+    (0..n_rows).filter(|i| i % count.max(1) == shard).collect()
+}
+
+/// The whole map from its shards' parts: all from one map (same grids, operating point, source,
+/// timing, shard count), every shard `0..N` exactly once, every row present. The rows are the
+/// ones an unsharded [`phase_margin_map`] computes (each row depends on its `K_p` only).
+pub fn assemble_map(parts: &[MapPart]) -> Result<Vec<Vec<MapPoint>>, String> {
+    let first = parts.first().ok_or("no map parts")?;
+    let n = first.count;
+    let mut seen = vec![false; n];
+    let mut rows: Vec<Option<Vec<MapPoint>>> = vec![None; first.kps.len()];
+    for p in parts {
+        let same = p.count == n
+            && p.kps.len() == first.kps.len()
+            && p.kps
+                .iter()
+                .zip(&first.kps)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+            && p.kss
+                .iter()
+                .map(|v| v.to_bits())
+                .eq(first.kss.iter().map(|v| v.to_bits()))
+            && p.source == first.source
+            && p.sampled == first.sampled;
+        if !same {
+            return Err(format!(
+                "shard {}/{} is from another map (grids, rig, timing or shard count differ)",
+                p.shard, p.count
+            ));
+        }
+        if p.shard >= n || std::mem::replace(&mut seen[p.shard], true) {
+            return Err(format!(
+                "shard {}/{n} is there twice or out of range",
+                p.shard
+            ));
+        }
+        for (i, row) in &p.rows {
+            if let Some(slot) = rows.get_mut(*i) {
+                *slot = Some(row.clone());
+            }
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(format!("shard {k}/{n} is missing"));
+    }
+    rows.into_iter()
+        .enumerate()
+        .map(|(i, r)| r.ok_or_else(|| format!("no shard holds K_p row {i}")))
+        .collect()
 }

@@ -92,8 +92,9 @@ enum Command {
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
     },
-    /// Assemble the suite report from the shard-K-of-N.toml parts in a folder (written by
-    /// `suite --shard K/N`): the same suite.md, summary.json and figures as an unsharded run.
+    /// Assemble the shards' parts in a folder: a suite's shard-K-of-N.toml (`suite --shard`)
+    /// into suite.md, summary.json and figures, a map's stability-shard-K-of-N.toml
+    /// (`stability --shard`) into stability.csv and stability.png, as an unsharded run writes them.
     Merge {
         /// The folder the shards wrote to (their --out).
         #[arg(long, default_value = "out/suite")]
@@ -128,6 +129,10 @@ enum Command {
         /// Controller timing.
         #[arg(long, value_enum, default_value = "sampled")]
         timing: TimingArg,
+        /// Compute only the K_p rows i with i mod N = K and write OUT/stability-shard-K-of-N.toml;
+        /// `merge` then writes stability.csv and stability.png.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
     },
     /// Fit model parameters to target figures (Levenberg–Marquardt) and print the report.
     Calibrate {
@@ -210,7 +215,8 @@ fn main() -> ExitCode {
             ks,
             out,
             timing,
-        }) => stability(&file, &kp, &ks, &out, timing.into()),
+            shard,
+        }) => stability(&file, &kp, &ks, &out, timing.into(), shard.as_deref()),
         Some(Command::Calibrate {
             file,
             fit,
@@ -329,9 +335,41 @@ fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool, shard: Option<&str>
 }
 
 fn merge(out: &Path) -> Res {
-    let r = pneumatic_teleop::report::suite::merge_suite(out).map_err(|e| e.to_string())?;
-    print_suite(&r);
-    println!("report: {}", out.join("suite.md").display());
+    let names: Vec<String> = std::fs::read_dir(out)
+        .map_err(|e| format!("{}: {e}", out.display()))?
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .collect();
+    let (mut suite, mut map) = (false, Vec::new());
+    for n in &names {
+        if n.starts_with("stability-shard-") && n.ends_with(".toml") {
+            let p = out.join(n);
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let part: analysis::map::MapPart =
+                toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+            map.push(part);
+        } else if n.starts_with("shard-") && n.ends_with(".toml") {
+            suite = true;
+        }
+    }
+    if !suite && map.is_empty() {
+        return Err(format!("{}: no shard parts to merge", out.display()).into());
+    }
+    if suite {
+        let r = pneumatic_teleop::report::suite::merge_suite(out).map_err(|e| e.to_string())?;
+        print_suite(&r);
+        println!("report: {}", out.join("suite.md").display());
+    }
+    if !map.is_empty() {
+        let whole =
+            analysis::map::assemble_map(&map).map_err(|e| format!("{}: {e}", out.display()))?;
+        let p = &map[0];
+        let timing = if p.sampled {
+            Timing::Sampled
+        } else {
+            Timing::Continuous
+        };
+        write_map(out, &whole, p.operating_point, &p.source, timing)?;
+    }
     Ok(())
 }
 
@@ -583,7 +621,18 @@ fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), String> {
     Ok((lo, hi, n))
 }
 
-fn stability(path: &Path, kp: &str, ks: &str, out: &Path, timing: Timing) -> Res {
+fn stability(
+    path: &Path,
+    kp: &str,
+    ks: &str,
+    out: &Path,
+    timing: Timing,
+    shard: Option<&str>,
+) -> Res {
+    let shard = shard
+        .map(pneumatic_teleop::report::suite::Shard::parse)
+        .transpose()
+        .map_err(|e| format!("--shard: {e}"))?;
     let sc = scenario_or_rig(path)?;
     let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
     let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
@@ -599,24 +648,42 @@ fn stability(path: &Path, kp: &str, ks: &str, out: &Path, timing: Timing) -> Res
         .collect();
     let bar = std::sync::Mutex::new(progress_bar());
     let t0 = std::time::Instant::now();
-    let map = analysis::map::phase_margin_map(&l, &kps, &kss, timing, &|f| {
+    let rows: Vec<usize> = match shard {
+        Some(s) => analysis::map::shard_rows(kps.len(), s.index, s.count),
+        None => (0..kps.len()).collect(),
+    };
+    let my_kps: Vec<f64> = rows.iter().map(|&i| kps[i]).collect();
+    let map = analysis::map::phase_margin_map(&l, &my_kps, &kss, timing, &|f| {
         if let Ok(mut b) = bar.lock() {
             b(f)
         }
     });
     let wall = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(out)?;
-    let csv = out.join("stability.csv");
-    analysis::export::write_map_csv(&csv, &map)?;
-    let png = out.join("stability.png");
     let ctrl = &l.plant.network.controllers()[l.controller];
-    pneumatic_teleop::report::map_figure::plot_map(
-        &png,
-        &map,
-        (ctrl.kp, ctrl.ks),
-        &sc.file,
-        timing,
-    )?;
+    if let Some(s) = shard {
+        let part = analysis::map::MapPart {
+            shard: s.index,
+            count: s.count,
+            kps: kps.clone(),
+            kss: kss.clone(),
+            operating_point: (ctrl.kp, ctrl.ks),
+            source: sc.file.clone(),
+            sampled: timing == Timing::Sampled,
+            rows: rows.into_iter().zip(map).collect(),
+        };
+        let path = out.join(format!("stability-shard-{}-of-{}.toml", s.index, s.count));
+        std::fs::write(&path, toml::to_string(&part)?)?;
+        println!(
+            "shard {}/{}: {} rows in {wall:.3} s",
+            s.index,
+            s.count,
+            part.rows.len()
+        );
+        println!("wrote                 {}", path.display());
+        return Ok(());
+    }
+    write_map(out, &map, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
     let stable = map
         .iter()
         .flatten()
@@ -626,6 +693,21 @@ fn stability(path: &Path, kp: &str, ks: &str, out: &Path, timing: Timing) -> Res
         "map                   {} x {} points in {:.3} s ({} stable)",
         kp_n, ks_n, wall, stable
     );
+    Ok(())
+}
+
+/// Writes `stability.csv` and `stability.png` of `map` into `out`.
+fn write_map(
+    out: &Path,
+    map: &[Vec<analysis::map::MapPoint>],
+    op: (f64, f64),
+    source: &str,
+    timing: Timing,
+) -> Res {
+    let csv = out.join("stability.csv");
+    analysis::export::write_map_csv(&csv, map)?;
+    let png = out.join("stability.png");
+    pneumatic_teleop::report::map_figure::plot_map(&png, map, op, source, timing)?;
     println!(
         "wrote                 {} and {}",
         csv.display(),
