@@ -13,6 +13,11 @@ fn load(rel: &str) -> Scenario {
     Scenario::from_file(&shipped(rel)).unwrap()
 }
 
+/// Per-axis stiffness of the hand spring k_h in series with controller `c`'s K_s [N/m].
+fn k_eff(sc: &Scenario, c: usize) -> f64 {
+    1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[c].ks.value)
+}
+
 #[test]
 fn the_gantry_is_two_paper_channels() {
     let rig = load_rig_file(&shipped("urdf/gantry_xy_5m.urdf")).unwrap();
@@ -415,7 +420,7 @@ fn in_a_corner_each_wall_takes_one_axis_and_the_operator_feels_the_reaction_vect
     // vs contact 1 % per component, contact vs closed form 1 % (Rapier's soft contact; measured
     // 0.07 % and 0.35 % low).
     let sc = load("assets/scenarios/multi_axis/gantry_corner_5m.toml");
-    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[0].ks.value);
+    let k_eff = k_eff(&sc, 0);
     let r = scenario::run(&sc, |_| {}).unwrap();
     for (steady, expect) in [
         (&r.summary.steady, 0.015 * k_eff),
@@ -439,7 +444,7 @@ fn against_a_turned_box_the_felt_force_is_normal_to_its_face() {
     // pointing along the normal, F_y/F_x = tan 30°. Bounds: direction 0.5 % (measured 0.004 %),
     // magnitude 1 % (Rapier's soft contact; measured 0.3 %), felt = contact 1 % per component.
     let sc = load("assets/scenarios/multi_axis/gantry_box30_5m.toml");
-    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[0].ks.value);
+    let k_eff = k_eff(&sc, 0);
     let th = 30f64.to_radians();
     let f = k_eff * 0.01 * (th.cos() + th.sin());
     let r = scenario::run(&sc, |_| {}).unwrap();
@@ -476,7 +481,7 @@ fn a_sphere_ahead_of_the_tool_pushes_back_along_y_only() {
         &text[..a]
     );
     let sc = Scenario::from_str(&text, "sphere.toml", &dir).unwrap();
-    let k_eff = 1.0 / (1.0 / sc.hand.stiffness.value + 1.0 / sc.circuit.controllers[1].ks.value);
+    let k_eff = k_eff(&sc, 1);
     let r = scenario::run(&sc, |_| {}).unwrap();
     let (x, y) = (&r.summary.steady, &r.channels[0].summary.steady);
     let expect = 0.010 * k_eff;

@@ -87,22 +87,7 @@ fn touches_ee(
     pose: &Pose,
     shape: &dyn Shape,
 ) -> Result<bool, String> {
-    for &c in &ch.sensor.colliders {
-        let co = world
-            .colliders
-            .get(c)
-            .ok_or("end-effector collider missing")?;
-        let ee_pose = match (co.parent(), co.position_wrt_parent()) {
-            (Some(b), Some(local)) => {
-                *world
-                    .bodies
-                    .get(b)
-                    .ok_or("end-effector body missing")?
-                    .position()
-                    * *local
-            }
-            _ => *co.position(),
-        };
+    for (ee_pose, co) in ee_poses(world, ch).ok_or("end-effector collider missing")? {
         let hit = rapier3d::parry::query::intersection_test(&ee_pose, co.shape(), pose, shape)
             .map_err(|_| "unsupported shape pair for the start-state check".to_string())?;
         if hit {
@@ -112,22 +97,36 @@ fn touches_ee(
     Ok(false)
 }
 
+/// The end effector's colliders with their world poses at the rig's initial pose. Collider
+/// poses are only synced from their bodies during a step; the rig was just moved to its
+/// initial positions, so the body pose is composed with the local pose.
+fn ee_poses<'w>(
+    world: &'w PhysicsWorld,
+    ch: &ChannelInstance,
+) -> Option<Vec<(Pose, &'w Collider)>> {
+    ch.sensor
+        .colliders
+        .iter()
+        .map(|&c| {
+            let co = world.colliders.get(c)?;
+            let pose = match (co.parent(), co.position_wrt_parent()) {
+                (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
+                _ => *co.position(),
+            };
+            Some((pose, co))
+        })
+        .collect()
+}
+
 /// Unit vector along `n` (checked non-zero by the scenario loader).
 fn plane_normal(n: &[f64; 3]) -> Vector {
     Vector::new(n[0] as Real, n[1] as Real, n[2] as Real).normalize()
 }
 
 /// World-frame corners of the end effector colliders' bounding boxes at the rig's initial pose.
-/// Collider poses are only synced from their bodies during a step; the rig was just moved to
-/// its initial positions, so the body pose is composed with the local pose.
 fn ee_corners(world: &PhysicsWorld, ch: &ChannelInstance) -> Option<Vec<Vector>> {
     let mut out = Vec::new();
-    for &c in &ch.sensor.colliders {
-        let co = world.colliders.get(c)?;
-        let pose = match (co.parent(), co.position_wrt_parent()) {
-            (Some(b), Some(local)) => *world.bodies.get(b)?.position() * *local,
-            _ => *co.position(),
-        };
+    for (pose, co) in ee_poses(world, ch)? {
         let aabb = co.shape().compute_aabb(&pose);
         for i in 0..8 {
             out.push(Vector::new(
