@@ -4,8 +4,6 @@
 //! the gap shrinking as 1/h), the first law closed over a valve-driven run, the rig's steady
 //! wall contact unchanged (thermal equilibrium is isothermal), and the URDF's typed errors.
 
-use pneumatic_teleop::pneumatics::circuit::{NodeSpec, ReservoirSpec, ValveSpec};
-use pneumatic_teleop::pneumatics::params::{Param, Source};
 use pneumatic_teleop::pneumatics::thermal::ChamberThermal;
 use pneumatic_teleop::pneumatics::{
     CircuitSpec, CylinderMotion, CylinderSpec, Network, NetworkState,
@@ -18,49 +16,17 @@ const KAPPA: f64 = 1.4;
 const R: f64 = 287.05;
 const T_WALL: f64 = 293.15;
 
-fn node(name: &str) -> NodeSpec {
-    NodeSpec {
-        name: name.into(),
-        extra_volume: Param::new(0.0, Source::Code),
-    }
-}
+mod common;
 
 /// One fpmc2013 cylinder on nodes `a` (chamber 1) and `b`, nothing else, all at `p0` \[Pa\].
 fn closed_cylinder(thermal: ChamberThermal, p0: f64) -> CircuitSpec {
-    let mut cyl = CylinderSpec::fpmc2013("c", "j", "a", "b");
-    cyl.thermal = thermal;
-    CircuitSpec {
-        gas: Default::default(),
-        reservoirs: vec![],
-        nodes: vec![node("a"), node("b")],
-        cylinders: vec![cyl],
-        valves: vec![],
-        lines: vec![],
-        sensors: vec![],
-        controllers: vec![],
-        initial_pressure: Some(p0),
-    }
+    common::one_cylinder(thermal, p0, false)
 }
 
-/// The cylinder of [`closed_cylinder`] with chamber `a` fed by valve `va` and `b` by `vb`
-/// (fpmc2013 valves, 7 bar supply, 1 bar exhaust), no controller.
+/// The cylinder of [`closed_cylinder`] at 4 bar with chamber `a` fed by valve `va` and `b` by
+/// `vb` (fpmc2013 valves, 7 bar supply, 1 atm exhaust), no controller.
 fn valve_cylinder(thermal: ChamberThermal) -> CircuitSpec {
-    let mut c = closed_cylinder(thermal, 4e5);
-    c.reservoirs = vec![
-        ReservoirSpec {
-            name: "supply".into(),
-            pressure: Param::new(701_325.0, Source::Code),
-        },
-        ReservoirSpec {
-            name: "exhaust".into(),
-            pressure: Param::new(101_325.0, Source::Code),
-        },
-    ];
-    for (name, port) in [("va", "a"), ("vb", "b")] {
-        c.valves
-            .push(ValveSpec::fpmc2013(name, port, "supply", "exhaust"));
-    }
-    c
+    common::one_cylinder(thermal, 4e5, true)
 }
 
 fn volume(x: f64, side_one: bool, cyl: &CylinderSpec) -> f64 {

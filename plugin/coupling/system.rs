@@ -530,6 +530,38 @@ impl PneumaticSystem {
         self.applied_rod[c]
     }
 
+    /// Work \[J\] done on the rods during the last step by the loads of [`Self::add_rod_load`]:
+    /// each rod's load (constant over Rapier's sub-steps) times the displacement of its anchor
+    /// along the joint axis, `Σ_c F_c·a_c·(p_c,n+1 − p_c,n)` (the world displacement: for a
+    /// barrel carried by another axis it includes the carrier's motion).
+    pub fn load_work(&self) -> f64 {
+        let mut w = 0.0;
+        for c in 0..self.generators.len() {
+            let (s, e) = (&self.start[c], &self.end[c]);
+            let d = (e.anchor - s.anchor).dot(s.axis) as f64;
+            w += self.applied_rod[c] * d;
+        }
+        w
+    }
+
+    /// Starts (or stops) integrating the exergy the reservoirs deliver
+    /// ([`crate::pneumatics::network::Network::boundary_exergy_rate`]); the total restarts at 0.
+    pub fn track_exergy(&mut self, on: bool) {
+        self.ws.track_exergy = on;
+        self.ws.exergy_in = 0.0;
+    }
+
+    /// Exergy \[J\] delivered by the reservoirs since [`Self::track_exergy`] was switched on.
+    pub fn exergy_delivered(&self) -> f64 {
+        self.ws.exergy_in
+    }
+
+    /// Stored exergy \[J\] of the network's gas at the end of the last step
+    /// ([`crate::pneumatics::network::Network::stored_exergy`]).
+    pub fn stored_exergy(&self) -> f64 {
+        self.network.stored_exergy(&self.state, &self.x_buf)
+    }
+
     /// Total force \[N\] on cylinder `c`'s rod from the scheme during the last step (explicit +
     /// implicit; with loads added by [`Self::add_rod_load`], their implicit part included).
     pub fn rod_force(&self, c: usize) -> f64 {

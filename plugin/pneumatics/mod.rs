@@ -12,6 +12,7 @@ pub mod chamber;
 pub mod circuit;
 pub mod controller;
 pub mod dual;
+pub mod exergy;
 pub mod fault;
 pub mod gas;
 pub mod hand;

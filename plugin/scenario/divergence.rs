@@ -26,8 +26,9 @@
 //!
 //! # Limitations
 //! The stable step covers the explicit hand coupling only (contacts and user forces added by
-//! game code are not known here). The energy balance is not part of the monitor (the passivity
-//! observer, `transparency::passivity`, reports the operator's energy).
+//! game code are not known here). The state bounds do not see a run that stays inside them
+//! while its integration creates energy; the energy balance ([`super::energy`]) does, and the
+//! runner applies both.
 
 use super::trace::TraceRow;
 

@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod divergence;
+pub mod energy;
 pub mod error;
 pub mod reference_check;
 pub mod runner;
@@ -49,6 +50,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         .map(|p| ((p / dt).round() as u64).max(1))
         .unwrap_or(1);
     let m0 = sim.gas_mass();
+    let mut energy = energy::EnergyBalance::new(&mut sim);
     let start = std::time::Instant::now();
     let mut trace = Vec::with_capacity((steps / out_every + 2) as usize);
     trace.push(sim.row());
@@ -84,7 +86,8 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
     let mut steps_done = steps;
     for k in 1..=steps {
         let row = sim.step();
-        let mut broken = divergence::check_row(&row, &bounds);
+        energy.update(&sim);
+        let mut broken = divergence::check_row(&row, &bounds).or_else(|| energy.check());
         let keep = k % out_every == 0;
         sim.channel_rows(|i, r| {
             if broken.is_none() {
@@ -121,6 +124,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         steps,
         wall_time_s: wall,
         gas_mass_drift_rel: (sim.gas_mass() - m0) / m0,
+        energy: energy.report,
         p_eq_pa: sim
             .channel()
             .controller

@@ -8,8 +8,10 @@
 //!   put into the master port (the trapezoidal passivity observer of
 //!   `transparency::passivity`);
 //! - `gas_mass_drift_rel`: relative change of total gas mass (non-zero only through valves);
-//! - `bounded`: every step inside the bounds of [`super::divergence`] (a diverging run stops
-//!   there and `divergence` says when, what and why).
+//! - `energy`: the run's energy balance ([`super::energy`]): operator work, reservoir exergy,
+//!   stored energy, dissipated energy `D = W − ΔE`, and the smallest margin to its tolerance;
+//! - `bounded`: every step inside the bounds of [`super::divergence`] and the energy balance
+//!   closed (a diverging run stops there and `divergence` says when, what and why).
 
 use super::trace::TraceRow;
 
@@ -82,6 +84,9 @@ pub struct Summary {
     pub max_pressure_pa: f64,
     /// Relative gas-mass change over the run.
     pub gas_mass_drift_rel: f64,
+    /// The energy balance ([`super::energy`]): what the ports delivered, what the rig holds,
+    /// what it dissipated, and the smallest margin to the balance's tolerance.
+    pub energy: super::energy::EnergyReport,
     /// Every step inside the physical bounds of `scenario::divergence` (values finite, joints
     /// inside their strokes, pressures and speeds bounded) and the run completed.
     pub bounded: bool,
@@ -106,6 +111,8 @@ pub struct RunInfo {
     pub wall_time_s: f64,
     /// Relative gas-mass change over the run.
     pub gas_mass_drift_rel: f64,
+    /// The run's energy balance.
+    pub energy: super::energy::EnergyReport,
     /// Bias pressure of the channel's controller \[Pa\].
     pub p_eq_pa: Option<f64>,
     /// The scenario's faults.
@@ -130,6 +137,7 @@ pub fn summarize(rows: &[TraceRow], output_dt: f64, info: RunInfo) -> Summary {
             f64::INFINITY
         },
         gas_mass_drift_rel: info.gas_mass_drift_rel,
+        energy: info.energy,
         p_eq_pa: info.p_eq_pa,
         faults: info.faults,
         min_pressure_pa: f64::INFINITY,

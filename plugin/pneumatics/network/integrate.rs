@@ -142,23 +142,33 @@ impl Network {
             x,
             v,
             p,
+            track_exergy,
+            exergy_in,
         } = ws;
+        // The reservoirs' exergy delivery, when tracked, from the same flows and by the same
+        // RK4 weights as the masses it goes with.
+        let mut b = [0.0; 4];
+        let track = *track_exergy;
+        let [b0, b1, b2, b3] = &mut b;
         set_x(x, t);
-        self.derivative(y, voltage, x, v, k1, p);
+        self.derivative(y, voltage, x, v, k1, p, track.then_some(b0));
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k1[i];
         }
         set_x(x, t + 0.5 * h);
-        self.derivative(tmp, voltage, x, v, k2, p);
+        self.derivative(tmp, voltage, x, v, k2, p, track.then_some(b1));
         for i in 0..n {
             tmp[i] = y[i] + 0.5 * h * k2[i];
         }
-        self.derivative(tmp, voltage, x, v, k3, p);
+        self.derivative(tmp, voltage, x, v, k3, p, track.then_some(b2));
         for i in 0..n {
             tmp[i] = y[i] + h * k3[i];
         }
         set_x(x, t + h);
-        self.derivative(tmp, voltage, x, v, k4, p);
+        self.derivative(tmp, voltage, x, v, k4, p, track.then_some(b3));
+        if track {
+            *exergy_in += h / 6.0 * (b[0] + 2.0 * b[1] + 2.0 * b[2] + b[3]);
+        }
         for i in 0..n {
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -273,6 +283,11 @@ pub struct Workspace {
     pub(super) v: Vec<f64>,
     /// Node pressures of networks above 64 nodes \[Pa\].
     pub(super) p: Vec<f64>,
+    /// Whether [`Network::advance_with`] integrates the reservoirs' exergy delivery.
+    pub track_exergy: bool,
+    /// Exergy delivered by the reservoirs since tracking began \[J\]
+    /// ([`Network::boundary_exergy_rate`], integrated with the RK4 weights).
+    pub exergy_in: f64,
 }
 
 impl Workspace {
@@ -298,6 +313,8 @@ impl Workspace {
             x: vec![0.0; net.cyl.len()],
             v: vec![0.0; net.cyl.len()],
             p: if nn > 64 { vec![0.0; nn] } else { Vec::new() },
+            track_exergy: false,
+            exergy_in: 0.0,
         }
     }
 }

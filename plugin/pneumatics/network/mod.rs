@@ -228,6 +228,7 @@ pub struct CylinderMotion {
 }
 
 mod compile;
+mod exergy;
 mod integrate;
 mod rhs;
 
@@ -351,7 +352,7 @@ impl Network {
         ws.k1.resize(ws.y.len(), 0.0);
         // Volumes frozen: no piston velocity (the rates of gas flow and wall heat alone).
         ws.v.clear();
-        self.derivative(&ws.y, &state.voltage, x, &ws.v, &mut ws.k1, &mut ws.p);
+        self.derivative(&ws.y, &state.voltage, x, &ws.v, &mut ws.k1, &mut ws.p, None);
     }
 
     /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).

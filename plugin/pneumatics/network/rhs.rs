@@ -29,11 +29,14 @@ impl Network {
     /// by the linearisation). `dy` must have the length of `y`.
     pub fn rhs<S: Scalar>(&self, y: &[S], voltage: &[S], x: &[S], v: &[S], dy: &mut [S]) {
         let mut p_heap = Vec::new();
-        self.rhs_with(y, voltage, x, v, dy, &mut p_heap);
+        self.rhs_with(y, voltage, x, v, dy, &mut p_heap, None);
     }
 
     /// [`Self::rhs`] with a caller-owned pressure buffer for networks of more than 64 nodes
-    /// (distributed lines), so the integrator does not allocate per evaluation.
+    /// (distributed lines), so the integrator does not allocate per evaluation; with `exergy`,
+    /// also the rate [W] at which the reservoirs deliver exergy ([`Self::boundary_exergy_rate`],
+    /// from the same flows).
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn rhs_with<S: Scalar>(
         &self,
         y: &[S],
@@ -42,6 +45,7 @@ impl Network {
         vel: &[S],
         dy: &mut [S],
         p_heap: &mut Vec<S>,
+        mut exergy: Option<&mut S>,
     ) {
         let nn = self.node_fixed_volume.len();
         let nl = self.lines.len();
@@ -87,6 +91,9 @@ impl Network {
                 gas_ref,
             );
             dm[v.port] = dm[v.port] + flow;
+            if let Some(e) = exergy.as_deref_mut() {
+                *e = *e + self.valve_exergy_flow(i, xv[i], p[v.port], flow);
+            }
             if self.faults.stuck.get(i).copied().unwrap_or(false) {
                 dxv[i] = S::cst(0.0);
                 dvv[i] = S::cst(0.0);
@@ -97,17 +104,20 @@ impl Network {
         }
         for leak in &self.faults.leaks {
             // An always-open orifice venting the node to ambient (x_v = −1: node → "exhaust").
-            dm[leak.node] = dm[leak.node]
-                + valve::port_mass_flow(
-                    &leak.law,
-                    S::cst(-1.0),
-                    leak.p_ambient,
-                    p[leak.node],
-                    leak.p_ambient,
-                    self.gas.rho0.value,
-                    self.gas.t0.value,
-                    self.gas.temperature.value,
-                );
+            let flow = valve::port_mass_flow(
+                &leak.law,
+                S::cst(-1.0),
+                leak.p_ambient,
+                p[leak.node],
+                leak.p_ambient,
+                self.gas.rho0.value,
+                self.gas.t0.value,
+                self.gas.temperature.value,
+            );
+            dm[leak.node] = dm[leak.node] + flow;
+            if let Some(e) = exergy.as_deref_mut() {
+                *e = *e + flow * self.reservoir_exergy(leak.p_ambient);
+            }
         }
         if self.any_leakage {
             let mu = self.gas.viscosity.value;
@@ -212,7 +222,7 @@ impl Network {
         let y = self.pack_state(state);
         let mut dy = vec![0.0; y.len()];
         let mut buf = Vec::new();
-        self.rhs_with(&y, &state.voltage, x, v, &mut dy, &mut buf);
+        self.rhs_with(&y, &state.voltage, x, v, &mut dy, &mut buf, None);
         let p = self.node_pressure(state, n, x);
         let r = self.thermal_rates(th, state.chamber_temperature[k], p, dy[n], x, v);
         let (v_c, dv_c) = self.chamber_volume_and_rate(th, x, v);
@@ -225,6 +235,7 @@ impl Network {
         })
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn derivative(
         &self,
         y: &[f64],
@@ -233,8 +244,9 @@ impl Network {
         v: &[f64],
         dy: &mut [f64],
         p: &mut Vec<f64>,
+        exergy: Option<&mut f64>,
     ) {
-        self.rhs_with(y, voltage, x, v, dy, p);
+        self.rhs_with(y, voltage, x, v, dy, p, exergy);
     }
 
     /// [`Self::node_volume`], generic over the scalar.

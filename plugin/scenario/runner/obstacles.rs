@@ -7,6 +7,9 @@ use super::*;
 #[derive(Clone, Debug, Default)]
 pub(super) struct Built {
     pub(super) bodies: Vec<RigidBodyHandle>,
+    /// Spring plates as `(anchor, plate, stiffness [N/m])`: the spring is the prismatic joint's
+    /// position motor along the anchor's x axis, at rest when the plate sits on the anchor.
+    pub(super) springs: Vec<(RigidBodyHandle, RigidBodyHandle, f64)>,
 }
 
 /// Collision groups: obstacles interact only with the end effector (and the floor with boxes).
@@ -353,6 +356,7 @@ pub(super) fn build_obstacles(
                             .build();
                         world.impulse_joints.insert(anchor, plate, joint, true);
                         built.bodies.push(plate);
+                        built.springs.push((anchor, plate, *stiffness));
                     }
                 }
             }

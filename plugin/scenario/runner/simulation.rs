@@ -280,6 +280,11 @@ impl Simulation {
         &self._built.bodies
     }
 
+    /// The spring plates as `(anchor, plate, stiffness [N/m])` (`scenario::energy`).
+    pub fn springs(&self) -> &[(RigidBodyHandle, RigidBodyHandle, f64)] {
+        &self._built.springs
+    }
+
     /// The coupled pneumatic system.
     pub fn system(&self) -> &PneumaticSystem {
         &self.rig.system
