@@ -1,5 +1,6 @@
-//! Multi-axis rigs (issue 15, first part): every channel of a rig driven, per-channel traces
-//! and summaries, on the shipped x-y gantry (`urdf/gantry_xy_5m.urdf`).
+//! Multi-axis rigs (issue 15): every channel of a rig driven (one drive per channel, or one
+//! world-space hand path), per-channel traces and summaries, world force vectors, on the
+//! shipped gantries (`urdf/gantry_xy_5m.urdf`, `urdf/gantry_xyz_5m.urdf`).
 
 use pneumatic_teleop::rig::load_rig_file;
 use pneumatic_teleop::scenario::{self, Scenario};
@@ -548,4 +549,235 @@ fn a_wall_read_as_a_triangle_mesh_gives_the_planes_forces() {
         e.contains("slave.obstacles[0].file") && e.contains("nope.obj"),
         "{e}"
     );
+}
+
+/// `(t, hand, master, slave, v_master, v_slave, felt, contact)` per row of a two-channel run,
+/// each a per-axis pair.
+type Row2 = (
+    f64,
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+);
+
+fn rows2(r: &scenario::RunResult) -> Vec<Row2> {
+    let (x, y) = (&r.trace, &r.channels[0].trace);
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| {
+            (
+                a.t_s,
+                [a.x_hand_m, b.x_hand_m],
+                [a.x_master_m, b.x_master_m],
+                [a.x_slave_m, b.x_slave_m],
+                [a.v_master_m_s, b.v_master_m_s],
+                [a.v_slave_m_s, b.v_slave_m_s],
+                [a.f_hand_n, b.f_hand_n],
+                [a.f_contact_n, b.f_contact_n],
+            )
+        })
+        .collect()
+}
+
+/// Viscous friction coefficients `[master, slave]` [N·s/m] of channel `c`.
+fn betas(sc: &Scenario, c: usize) -> [f64; 2] {
+    let net = pneumatic_teleop::pneumatics::Network::new(&sc.circuit).unwrap();
+    let ch = &sc.rig.channels[c];
+    let idx = |name: &str| {
+        sc.circuit
+            .cylinders
+            .iter()
+            .position(|k| k.name == name)
+            .unwrap()
+    };
+    [
+        net.cylinder_friction(idx(&ch.master)),
+        net.cylinder_friction(idx(&ch.slave)),
+    ]
+}
+
+/// The force [N] by which the lines' steady Hagen–Poiseuille drop separates master and slave
+/// pistons of a channel whose line flows are `mdot_1`, `mdot_2` [kg/s] at mean pressure `p`:
+/// `A_p·R_L·(ṁ_1 − ṁ_2)`, `R_L = 32·μ·L/(ρ·A_L·D²)` (docs/model.md, line), all lines alike
+/// (for the gantries' cross-connected lines the felt side is `ṁ_2 − ṁ_1`: pass them swapped).
+fn line_drop_force(sc: &Scenario, mdot_1: f64, mdot_2: f64, p: f64) -> f64 {
+    let c = &sc.circuit;
+    let l = &c.lines[0];
+    assert!(c
+        .lines
+        .iter()
+        .all(|k| k.length.value == l.length.value && k.diameter.value == l.diameter.value));
+    let (d, len) = (l.diameter.value, l.length.value);
+    let rho = p / (c.gas.r.value * c.gas.temperature.value);
+    let a_l = std::f64::consts::PI * d * d / 4.0;
+    let r_l = 32.0 * c.gas.viscosity.value * len / (rho * a_l * d * d);
+    c.cylinders[0].area.value * r_l * (mdot_1 - mdot_2)
+}
+
+#[test]
+fn a_world_hand_path_moves_each_channels_hand_by_its_axis_share() {
+    // [hand_path] gives one displacement d(t) in world space; each channel's hand is
+    // x_c0 + a_c·d(t) with a_c its master's world axis (+x and +y on the gantry). Checked against
+    // the path evaluated independently here, to round-off (the trace stores f64).
+    let sc = load("assets/scenarios/multi_axis/gantry_circle_wall_5m.toml");
+    let path = sc.config.hand_path.clone().unwrap();
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded, "{:?}", r.summary.divergence);
+    // Single-precision joint frames: unit to 1e-7.
+    for (a, e) in [
+        (r.axes.0, [1.0, 0.0, 0.0]),
+        (r.channels[0].axes.0, [0.0, 1.0, 0.0]),
+    ] {
+        assert!((0..3).all(|i| (a[i] - e[i]).abs() < 1e-6), "{a:?}");
+    }
+    let rows = rows2(&r);
+    let x0 = rows[0].2;
+    for row in &rows {
+        let (d, _) = path.eval(row.0);
+        for i in 0..2 {
+            assert!((row.1[i] - (x0[i] + d[i])).abs() < 1e-12, "{row:?}");
+        }
+    }
+    // A path with [operator] or [drives.*], or a scenario with neither, is refused by key.
+    let text = std::fs::read_to_string(shipped(
+        "assets/scenarios/multi_axis/gantry_circle_wall_5m.toml",
+    ))
+    .unwrap();
+    let base = shipped("assets/scenarios/multi_axis");
+    let key = |t: &str| match Scenario::from_str(t, "s.toml", &base) {
+        Err(scenario::error::ScenarioError::Invalid { key, .. }) => key,
+        other => panic!("{:?}", other.map(|_| ())),
+    };
+    let op = "[operator]\ndrive = \"hand_position\"\nprofile = { kind = \"hold\" }\n";
+    assert_eq!(key(&format!("{text}\n{op}")), "hand_path");
+    let dr = "[drives.y]\ndrive = \"hand_position\"\nprofile = { kind = \"hold\" }\n";
+    assert_eq!(key(&format!("{text}\n{dr}")), "hand_path");
+    let start = text.find("\n[hand_path]").unwrap();
+    let end = text.find("\n[slave]").unwrap();
+    let without = format!("{}{}", &text[..start], &text[end..]);
+    assert_eq!(key(&without), "operator");
+    let bad = text.replace("frequency = 0.1", "frequency = -1.0");
+    assert_eq!(key(&bad), "hand_path.frequency");
+}
+
+#[test]
+fn tracing_a_circle_along_a_wall_the_tool_slides_on_it_and_the_hand_feels_its_normal_force() {
+    // The hand circles (r = 8 mm, 0.1 Hz) and over the top of the circle presses up to 11 mm
+    // beyond a frictionless wall 5 mm ahead in y. In contact:
+    // - the tool stays on the wall: y_s within 0.1 mm of it (Rapier's soft contact sinks
+    //   ≈ 0.05 mm under these forces) and the contact force has no x part (frictionless);
+    // - the wall force is the quasi-static series spring K_eff·(y_h − y_wall), K_eff = (1/k_h +
+    //   1/K_s)⁻¹, within 2 % where it exceeds 2 N (there the hand's y speed is below 4 mm/s and
+    //   0.1 Hz is 100× below the loop's bandwidth; the soft contact's 0.05 mm is ≤ 1 % of the
+    //   5–11 mm press; nearer the contact's start the press lags the moving hand by ≈ 2 %);
+    // - the felt vector is the contact vector up to 1 % (the issue's figure) plus what moving
+    //   costs: the rods' viscous friction Σ β·|v| and the lines' Poiseuille drop
+    //   A_p·R_L·|ṁ_1 − ṁ_2| on both axes ([`line_drop_force`]).
+    let sc = load("assets/scenarios/multi_axis/gantry_circle_wall_5m.toml");
+    let k_y = k_eff(&sc, 1);
+    let (bx, by) = (betas(&sc, 0), betas(&sc, 1));
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded, "{:?}", r.summary.divergence);
+    let rows = rows2(&r);
+    let y_wall = rows[0].3[1] + 0.005;
+    let (mut contact_rows, mut peak) = (0, 0.0f64);
+    for (k, row) in rows.iter().enumerate() {
+        let (_, h, _, s, vm, vs, felt, fc) = *row;
+        if fc[1] <= 0.5 {
+            continue;
+        }
+        contact_rows += 1;
+        peak = peak.max(fc[1]);
+        assert!((s[1] - y_wall).abs() < 1e-4, "off the wall: {row:?}");
+        assert!(fc[0].abs() < 1e-9, "a tangential contact force: {row:?}");
+        if fc[1] <= 2.0 {
+            // The first ≈ 0.8 s of contact: the tool meets the wall at 3 mm/s, its contact
+            // force jumps and the loop builds the felt force up behind it.
+            continue;
+        }
+        let expect = k_y * (h[1] - y_wall);
+        assert!(
+            (fc[1] - expect).abs() <= 0.02 * expect,
+            "{} vs {expect}: {row:?}",
+            fc[1]
+        );
+        let mut friction =
+            bx[0] * vm[0].abs() + bx[1] * vs[0].abs() + by[0] * vm[1].abs() + by[1] * vs[1].abs();
+        for t in [&r.trace[k], &r.channels[0].trace[k]] {
+            friction += line_drop_force(&sc, t.mdot_l1_kg_s, t.mdot_l2_kg_s, t.p_s1_pa).abs();
+        }
+        let diff = ((felt[0] - fc[0]).powi(2) + (felt[1] - fc[1]).powi(2)).sqrt();
+        assert!(
+            diff <= 0.01 * fc[1] + friction,
+            "{diff} > 1 % + {friction}: {row:?}"
+        );
+    }
+    // About 3.3 of the 10 s circle presses on the wall; the peak press is 11 mm.
+    assert!(contact_rows > 3000, "{contact_rows}");
+    assert!((peak - k_y * 0.011).abs() <= 0.02 * k_y * 0.011, "{peak}");
+    let v = r.summary.vector.as_ref().unwrap();
+    assert_eq!(v.channels, ["x", "y"]);
+    assert!(v.transparency_error_max.unwrap() > 0.0);
+}
+
+#[test]
+fn pushing_a_box_diagonally_the_contact_force_is_the_floor_friction_along_the_diagonal() {
+    // A 0.3 kg box on a floor (μ = 0.4) pushed at its face centre along the diagonal at a
+    // constant 7.1 mm/s: while it slides (4–6 s, after the start transient) the tool's force on
+    // it balances the kinetic friction, |F_c| = μ·m·g = 1.177 N, along the push (45°). Bounds:
+    // 1 % on the magnitude (Rapier's Coulomb friction with its default solver is exact at the
+    // sliding limit: measured 0.05 %), 0.5° on the direction. The operator feels that plus what
+    // moving costs (below).
+    let sc = load("assets/scenarios/multi_axis/gantry_box_diagonal_5m.toml");
+    let r = scenario::run(&sc, |_| {}).unwrap();
+    assert!(r.summary.bounded, "{:?}", r.summary.divergence);
+    let mu_m_g = 0.4 * 0.3 * 9.81;
+    let b = [betas(&sc, 0), betas(&sc, 1)];
+    let rows = rows2(&r);
+    let (mut n, mut gap, mut cost) = (0, [0.0; 2], [0.0; 2]);
+    for (k, row) in rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.0 >= 4.0 && r.0 <= 6.0)
+    {
+        let (_, _, _, _, vm, vs, felt, fc) = *row;
+        let mag = (fc[0].powi(2) + fc[1].powi(2)).sqrt();
+        assert!(
+            (mag - mu_m_g).abs() <= 0.01 * mu_m_g,
+            "|F_c| = {mag}: {row:?}"
+        );
+        let ang = fc[1].atan2(fc[0]).to_degrees();
+        assert!((ang - 45.0).abs() <= 0.5, "{ang}°: {row:?}");
+        for (i, t) in [&r.trace[k], &r.channels[0].trace[k]]
+            .into_iter()
+            .enumerate()
+        {
+            gap[i] += felt[i] - fc[i];
+            cost[i] += b[i][0] * vm[i]
+                + b[i][1] * vs[i]
+                + line_drop_force(&sc, t.mdot_l2_kg_s, t.mdot_l1_kg_s, t.p_s1_pa);
+        }
+        n += 1;
+    }
+    assert!(n > 1500);
+    // Moving costs the operator: over the sliding window the mean felt − contact per axis is the
+    // rods' viscous friction plus the lines' Poiseuille drop (cross-connected lines:
+    // A_p·R_L·(ṁ_2 − ṁ_1)) evaluated row by row from the trace's line flows, within 5 %
+    // (measured 1.5 % on x, 1.1 % on y; row by row the two scatter by ±30 % with the valves'
+    // flow pulses, which the window's mean removes), and below 6 % of the contact force.
+    for i in 0..2 {
+        let (g, c) = (gap[i] / n as f64, cost[i] / n as f64);
+        eprintln!("axis {i}: mean felt − contact {g} N, friction + line drop {c} N");
+        assert!(
+            (g - c).abs() <= 0.05 * c && g <= 0.06 * mu_m_g,
+            "axis {i}: {g} vs {c}"
+        );
+    }
+    // The box moved with the tool: 30 mm of hand travel per axis, 10 mm/√2 of gap closed first.
+    let last = rows.last().unwrap();
+    assert!(last.3[0] - rows[0].3[0] > 0.02, "{last:?}");
 }

@@ -500,6 +500,23 @@ fn run_file(path: &Path, out: &Path) -> Res {
         print_summary(&c.summary);
         println!("wrote                 {} and {}", t.display(), s.display());
     }
+    if let Some(v) = &r.summary.vector {
+        let all = out.join("trace_all.csv");
+        scenario::vector::write_csv(
+            std::io::BufWriter::new(std::fs::File::create(&all)?),
+            &r.channel_traces(),
+        )?;
+        let f = |a: [f64; 3]| format!("({:.4}, {:.4}, {:.4}) N", a[0], a[1], a[2]);
+        println!();
+        println!("world vectors         channels {}", v.channels.join(", "));
+        println!("steady felt force     {}", f(v.steady_felt_n));
+        println!("steady contact force  {}", f(v.steady_contact_n));
+        match v.transparency_error {
+            Some(e) => println!("vector transparency   {:.4} %", 100.0 * e),
+            None => println!("vector transparency   n/a"),
+        }
+        println!("wrote                 {}", all.display());
+    }
     println!(
         "wrote                 {} and {}",
         trace_path.display(),

@@ -98,6 +98,16 @@ pub enum Profile {
         /// The points.
         points: Vec<[f64; 2]>,
     },
+    /// A channel's share of the scenario's world-space hand path (set by the runner from
+    /// `[hand_path]`, not written in a scenario): `default + a·d(t)`
+    /// ([`super::path::HandPath::along`]).
+    #[serde(skip)]
+    Path {
+        /// The path.
+        path: Box<super::path::HandPath>,
+        /// The channel's master axis, world frame, unit.
+        axis: [f64; 3],
+    },
 }
 
 impl Profile {
@@ -189,6 +199,7 @@ impl Profile {
                 }
                 (points[points.len() - 1][1], 0.0)
             }
+            Profile::Path { path, axis } => path.along(*axis, default, t),
         }
     }
 
@@ -274,6 +285,7 @@ impl Profile {
                 }
                 Ok(())
             }
+            Profile::Path { path, .. } => path.check(),
         }
     }
 }
@@ -328,6 +340,18 @@ pub struct OperatorConfig {
     pub disturbance: Option<Profile>,
 }
 
+impl Default for OperatorConfig {
+    /// The hand held where the master starts (what a `[hand_path]` scenario parses before the
+    /// runner sets each channel's share of the path).
+    fn default() -> Self {
+        Self {
+            drive: Drive::HandPosition,
+            profile: Profile::Hold { value: None },
+            disturbance: None,
+        }
+    }
+}
+
 /// An obstacle on the slave axis. `position` is the slave cylinder coordinate \[m\] at which the
 /// end effector's front face (+x side) just touches the obstacle.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -351,8 +375,10 @@ pub enum Obstacle {
         /// contact force is along the normal).
         friction: Option<f64>,
     },
-    /// A fixed box in world coordinates: centre `centre` \[m\], half extents `half_extents`
-    /// \[m\] along its own axes, turned by `yaw_deg` \[°\] about world z (default 0).
+    /// A box in world coordinates: centre `centre` \[m\], half extents `half_extents` \[m\]
+    /// along its own axes, turned by `yaw_deg` \[°\] about world z (default 0). Fixed, or with a
+    /// `mass` a free body resting on a fixed floor under it (gravity −z), which the tool can
+    /// push across the floor.
     Cuboid {
         /// Centre, world frame \[m\].
         centre: [f64; 3],
@@ -360,8 +386,13 @@ pub enum Obstacle {
         half_extents: [f64; 3],
         /// Rotation about world z \[°\].
         yaw_deg: Option<f64>,
-        /// Coulomb friction coefficient \[-\] (default 0).
+        /// Coulomb friction coefficient of the tool's contact \[-\] (default 0).
         friction: Option<f64>,
+        /// Mass \[kg\] (> 0): the box is free, on a floor (default: fixed box, no floor).
+        mass: Option<f64>,
+        /// Coulomb friction coefficient box–floor \[-\] (≥ `friction`; default 0.5; only with
+        /// `mass`).
+        floor_friction: Option<f64>,
     },
     /// A fixed triangle mesh in world coordinates, read from a Wavefront OBJ file (`v` and `f`
     /// lines; `runner::mesh`), scaled by `scale` (default 1) and then moved by `offset` \[m\].
@@ -624,8 +655,12 @@ pub struct ScenarioConfig {
     /// Controller settings.
     #[serde(default)]
     pub controller: ControllerConfig,
-    /// Operator of the scenario's channel.
+    /// Operator of the scenario's channel (required unless `[hand_path]` is given).
+    #[serde(default)]
     pub operator: OperatorConfig,
+    /// One world-space hand trajectory driving every channel's master hand
+    /// ([`super::path`]); instead of `[operator]` and `[drives.*]`.
+    pub hand_path: Option<super::path::HandPath>,
     /// Operators of the rig's other channels, by channel name (`[drives.y]` tables with the
     /// keys of `[operator]`). A channel with none has a free master (no hand on it). Each
     /// channel's trace and summary are written beside the main ones (`trace_<channel>.csv`).

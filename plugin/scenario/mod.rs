@@ -4,10 +4,12 @@ pub mod config;
 pub mod divergence;
 pub mod energy;
 pub mod error;
+pub mod path;
 pub mod reference_check;
 pub mod runner;
 pub mod summary;
 pub mod trace;
+pub mod vector;
 
 pub use config::ScenarioConfig;
 pub use error::ScenarioError;
@@ -25,6 +27,32 @@ pub struct RunResult {
     pub summary: Summary,
     /// The rig's other channels (multi-axis rigs; empty for one channel), in rig order.
     pub channels: Vec<ChannelRun>,
+    /// The scenario's channel.
+    pub channel: String,
+    /// World axes `(master, slave)` (unit) of the scenario's channel; each [`ChannelRun`] has
+    /// its own.
+    pub axes: ([f64; 3], [f64; 3]),
+}
+
+impl RunResult {
+    /// Every channel's trace with its axes, the scenario's channel first
+    /// ([`vector::write_csv`], [`vector::summarize`]).
+    pub fn channel_traces(&self) -> Vec<vector::ChannelTrace<'_>> {
+        let name = self.channel.as_str();
+        let mut v = vec![vector::ChannelTrace {
+            name,
+            master_axis: self.axes.0,
+            slave_axis: self.axes.1,
+            rows: &self.trace,
+        }];
+        v.extend(self.channels.iter().map(|c| vector::ChannelTrace {
+            name: &c.name,
+            master_axis: c.axes.0,
+            slave_axis: c.axes.1,
+            rows: &c.trace,
+        }));
+        v
+    }
 }
 
 /// Trace and metrics of one of the rig's other channels (the same columns and metrics as the
@@ -37,6 +65,8 @@ pub struct ChannelRun {
     pub trace: Vec<TraceRow>,
     /// Metrics.
     pub summary: Summary,
+    /// World axes `(master, slave)` of the channel's joints (unit).
+    pub axes: ([f64; 3], [f64; 3]),
 }
 
 /// Runs `scenario` to its duration; `progress(fraction)` is called about 100 times.
@@ -50,6 +80,23 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         .map(|p| ((p / dt).round() as u64).max(1))
         .unwrap_or(1);
     let m0 = sim.gas_mass();
+    let axes_of = |ch: &crate::rig::build::ChannelInstance| {
+        let a = |m: usize| {
+            let v = sim.system().start[m].axis;
+            [v.x as f64, v.y as f64, v.z as f64]
+        };
+        (a(ch.master), a(ch.slave))
+    };
+    let axes = axes_of(sim.channel());
+    let channel_axes: Vec<_> = sim
+        .rig
+        .channels
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != sim.channel)
+        .map(|(_, c)| axes_of(c))
+        .collect();
+    let channel_name = sim.channel().name.clone();
     let mut energy = energy::EnergyBalance::new(&mut sim);
     let start = std::time::Instant::now();
     let mut trace = Vec::with_capacity((steps / out_every + 2) as usize);
@@ -155,18 +202,26 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
     let channels = names
         .into_iter()
         .zip(traces)
-        .map(|(name, trace)| ChannelRun {
+        .zip(channel_axes)
+        .map(|((name, trace), axes)| ChannelRun {
             summary: finish(&trace, info.clone()),
             name,
             trace,
+            axes,
         })
         .collect();
     let summary = finish(&trace, info);
-    Ok(RunResult {
+    let mut r = RunResult {
         trace,
         summary,
         channels,
-    })
+        channel: channel_name,
+        axes,
+    };
+    if !r.channels.is_empty() {
+        r.summary.vector = Some(vector::summarize(&r.channel_traces()));
+    }
+    Ok(r)
 }
 
 /// The likeliest cause of a divergence of `scenario`, in words.

@@ -84,6 +84,10 @@ pub struct Summary {
     pub max_pressure_pa: f64,
     /// Relative gas-mass change over the run.
     pub gas_mass_drift_rel: f64,
+    /// A multi-axis run's felt and contact forces as world vectors and their transparency
+    /// ([`super::vector`]; absent for a one-channel rig).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vector: Option<super::vector::VectorSummary>,
     /// The energy balance ([`super::energy`]): what the ports delivered, what the rig holds,
     /// what it dissipated, and the smallest margin to the balance's tolerance.
     pub energy: super::energy::EnergyReport,

@@ -83,6 +83,24 @@ fn world_solid(
     }
 }
 
+/// A fixed 10 m × 10 m floor slab whose top face's centre is `top` (world), touching only
+/// bodies in the floor group, with Coulomb coefficient `mu` combined by `rule`.
+fn floor(world: &mut PhysicsWorld, top: Vector, mu: f64, rule: CoefficientCombineRule) {
+    let body =
+        world.insert_body(RigidBodyBuilder::fixed().translation(top - Vector::new(0.0, 0.0, 0.05)));
+    world.insert_collider(
+        ColliderBuilder::cuboid(5.0, 5.0, 0.05)
+            .friction(mu as Real)
+            .friction_combine_rule(rule)
+            .collision_groups(InteractionGroups::new(
+                G_FLOOR,
+                G_FLOOR,
+                InteractionTestMode::And,
+            )),
+        Some(body),
+    );
+}
+
 /// Whether `shape` at `pose` intersects any end-effector collider at the rig's initial pose.
 fn touches_ee(
     world: &PhysicsWorld,
@@ -266,6 +284,40 @@ pub(super) fn build_obstacles(
                         );
                         built.bodies.push(body);
                     }
+                    Obstacle::Cuboid {
+                        friction,
+                        mass: Some(mass),
+                        floor_friction,
+                        centre,
+                        half_extents,
+                        ..
+                    } => {
+                        // A free box on a floor: its collider's coefficient (rule Min) is the
+                        // tool contact's; the floor's (rule Max, which takes precedence) makes
+                        // the box–floor contact max(friction, floor_friction) = floor_friction
+                        // (checked ≥ friction).
+                        let (pose, shape) = world_solid(o, None)?;
+                        let vol = 8.0 * half_extents.iter().product::<f64>();
+                        let body = world
+                            .insert_body(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
+                        world.insert_collider(
+                            ColliderBuilder::new(shape)
+                                .density((mass / vol) as Real)
+                                .friction(friction.unwrap_or(0.0) as Real)
+                                .friction_combine_rule(CoefficientCombineRule::Min)
+                                .collision_groups(InteractionGroups::new(
+                                    G_OBSTACLE | G_FLOOR,
+                                    G_OBSTACLE | G_FLOOR,
+                                    InteractionTestMode::And,
+                                )),
+                            Some(body),
+                        );
+                        let top = (centre[2] - half_extents[2]) as Real;
+                        let under = Vector::new(centre[0] as Real, centre[1] as Real, top);
+                        let mu = floor_friction.unwrap_or(0.5);
+                        floor(world, under, mu, CoefficientCombineRule::Max);
+                        built.bodies.push(body);
+                    }
                     Obstacle::Cuboid { friction, .. }
                     | Obstacle::Sphere { friction, .. }
                     | Obstacle::Mesh { friction, .. } => {
@@ -309,20 +361,8 @@ pub(super) fn build_obstacles(
                             Some(body),
                         );
                         // Floor under the box: top face at the box's bottom (gravity is −z).
-                        let floor_top = c.z - 0.5 * s;
-                        let fc = Vector::new(c.x, c.y, floor_top - 0.05);
-                        let floor = world.insert_body(RigidBodyBuilder::fixed().translation(fc));
-                        world.insert_collider(
-                            ColliderBuilder::cuboid(5.0, 5.0, 0.05)
-                                .friction(*friction as Real)
-                                .friction_combine_rule(CoefficientCombineRule::Average)
-                                .collision_groups(InteractionGroups::new(
-                                    G_FLOOR,
-                                    G_FLOOR,
-                                    InteractionTestMode::And,
-                                )),
-                            Some(floor),
-                        );
+                        let under = Vector::new(c.x, c.y, c.z - 0.5 * s);
+                        floor(world, under, *friction, CoefficientCombineRule::Average);
                         built.bodies.push(body);
                     }
                     Obstacle::SpringPlate {

@@ -218,7 +218,7 @@ impl Simulation {
             ));
         }
         // The other channels, with their operators.
-        let drives = rig
+        let drives: Vec<ChannelDrive> = rig
             .channels
             .iter()
             .enumerate()
@@ -237,6 +237,54 @@ impl Simulation {
                 }
             })
             .collect();
+        // A world-space hand path: each channel's hand follows its master axis's share of it.
+        let src = scenario;
+        let mut scenario = src.clone();
+        let mut drives = drives;
+        if let Some(path) = cfg.hand_path.clone() {
+            let axis_of = |m: usize| {
+                let a = rig.system.start[m].axis;
+                let a = [a.x as f64, a.y as f64, a.z as f64];
+                // Renormalised in double precision (Rapier's frames are single precision).
+                let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+                [a[0] / n, a[1] / n, a[2] / n]
+            };
+            let masters: Vec<(String, [f64; 3])> = rig
+                .channels
+                .iter()
+                .map(|c| (c.name.clone(), axis_of(c.master)))
+                .collect();
+            for (i, (ni, ai)) in masters.iter().enumerate() {
+                for (nj, aj) in &masters[i + 1..] {
+                    let c = ai[0] * aj[0] + ai[1] * aj[1] + ai[2] * aj[2];
+                    if c.abs() > 1e-6 {
+                        return Err(ScenarioError::invalid(
+                            f,
+                            "hand_path",
+                            format!(
+                                "the master axes of channels `{ni}` and `{nj}` are not \
+                                 orthogonal ({:.3}°): a world-space path maps onto a Cartesian \
+                                 master only; drive the channels one by one with [operator] \
+                                 and [drives.*]",
+                                c.clamp(-1.0, 1.0).acos().to_degrees()
+                            ),
+                        ));
+                    }
+                }
+            }
+            let op = |axis| OperatorConfig {
+                drive: Drive::HandPosition,
+                profile: crate::scenario::config::Profile::Path {
+                    path: Box::new(path.clone()),
+                    axis,
+                },
+                disturbance: None,
+            };
+            scenario.config.operator = op(masters[channel].1);
+            for d in &mut drives {
+                d.op = Some(op(masters[d.channel].1));
+            }
+        }
         // Initial hand at the master.
         Ok(Self {
             world,

@@ -118,6 +118,42 @@ impl Scenario {
             let p: PathBuf = base.join(&config.rig);
             load_rig_file(&p)?
         };
+        // `[operator]` may be left out only for a `[hand_path]` (serde fills a default in).
+        let has_operator = text
+            .parse::<toml::Table>()
+            .map_or(true, |t| t.contains_key("operator"));
+        match (&config.hand_path, has_operator) {
+            (None, false) => {
+                return Err(ScenarioError::invalid(
+                    file,
+                    "operator",
+                    "missing: give an [operator] table (or a [hand_path] for a world-space \
+                     trajectory of a multi-axis rig)"
+                        .into(),
+                ))
+            }
+            (Some(_), true) => {
+                return Err(ScenarioError::invalid(
+                    file,
+                    "hand_path",
+                    "is given together with [operator]: the hand path drives every channel, \
+                     leave [operator] and [drives.*] out"
+                        .into(),
+                ))
+            }
+            (Some(_), false) if !config.drives.is_empty() => {
+                return Err(ScenarioError::invalid(
+                    file,
+                    "hand_path",
+                    "is given together with [drives.*]: the hand path drives every channel".into(),
+                ))
+            }
+            _ => {}
+        }
+        if let Some(p) = &config.hand_path {
+            p.check()
+                .map_err(|(k, m)| ScenarioError::invalid(file, &format!("hand_path.{k}"), m))?;
+        }
         let meshes = super::mesh::load_meshes(&config.slave.obstacles, file, base)?;
         let mut s = Self {
             file: file.to_string(),
@@ -340,6 +376,8 @@ impl Scenario {
                     half_extents,
                     yaw_deg,
                     friction,
+                    mass,
+                    floor_friction,
                 } => {
                     each("centre", centre, finite)?;
                     each("half_extents", half_extents, Bound::Positive)?;
@@ -347,6 +385,34 @@ impl Scenario {
                         fin("yaw_deg", *y)?;
                     }
                     friction_ok(friction)?;
+                    if let Some(m) = mass {
+                        posv("mass", *m)?;
+                    }
+                    match (mass, floor_friction) {
+                        (None, Some(_)) => {
+                            return Err(ScenarioError::invalid(
+                                f,
+                                &key("floor_friction"),
+                                "needs `mass` (a fixed box has no floor)".into(),
+                            ))
+                        }
+                        (Some(_), mu) => {
+                            let mu = mu.unwrap_or(0.5);
+                            nonneg("floor_friction", mu)?;
+                            if mu < friction.unwrap_or(0.0) {
+                                return Err(ScenarioError::invalid(
+                                    f,
+                                    &key("floor_friction"),
+                                    format!(
+                                        "{mu} is below the tool contact's friction {}: the \
+                                         contact solver would use the larger for the floor",
+                                        friction.unwrap_or(0.0)
+                                    ),
+                                ));
+                            }
+                        }
+                        _ => {}
+                    }
                 }
                 Obstacle::Mesh {
                     offset,
