@@ -500,3 +500,112 @@ fn a_physics_step_above_the_stable_step_gives_a_typed_bind_error() {
     }
     assert!(ok.world().get::<TeleopRigState>(rig).is_some());
 }
+
+/// (f) Multi-axis: the x-y gantry against the frictionless 45° wall of
+/// `multi_axis/gantry_wall45_5m.toml`, both channels driven — x through [`OperatorInput`] (its
+/// script), y through [`ChannelInputs`] set by game code every step — with the wall spawned as a
+/// game half-space. The plugin's per-channel readouts and world force vectors equal the
+/// headless runner's on the same rig with impulse joints (the plugin's representation): felt
+/// and contact per axis within 1 % (the runner's and the plugin's Rapier worlds differ only in
+/// bevy_rapier's body bookkeeping; the 1-axis comparison above agrees to 1e-3), the felt vector
+/// equal to the contact vector within 1 % (the figure).
+#[test]
+fn a_two_axis_gantry_is_driven_on_every_channel_and_reads_out_world_force_vectors() {
+    use pneumatic_teleop::bevy_plugin::{ChannelInputs, ChannelReadouts, TeleopForceVectors};
+    let mut s = scenario("multi_axis/gantry_wall45_5m.toml");
+    s.config.joints = pneumatic_teleop::rig::build::JointMode::Impulse;
+    let reference = scenario::run(&s, |_| {}).unwrap();
+    assert!(reference.summary.bounded);
+    let mut app = app(true);
+    let rig = spawn(
+        &mut app,
+        &TeleopRigSpec::from_scenario(&s),
+        Some(script_of(&s)),
+    );
+    let pneumatic_teleop::scenario::config::Obstacle::Plane { point, normal, .. } =
+        s.config.slave.obstacles[0].clone()
+    else {
+        panic!("the scenario's wall is a plane");
+    };
+    let n = Vec3::new(normal[0] as f32, normal[1] as f32, normal[2] as f32).normalize();
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::halfspace(n).unwrap(),
+        CollisionGroups::new(
+            Group::GROUP_3,
+            pneumatic_teleop::bevy_plugin::END_EFFECTOR_GROUP,
+        ),
+        Transform::from_xyz(point[0] as f32, point[1] as f32, point[2] as f32),
+    ));
+    let y_drive = s.config.drives["y"].profile.clone();
+    let y0 = reference.channels[0].trace[0].x_master_m;
+    let steps = (s.config.duration / DT).round() as u64;
+    let (mut rows_x, mut rows_y, mut vectors) = (Vec::new(), Vec::new(), Vec::new());
+    let mut updates = 0;
+    while (rows_x.len() as u64) < steps {
+        let t = app
+            .world()
+            .get::<TeleopRigState>(rig)
+            .map_or(0.0, |r| r.time);
+        let (x_h, v_h) = y_drive.eval(t, y0);
+        *app.world_mut()
+            .get_mut::<ChannelInputs>(rig)
+            .unwrap()
+            .get_mut("y")
+            .unwrap() = OperatorInput::HandPosition { x_h, v_h };
+        let before = app
+            .world()
+            .get::<TeleopRigState>(rig)
+            .map_or(0, |r| r.steps);
+        app.update();
+        updates += 1;
+        assert!(updates < steps + 10);
+        let Some(r) = app.world().get::<TeleopRigState>(rig) else {
+            continue;
+        };
+        if r.steps > before {
+            rows_x.push(*app.world().get::<TeleopReadout>(rig).unwrap());
+            let others = app.world().get::<ChannelReadouts>(rig).unwrap();
+            assert_eq!(others.0.len(), 1);
+            assert_eq!(others.0[0].channel, "y");
+            rows_y.push(others.0[0].readout);
+            vectors.push(*app.world().get::<TeleopForceVectors>(rig).unwrap());
+        }
+    }
+    let tail = vectors.len() / 10;
+    let mean = |f: &dyn Fn(usize) -> f64| {
+        (vectors.len() - tail..vectors.len()).map(f).sum::<f64>() / tail as f64
+    };
+    for (name, rows, runner) in [
+        ("x", &rows_x, &reference.summary.steady),
+        ("y", &rows_y, &reference.channels[0].summary.steady),
+    ] {
+        let felt = steady(rows, |r| r.felt_force);
+        let contact = steady(rows, |r| r.contact_force);
+        assert!(
+            rel(felt, runner.f_hand_n) < 0.01,
+            "{name}: felt {felt} vs runner {}",
+            runner.f_hand_n
+        );
+        assert!(
+            rel(contact, runner.f_contact_n) < 0.01,
+            "{name}: contact {contact} vs runner {}",
+            runner.f_contact_n
+        );
+    }
+    let felt = [0, 1, 2].map(|i| mean(&|k| vectors[k].felt[i] as f64));
+    let contact = [0, 1, 2].map(|i| mean(&|k| vectors[k].contact[i] as f64));
+    let diff = ((felt[0] - contact[0]).powi(2)
+        + (felt[1] - contact[1]).powi(2)
+        + (felt[2] - contact[2]).powi(2))
+    .sqrt();
+    let mag = (contact[0].powi(2) + contact[1].powi(2) + contact[2].powi(2)).sqrt();
+    assert!(
+        mag > 5.0 && diff <= 0.01 * mag,
+        "felt {felt:?} vs contact {contact:?}"
+    );
+    // Along the wall's normal −(1, 1)/√2 (frictionless): the contact vector has equal x and y.
+    assert!((contact[0] - contact[1]).abs() <= 0.01 * mag, "{contact:?}");
+    let last = vectors.last().unwrap();
+    assert!(last.transparency_error < 0.01, "{last:?}");
+}

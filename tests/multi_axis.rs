@@ -781,3 +781,98 @@ fn pushing_a_box_diagonally_the_contact_force_is_the_floor_friction_along_the_di
     let last = rows.last().unwrap();
     assert!(last.3[0] - rows[0].3[0] > 0.02, "{last:?}");
 }
+
+#[test]
+fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances() {
+    // Two runs of the free x-y gantry (multibody joints), run e pushing channel e's master rod
+    // with a multisine (0.25–4 Hz, 0.1 N per line), the other master free. Z_t = F̂·V̂⁻¹ over
+    // [4 s, 12 s) (two whole base periods). The linear model's Z_t is diagonal for orthogonal
+    // axes, each entry the channel's predicted Z_t (free slave, its own moved mass). Bounds:
+    // diagonal as the one-axis impedance test (tests/transparency.rs: 1 % + ω·Δt for the
+    // sampled model's step error where |Z| > 20 N·s/m, else 15 %); off-diagonal below 1 % of
+    // the smaller diagonal entry (no coupling in the model; Rapier's carried masses are exact
+    // with multibody joints).
+    use pneumatic_teleop::analysis::loops::Timing;
+    use pneumatic_teleop::transparency::impedance::{predicted_zt, ImpedanceMatrix};
+    use pneumatic_teleop::transparency::zwidth::Environment;
+    let freqs = [0.25, 0.5, 1.0, 2.0, 4.0];
+    let comps: Vec<String> = freqs.iter().map(|f| format!("[{f}, 0.1]")).collect();
+    let base = shipped("assets/scenarios/multi_axis");
+    let text = |ch: &str| {
+        format!(
+            "rig = \"../../../urdf/gantry_xy_5m.urdf\"\nchannel = \"{ch}\"\nduration = 12.0\n\
+             joints = \"multibody\"\n[operator]\ndrive = \"rod_force\"\n\
+             profile = {{ kind = \"multisine\", start = 1.0, fade = 1.0, components = [{}] }}\n\
+             [slave]\nmode = \"free\"\n",
+            comps.join(", ")
+        )
+    };
+    let scs: Vec<Scenario> = ["x", "y"]
+        .iter()
+        .map(|c| Scenario::from_str(&text(c), &format!("z_{c}.toml"), &base).unwrap())
+        .collect();
+    let rs: Vec<scenario::RunResult> = scs
+        .iter()
+        .map(|s| scenario::run(s, |_| {}).unwrap())
+        .collect();
+    // runs[e][c]: channel c's trace in run e (each run's own channel is its main trace).
+    let trace_of =
+        |r: &scenario::RunResult, name: &str| -> Vec<pneumatic_teleop::scenario::TraceRow> {
+            if r.channel == name {
+                r.trace.clone()
+            } else {
+                r.channels
+                    .iter()
+                    .find(|c| c.name == name)
+                    .unwrap()
+                    .trace
+                    .clone()
+            }
+        };
+    let owned: Vec<Vec<Vec<_>>> = rs
+        .iter()
+        .map(|r| vec![trace_of(r, "x"), trace_of(r, "y")])
+        .collect();
+    let runs: Vec<Vec<&[_]>> = owned
+        .iter()
+        .map(|r| r.iter().map(|t| t.as_slice()).collect())
+        .collect();
+    let m = ImpedanceMatrix::from_runs(&runs, 4.0, 12.0, &freqs).unwrap();
+    for (c, sc) in scs.iter().enumerate() {
+        assert!(rs[c].summary.bounded);
+        let l = pneumatic_teleop::analysis::stiffness_loop(sc).unwrap();
+        let ctl = &sc.circuit.controllers[c];
+        let pred = predicted_zt(
+            &l,
+            &Environment::FREE,
+            ctl.kp.value,
+            ctl.ks.value,
+            Timing::Sampled,
+            &freqs,
+        );
+        for (p, zp) in m.points.iter().zip(&pred) {
+            let z = p.at(c, c);
+            let err = (z - zp).norm() / zp.norm();
+            let w_dt = 2.0 * std::f64::consts::PI * p.freq_hz * sc.config.physics_step;
+            let tol = if zp.norm() > 20.0 { 0.01 + w_dt } else { 0.15 };
+            eprintln!("{} Hz Z[{c}{c}] {z} vs {zp}: {err:.4}", p.freq_hz);
+            assert!(err < tol, "{} Hz: Z[{c}{c}] {z} vs {zp}: {err}", p.freq_hz);
+        }
+    }
+    for p in &m.points {
+        let small = p.at(0, 0).norm().min(p.at(1, 1).norm());
+        for (i, j) in [(0, 1), (1, 0)] {
+            eprintln!(
+                "{} Hz |Z[{i}{j}]| / min diag = {:e}",
+                p.freq_hz,
+                p.at(i, j).norm() / small
+            );
+            assert!(
+                p.at(i, j).norm() <= 0.01 * small,
+                "{} Hz: Z[{i}{j}] = {}",
+                p.freq_hz,
+                p.at(i, j)
+            );
+        }
+    }
+}

@@ -163,3 +163,75 @@ fn a_sharded_stability_map_merges_into_the_unsharded_files_byte_for_byte() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("shard 2/3 is missing"));
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+#[test]
+fn accuracy_shards_merge_into_the_unsharded_study() {
+    // A short study (the free-tracking scenario cut to 1 s, three physics steps × two
+    // sub-steps, one group on each joint kind) run whole and as three shards (candidate i to
+    // shard i mod 3): the assembled points equal the whole run's except the two timing fields,
+    // and assembling refuses a missing or doubled shard.
+    use pneumatic_teleop::report::performance::{
+        accuracy_per_cost_selected, assemble_accuracy, candidates, AccuracyPart,
+    };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut sc = pneumatic_teleop::scenario::Scenario::from_file(
+        &root.join("assets/scenarios/tracking_5m.toml"),
+    )
+    .unwrap();
+    sc.config.duration = 1.0;
+    let mut mb = sc.clone();
+    mb.config.joints = pneumatic_teleop::rig::build::JointMode::Multibody;
+    let groups = [
+        (
+            sc,
+            "t",
+            candidates(&[1e-3, 2e-3, 1.0 / 60.0], &[2.5e-4, 1e-3]),
+        ),
+        (mb, "t_mb", candidates(&[1e-3, 2e-3], &[2.5e-4])),
+    ];
+    let study = |keep: &dyn Fn(usize) -> bool| {
+        let mut out = Vec::new();
+        let mut offset = 0;
+        for (s, label, c) in &groups {
+            let k = |i: usize| keep(offset + i);
+            out.extend(
+                accuracy_per_cost_selected(s, label, c, &k)
+                    .unwrap()
+                    .into_iter()
+                    .map(|(i, p)| (offset + i, p)),
+            );
+            offset += c.len();
+        }
+        out
+    };
+    let total = groups.iter().map(|g| g.2.len()).sum::<usize>();
+    let whole: Vec<_> = study(&|_| true).into_iter().map(|(_, p)| p).collect();
+    assert_eq!(whole.len(), total);
+    let parts: Vec<AccuracyPart> = (0..3)
+        .map(|k| {
+            let part = AccuracyPart {
+                shard: k,
+                count: 3,
+                total,
+                points: study(&|i| i % 3 == k),
+            };
+            // Through TOML, as the CLI writes and reads it.
+            toml::from_str(&toml::to_string(&part).unwrap()).unwrap()
+        })
+        .collect();
+    let merged = assemble_accuracy(&parts).unwrap();
+    for (a, b) in merged.iter().zip(&whole) {
+        let strip = |p: &pneumatic_teleop::report::performance::CostPoint| {
+            let mut p = p.clone();
+            p.wall_s = 0.0;
+            p.real_time_factor = 0.0;
+            p
+        };
+        assert_eq!(strip(a), strip(b));
+    }
+    assert!(assemble_accuracy(&parts[..2])
+        .unwrap_err()
+        .contains("missing"));
+    let doubled = [parts[0].clone(), parts[0].clone(), parts[2].clone()];
+    assert!(assemble_accuracy(&doubled).is_err());
+}

@@ -64,6 +64,9 @@ pub struct TeleopRig {
     pub cylinders: Vec<RigCylinder>,
     /// The driven channel.
     pub channel: RigChannel,
+    /// The rig's other channels (multi-axis rigs; empty for one channel), in rig order, each
+    /// driven by its entry of [`ChannelInputs`] and read out in [`ChannelReadouts`].
+    pub others: Vec<RigChannel>,
     /// The compiled network the binding couples to the joints.
     pub network: Network,
     /// Maximum RK4 sub-step of the network integrator \[s\] (applied at binding), if overridden.
@@ -96,6 +99,37 @@ pub struct TeleopRigState {
     pub(crate) applied: (f64, f64),
     /// Master coordinate at the start of this step \[m\].
     pub(crate) x_master_start: f64,
+    /// The other channels' operators, as [`TeleopRig::others`].
+    pub(crate) others: Vec<OperatorState>,
+    /// The other channels' contact sensors (their end effectors' colliders), as
+    /// [`TeleopRig::others`].
+    pub(crate) other_sensors: Vec<crate::coupling::ContactSensor>,
+}
+
+/// The state of one other channel's operator (the fields [`TeleopRigState`] keeps for the
+/// driven channel).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatorState {
+    /// Master coordinate at binding \[m\].
+    pub x_master_initial: f64,
+    /// Force-driven hand `(x_h \[m\], v_h [m/s])`.
+    pub(crate) hand_state: (f64, f64),
+    /// Force on the master rod at the end of the last step \[N\] and the hand position \[m\].
+    pub(crate) applied: (f64, f64),
+    /// Master coordinate at the start of this step \[m\].
+    pub(crate) x_master_start: f64,
+}
+
+impl OperatorState {
+    /// An operator whose hand rests at the master's coordinate `x_m` \[m\].
+    pub(crate) fn at(x_m: f64) -> Self {
+        Self {
+            x_master_initial: x_m,
+            hand_state: (x_m, 0.0),
+            applied: (0.0, x_m),
+            x_master_start: x_m,
+        }
+    }
 }
 
 impl TeleopRigState {
@@ -104,8 +138,11 @@ impl TeleopRigState {
         system: PneumaticSystem,
         sensor: crate::coupling::ContactSensor,
         x_m: f64,
+        others: Vec<OperatorState>,
     ) -> Self {
         Self {
+            others,
+            other_sensors: Vec::new(),
             system,
             sensor,
             time: 0.0,
@@ -277,6 +314,61 @@ pub struct TeleopReadout {
     pub slave_rod_force: f64,
     /// Total gas mass in the network \[kg\].
     pub gas_mass: f64,
+}
+
+/// The operator of one of the rig's other channels ([`TeleopRig::others`]).
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct ChannelInput {
+    /// Channel name.
+    pub channel: String,
+    /// What the operator does to that channel's master (its cylinder coordinate, +x along its
+    /// joint axis).
+    pub input: OperatorInput,
+}
+
+/// The operators of the rig's other channels, one per [`TeleopRig::others`] entry in that order
+/// (spawned [`OperatorInput::Released`]); set them like [`OperatorInput`]. An entry whose
+/// `channel` does not match leaves that channel released.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct ChannelInputs(pub Vec<ChannelInput>);
+
+impl ChannelInputs {
+    /// The input of channel `name`, if the rig has it.
+    pub fn get_mut(&mut self, name: &str) -> Option<&mut OperatorInput> {
+        self.0
+            .iter_mut()
+            .find(|c| c.channel == name)
+            .map(|c| &mut c.input)
+    }
+}
+
+/// One other channel's figures.
+#[derive(Clone, Debug, Default, PartialEq, Reflect)]
+pub struct ChannelReadout {
+    /// Channel name.
+    pub channel: String,
+    /// Its figures, as [`TeleopReadout`] for the driven channel.
+    pub readout: TeleopReadout,
+}
+
+/// The other channels' figures, as [`TeleopRig::others`], updated after every fixed step.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct ChannelReadouts(pub Vec<ChannelReadout>);
+
+/// The felt and contact forces of all channels as world vectors, updated after every fixed
+/// step: `F_felt = Σ_c f_felt,c·a_m,c`, `F_contact = Σ_c f_contact,c·a_s,c` with `a` each joint's
+/// world axis (`scenario::vector`).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct TeleopForceVectors {
+    /// What the operator feels, world frame \[N\].
+    pub felt: Vec3,
+    /// What the tool exerts on the environment, world frame \[N\].
+    pub contact: Vec3,
+    /// `|F_felt − F_contact| / |F_contact|` (NaN below 0.01 N of contact).
+    pub transparency_error: f32,
 }
 
 /// State of one cylinder.

@@ -23,9 +23,11 @@
 //!   collides with whatever colliders the game spawns;
 //! - [`systems`] runs the library's [`crate::coupling::PneumaticSystem`] around bevy_rapier's
 //!   step in the fixed schedule, in the sets [`PneumaticTeleopSystems`];
-//! - [`components`] holds the operator input ([`OperatorInput`], [`ScriptedOperator`]), hand
-//!   parameters and the readable figures ([`TeleopReadout`], [`Cylinders`], [`Valves`],
-//!   [`Lines`], [`Controllers`]);
+//! - [`components`] holds the operator input ([`OperatorInput`] for the driven channel,
+//!   [`ChannelInputs`] for every other channel of a multi-axis rig, [`ScriptedOperator`]), hand
+//!   parameters and the readable figures ([`TeleopReadout`], [`ChannelReadouts`],
+//!   [`TeleopForceVectors`] — felt and contact forces as world vectors —, [`Cylinders`],
+//!   [`Valves`], [`Lines`], [`Controllers`]);
 //! - `visuals` (feature `bevy_render`): meshes from the URDF visuals, force arrows and
 //!   pressure-coloured lines.
 //!
@@ -153,6 +155,9 @@ impl Plugin for PneumaticTeleopPlugin {
         app.register_type::<RigLink>()
             .register_type::<RigCollider>()
             .register_type::<OperatorInput>()
+            .register_type::<ChannelInputs>()
+            .register_type::<ChannelReadouts>()
+            .register_type::<TeleopForceVectors>()
             .register_type::<HandParameters>()
             .register_type::<TeleopReadout>()
             .register_type::<Cylinders>()

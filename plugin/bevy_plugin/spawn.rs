@@ -12,8 +12,9 @@
 //! - one child entity per URDF collision element: [`Collider`] (the shape rapier3d-urdf built),
 //!   its pose relative to the link, zero density, zero friction (combine rule `Min`, as in
 //!   [`build_rig`]) and [`CollisionGroups`];
-//! - the rig's root entity with [`TeleopRig`], [`OperatorInput`], [`HandParameters`],
-//!   [`TeleopReadout`] and the state mirrors.
+//! - the rig's root entity with [`TeleopRig`], [`OperatorInput`] (the driven channel),
+//!   [`ChannelInputs`] (the rig's other channels), [`HandParameters`], [`TeleopReadout`],
+//!   [`ChannelReadouts`], [`TeleopForceVectors`] and the state mirrors.
 //!
 //! bevy_rapier then owns the bodies and joints (it writes the link transforms back each step and
 //! lets them collide with any game collider); the plugin binds the pneumatic system to the
@@ -201,11 +202,13 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             .first()
             .ok_or_else(|| invalid(spec, "robot", "", "rig declares no channel".into()))?,
     };
-    let ee_link = spec
-        .rig
-        .channel(&ch.name)
-        .map(|c| c.end_effector.clone())
-        .unwrap_or_default();
+    let ee_link_of = |name: &str| {
+        spec.rig
+            .channel(name)
+            .map(|c| c.end_effector.clone())
+            .unwrap_or_default()
+    };
+    let ee_links: Vec<String> = inst.channels.iter().map(|c| ee_link_of(&c.name)).collect();
 
     let root = commands
         .spawn((
@@ -216,7 +219,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
     let root_pose = spec.transform;
     let mut link_entities: Vec<(String, Entity)> = Vec::new();
     let mut by_handle: HashMap<rp::RigidBodyHandle, Entity> = HashMap::new();
-    let mut ee_colliders = Vec::new();
+    let mut ee_colliders: HashMap<String, Vec<Entity>> = HashMap::new();
     for link in &spec.rig.links {
         let h = inst.links[&link.name];
         let rb = &bodies[h];
@@ -248,7 +251,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             None => {}
         }
         let link_entity = e.id();
-        let is_ee = link.name == ee_link;
+        let is_ee = ee_links.contains(&link.name);
         for ch_handle in inst.colliders.get(&link.name).into_iter().flatten() {
             let co = &colliders[*ch_handle];
             let local = co
@@ -286,7 +289,10 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
                         ContactForceEventThreshold(0.0),
                     ));
                 }
-                ee_colliders.push(c.id());
+                ee_colliders
+                    .entry(link.name.clone())
+                    .or_default()
+                    .push(c.id());
             }
         }
         by_handle.insert(h, link_entity);
@@ -327,10 +333,40 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             q_min: g.q_min,
         });
     }
-    let end_effector = by_handle
-        .get(&ch.end_effector)
-        .copied()
-        .ok_or_else(|| invalid(spec, "channel", &ch.name, "end effector not spawned".into()))?;
+    let rig_channel = |c: &crate::rig::build::ChannelInstance| -> Result<RigChannel, RigError> {
+        let end_effector = by_handle
+            .get(&c.end_effector)
+            .copied()
+            .ok_or_else(|| invalid(spec, "channel", &c.name, "end effector not spawned".into()))?;
+        Ok(RigChannel {
+            name: c.name.clone(),
+            master: c.master,
+            slave: c.slave,
+            controller: c.controller,
+            nodes: c.nodes,
+            end_effector,
+            end_effector_colliders: ee_colliders
+                .get(&ee_link_of(&c.name))
+                .cloned()
+                .unwrap_or_default(),
+        })
+    };
+    let channel = rig_channel(ch)?;
+    let others = inst
+        .channels
+        .iter()
+        .filter(|c| c.name != ch.name)
+        .map(rig_channel)
+        .collect::<Result<Vec<_>, _>>()?;
+    let inputs = ChannelInputs(
+        others
+            .iter()
+            .map(|c| ChannelInput {
+                channel: c.name.clone(),
+                input: OperatorInput::Released,
+            })
+            .collect(),
+    );
     let visuals = RigVisuals(link_visuals(&spec.rig.urdf_text, &link_entities));
     let network: Network = inst.system.network.clone();
     commands.entity(root).insert((
@@ -338,19 +374,15 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             robot_name: spec.rig.robot_name.clone(),
             links: link_entities,
             cylinders,
-            channel: RigChannel {
-                name: ch.name.clone(),
-                master: ch.master,
-                slave: ch.slave,
-                controller: ch.controller,
-                nodes: ch.nodes,
-                end_effector,
-                end_effector_colliders: ee_colliders,
-            },
+            channel,
+            others,
             network,
             pneumatic_substep: spec.pneumatic_substep,
         },
         OperatorInput::default(),
+        inputs,
+        ChannelReadouts::default(),
+        TeleopForceVectors::default(),
         spec.hand.clone(),
         TeleopReadout::default(),
         Cylinders::default(),

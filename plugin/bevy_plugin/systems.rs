@@ -90,13 +90,19 @@ pub fn bind_rigs(
                 }
             }
         }
-        let sensor: Option<Vec<_>> = rig
-            .channel
-            .end_effector_colliders
-            .iter()
-            .map(|e| colliders.entity2collider().get(e).copied())
-            .collect();
-        let (Some(sensor), true) = (sensor, generators.len() == rig.cylinders.len()) else {
+        let sensor_of = |ch: &RigChannel| -> Option<Vec<_>> {
+            ch.end_effector_colliders
+                .iter()
+                .map(|e| colliders.entity2collider().get(e).copied())
+                .collect()
+        };
+        let sensor = sensor_of(&rig.channel);
+        let other_sensors: Option<Vec<_>> = rig.others.iter().map(sensor_of).collect();
+        let (Some(sensor), Some(other_sensors), true) = (
+            sensor,
+            other_sensors,
+            generators.len() == rig.cylinders.len(),
+        ) else {
             continue; // not created yet (or failed above)
         };
         let mut network = rig.network.clone();
@@ -142,11 +148,18 @@ pub fn bind_rigs(
                     continue;
                 }
                 let x_m = sys.positions()[rig.channel.master];
-                commands.entity(entity).insert(TeleopRigState::new(
-                    sys,
-                    ContactSensor { colliders: sensor },
-                    x_m,
-                ));
+                let others = rig
+                    .others
+                    .iter()
+                    .map(|c| OperatorState::at(sys.positions()[c.master]))
+                    .collect();
+                let mut state =
+                    TeleopRigState::new(sys, ContactSensor { colliders: sensor }, x_m, others);
+                state.other_sensors = other_sensors
+                    .into_iter()
+                    .map(|colliders| ContactSensor { colliders })
+                    .collect();
+                commands.entity(entity).insert(state);
             }
             None => {
                 let e = TeleopBindError::System {
@@ -189,6 +202,7 @@ pub fn pre_step(
         &OperatorInput,
         &HandParameters,
         Option<&ScriptedOperator>,
+        Option<&ChannelInputs>,
     )>,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
@@ -201,7 +215,7 @@ pub fn pre_step(
     mode: Res<TimestepMode>,
     time: Res<Time>,
 ) {
-    for (desc, mut rig, input, hand, script) in &mut rigs {
+    for (desc, mut rig, input, hand, script, other_inputs) in &mut rigs {
         let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
             continue;
         };
@@ -228,27 +242,33 @@ pub fn pre_step(
             &mut joints.multibody_joints,
         );
         let m = desc.channel.master;
-        let s = sys.start[m];
-        let x_m = s.q - sys.generators[m].q_min;
-        rig.x_master_start = x_m;
-        // Explicit operator load at the scheme's kick time, the rod's state predicted there
-        // (see `PneumaticSystem::kick_state`); the input's rate carries the hand forward.
-        let tau = sys.kick_time();
         let model: &crate::pneumatics::HandParams = hand;
-        let (f, x_h) = match *input {
-            OperatorInput::HandPosition { x_h, v_h } => {
-                (sys.hand_force_at_kick(m, model, x_h + v_h * tau, v_h), x_h)
-            }
-            OperatorInput::HandForce { force } => {
-                let (xk, vk) = sys.hand_at_kick(m, model, force, rig.hand_state);
-                (sys.hand_force_at_kick(m, model, xk, vk), rig.hand_state.0)
-            }
-            OperatorInput::RodForce { force } => (force, x_m),
-            OperatorInput::Released => (0.0, x_m),
+        let tau = sys.kick_time();
+        let mut op = OperatorState {
+            x_master_initial: rig.x_master_initial,
+            hand_state: rig.hand_state,
+            applied: rig.applied,
+            x_master_start: rig.x_master_start,
         };
-        if !matches!(input, OperatorInput::HandForce { .. }) {
-            // Keep the force-driven hand where the master is, ready for a switch of drive.
-            rig.hand_state = (x_h, 0.0);
+        let (f, x_h) = load_at_kick(sys, m, model, input, &mut op);
+        (rig.hand_state, rig.x_master_start) = (op.hand_state, op.x_master_start);
+        // The other channels' operators, the same way (no disturbance scripts).
+        let inputs = other_inputs.as_deref();
+        for (k, ch) in desc.others.iter().enumerate() {
+            let input = other_input(inputs, &ch.name);
+            let st = &mut rig.others[k];
+            let (f, x_h) = load_at_kick(sys, ch.master, model, &input, st);
+            sys.add_rod_load(
+                &mut bodies.bodies,
+                &mut joints.impulse_joints,
+                &mut joints.multibody_joints,
+                ch.master,
+                f,
+                0.0,
+                0.0,
+                0.0,
+            );
+            st.applied = (f, x_h);
         }
         let f_dist = script
             .and_then(|s| s.disturbance.as_ref())
@@ -284,6 +304,11 @@ pub fn post_step(
         &mut Valves,
         &mut Lines,
         &mut Controllers,
+        (
+            Option<&ChannelInputs>,
+            Option<&mut ChannelReadouts>,
+            Option<&mut TeleopForceVectors>,
+        ),
     )>,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
@@ -294,8 +319,18 @@ pub fn post_step(
         &RapierConfiguration,
     )>,
 ) {
-    for (desc, mut rig, input, hand, mut readout, mut cyl, mut valves, mut lines, mut ctrls) in
-        &mut rigs
+    for (
+        desc,
+        mut rig,
+        input,
+        hand,
+        mut readout,
+        mut cyl,
+        mut valves,
+        mut lines,
+        mut ctrls,
+        (other_inputs, other_readouts, vectors),
+    ) in &mut rigs
     {
         let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
             continue;
@@ -317,52 +352,174 @@ pub fn post_step(
             &joints.multibody_joints,
             dt,
         );
-        let m = desc.channel.master;
-        if let OperatorInput::HandForce { force } = *input {
-            let x_m0 = rig.x_master_start;
-            let v_path = (sys.positions()[m] - x_m0) / dt;
-            let (xh, vh) = rig.hand_state;
-            rig.hand_state = hand.step_force_driven(force, xh, vh, x_m0, v_path, dt);
+        let model: &crate::pneumatics::HandParams = hand;
+        let mut op = OperatorState {
+            x_master_initial: rig.x_master_initial,
+            hand_state: rig.hand_state,
+            applied: rig.applied,
+            x_master_start: rig.x_master_start,
+        };
+        end_of_step(sys, desc.channel.master, model, input, &mut op, dt);
+        (rig.hand_state, rig.applied) = (op.hand_state, op.applied);
+        let inputs = other_inputs.as_deref();
+        for (k, ch) in desc.others.iter().enumerate() {
+            let input = other_input(inputs, &ch.name);
+            end_of_step(sys, ch.master, model, &input, &mut rig.others[k], dt);
         }
         rig.time += dt;
         rig.steps += 1;
-        // The felt force at the end of the step (what the readout's time says).
-        let x_m1 = sys.positions()[m];
-        let model: &crate::pneumatics::HandParams = hand;
-        rig.applied = match *input {
-            OperatorInput::HandPosition { x_h, v_h } => {
-                let xh = x_h + v_h * dt;
-                (sys.hand_force_at_end(m, model, xh, v_h), xh)
-            }
-            OperatorInput::HandForce { .. } => {
-                let (xh, vh) = rig.hand_state;
-                (sys.hand_force_at_end(m, model, xh, vh), xh)
-            }
-            OperatorInput::RodForce { force } => (force, x_m1),
-            OperatorInput::Released => (0.0, x_m1),
+        *readout = channel_readout(
+            sys,
+            &desc.channel,
+            &rig.sensor,
+            rig.applied,
+            rig.time,
+            &sim.narrow_phase,
+            params,
+        );
+        let world_axis = |c: usize| {
+            let a = sys.end[c].axis;
+            Vec3::new(a.x, a.y, a.z)
         };
-        let sl = desc.channel.slave;
-        let axis = sys.end[sl].axis;
-        let n = desc.channel.nodes;
-        let p = |i: usize| sys.node_pressure(i);
-        *readout = TeleopReadout {
-            time: rig.time,
-            felt_force: rig.applied.0,
-            contact_force: rig.sensor.axial_force(&sim.narrow_phase, params, axis),
-            in_contact: rig.sensor.in_contact(&sim.narrow_phase),
-            x_hand: rig.applied.1,
-            x_master: sys.positions()[m],
-            x_slave: sys.positions()[sl],
-            v_master: sys.velocity(m),
-            v_slave: sys.velocity(sl),
-            p_master_1: p(n[0]),
-            p_master_2: p(n[1]),
-            p_slave_1: p(n[2]),
-            p_slave_2: p(n[3]),
-            slave_rod_force: sys.rod_force(sl),
-            gas_mass: sys.network.total_mass(&sys.state),
-        };
+        let mut felt = world_axis(desc.channel.master) * readout.felt_force as f32;
+        let mut contact = world_axis(desc.channel.slave) * readout.contact_force as f32;
+        let mut outs = Vec::with_capacity(desc.others.len());
+        for (k, ch) in desc.others.iter().enumerate() {
+            let r = channel_readout(
+                sys,
+                ch,
+                rig.other_sensors.get(k).unwrap_or(&rig.sensor),
+                rig.others[k].applied,
+                rig.time,
+                &sim.narrow_phase,
+                params,
+            );
+            felt += world_axis(ch.master) * r.felt_force as f32;
+            contact += world_axis(ch.slave) * r.contact_force as f32;
+            outs.push(ChannelReadout {
+                channel: ch.name.clone(),
+                readout: r,
+            });
+        }
+        if let Some(mut o) = other_readouts {
+            o.0 = outs;
+        }
+        if let Some(mut v) = vectors {
+            let m = contact.length();
+            *v = TeleopForceVectors {
+                felt,
+                contact,
+                transparency_error: if m > crate::scenario::vector::MIN_CONTACT_N as f32 {
+                    (felt - contact).length() / m
+                } else {
+                    f32::NAN
+                },
+            };
+        }
         mirror(sys, &mut cyl, &mut valves, &mut lines, &mut ctrls);
+    }
+}
+
+/// What the operator of a channel other than the driven one does: its [`ChannelInputs`] entry,
+/// else released.
+fn other_input(inputs: Option<&ChannelInputs>, name: &str) -> OperatorInput {
+    inputs
+        .and_then(|i| i.0.iter().find(|c| c.channel == name))
+        .map_or(OperatorInput::Released, |c| c.input)
+}
+
+/// The operator's explicit load \[N\] on master `m` at the scheme's kick time, the rod's state
+/// predicted there (`PneumaticSystem::kick_state`; the input's rate carries the hand forward),
+/// and the hand position \[m\]; records the step's start in `op`.
+fn load_at_kick(
+    sys: &PneumaticSystem,
+    m: usize,
+    model: &crate::pneumatics::HandParams,
+    input: &OperatorInput,
+    op: &mut OperatorState,
+) -> (f64, f64) {
+    let x_m = sys.start[m].q - sys.generators[m].q_min;
+    op.x_master_start = x_m;
+    let tau = sys.kick_time();
+    let (f, x_h) = match *input {
+        OperatorInput::HandPosition { x_h, v_h } => {
+            (sys.hand_force_at_kick(m, model, x_h + v_h * tau, v_h), x_h)
+        }
+        OperatorInput::HandForce { force } => {
+            let (xk, vk) = sys.hand_at_kick(m, model, force, op.hand_state);
+            (sys.hand_force_at_kick(m, model, xk, vk), op.hand_state.0)
+        }
+        OperatorInput::RodForce { force } => (force, x_m),
+        OperatorInput::Released => (0.0, x_m),
+    };
+    if !matches!(input, OperatorInput::HandForce { .. }) {
+        // Keep the force-driven hand where the master is, ready for a switch of drive.
+        op.hand_state = (x_h, 0.0);
+    }
+    (f, x_h)
+}
+
+/// After the step of `dt` \[s\]: advances a force-driven hand along master `m`'s path and sets
+/// `op.applied` to the felt force at the end of the step (what the readout's time says) and the
+/// hand position.
+fn end_of_step(
+    sys: &PneumaticSystem,
+    m: usize,
+    model: &crate::pneumatics::HandParams,
+    input: &OperatorInput,
+    op: &mut OperatorState,
+    dt: f64,
+) {
+    let x_m1 = sys.positions()[m];
+    if let OperatorInput::HandForce { force } = *input {
+        let x_m0 = op.x_master_start;
+        let v_path = (x_m1 - x_m0) / dt;
+        let (xh, vh) = op.hand_state;
+        op.hand_state = model.step_force_driven(force, xh, vh, x_m0, v_path, dt);
+    }
+    op.applied = match *input {
+        OperatorInput::HandPosition { x_h, v_h } => {
+            let xh = x_h + v_h * dt;
+            (sys.hand_force_at_end(m, model, xh, v_h), xh)
+        }
+        OperatorInput::HandForce { .. } => {
+            let (xh, vh) = op.hand_state;
+            (sys.hand_force_at_end(m, model, xh, vh), xh)
+        }
+        OperatorInput::RodForce { force } => (force, x_m1),
+        OperatorInput::Released => (0.0, x_m1),
+    };
+}
+
+/// The figures of channel `ch` after a step: `applied` = (felt force \[N\], hand position \[m\]).
+fn channel_readout(
+    sys: &PneumaticSystem,
+    ch: &RigChannel,
+    sensor: &ContactSensor,
+    applied: (f64, f64),
+    time: f64,
+    narrow_phase: &bevy_rapier3d::rapier::geometry::NarrowPhase,
+    params: &bevy_rapier3d::rapier::dynamics::IntegrationParameters,
+) -> TeleopReadout {
+    let (m, sl) = (ch.master, ch.slave);
+    let n = ch.nodes;
+    let p = |i: usize| sys.node_pressure(i);
+    TeleopReadout {
+        time,
+        felt_force: applied.0,
+        contact_force: sensor.axial_force(narrow_phase, params, sys.end[sl].axis),
+        in_contact: sensor.in_contact(narrow_phase),
+        x_hand: applied.1,
+        x_master: sys.positions()[m],
+        x_slave: sys.positions()[sl],
+        v_master: sys.velocity(m),
+        v_slave: sys.velocity(sl),
+        p_master_1: p(n[0]),
+        p_master_2: p(n[1]),
+        p_slave_1: p(n[2]),
+        p_slave_2: p(n[3]),
+        slave_rod_force: sys.rod_force(sl),
+        gas_mass: sys.network.total_mass(&sys.state),
     }
 }
 

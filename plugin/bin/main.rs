@@ -94,7 +94,9 @@ enum Command {
     },
     /// Assemble the shards' parts in a folder: a suite's shard-K-of-N.toml (`suite --shard`)
     /// into suite.md, summary.json and figures, a map's stability-shard-K-of-N.toml
-    /// (`stability --shard`) into stability.csv and stability.png, as an unsharded run writes them.
+    /// (`stability --shard`) into stability.csv and stability.png, an accuracy study's
+    /// accuracy-shard-K-of-N.toml (`accuracy --shard`) into accuracy.csv and its figures, as an
+    /// unsharded run writes them.
     Merge {
         /// The folder the shards wrote to (their --out).
         #[arg(long, default_value = "out/suite")]
@@ -109,6 +111,10 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/performance")]
         out: PathBuf,
+        /// Run only the candidates i with i mod N = K (K in 0..N) and write
+        /// OUT/accuracy-shard-K-of-N.toml; `merge` then writes accuracy.csv and the figures.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
     },
     /// Coupling accuracy against the Rapier-free reference: every scheme, joint kind, physics
     /// step (1/60 s … 0.5 ms) and drive; prints the markdown table of docs/coupling.md.
@@ -199,7 +205,7 @@ fn main() -> ExitCode {
         Some(Command::Params { file, json }) => params(&file, json),
         Some(Command::Reproduce { out }) => reproduce(&out),
         Some(Command::Linearize { file, json, timing }) => linearize(&file, json, timing.into()),
-        Some(Command::Accuracy { dir, out }) => accuracy(&dir, &out),
+        Some(Command::Accuracy { dir, out, shard }) => accuracy(&dir, &out, shard.as_deref()),
         Some(Command::Coupling) => coupling(),
         Some(Command::Suite {
             dir,
@@ -270,26 +276,69 @@ fn coupling() -> Res {
     Ok(())
 }
 
-fn accuracy(dir: &Path, out: &Path) -> Res {
-    use pneumatic_teleop::report::performance::{accuracy_per_cost, write_accuracy};
+fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
+    use pneumatic_teleop::report::performance::{
+        accuracy_per_cost_selected, candidates, write_accuracy, AccuracyPart,
+    };
+    let shard = shard
+        .map(pneumatic_teleop::report::suite::Shard::parse)
+        .transpose()
+        .map_err(|e| format!("--shard: {e}"))?;
     let steps = [2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1.0 / 120.0, 1.0 / 60.0];
     let subs = [5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3];
-    let mut all = Vec::new();
+    // The groups in study order: each scenario on impulse joints with every sub-step, then on
+    // multibody joints (Rapier's cheaper representation) at the default sub-step, each against
+    // its own reference. Candidate i of the study goes to shard i mod N.
+    let mut groups = Vec::new();
     for name in ["tracking_5m", "wall_5m"] {
-        eprintln!(
-            "{name}: reference run and {} candidates ...",
-            steps.len() * subs.len()
-        );
         let sc = Scenario::from_file(&dir.join(format!("{name}.toml")))?;
-        all.extend(accuracy_per_cost(&sc, name, &steps, &subs).map_err(|e| e.to_string())?);
-        // The same scenario on multibody joints (Rapier's cheaper representation), default
-        // sub-step, against its own multibody reference.
         let mut mb = sc.clone();
         mb.config.joints = pneumatic_teleop::rig::build::JointMode::Multibody;
-        let label = format!("{name}_multibody");
-        eprintln!("{label}: reference run and {} candidates ...", steps.len());
-        all.extend(accuracy_per_cost(&mb, &label, &steps, &[2.5e-4]).map_err(|e| e.to_string())?);
+        groups.push((sc, name.to_string(), candidates(&steps, &subs)));
+        groups.push((
+            mb,
+            format!("{name}_multibody"),
+            candidates(&steps, &[2.5e-4]),
+        ));
     }
+    let total: usize = groups.iter().map(|g| g.2.len()).sum();
+    let mut points = Vec::new();
+    let mut offset = 0;
+    for (sc, label, cands) in &groups {
+        let keep = |i: usize| shard.map_or(true, |s| (offset + i) % s.count == s.index);
+        let n = (0..cands.len()).filter(|&i| keep(i)).count();
+        eprintln!(
+            "{label}: reference run and {n} of {} candidates ...",
+            cands.len()
+        );
+        points.extend(
+            accuracy_per_cost_selected(sc, label, cands, &keep)
+                .map_err(|e| e.to_string())?
+                .into_iter()
+                .map(|(i, p)| (offset + i, p)),
+        );
+        offset += cands.len();
+    }
+    if let Some(s) = shard {
+        std::fs::create_dir_all(out)?;
+        let part = AccuracyPart {
+            shard: s.index,
+            count: s.count,
+            total,
+            points,
+        };
+        let p = out.join(format!("accuracy-shard-{}-of-{}.toml", s.index, s.count));
+        std::fs::write(&p, toml::to_string(&part)?)?;
+        println!(
+            "shard {}/{}: {} candidates, wrote {}",
+            s.index,
+            s.count,
+            part.points.len(),
+            p.display()
+        );
+        return Ok(());
+    }
+    let all: Vec<_> = points.into_iter().map(|(_, p)| p).collect();
     let md = write_accuracy(&all, out).map_err(|e| e.to_string())?;
     println!("{md}");
     println!("wrote {}", out.join("accuracy.csv").display());
@@ -339,9 +388,15 @@ fn merge(out: &Path) -> Res {
         .map_err(|e| format!("{}: {e}", out.display()))?
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
         .collect();
-    let (mut suite, mut map) = (false, Vec::new());
+    let (mut suite, mut map, mut acc) = (false, Vec::new(), Vec::new());
     for n in &names {
-        if n.starts_with("stability-shard-") && n.ends_with(".toml") {
+        if n.starts_with("accuracy-shard-") && n.ends_with(".toml") {
+            let p = out.join(n);
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let part: pneumatic_teleop::report::performance::AccuracyPart =
+                toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+            acc.push(part);
+        } else if n.starts_with("stability-shard-") && n.ends_with(".toml") {
             let p = out.join(n);
             let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
             let part: analysis::map::MapPart =
@@ -351,8 +406,15 @@ fn merge(out: &Path) -> Res {
             suite = true;
         }
     }
-    if !suite && map.is_empty() {
+    if !suite && map.is_empty() && acc.is_empty() {
         return Err(format!("{}: no shard parts to merge", out.display()).into());
+    }
+    if !acc.is_empty() {
+        use pneumatic_teleop::report::performance::{assemble_accuracy, write_accuracy};
+        let all = assemble_accuracy(&acc).map_err(|e| format!("{}: {e}", out.display()))?;
+        let md = write_accuracy(&all, out).map_err(|e| e.to_string())?;
+        println!("{md}");
+        println!("wrote {}", out.join("accuracy.csv").display());
     }
     if suite {
         let r = pneumatic_teleop::report::suite::merge_suite(out).map_err(|e| e.to_string())?;

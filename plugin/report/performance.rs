@@ -26,7 +26,7 @@ use std::path::Path;
 pub type PerfError = super::ReportError;
 
 /// One candidate run.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CostPoint {
     /// Scenario label.
     pub scenario: String,
@@ -76,6 +76,24 @@ fn reference(base: &Scenario) -> Result<Vec<TraceRow>, PerfError> {
     Ok(r.trace.iter().step_by(every).copied().collect())
 }
 
+/// The `(physics step, sub-step)` candidates \[s\] of one scenario, in run order: every step
+/// with every sub-step capped at it, duplicates (sub-steps capped to the same value) once.
+pub fn candidates(steps: &[f64], substeps: &[f64]) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    for &dt in steps {
+        let mut seen: Vec<f64> = Vec::new();
+        for &h in substeps {
+            let h = h.min(dt);
+            if seen.iter().any(|&x| (x - h).abs() < 1e-12) {
+                continue;
+            }
+            seen.push(h);
+            out.push((dt, h));
+        }
+    }
+    out
+}
+
 /// Runs every `(step, substep)` candidate of `base` and compares it with the reference.
 pub fn accuracy_per_cost(
     base: &Scenario,
@@ -83,6 +101,26 @@ pub fn accuracy_per_cost(
     steps: &[f64],
     substeps: &[f64],
 ) -> Result<Vec<CostPoint>, PerfError> {
+    Ok(
+        accuracy_per_cost_selected(base, label, &candidates(steps, substeps), &|_| true)?
+            .into_iter()
+            .map(|(_, p)| p)
+            .collect(),
+    )
+}
+
+/// [`accuracy_per_cost`] for the candidates `i` of `cands` with `keep(i)`, each with its index
+/// (a shard's share; the reference run is made only when some candidate is kept, and is the
+/// same deterministic run in every shard, so the points are those of an unsharded run).
+pub fn accuracy_per_cost_selected(
+    base: &Scenario,
+    label: &str,
+    cands: &[(f64, f64)],
+    keep: &dyn Fn(usize) -> bool,
+) -> Result<Vec<(usize, CostPoint)>, PerfError> {
+    if !(0..cands.len()).any(keep) {
+        return Ok(Vec::new());
+    }
     let refs = reference(base)?;
     let span = |f: &dyn Fn(&TraceRow) -> f64| {
         let (lo, hi) = refs
@@ -96,24 +134,19 @@ pub fn accuracy_per_cost(
     let x_span = span(&|r| r.x_slave_m);
     let f_max = refs.iter().map(|r| r.f_hand_n.abs()).fold(1e-12, f64::max);
     let mut out = Vec::new();
-    for &dt in steps {
-        let mut seen = Vec::new();
-        for &h in substeps {
-            let h = h.min(dt);
-            if seen.iter().any(|&x: &f64| (x - h).abs() < 1e-12) {
-                continue;
-            }
-            seen.push(h);
-            let sc = with_timing(base, dt, h, None);
-            let r = scenario::run(&sc, |_| {})?;
-            let rms = |y: &dyn Fn(&TraceRow) -> f64| {
-                let s: f64 = refs
-                    .iter()
-                    .map(|q| (at(&r.trace, q.t_s, y) - y(q)).powi(2))
-                    .sum();
-                (s / refs.len() as f64).sqrt()
-            };
-            out.push(CostPoint {
+    for (i, &(dt, h)) in cands.iter().enumerate().filter(|(i, _)| keep(*i)) {
+        let sc = with_timing(base, dt, h, None);
+        let r = scenario::run(&sc, |_| {})?;
+        let rms = |y: &dyn Fn(&TraceRow) -> f64| {
+            let s: f64 = refs
+                .iter()
+                .map(|q| (at(&r.trace, q.t_s, y) - y(q)).powi(2))
+                .sum();
+            (s / refs.len() as f64).sqrt()
+        };
+        out.push((
+            i,
+            CostPoint {
                 scenario: label.to_string(),
                 physics_step_s: dt,
                 substep_s: h,
@@ -122,10 +155,64 @@ pub fn accuracy_per_cost(
                 position_error: rms(&|q| q.x_slave_m) / x_span,
                 force_error: rms(&|q| q.f_hand_n) / f_max,
                 bounded: r.summary.bounded,
-            });
-        }
+            },
+        ));
     }
     Ok(out)
+}
+
+/// One shard's share of an accuracy study (`accuracy --shard K/N`), written as
+/// `accuracy-shard-K-of-N.toml` (TOML keeps every float exactly).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AccuracyPart {
+    /// This shard `K` (0-based).
+    pub shard: usize,
+    /// Shards `N`.
+    pub count: usize,
+    /// Candidates in the whole study.
+    pub total: usize,
+    /// Global candidate index `i` (`i mod N = K`) and its point.
+    pub points: Vec<(usize, CostPoint)>,
+}
+
+/// The study's points in candidate order from its shards' parts: every shard `0..N` once, of one
+/// study (same `N` and total), every candidate once.
+pub fn assemble_accuracy(parts: &[AccuracyPart]) -> Result<Vec<CostPoint>, String> {
+    let first = parts.first().ok_or("no accuracy parts")?;
+    let (n, total) = (first.count, first.total);
+    let mut seen = vec![false; n];
+    for p in parts {
+        if p.count != n || p.total != total {
+            return Err(format!(
+                "accuracy-shard-{}-of-{}.toml is from another study ({} candidates, {} shards; \
+                 the first part says {total}, {n})",
+                p.shard, p.count, p.total, p.count
+            ));
+        }
+        if p.shard >= n || std::mem::replace(&mut seen[p.shard], true) {
+            return Err(format!(
+                "accuracy shard {} of {n} is there twice or out of range",
+                p.shard
+            ));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(format!("accuracy-shard-{k}-of-{n}.toml is missing"));
+    }
+    let mut slots: Vec<Option<CostPoint>> = vec![None; total];
+    for (i, pt) in parts.iter().flat_map(|p| p.points.iter()) {
+        let slot = slots
+            .get_mut(*i)
+            .ok_or_else(|| format!("candidate {i} is beyond the study's {total}"))?;
+        if slot.replace(pt.clone()).is_some() {
+            return Err(format!("candidate {i} is in two parts"));
+        }
+    }
+    slots
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| p.ok_or_else(|| format!("candidate {i} is in no part")))
+        .collect()
 }
 
 /// Writes `accuracy.csv`, one `accuracy_LABEL.png` per scenario (force error against wall time,

@@ -26,6 +26,16 @@
 //! `Z_t = m_p·jω + β − A_p·G_ΔP,X(jω)/(jω)` with `G_ΔP,X` the closed-loop response of the master
 //! pressure difference to the master coordinate.
 //!
+//! # The matrix of a multi-axis rig
+//! With `N` channels, `Z_t(jω)` is the `N×N` matrix of `F_hand = Z_t·V_m` (forces and master
+//! velocities per channel). `N` runs, run `e` exciting channel `e`'s master, give the `N×N`
+//! coefficient matrices `F̂` and `V̂` (row: channel, column: run), and
+//! `Z_t = F̂·V̂⁻¹` ([`ImpedanceMatrix::from_runs`]): exact whatever the other masters do during a
+//! run, as long as `V̂` is invertible. For orthogonal translations (the shipped gantries) the
+//! linear model's mass matrix is diagonal and the channels share only reservoirs, so the
+//! predicted `Z_t` is diagonal, each entry [`predicted_zt`] of that channel's loop with the mass
+//! its axis moves (`analysis::rod_mass`).
+//!
 //! # Source
 //! D. A. Lawrence, "Stability and transparency in bilateral teleoperation", IEEE Trans. Robot.
 //! Autom. 9(5), 1993; paper eq. 2; docs/model.md.
@@ -164,5 +174,74 @@ impl ImpedanceEstimate {
             t1_s: t1,
             points,
         })
+    }
+}
+
+/// The transmitted impedance matrix of a multi-axis rig at one frequency (module docs).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ImpedanceMatrixPoint {
+    /// Frequency \[Hz\].
+    pub freq_hz: f64,
+    /// `Z[i][j] = ∂F_hand,i/∂V_m,j` [N·s/m] as (real, imaginary), channels in the runs' order.
+    pub z: Vec<Vec<(f64, f64)>>,
+}
+
+impl ImpedanceMatrixPoint {
+    /// Entry `(i, j)` as a complex number [N·s/m].
+    pub fn at(&self, i: usize, j: usize) -> Complex<f64> {
+        Complex::new(self.z[i][j].0, self.z[i][j].1)
+    }
+}
+
+/// A measured transmitted impedance matrix.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ImpedanceMatrix {
+    /// One point per excitation frequency.
+    pub points: Vec<ImpedanceMatrixPoint>,
+}
+
+impl ImpedanceMatrix {
+    /// `Z_t = F̂·V̂⁻¹` at `freqs` \[Hz\] from `runs[e][c]`, the trace of channel `c` in run `e`
+    /// (run `e` exciting channel `e`), over `[t0, t1)` \[s\] (whole periods of every frequency).
+    /// `None` with fewer than 8 rows in a window, a ragged `runs`, or a singular `V̂` at some
+    /// frequency.
+    pub fn from_runs(runs: &[Vec<&[TraceRow]>], t0: f64, t1: f64, freqs: &[f64]) -> Option<Self> {
+        let n = runs.len();
+        if n == 0 || runs.iter().any(|r| r.len() != n) {
+            return None;
+        }
+        let windows: Vec<Vec<Vec<&TraceRow>>> = runs
+            .iter()
+            .map(|run| {
+                run.iter()
+                    .map(|rows| rows.iter().filter(|r| r.t_s >= t0 && r.t_s < t1).collect())
+                    .collect()
+            })
+            .collect();
+        let w0 = &windows[0][0];
+        if windows
+            .iter()
+            .flatten()
+            .any(|w: &Vec<&TraceRow>| w.len() < 8)
+        {
+            return None;
+        }
+        let dt = (w0[w0.len() - 1].t_s - w0[0].t_s) / (w0.len() - 1) as f64;
+        let mut points = Vec::with_capacity(freqs.len());
+        for &f in freqs {
+            let coef = |y: fn(&TraceRow) -> f64| {
+                nalgebra::DMatrix::from_fn(n, n, |c, e| line(&windows[e][c], y, f, dt))
+            };
+            let force = coef(|r| r.f_hand_n);
+            let vel = coef(|r| r.v_master_m_s);
+            let z = force * vel.try_inverse()?;
+            points.push(ImpedanceMatrixPoint {
+                freq_hz: f,
+                z: (0..n)
+                    .map(|i| (0..n).map(|j| (z[(i, j)].re, z[(i, j)].im)).collect())
+                    .collect(),
+            });
+        }
+        Some(Self { points })
     }
 }
