@@ -305,7 +305,7 @@ fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
     let mut points = Vec::new();
     let mut offset = 0;
     for (sc, label, cands) in &groups {
-        let keep = |i: usize| shard.map_or(true, |s| (offset + i) % s.count == s.index);
+        let keep = |i: usize| shard.is_none_or(|s| (offset + i) % s.count == s.index);
         let n = (0..cands.len()).filter(|&i| keep(i)).count();
         eprintln!(
             "{label}: reference run and {n} of {} candidates ...",
