@@ -195,6 +195,7 @@ pub fn drive_scripts(mut rigs: Query<(&TeleopRigState, &ScriptedOperator, &mut O
 /// Step 1 of the bracket: [`PneumaticSystem::pre_step`] and the operator's force.
 // Long (85 lines) on purpose: step 1 of the bracket for every rig: pre_step, then the operator's
 // load at the kick time; one pass over the rig's components.
+#[allow(clippy::type_complexity)]
 pub fn pre_step(
     mut rigs: Query<(
         &TeleopRig,
@@ -253,7 +254,7 @@ pub fn pre_step(
         let (f, x_h) = load_at_kick(sys, m, model, input, &mut op);
         (rig.hand_state, rig.x_master_start) = (op.hand_state, op.x_master_start);
         // The other channels' operators, the same way (no disturbance scripts).
-        let inputs = other_inputs.as_deref();
+        let inputs = other_inputs;
         for (k, ch) in desc.others.iter().enumerate() {
             let input = other_input(inputs, &ch.name);
             let st = &mut rig.others[k];
@@ -361,7 +362,7 @@ pub fn post_step(
         };
         end_of_step(sys, desc.channel.master, model, input, &mut op, dt);
         (rig.hand_state, rig.applied) = (op.hand_state, op.applied);
-        let inputs = other_inputs.as_deref();
+        let inputs = other_inputs;
         for (k, ch) in desc.others.iter().enumerate() {
             let input = other_input(inputs, &ch.name);
             end_of_step(sys, ch.master, model, &input, &mut rig.others[k], dt);
