@@ -65,7 +65,7 @@ impl Network {
         }
     }
 
-    /// Exergy rate [W] that valve `i` (spool at `x_v`, port at `p_port` \[Pa\], net flow into the
+    /// Exergy rate \[W\] that valve `i` (spool at `x_v`, port at `p_port` \[Pa\], net flow into the
     /// port `flow` [kg/s]) brings from its reservoirs: each edge's mass flow from its reservoir
     /// times that reservoir's flow exergy. A zero-lap valve has one edge open, so the net flow
     /// is that edge's; an underlapped or offset valve splits it ([`crate::pneumatics::leakage`]).
@@ -99,7 +99,7 @@ impl Network {
         fill * psi_s - vent * psi_e
     }
 
-    /// Rate [W] at which the reservoirs deliver exergy into the network in the packed state `y`
+    /// Rate \[W\] at which the reservoirs deliver exergy into the network in the packed state `y`
     /// (see [`Self::rhs`]) at cylinder coordinates `x` \[m\]: every valve's supply and exhaust
     /// edge and every leak fault, each mass flow from its reservoir times that reservoir's flow
     /// exergy `R·T_0·ln(P_r/P_0)` (seal leaks vent to `P_0` and carry none). The integrator

@@ -34,7 +34,7 @@ impl Network {
 
     /// [`Self::rhs`] with a caller-owned pressure buffer for networks of more than 64 nodes
     /// (distributed lines), so the integrator does not allocate per evaluation; with `exergy`,
-    /// also the rate [W] at which the reservoirs deliver exergy ([`Self::boundary_exergy_rate`],
+    /// also the rate \[W\] at which the reservoirs deliver exergy ([`Self::boundary_exergy_rate`],
     /// from the same flows).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn rhs_with<S: Scalar>(
