@@ -260,8 +260,9 @@ mod tests {
         assert_eq!(p.eval(0.0), ([0.0; 3], [0.0; 3]));
         let (d0, _) = p.eval(0.2);
         assert!(d0.iter().all(|x| x.abs() < 1e-15), "{d0:?}");
+        // Inside the one turn [0.2 s, 2.2 s) (at its ends the velocity jumps).
         for k in 0..50 {
-            let t = 0.2 + 2.0 * k as f64 / 50.0;
+            let t = 0.2 + 2.0 * (k as f64 + 0.5) / 50.0;
             let (d, v) = p.eval(t);
             // On the circle of radius 10 mm about (0.01, 0, ·), in the z = 0 plane.
             let r = ((d[0] - 0.01).powi(2) + d[1].powi(2)).sqrt();
