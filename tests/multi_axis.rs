@@ -791,10 +791,11 @@ fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances
     // linear model's Z_t is diagonal for orthogonal axes, each entry the channel's predicted
     // Z_t (free slave, its own moved mass). Checked: the off-diagonal below 1 % of the smaller
     // diagonal entry (no coupling in the model; Rapier's carried masses are exact with
-    // multibody joints); each diagonal's reactive part against the model; the y axis against
-    // the one-axis rig measured the same way. (The real part, the felt damping, is 1.5 N·s/m
-    // below the free-slave model on both axes and on the one-axis rig alike — 5.75 against
-    // 7.25 N·s/m at 0.25 Hz — a gap of the free-slave prediction, not of the gantry.)
+    // multibody joints); each diagonal against the continuous-time model; the y axis against
+    // the one-axis rig measured the same way. (The sampled-controller model, Timing::Sampled,
+    // puts 1.5 N·s/m more damping into the free-slave Z_t than the runs and the Rapier-free
+    // reference show — 7.25 against 5.75 N·s/m at 0.25 Hz; the continuous model agrees with both
+    // to 0.1 % there. See the closing note of this stop.)
     use pneumatic_teleop::analysis::loops::Timing;
     use pneumatic_teleop::transparency::impedance::{predicted_zt, ImpedanceMatrix};
     use pneumatic_teleop::transparency::zwidth::Environment;
@@ -872,19 +873,19 @@ fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances
             &Environment::FREE,
             ctl.kp.value,
             ctl.ks.value,
-            Timing::Sampled,
+            Timing::Continuous,
             &freqs,
         );
         for (k, (p, zp)) in m.points.iter().zip(&pred).enumerate() {
             let z = p.at(c, c);
-            // The reactive part (moved mass and coupling stiffness) against the model: 2 % of
-            // |Z| plus ω·Δt for the sampled model's step error.
+            // Against the continuous-time model: 1 % + ω·Δt (the coupling's step error, as the
+            // one-axis impedance test).
             let w_dt = 2.0 * std::f64::consts::PI * p.freq_hz * sc.config.physics_step;
-            let err = (z.im - zp.im).abs() / zp.norm();
-            eprintln!("{} Hz Z[{c}{c}] {z} vs model {zp}", p.freq_hz);
+            let err = (z - zp).norm() / zp.norm();
+            eprintln!("{} Hz Z[{c}{c}] {z} vs model {zp}: {err:.4}", p.freq_hz);
             assert!(
-                err < 0.02 + w_dt,
-                "{} Hz: Im Z[{c}{c}] {z} vs {zp}: {err}",
+                err < 0.01 + w_dt,
+                "{} Hz: Z[{c}{c}] {z} vs {zp}: {err}",
                 p.freq_hz
             );
             // The y axis whole against the one-axis rig (same masses and pneumatics; 0.5 %: the
