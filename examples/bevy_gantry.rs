@@ -17,9 +17,11 @@
 //! `assets/scenarios/multi_axis/gantry_wall45_5m.toml`), 1/60 s of simulated time per frame, a
 //! PNG of frame N, then exit (run under `xvfb-run` as `scripts/screenshot.sh` does).
 
+#[path = "shared/window.rs"]
+mod window;
+
 use bevy::input::mouse::AccumulatedMouseMotion;
 use bevy::prelude::*;
-use bevy::render::view::screenshot::{save_to_disk, Screenshot};
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use pneumatic_teleop::bevy_plugin::visuals::{
@@ -30,7 +32,7 @@ use pneumatic_teleop::bevy_plugin::{
     TeleopRig, TeleopRigSpec, TeleopRigState, END_EFFECTOR_GROUP,
 };
 use std::f32::consts::FRAC_PI_2;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 /// Both axes start at mid-stroke [m].
@@ -54,62 +56,31 @@ struct Hand {
     gripping: bool,
 }
 
-#[derive(Resource)]
-struct ShotPlan {
-    path: PathBuf,
-    frames: u32,
-    frame: u32,
-    requested: bool,
-    done_frames: u32,
-}
-
-#[derive(Component)]
-struct HudText;
-
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str| {
-        args.iter()
-            .position(|a| a == k)
-            .and_then(|i| args.get(i + 1).cloned())
-    };
-    let shot = arg("--screenshot").map(|p| ShotPlan {
-        path: PathBuf::from(p),
-        frames: arg("--frames").and_then(|f| f.parse().ok()).unwrap_or(240),
-        frame: 0,
-        requested: false,
-        done_frames: 0,
-    });
+    let shot = window::shot_plan(240);
     let mut app = App::new();
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title: "pneumatic_teleop — x-y gantry".into(),
-            resolution: (1280, 720).into(),
-            ..default()
-        }),
-        ..default()
-    }))
-    .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-    // 1 kHz: with impulse joints (the plugin's representation) the carried y cylinder's fixed
-    // joint is too soft at a game's 64 Hz — the y axis binds and never reaches the wall
-    // (measured headless: impulse joints reach the 45° wall's 4.12 N per axis at 1–2 ms, 3.4 N
-    // at 4 ms, not at all at 15.6 ms; multibody joints at every step).
-    .add_plugins(PneumaticTeleopPlugin::with_rate(1000.0))
-    .add_plugins(PneumaticTeleopVisualsPlugin::default())
-    .insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
-    .insert_resource(Hand {
-        d: [0.0; 2],
-        v: [0.0; 2],
-        gripping: true,
-    })
-    .add_systems(Startup, setup)
-    .add_systems(Update, (apply_hand, arrows, hud).chain());
+    app.add_plugins(window::window_plugins("pneumatic_teleop — x-y gantry"))
+        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
+        // 1 kHz: with impulse joints (the plugin's representation) the carried y cylinder's fixed
+        // joint is too soft at a game's 64 Hz — the y axis binds and never reaches the wall
+        // (measured headless: impulse joints reach the 45° wall's 4.12 N per axis at 1–2 ms, 3.4 N
+        // at 4 ms, not at all at 15.6 ms; multibody joints at every step).
+        .add_plugins(PneumaticTeleopPlugin::with_rate(1000.0))
+        .add_plugins(PneumaticTeleopVisualsPlugin::default())
+        .insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
+        .insert_resource(Hand {
+            d: [0.0; 2],
+            v: [0.0; 2],
+            gripping: true,
+        })
+        .add_systems(Startup, setup)
+        .add_systems(Update, (apply_hand, arrows, hud).chain());
     if let Some(plan) = shot {
         app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
             1.0 / 60.0,
         )))
         .insert_resource(plan)
-        .add_systems(Update, (script_hand.before(apply_hand), screenshot));
+        .add_systems(Update, (script_hand.before(apply_hand), window::screenshot));
     } else {
         app.add_systems(Update, drag_hand.before(apply_hand));
     }
@@ -146,18 +117,6 @@ fn setup(
         })),
         Transform::from_translation(p - n * 0.002).looking_to(n, Vec3::Y),
     ));
-    commands.spawn((
-        DirectionalLight {
-            illuminance: 8000.0,
-            shadow_maps_enabled: false,
-            ..default()
-        },
-        Transform::from_xyz(1.0, 3.0, 2.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
-    commands.insert_resource(GlobalAmbientLight {
-        brightness: 400.0,
-        ..default()
-    });
     // Above the gantry's plane, looking down at an angle (rig +x to the right, +y up-screen):
     // the slave gantry at rig y = −0.25 m in front, the master at y = 1 m behind it.
     let focus = rig_to_world() * Vec3::new(0.2, 0.55, 0.3);
@@ -165,21 +124,7 @@ fn setup(
         Camera3d::default(),
         Transform::from_translation(focus + Vec3::new(0.0, 2.0, 0.9)).looking_at(focus, Vec3::Y),
     ));
-    commands.spawn((
-        HudText,
-        Text::new(""),
-        TextFont {
-            font_size: FontSize::Px(17.0),
-            ..default()
-        },
-        TextColor(Color::srgb(0.92, 0.92, 0.92)),
-        Node {
-            position_type: PositionType::Absolute,
-            top: Val::Px(12.0),
-            left: Val::Px(12.0),
-            ..default()
-        },
-    ));
+    window::spawn_light_and_hud(&mut commands);
 }
 
 /// Mouse drag and keys move the handle.
@@ -266,7 +211,7 @@ fn arrows(
 fn hud(
     rigs: Query<(&TeleopForceVectors, Option<&TeleopRigState>)>,
     hand: Res<Hand>,
-    mut text: Query<&mut Text, With<HudText>>,
+    mut text: Query<&mut Text, With<window::HudText>>,
 ) {
     let Some((v, state)) = rigs.iter().next() else {
         return;
@@ -299,30 +244,5 @@ fn hud(
     );
     for mut t in &mut text {
         t.0 = s.clone();
-    }
-}
-
-/// Screenshot mode: request a screenshot at frame N, exit once the file exists.
-fn screenshot(
-    mut commands: Commands,
-    mut plan: ResMut<ShotPlan>,
-    mut exit: MessageWriter<AppExit>,
-) {
-    plan.frame += 1;
-    if plan.frame == plan.frames && !plan.requested {
-        plan.requested = true;
-        commands
-            .spawn(Screenshot::primary_window())
-            .observe(save_to_disk(plan.path.clone()));
-    }
-    if plan.requested && plan.path.exists() {
-        plan.done_frames += 1;
-        if plan.done_frames > 3 {
-            exit.write(AppExit::Success);
-        }
-    }
-    if plan.frame > plan.frames + 600 {
-        eprintln!("screenshot was not written");
-        exit.write(AppExit::error());
     }
 }

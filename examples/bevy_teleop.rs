@@ -18,9 +18,11 @@
 //! N saved through Bevy's screenshot API, then exit. `scripts/screenshot.sh` runs this under
 //! `xvfb-run`.
 
+#[path = "shared/window.rs"]
+mod window;
+
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
-use bevy::render::view::screenshot::{save_to_disk, Screenshot};
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use pneumatic_teleop::bevy_plugin::visuals::{
@@ -32,7 +34,6 @@ use pneumatic_teleop::bevy_plugin::{
 };
 use pneumatic_teleop::scenario::config::{Drive, Profile};
 use std::f32::consts::FRAC_PI_2;
-use std::path::PathBuf;
 use std::time::Duration;
 
 /// Slave end-effector front face in world x [m] at slave coordinate `q` (urdf/teleop_5m.urdf:
@@ -81,70 +82,40 @@ struct Orbit {
     pitch: f32,
 }
 
-#[derive(Resource)]
-struct ShotPlan {
-    path: PathBuf,
-    frames: u32,
-    frame: u32,
-    requested: bool,
-    done_frames: u32,
-}
-
-#[derive(Component)]
-struct HudText;
 #[derive(Component)]
 struct Bar(bool);
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str| {
-        args.iter()
-            .position(|a| a == k)
-            .and_then(|i| args.get(i + 1).cloned())
-    };
-    let shot = arg("--screenshot").map(|p| ShotPlan {
-        path: PathBuf::from(p),
-        frames: arg("--frames").and_then(|f| f.parse().ok()).unwrap_or(180),
-        frame: 0,
-        requested: false,
-        done_frames: 0,
-    });
+    let shot = window::shot_plan(180);
 
     let mut app = App::new();
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title: "pneumatic_teleop — Bevy".into(),
-            resolution: (1280, 720).into(),
-            ..default()
-        }),
-        ..default()
-    }))
-    .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-    .add_plugins(PneumaticTeleopPlugin::default())
-    .add_plugins(PneumaticTeleopVisualsPlugin::default())
-    .insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
-    .insert_resource(Selected(Some(Kind::Wall)))
-    .insert_resource(Hand {
-        x: 0.1375,
-        v: 0.0,
-        gripping: true,
-    })
-    .insert_resource(Orbit {
-        focus: Vec3::new(0.22, 0.25, 0.05),
-        radius: 1.6,
-        yaw: -0.35,
-        pitch: 0.55,
-    })
-    .add_systems(Startup, setup)
-    .add_systems(Update, (select_obstacle, place_obstacles).chain())
-    .add_systems(Update, (orbit_camera, hud));
+    app.add_plugins(window::window_plugins("pneumatic_teleop — Bevy"))
+        .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
+        .add_plugins(PneumaticTeleopPlugin::default())
+        .add_plugins(PneumaticTeleopVisualsPlugin::default())
+        .insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
+        .insert_resource(Selected(Some(Kind::Wall)))
+        .insert_resource(Hand {
+            x: 0.1375,
+            v: 0.0,
+            gripping: true,
+        })
+        .insert_resource(Orbit {
+            focus: Vec3::new(0.22, 0.25, 0.05),
+            radius: 1.6,
+            yaw: -0.35,
+            pitch: 0.55,
+        })
+        .add_systems(Startup, setup)
+        .add_systems(Update, (select_obstacle, place_obstacles).chain())
+        .add_systems(Update, (orbit_camera, hud));
     if let Some(plan) = shot {
         // Deterministic: 1/60 s of simulated time per rendered frame, scripted hand.
         app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
             1.0 / 60.0,
         )))
         .insert_resource(plan)
-        .add_systems(Update, screenshot);
+        .add_systems(Update, window::screenshot);
     } else {
         app.add_systems(Update, drive_hand);
     }
@@ -155,7 +126,7 @@ fn setup(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
-    shot: Option<Res<ShotPlan>>,
+    shot: Option<Res<window::ShotPlan>>,
 ) {
     // The rig, z-up in its URDF, rotated into Bevy's Y-up world.
     let mut spec = TeleopRigSpec::default_rig().expect("embedded rig loads");
@@ -276,36 +247,10 @@ fn setup(
         ImpulseJoint::new(post, joint),
     ));
 
-    commands.spawn((
-        DirectionalLight {
-            illuminance: 8000.0,
-            shadow_maps_enabled: false,
-            ..default()
-        },
-        Transform::from_xyz(1.0, 3.0, 2.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
-    commands.insert_resource(GlobalAmbientLight {
-        brightness: 400.0,
-        ..default()
-    });
     commands.spawn((Camera3d::default(), Transform::default()));
 
     // HUD: text and two bars (felt vs contact force, 12 px per newton).
-    commands.spawn((
-        HudText,
-        Text::new(""),
-        TextFont {
-            font_size: FontSize::Px(17.0),
-            ..default()
-        },
-        TextColor(Color::srgb(0.92, 0.92, 0.92)),
-        Node {
-            position_type: PositionType::Absolute,
-            top: Val::Px(12.0),
-            left: Val::Px(12.0),
-            ..default()
-        },
-    ));
+    window::spawn_light_and_hud(&mut commands);
     for (i, felt) in [true, false].into_iter().enumerate() {
         commands.spawn((
             Bar(felt),
@@ -438,7 +383,7 @@ fn orbit_camera(
 fn hud(
     rigs: Query<(&TeleopRig, &TeleopReadout, &Controllers)>,
     sel: Res<Selected>,
-    mut text: Query<&mut Text, With<HudText>>,
+    mut text: Query<&mut Text, With<window::HudText>>,
     mut bars: Query<(&Bar, &mut Node)>,
 ) {
     let Some((rig, r, ctrl)) = rigs.iter().next() else {
@@ -482,31 +427,5 @@ fn hud(
     for (b, mut n) in &mut bars {
         let f = if b.0 { r.felt_force } else { r.contact_force };
         n.width = Val::Px((f.abs() as f32 * 12.0).min(1000.0));
-    }
-}
-
-/// Screenshot mode: request a screenshot at frame N, exit once the file exists.
-fn screenshot(
-    mut commands: Commands,
-    mut plan: ResMut<ShotPlan>,
-    mut exit: MessageWriter<AppExit>,
-) {
-    plan.frame += 1;
-    if plan.frame == plan.frames && !plan.requested {
-        plan.requested = true;
-        commands
-            .spawn(Screenshot::primary_window())
-            .observe(save_to_disk(plan.path.clone()));
-    }
-    if plan.requested && plan.path.exists() {
-        // The observer writes the whole file at once; leave a few frames all the same.
-        plan.done_frames += 1;
-        if plan.done_frames > 3 {
-            exit.write(AppExit::Success);
-        }
-    }
-    if plan.frame > plan.frames + 600 {
-        eprintln!("screenshot was not written");
-        exit.write(AppExit::error());
     }
 }

@@ -93,12 +93,8 @@ pub struct TeleopRigState {
     pub steps: u64,
     /// Master cylinder coordinate at binding \[m\]: the default base of hand-position scripts.
     pub x_master_initial: f64,
-    /// Force-driven hand state `(x_h \[m\], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
-    pub(crate) hand_state: (f64, f64),
-    /// Force on the master rod at the end of the last step \[N\] and the hand position \[m\].
-    pub(crate) applied: (f64, f64),
-    /// Master coordinate at the start of this step \[m\].
-    pub(crate) x_master_start: f64,
+    /// The driven channel's operator.
+    pub(crate) operator: OperatorState,
     /// The other channels' operators, as [`TeleopRig::others`].
     pub(crate) others: Vec<OperatorState>,
     /// The other channels' contact sensors (their end effectors' colliders), as
@@ -106,13 +102,10 @@ pub struct TeleopRigState {
     pub(crate) other_sensors: Vec<crate::coupling::ContactSensor>,
 }
 
-/// The state of one other channel's operator (the fields [`TeleopRigState`] keeps for the
-/// driven channel).
+/// The state of one channel's operator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OperatorState {
-    /// Master coordinate at binding \[m\].
-    pub x_master_initial: f64,
-    /// Force-driven hand `(x_h \[m\], v_h [m/s])`.
+    /// Force-driven hand `(x_h \[m\], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
     pub(crate) hand_state: (f64, f64),
     /// Force on the master rod at the end of the last step \[N\] and the hand position \[m\].
     pub(crate) applied: (f64, f64),
@@ -124,7 +117,6 @@ impl OperatorState {
     /// An operator whose hand rests at the master's coordinate `x_m` \[m\].
     pub(crate) fn at(x_m: f64) -> Self {
         Self {
-            x_master_initial: x_m,
             hand_state: (x_m, 0.0),
             applied: (0.0, x_m),
             x_master_start: x_m,
@@ -148,9 +140,7 @@ impl TeleopRigState {
             time: 0.0,
             steps: 0,
             x_master_initial: x_m,
-            hand_state: (x_m, 0.0),
-            applied: (0.0, x_m),
-            x_master_start: x_m,
+            operator: OperatorState::at(x_m),
         }
     }
 }

@@ -245,14 +245,7 @@ pub fn pre_step(
         let m = desc.channel.master;
         let model: &crate::pneumatics::HandParams = hand;
         let tau = sys.kick_time();
-        let mut op = OperatorState {
-            x_master_initial: rig.x_master_initial,
-            hand_state: rig.hand_state,
-            applied: rig.applied,
-            x_master_start: rig.x_master_start,
-        };
-        let (f, x_h) = load_at_kick(sys, m, model, input, &mut op);
-        (rig.hand_state, rig.x_master_start) = (op.hand_state, op.x_master_start);
+        let (f, x_h) = load_at_kick(sys, m, model, input, &mut rig.operator);
         // The other channels' operators, the same way (no disturbance scripts).
         let inputs = other_inputs;
         for (k, ch) in desc.others.iter().enumerate() {
@@ -285,7 +278,7 @@ pub fn pre_step(
             0.0,
             0.0,
         );
-        rig.applied = (f, x_h);
+        rig.operator.applied = (f, x_h);
     }
 }
 
@@ -354,14 +347,14 @@ pub fn post_step(
             dt,
         );
         let model: &crate::pneumatics::HandParams = hand;
-        let mut op = OperatorState {
-            x_master_initial: rig.x_master_initial,
-            hand_state: rig.hand_state,
-            applied: rig.applied,
-            x_master_start: rig.x_master_start,
-        };
-        end_of_step(sys, desc.channel.master, model, input, &mut op, dt);
-        (rig.hand_state, rig.applied) = (op.hand_state, op.applied);
+        end_of_step(
+            sys,
+            desc.channel.master,
+            model,
+            input,
+            &mut rig.operator,
+            dt,
+        );
         let inputs = other_inputs;
         for (k, ch) in desc.others.iter().enumerate() {
             let input = other_input(inputs, &ch.name);
@@ -373,7 +366,7 @@ pub fn post_step(
             sys,
             &desc.channel,
             &rig.sensor,
-            rig.applied,
+            rig.operator.applied,
             rig.time,
             &sim.narrow_phase,
             params,

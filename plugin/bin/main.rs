@@ -276,14 +276,20 @@ fn coupling() -> Res {
     Ok(())
 }
 
+/// A `--shard K/N` argument, with the flag named in its error.
+fn parse_shard(
+    arg: Option<&str>,
+) -> Result<Option<pneumatic_teleop::report::suite::Shard>, String> {
+    arg.map(pneumatic_teleop::report::suite::Shard::parse)
+        .transpose()
+        .map_err(|e| format!("--shard: {e}"))
+}
+
 fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
     use pneumatic_teleop::report::performance::{
         accuracy_per_cost_selected, candidates, write_accuracy, AccuracyPart,
     };
-    let shard = shard
-        .map(pneumatic_teleop::report::suite::Shard::parse)
-        .transpose()
-        .map_err(|e| format!("--shard: {e}"))?;
+    let shard = parse_shard(shard)?;
     let steps = [2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1.0 / 120.0, 1.0 / 60.0];
     let subs = [5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3];
     // The groups in study order: each scenario on impulse joints with every sub-step, then on
@@ -346,11 +352,8 @@ fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
 }
 
 fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool, shard: Option<&str>) -> Res {
-    use pneumatic_teleop::report::suite::{run_suite, Shard, SuiteOptions};
-    let shard = shard
-        .map(Shard::parse)
-        .transpose()
-        .map_err(|e| format!("--shard: {e}"))?;
+    use pneumatic_teleop::report::suite::{run_suite, SuiteOptions};
+    let shard = parse_shard(shard)?;
     let opts = SuiteOptions {
         dir: dir.to_path_buf(),
         out: out.to_path_buf(),
@@ -383,6 +386,12 @@ fn suite(dir: &Path, out: &Path, traces: bool, sweeps: bool, shard: Option<&str>
     Ok(())
 }
 
+/// A shard's part file (TOML), its path named in the error.
+fn read_part<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T, String> {
+    let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+    toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+}
+
 fn merge(out: &Path) -> Res {
     let names: Vec<String> = std::fs::read_dir(out)
         .map_err(|e| format!("{}: {e}", out.display()))?
@@ -391,17 +400,11 @@ fn merge(out: &Path) -> Res {
     let (mut suite, mut map, mut acc) = (false, Vec::new(), Vec::new());
     for n in &names {
         if n.starts_with("accuracy-shard-") && n.ends_with(".toml") {
-            let p = out.join(n);
-            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-            let part: pneumatic_teleop::report::performance::AccuracyPart =
-                toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
-            acc.push(part);
+            acc.push(read_part::<
+                pneumatic_teleop::report::performance::AccuracyPart,
+            >(&out.join(n))?);
         } else if n.starts_with("stability-shard-") && n.ends_with(".toml") {
-            let p = out.join(n);
-            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-            let part: analysis::map::MapPart =
-                toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
-            map.push(part);
+            map.push(read_part::<analysis::map::MapPart>(&out.join(n))?);
         } else if n.starts_with("shard-") && n.ends_with(".toml") {
             suite = true;
         }
@@ -708,10 +711,7 @@ fn stability(
     timing: Timing,
     shard: Option<&str>,
 ) -> Res {
-    let shard = shard
-        .map(pneumatic_teleop::report::suite::Shard::parse)
-        .transpose()
-        .map_err(|e| format!("--shard: {e}"))?;
+    let shard = parse_shard(shard)?;
     let sc = scenario_or_rig(path)?;
     let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
     let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;

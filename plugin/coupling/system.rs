@@ -530,6 +530,15 @@ impl PneumaticSystem {
         self.applied_rod[c]
     }
 
+    /// World axis (unit) of cylinder `c`'s joint at the start of the current step, renormalised
+    /// in double precision (Rapier's frames are single precision).
+    pub fn axis(&self, c: usize) -> [f64; 3] {
+        let a = self.start[c].axis;
+        let a = [a.x as f64, a.y as f64, a.z as f64];
+        let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        [a[0] / n, a[1] / n, a[2] / n]
+    }
+
     /// Work \[J\] done on the rods during the last step by the loads of [`Self::add_rod_load`]:
     /// each rod's load (constant over Rapier's sub-steps) times the displacement of its anchor
     /// along the joint axis, `Σ_c F_c·a_c·(p_c,n+1 − p_c,n)` (the world displacement: for a

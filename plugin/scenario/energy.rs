@@ -68,14 +68,27 @@ impl EnergyTerms {
     }
 }
 
-/// Stored mechanical energy of the world: `(kinetic, gravitational, springs)` \[J\]. Before the
-/// first step (`fresh`), Rapier has not yet gathered the bodies' mass properties from their
-/// colliders (mass and centre of mass read zero): they are gathered on copies, the world is not
-/// touched.
-pub fn mechanical_energy(sim: &Simulation, fresh: bool) -> (f64, f64, f64) {
+/// Stored mechanical energy of the world \[J\], and the scale of its round-off.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MechanicalEnergy {
+    /// Kinetic energy of every dynamic body \[J\].
+    pub kinetic: f64,
+    /// Gravitational energy `−Σ m·g·r_com` \[J\].
+    pub gravity: f64,
+    /// Energy in the spring plates' springs \[J\].
+    pub springs: f64,
+    /// `Σ m·|g|·|r_com|` \[J\]: what single-precision positions resolve the gravitational
+    /// energy against.
+    pub gravity_scale: f64,
+}
+
+/// The world's [`MechanicalEnergy`]. Before the first step (`fresh`), Rapier has not yet
+/// gathered the bodies' mass properties from their colliders (mass and centre of mass read
+/// zero): they are gathered on copies, the world is not touched.
+pub fn mechanical_energy(sim: &Simulation, fresh: bool) -> MechanicalEnergy {
     let w = &sim.world;
     let g = w.gravity;
-    let (mut kin, mut grav) = (0.0, 0.0);
+    let mut e = MechanicalEnergy::default();
     for (_, rb) in w.bodies.iter() {
         if !rb.is_dynamic() {
             continue;
@@ -89,33 +102,29 @@ pub fn mechanical_energy(sim: &Simulation, fresh: bool) -> (f64, f64, f64) {
         } else {
             rb
         };
-        kin += rb.kinetic_energy() as f64;
-        let com = rb.center_of_mass();
-        grav -= rb.mass() as f64 * g.dot(com) as f64;
+        let (m, com) = (rb.mass() as f64, rb.center_of_mass());
+        e.kinetic += rb.kinetic_energy() as f64;
+        e.gravity -= m * g.dot(com) as f64;
+        e.gravity_scale += m * (g.length() * com.length()) as f64;
     }
-    let mut springs = 0.0;
     for &(anchor, plate, k) in sim.springs() {
         if let (Some(a), Some(p)) = (w.bodies.get(anchor), w.bodies.get(plate)) {
             let axis = a.rotation() * Vector::X;
             let q = (p.translation() - a.translation()).dot(axis) as f64;
-            springs += 0.5 * k * q * q;
+            e.springs += 0.5 * k * q * q;
         }
     }
-    (kin, grav, springs)
+    e
 }
 
 /// The running balance of one simulation.
 #[derive(Clone, Debug)]
 pub struct EnergyBalance {
+    /// Stored energy at the start \[J\].
     e0: f64,
-    operator: f64,
-    /// The terms after the last [`Self::update`].
-    pub terms: EnergyTerms,
-    /// Mechanical work exchanged through the pistons and operator ports, `∫ (|F_gas·v| +
-    /// |F_op·v|) dt` \[J\].
-    pub throughput_j: f64,
-    /// The report so far.
+    /// The balance so far (terms after the last [`Self::update`], throughput, margins).
     pub report: EnergyReport,
+    /// Every dynamic body's velocity after the last step (for the lag bound).
     velocities: Vec<(RigidBodyHandle, Vector)>,
     /// Round-off floor \[J\]: single-precision positions in the gravitational energy
     /// (`2⁻²³·Σ m·|g|·|r_com|`) and double-precision sums of the gas exergy (`1e-12·X_gas`).
@@ -129,20 +138,13 @@ impl EnergyBalance {
     /// tracking).
     pub fn new(sim: &mut Simulation) -> Self {
         sim.rig.system.track_exergy(true);
-        let (k, g, s) = mechanical_energy(sim, true);
+        let m = mechanical_energy(sim, true);
         let gas = sim.rig.system.stored_exergy();
-        let gmag = sim.world.gravity.length() as f64;
-        let mut scale = 0.0;
-        for (_, rb) in sim.world.bodies.iter().filter(|(_, rb)| rb.is_dynamic()) {
-            let mut c = rb.clone();
-            c.recompute_mass_properties_from_colliders(&sim.world.colliders);
-            scale += c.mass() as f64 * gmag * c.center_of_mass().length() as f64;
-        }
-        let floor = f32::EPSILON as f64 * scale + 1e-12 * gas;
+        let floor = f32::EPSILON as f64 * m.gravity_scale + 1e-12 * gas;
         let terms = EnergyTerms {
-            kinetic_j: k,
-            gravity_j: g,
-            springs_j: s,
+            kinetic_j: m.kinetic,
+            gravity_j: m.gravity,
+            springs_j: m.springs,
             gas_j: gas,
             ..Default::default()
         };
@@ -155,9 +157,6 @@ impl EnergyBalance {
             .collect();
         Self {
             e0: terms.stored(),
-            operator: 0.0,
-            terms,
-            throughput_j: 0.0,
             report: EnergyReport {
                 terms,
                 margin_min_j: floor,
@@ -170,58 +169,47 @@ impl EnergyBalance {
         }
     }
 
-    /// Books the step just taken; returns the lag bound \[J\] of this step (module docs).
-    pub fn update(&mut self, sim: &Simulation) -> f64 {
+    /// Books the step just taken (module docs).
+    pub fn update(&mut self, sim: &Simulation) {
         let sys = &sim.rig.system;
         let dt = sim.scenario.config.physics_step;
-        self.operator += sys.load_work();
+        let r = &mut self.report;
         for c in 0..sys.generators.len() {
             let dq = sys.end[c].q - sys.start[c].q;
-            self.throughput_j += (sys.rod_force(c) * dq).abs() + (sys.rod_load(c) * dq).abs();
+            r.throughput_j += (sys.rod_force(c) * dq).abs() + (sys.rod_load(c) * dq).abs();
         }
         let h = dt / sys.substeps().max(1) as f64;
-        let mut lag = 0.0;
+        self.lag = 0.0;
         for (hd, v_prev) in &mut self.velocities {
             if let Some(rb) = sim.world.bodies.get(*hd) {
                 let v = rb.linvel();
-                lag +=
+                self.lag +=
                     0.5 * h * rb.mass() as f64 * ((v - *v_prev).length() * v.length()) as f64 / dt;
                 *v_prev = v;
             }
         }
-        let (k, g, s) = mechanical_energy(sim, false);
-        let t = &mut self.terms;
-        t.kinetic_j = k;
-        t.gravity_j = g;
-        t.springs_j = s;
+        let m = mechanical_energy(sim, false);
+        let t = &mut r.terms;
+        t.kinetic_j = m.kinetic;
+        t.gravity_j = m.gravity;
+        t.springs_j = m.springs;
         t.gas_j = sys.stored_exergy();
-        t.operator_j = self.operator;
+        t.operator_j += sys.load_work();
         t.reservoirs_j = sys.exergy_delivered();
         t.dissipated_j = t.operator_j + t.reservoirs_j - (t.stored() - self.e0);
-        let d = t.dissipated_j;
-        let t = *t;
-        let margin = d + lag + self.tolerance();
-        if margin < self.report.margin_min_j {
-            self.report.margin_min_j = margin;
-            self.report.margin_min_t_s = sim.time;
+        r.tolerance_j = RELATIVE_TOLERANCE * r.throughput_j + self.floor;
+        let margin = t.dissipated_j + self.lag + r.tolerance_j;
+        if margin < r.margin_min_j {
+            r.margin_min_j = margin;
+            r.margin_min_t_s = sim.time;
         }
-        self.report.terms = t;
-        self.report.throughput_j = self.throughput_j;
-        self.report.tolerance_j = self.tolerance();
-        self.lag = lag;
-        lag
-    }
-
-    /// The part of the tolerance that does not depend on the step's lag \[J\]:
-    /// [`RELATIVE_TOLERANCE`] of the throughput plus the round-off floor.
-    pub fn tolerance(&self) -> f64 {
-        RELATIVE_TOLERANCE * self.throughput_j + self.floor
     }
 
     /// `Some((quantity, value, bound))` when the last step broke the balance: `D < −(lag + tol)`.
     pub fn check(&self) -> Option<(String, f64, String)> {
-        let d = self.terms.dissipated_j;
-        let tol = self.lag + self.tolerance();
+        let t = &self.report.terms;
+        let d = t.dissipated_j;
+        let tol = self.lag + self.report.tolerance_j;
         (d < -tol).then(|| {
             (
                 "energy".into(),
@@ -230,9 +218,9 @@ impl EnergyBalance {
                     "dissipated energy D = W − ΔE ≥ −{tol:.3e} J (the run created {:.3e} J: \
                      operators {:.3e} J, reservoirs {:.3e} J in, stored {:+.3e} J)",
                     -d,
-                    self.terms.operator_j,
-                    self.terms.reservoirs_j,
-                    self.terms.stored() - self.e0
+                    t.operator_j,
+                    t.reservoirs_j,
+                    t.stored() - self.e0
                 ),
             )
         })

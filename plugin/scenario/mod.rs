@@ -81,11 +81,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResu
         .unwrap_or(1);
     let m0 = sim.gas_mass();
     let axes_of = |ch: &crate::rig::build::ChannelInstance| {
-        let a = |m: usize| {
-            let v = sim.system().start[m].axis;
-            [v.x as f64, v.y as f64, v.z as f64]
-        };
-        (a(ch.master), a(ch.slave))
+        (sim.system().axis(ch.master), sim.system().axis(ch.slave))
     };
     let axes = axes_of(sim.channel());
     let channel_axes: Vec<_> = sim

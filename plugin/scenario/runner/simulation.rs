@@ -238,21 +238,13 @@ impl Simulation {
             })
             .collect();
         // A world-space hand path: each channel's hand follows its master axis's share of it.
-        let src = scenario;
-        let mut scenario = src.clone();
+        let mut own = scenario.clone();
         let mut drives = drives;
         if let Some(path) = cfg.hand_path.clone() {
-            let axis_of = |m: usize| {
-                let a = rig.system.start[m].axis;
-                let a = [a.x as f64, a.y as f64, a.z as f64];
-                // Renormalised in double precision (Rapier's frames are single precision).
-                let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                [a[0] / n, a[1] / n, a[2] / n]
-            };
             let masters: Vec<(String, [f64; 3])> = rig
                 .channels
                 .iter()
-                .map(|c| (c.name.clone(), axis_of(c.master)))
+                .map(|c| (c.name.clone(), rig.system.axis(c.master)))
                 .collect();
             for (i, (ni, ai)) in masters.iter().enumerate() {
                 for (nj, aj) in &masters[i + 1..] {
@@ -280,7 +272,7 @@ impl Simulation {
                 },
                 disturbance: None,
             };
-            scenario.config.operator = op(masters[channel].1);
+            own.config.operator = op(masters[channel].1);
             for d in &mut drives {
                 d.op = Some(op(masters[d.channel].1));
             }
@@ -290,7 +282,7 @@ impl Simulation {
             world,
             rig,
             channel,
-            scenario: scenario.clone(),
+            scenario: own,
             time: 0.0,
             steps: 0,
             hand_x: x_m0,
