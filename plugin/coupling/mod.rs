@@ -4,9 +4,12 @@
 //!   prismatic joint (explicit pressure force + implicit gas-spring stiffness);
 //! - [`system`]: a whole network coupled to its joints, stepped around Rapier's step;
 //! - [`contact`]: the end effector's contact force, corrected for this Rapier's impulse bias;
-//! - [`seal_friction`]: a cylinder's seal friction as an implicit Coulomb element.
+//! - [`seal_friction`]: a cylinder's seal friction as an implicit Coulomb element;
+//! - [`multirate`]: the rig's own world at its haptic step inside a coarser world step, with
+//!   proxies of the world's colliders near the tool and the tool's momentum handed back.
 
 pub mod contact;
+pub mod multirate;
 pub mod prismatic;
 pub mod seal_friction;
 pub mod system;

@@ -6,6 +6,7 @@
 //! duration = 5.0                      # \[s\]
 //! physics_step = 0.001                # \[s\]
 //! output_period = 0.001               # \[s\]
+//! world_step = 0.015625               # \[s\] obstacles in their own world at 64 Hz (multirate)
 //! joints = "impulse"                  # or "multibody"
 //! coupling = "predicted"             # or "semi_implicit" (pre-issue-12), "explicit"
 //! contact_frequency = 300.0           # \[Hz\] Rapier contact softness (default 30/60 Hz)
@@ -622,6 +623,12 @@ pub struct ScenarioConfig {
     /// on the scheme's limits, `scenario::divergence`).
     #[serde(default)]
     pub allow_unstable_step: bool,
+    /// World step \[s\] (default: none, one world). With it the obstacles live in a world of
+    /// their own stepped at this period, and the rig steps at `physics_step` inside each world
+    /// step in its own world, touching proxies of the obstacles near its end effector
+    /// (multirate, as the Bevy plugin runs a rig inside a game's fixed step;
+    /// [`crate::coupling::multirate`], `docs/bevy.md`). A whole multiple of `physics_step`.
+    pub world_step: Option<f64>,
     /// Trace output period \[s\] (default: every physics step).
     pub output_period: Option<f64>,
     /// Pneumatic RK4 sub-step bound \[s\] (default 0.25 ms; at least 1 µs,

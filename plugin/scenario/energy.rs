@@ -86,11 +86,33 @@ pub struct MechanicalEnergy {
 /// gathered the bodies' mass properties from their colliders (mass and centre of mass read
 /// zero): they are gathered on copies, the world is not touched.
 pub fn mechanical_energy(sim: &Simulation, fresh: bool) -> MechanicalEnergy {
-    let w = &sim.world;
-    let g = w.gravity;
     let mut e = MechanicalEnergy::default();
-    for (_, rb) in w.bodies.iter() {
-        if !rb.is_dynamic() {
+    // A multirate run: the rig's world without the proxies, and the obstacles' own world.
+    add_bodies(&mut e, &sim.world, fresh, |h| !sim.is_proxy(h));
+    if let Some(g) = &sim.game {
+        add_bodies(&mut e, &g.world, fresh, |_| true);
+    }
+    let w = sim.obstacle_world();
+    for &(anchor, plate, k) in sim.springs() {
+        if let (Some(a), Some(p)) = (w.bodies.get(anchor), w.bodies.get(plate)) {
+            let axis = a.rotation() * Vector::X;
+            let q = (p.translation() - a.translation()).dot(axis) as f64;
+            e.springs += 0.5 * k * q * q;
+        }
+    }
+    e
+}
+
+/// Adds the kinetic and gravitational energy of `w`'s dynamic bodies that `keep` to `e`.
+fn add_bodies(
+    e: &mut MechanicalEnergy,
+    w: &PhysicsWorld,
+    fresh: bool,
+    keep: impl Fn(RigidBodyHandle) -> bool,
+) {
+    let g = w.gravity;
+    for (h, rb) in w.bodies.iter() {
+        if !rb.is_dynamic() || !keep(h) {
             continue;
         }
         let copy;
@@ -107,14 +129,6 @@ pub fn mechanical_energy(sim: &Simulation, fresh: bool) -> MechanicalEnergy {
         e.gravity -= m * g.dot(com) as f64;
         e.gravity_scale += m * (g.length() * com.length()) as f64;
     }
-    for &(anchor, plate, k) in sim.springs() {
-        if let (Some(a), Some(p)) = (w.bodies.get(anchor), w.bodies.get(plate)) {
-            let axis = a.rotation() * Vector::X;
-            let q = (p.translation() - a.translation()).dot(axis) as f64;
-            e.springs += 0.5 * k * q * q;
-        }
-    }
-    e
 }
 
 /// The running balance of one simulation.
@@ -124,8 +138,9 @@ pub struct EnergyBalance {
     e0: f64,
     /// The balance so far (terms after the last [`Self::update`], throughput, margins).
     pub report: EnergyReport,
-    /// Every dynamic body's velocity after the last step (for the lag bound).
-    velocities: Vec<(RigidBodyHandle, Vector)>,
+    /// Every dynamic body's velocity after the last step (for the lag bound); `true` for a body
+    /// of a multirate run's obstacle world.
+    velocities: Vec<(bool, RigidBodyHandle, Vector)>,
     /// Round-off floor \[J\]: single-precision positions in the gravitational energy
     /// (`2⁻²³·Σ m·|g|·|r_com|`) and double-precision sums of the gas exergy (`1e-12·X_gas`).
     floor: f64,
@@ -148,13 +163,20 @@ impl EnergyBalance {
             gas_j: gas,
             ..Default::default()
         };
-        let velocities = sim
-            .world
-            .bodies
-            .iter()
-            .filter(|(_, rb)| rb.is_dynamic())
-            .map(|(h, rb)| (h, rb.linvel()))
+        let dynamic = |game: bool, w: &PhysicsWorld| -> Vec<(bool, RigidBodyHandle, Vector)> {
+            w.bodies
+                .iter()
+                .filter(|(_, rb)| rb.is_dynamic())
+                .map(|(h, rb)| (game, h, rb.linvel()))
+                .collect()
+        };
+        let mut velocities: Vec<_> = dynamic(false, &sim.world)
+            .into_iter()
+            .filter(|(_, h, _)| !sim.is_proxy(*h))
             .collect();
+        if let Some(g) = &sim.game {
+            velocities.extend(dynamic(true, &g.world));
+        }
         Self {
             e0: terms.stored(),
             report: EnergyReport {
@@ -180,8 +202,17 @@ impl EnergyBalance {
         }
         let h = dt / sys.substeps().max(1) as f64;
         self.lag = 0.0;
-        for (hd, v_prev) in &mut self.velocities {
-            if let Some(rb) = sim.world.bodies.get(*hd) {
+        for (game, hd, v_prev) in &mut self.velocities {
+            // Each world with its own step and sub-step (a multirate run's obstacle world moves
+            // once per world step).
+            let (w, h, dt) = match (&sim.game, *game) {
+                (Some(g), true) => {
+                    let n = g.world.integration_parameters.num_solver_iterations.max(1);
+                    (&g.world, g.clock.world_dt / n as f64, g.clock.world_dt)
+                }
+                _ => (&sim.world, h, dt),
+            };
+            if let Some(rb) = w.bodies.get(*hd) {
                 let v = rb.linvel();
                 self.lag +=
                     0.5 * h * rb.mass() as f64 * ((v - *v_prev).length() * v.length()) as f64 / dt;

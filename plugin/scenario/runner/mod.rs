@@ -14,6 +14,7 @@
 use super::config::{Drive, Fault, Obstacle, OperatorConfig, ScenarioConfig, SlaveMode};
 use super::error::ScenarioError;
 use super::trace::TraceRow;
+use crate::coupling::multirate::{ProxySet, WorldClock};
 use crate::coupling::PneumaticSystem;
 use crate::pneumatics::params::{ParamLister, ParamRow, ParamSetter, ParamVisitor, Source};
 use crate::pneumatics::{CircuitSpec, HandParams};
@@ -43,5 +44,5 @@ mod spec;
 
 #[allow(unused_imports)]
 use obstacles::*;
-pub use simulation::Simulation;
+pub use simulation::{GameWorld, Simulation};
 pub use spec::Scenario;

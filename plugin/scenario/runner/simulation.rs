@@ -29,6 +29,21 @@ pub struct Simulation {
     pub(super) faults_active: usize,
     /// The rig's other channels, in rig order, each with its operator (if any).
     pub(super) drives: Vec<ChannelDrive>,
+    /// The obstacles' own world when the scenario sets `world_step` (multirate); `world` then
+    /// holds the rig and the proxies of the obstacles near its end effectors.
+    pub game: Option<GameWorld>,
+}
+
+/// The world of the obstacles in a multirate run (`world_step`; [`crate::coupling::multirate`]).
+pub struct GameWorld {
+    /// The obstacles' Rapier world, stepped once per world step.
+    pub world: PhysicsWorld,
+    /// Proxies of its colliders near the rig's end effectors, in the rig's world.
+    pub proxies: ProxySet,
+    /// How the rig's steps nest in a world step.
+    pub clock: WorldClock,
+    /// Rig steps taken in the current world step.
+    pub substep: usize,
 }
 
 /// A channel other than the scenario's: its operator (`[drives.<name>]`, or none: a free
@@ -47,6 +62,71 @@ pub(super) struct ChannelDrive {
     pub(super) x_m_start: f64,
     pub(super) last_force: f64,
     pub(super) last_pos: f64,
+}
+
+/// Rig colliders: group 1; the end effector `ee`: groups 1 and 2 (touches obstacles).
+fn set_rig_groups(rig: &RigInstance, ee: &str, world: &mut PhysicsWorld) {
+    for (link, cols) in &rig.colliders {
+        let m = if link == ee { G_RIG | G_OBSTACLE } else { G_RIG };
+        for c in cols {
+            if let Some(co) = world.colliders.get_mut(*c) {
+                co.set_collision_groups(InteractionGroups::new(
+                    m,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                ));
+            }
+        }
+    }
+}
+
+/// A multirate run's rig world: the rig built again in a world of its own with `world`'s
+/// gravity and parameters (returned with its instance), and the [`GameWorld`] around it with a
+/// placeholder world, for the caller to fill with the obstacles' world.
+fn multirate_worlds(
+    scenario: &Scenario,
+    ee: &str,
+    initial: &HashMap<String, f64>,
+    world_step: f64,
+    world: &PhysicsWorld,
+) -> Result<(PhysicsWorld, RigInstance, GameWorld), ScenarioError> {
+    let cfg = &scenario.config;
+    let clock = WorldClock::new(world_step, cfg.physics_step).ok_or_else(|| {
+        ScenarioError::invalid(&scenario.file, "world_step", "not a valid world step".into())
+    })?;
+    let mut inner = PhysicsWorld::new();
+    inner.gravity = world.gravity;
+    inner.integration_parameters = world.integration_parameters;
+    let mut rig = build_rig(
+        &scenario.rig,
+        &scenario.circuit,
+        cfg.joints,
+        initial,
+        &mut inner.bodies,
+        &mut inner.colliders,
+        &mut inner.impulse_joints,
+        &mut inner.multibody_joints,
+    )?;
+    if let Some(h) = cfg.pneumatic_substep {
+        rig.system.network.h_max = h;
+    }
+    rig.system.scheme = cfg.coupling.scheme();
+    set_rig_groups(&rig, ee, &mut inner);
+    let tool = rig
+        .channels
+        .iter()
+        .flat_map(|c| c.sensor.colliders.iter().copied())
+        .collect();
+    Ok((
+        inner,
+        rig,
+        GameWorld {
+            world: PhysicsWorld::new(),
+            proxies: ProxySet::new(tool),
+            clock,
+            substep: 0,
+        },
+    ))
 }
 
 /// The operator `op`'s load \[N\] on master `m` for the step from `t`: the force at the scheme's
@@ -175,20 +255,7 @@ impl Simulation {
             .position(|c| c.name == ch.name)
             .unwrap_or(0);
         let chi = rig.channels[channel].clone();
-        // Rig colliders: group 1; end effector: groups 1 and 2 (touches obstacles).
-        for (link, cols) in &rig.colliders {
-            let ee = *link == ch.end_effector;
-            for c in cols {
-                if let Some(co) = world.colliders.get_mut(*c) {
-                    let m = if ee { G_RIG | G_OBSTACLE } else { G_RIG };
-                    co.set_collision_groups(InteractionGroups::new(
-                        m,
-                        Group::ALL,
-                        InteractionTestMode::And,
-                    ));
-                }
-            }
-        }
+        set_rig_groups(&rig, &ch.end_effector, &mut world);
         let x_m0 = rig.system.positions()[chi.master];
         let x_s0 = rig.system.positions()[chi.slave];
         let built = build_obstacles(scenario, &mut world, &rig, &chi, x_s0)
@@ -277,6 +344,22 @@ impl Simulation {
                 d.op = Some(op(masters[d.channel].1));
             }
         }
+        let game = match cfg.world_step {
+            Some(ws) => {
+                let (inner, inner_rig, mut game) =
+                    multirate_worlds(scenario, &ch.end_effector, &initial, ws, &world)?;
+                // The first build's rig leaves the obstacles' world (the obstacles were placed
+                // against it); the same rig, built again, steps in `inner`.
+                for h in rig.links.values() {
+                    world.remove_body(*h);
+                }
+                world.integration_parameters.dt = ws as Real;
+                game.world = std::mem::replace(&mut world, inner);
+                rig = inner_rig;
+                Some(game)
+            }
+            None => None,
+        };
         // Initial hand at the master.
         Ok(Self {
             world,
@@ -311,13 +394,25 @@ impl Simulation {
                 .collect(),
             faults_active: 0,
             drives,
+            game,
         })
     }
 
     /// Dynamic or fixed bodies created for the slave's obstacles, in scenario order (held mode:
-    /// the two vise walls; a box or plate: its moving body).
+    /// the two vise walls; a box or plate: its moving body), in [`Self::obstacle_world`].
     pub fn obstacle_bodies(&self) -> &[RigidBodyHandle] {
         &self._built.bodies
+    }
+
+    /// The world the obstacles live in: the obstacles' own world in a multirate run
+    /// (`world_step`), else the one world.
+    pub fn obstacle_world(&self) -> &PhysicsWorld {
+        self.game.as_ref().map_or(&self.world, |g| &g.world)
+    }
+
+    /// Whether `body` of [`Self::world`] is a proxy of an obstacle (multirate runs).
+    pub fn is_proxy(&self, body: RigidBodyHandle) -> bool {
+        self.game.as_ref().is_some_and(|g| g.proxies.is_proxy(body))
     }
 
     /// The spring plates as `(anchor, plate, stiffness [N/m])` (`scenario::energy`).
@@ -356,6 +451,12 @@ impl Simulation {
         }
         self.update_faults(t);
         let cfg = &self.scenario.config;
+        if let Some(g) = self.game.as_mut().filter(|g| g.substep == 0) {
+            // A world step starts: mirror the obstacles near the end effectors.
+            let ws = g.clock.world_dt as Real;
+            g.proxies
+                .sync(&mut self.world, &g.world.bodies, &g.world.colliders, ws, |_| false);
+        }
         let w = &mut self.world;
         self.rig.system.pre_step(
             &w.integration_parameters,
@@ -410,6 +511,18 @@ impl Simulation {
         self.rig
             .system
             .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+        if let Some(g) = self.game.as_mut() {
+            g.proxies.after_rig_step(w);
+            g.substep += 1;
+            if g.substep == g.clock.substeps {
+                // The world step ends: the tool's momentum to the obstacles, the world's step.
+                let ws = g.clock.world_dt as Real;
+                g.proxies.apply_forces(&mut g.world.bodies, ws);
+                g.world.step();
+                g.proxies.remove_forces(&mut g.world.bodies);
+                g.substep = 0;
+            }
+        }
         let sys = &self.rig.system;
         let mut hand_state = (self.hand_x, self.hand_v);
         let (f_hand, x_hand) = operator_end(

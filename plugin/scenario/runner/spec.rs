@@ -280,6 +280,23 @@ impl Scenario {
         if let Some(v) = c.output_period {
             pos("output_period", v)?;
         }
+        if let Some(v) = c.world_step {
+            pos("world_step", v)?;
+            let r = v / c.physics_step;
+            if r > 1e6 || r < 1.0 - 1e-9 || (r - r.round()).abs() > 1e-9 * r {
+                return Err(ScenarioError::invalid(
+                    f,
+                    "world_step",
+                    format!(
+                        "{v} s is not a whole multiple (1 to 1e6) of physics_step {} s; with \
+                         {} rig steps per world step take physics_step = {:e}",
+                        c.physics_step,
+                        r.ceil().clamp(1.0, 1e6),
+                        v / r.ceil().clamp(1.0, 1e6)
+                    ),
+                ));
+            }
+        }
         if let Some(v) = c.pneumatic_substep {
             pos("pneumatic_substep", v)?;
             if v < MIN_PNEUMATIC_SUBSTEP {
