@@ -11,8 +11,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use pneumatic_teleop::bevy_plugin::{
-    spawn_teleop_rig, Cylinders, OperatorInput, PneumaticTeleopPlugin, ScriptedOperator,
-    TeleopReadout, TeleopRigSpec, TeleopRigState,
+    spawn_teleop_rig, Cylinders, OperatorInput, PneumaticTeleopPlugin, RigStepping,
+    ScriptedOperator, TeleopReadout, TeleopRigSpec, TeleopRigState,
 };
 use pneumatic_teleop::scenario::{self, Scenario};
 use std::path::Path;
@@ -234,7 +234,9 @@ fn wall_transparency_matches_contact_and_headless_runner() {
 /// the contact force.
 #[test]
 fn game_collider_is_felt() {
-    let spec = TeleopRigSpec::default_rig().unwrap();
+    // The rig in the game's world (its contact-force messages name the game's collider).
+    let mut spec = TeleopRigSpec::default_rig().unwrap();
+    spec.stepping = RigStepping::GameStep;
     let x_box = 0.17; // slave coordinate where its face meets the box [m]
     let x_h = 0.2; // hand target [m]
     let script = ScriptedOperator {
@@ -350,7 +352,9 @@ fn plugin_systems_are_unambiguous() {
 #[test]
 fn contact_force_messages_are_cleared_in_either_plugin_order() {
     for teleop_first in [true, false] {
-        let spec = TeleopRigSpec::default_rig().unwrap();
+        // bevy_rapier's contact-force messages come from the game's world: the rig in it.
+        let mut spec = TeleopRigSpec::default_rig().unwrap();
+        spec.stepping = RigStepping::GameStep;
         let mut app = app(teleop_first);
         let rig = spawn(&mut app, &spec, None);
         // A wall right at the slave's face and a constant push on the master.
@@ -423,7 +427,9 @@ fn a_joint_that_cannot_carry_its_cylinder_gives_a_typed_bind_error() {
     use pneumatic_teleop::bevy_plugin::{TeleopBindError, TeleopRig};
     let s = scenario("wall_5m.toml");
     let mut app = app(true);
-    let rig = spawn(&mut app, &TeleopRigSpec::from_scenario(&s), None);
+    let mut spec = TeleopRigSpec::from_scenario(&s);
+    spec.stepping = RigStepping::GameStep;
+    let rig = spawn(&mut app, &spec, None);
     let (slave_name, slave_rod) = {
         let r = app.world().get::<TeleopRig>(rig).unwrap();
         let c = &r.cylinders[r.channel.slave];
@@ -448,14 +454,18 @@ fn a_joint_that_cannot_carry_its_cylinder_gives_a_typed_bind_error() {
     }
 }
 
-/// Seal friction needs a second joint the plugin does not spawn yet: the spawn refuses the rig
-/// with a typed error naming the cylinder and attribute instead of simulating without it.
+/// Seal friction needs a second joint the plugin does not spawn into the game's world: with
+/// `RigStepping::GameStep` the spawn refuses the rig with a typed error naming the cylinder and
+/// attribute instead of simulating without it; the multirate rig's own world has it and binds.
 #[test]
 fn a_rig_with_seal_friction_is_refused_with_a_typed_error() {
     let mut spec = TeleopRigSpec::default_rig().unwrap();
     spec.circuit.cylinders[1].seal_friction.coulomb.value = 1.7;
     spec.circuit.cylinders[1].seal_friction.breakaway.value = 2.0;
     let mut app = app(true);
+    let rig = spawn(&mut app, &spec, None);
+    run(&mut app, rig, 5);
+    spec.stepping = RigStepping::GameStep;
     let world = app.world_mut();
     let r = {
         let mut commands = world.commands();
@@ -479,7 +489,9 @@ fn a_physics_step_above_the_stable_step_gives_a_typed_bind_error() {
     use pneumatic_teleop::bevy_plugin::TeleopBindError;
     let s = scenario("wall_5m.toml");
     let mut slow = app_with(true, PneumaticTeleopPlugin::with_rate(25.0), 0.04);
-    let rig = spawn(&mut slow, &TeleopRigSpec::from_scenario(&s), None);
+    let mut game_step = TeleopRigSpec::from_scenario(&s);
+    game_step.stepping = RigStepping::GameStep;
+    let rig = spawn(&mut slow, &game_step, None);
     for _ in 0..5 {
         slow.update();
     }
@@ -494,11 +506,18 @@ fn a_physics_step_above_the_stable_step_gives_a_typed_bind_error() {
         other => panic!("expected an unstable-step bind error, got {other:?}"),
     }
     let mut ok = app_with(true, PneumaticTeleopPlugin::with_rate(64.0), 1.0 / 64.0);
-    let rig = spawn(&mut ok, &TeleopRigSpec::from_scenario(&s), None);
+    let rig = spawn(&mut ok, &game_step, None);
     for _ in 0..5 {
         ok.update();
     }
     assert!(ok.world().get::<TeleopRigState>(rig).is_some());
+    // Multirate stepping runs the rig at its own 1 ms inside the 40 ms game step: it binds.
+    let mut multi = app_with(true, PneumaticTeleopPlugin::with_rate(25.0), 0.04);
+    let rig = spawn(&mut multi, &TeleopRigSpec::from_scenario(&s), None);
+    let rows = run(&mut multi, rig, 25);
+    assert!(rows
+        .iter()
+        .all(|r| r.x_master.is_finite() && r.x_slave.is_finite()));
 }
 
 /// (f) Multi-axis: the x-y gantry against the frictionless 45° wall of

@@ -18,10 +18,18 @@ fn scenario_with(name: &str, top: &str) -> Scenario {
     let path = root().join("assets/scenarios").join(name);
     let text = std::fs::read_to_string(&path).unwrap();
     // Keys given in `top` replace the file's own.
-    let keys: Vec<&str> = top.lines().filter_map(|l| l.split('=').next()).map(str::trim).collect();
+    let keys: Vec<&str> = top
+        .lines()
+        .filter_map(|l| l.split('=').next())
+        .map(str::trim)
+        .collect();
     let text: String = text
         .lines()
-        .filter(|l| !keys.iter().any(|k| l.trim_start().starts_with(&format!("{k} ="))))
+        .filter(|l| {
+            !keys
+                .iter()
+                .any(|k| l.trim_start().starts_with(&format!("{k} =")))
+        })
         .map(|l| format!("{l}\n"))
         .collect();
     let (head, tail) = text.split_at(text.find("\n[").unwrap());
@@ -59,7 +67,10 @@ fn a_world_step_that_is_not_a_multiple_of_the_physics_step_is_refused() {
         .err()
         .expect("refused");
     let msg = e.to_string();
-    assert!(msg.contains("world_step") && msg.contains("wall.toml"), "{msg}");
+    assert!(
+        msg.contains("world_step") && msg.contains("wall.toml"),
+        "{msg}"
+    );
 }
 
 /// Two free boxes in zero gravity: A pushed by a constant force into B. Momentum conservation:
@@ -74,9 +85,20 @@ fn the_impulse_meter_gives_exactly_the_momentum_the_contact_applied() {
         w.integration_parameters.dt = 1e-3;
         w.integration_parameters.num_solver_iterations = n;
         let a = w.insert_body(RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 0.0, 0.0)));
-        let ca = w.insert_collider(ColliderBuilder::cuboid(0.05, 0.05, 0.05).density(400.0).friction(0.0), Some(a));
-        let b = w.insert_body(RigidBodyBuilder::dynamic().translation(Vector::new(0.1005, 0.0, 0.0)));
-        w.insert_collider(ColliderBuilder::cuboid(0.05, 0.05, 0.05).density(2400.0).friction(0.0), Some(b));
+        let ca = w.insert_collider(
+            ColliderBuilder::cuboid(0.05, 0.05, 0.05)
+                .density(400.0)
+                .friction(0.0),
+            Some(a),
+        );
+        let b =
+            w.insert_body(RigidBodyBuilder::dynamic().translation(Vector::new(0.1005, 0.0, 0.0)));
+        w.insert_collider(
+            ColliderBuilder::cuboid(0.05, 0.05, 0.05)
+                .density(2400.0)
+                .friction(0.0),
+            Some(b),
+        );
         let mut meter = ImpulseMeter::new(vec![ca]);
         let mut metered = Vector::ZERO;
         let mut corrected = Vector::ZERO;
@@ -101,10 +123,16 @@ fn the_impulse_meter_gives_exactly_the_momentum_the_contact_applied() {
         }
         let rb = &w.bodies[b];
         let p_b = rb.linvel() * rb.mass();
-        assert!(contact_steps > 20, "n = {n}: contact in {contact_steps} steps");
+        assert!(
+            contact_steps > 20,
+            "n = {n}: contact in {contact_steps} steps"
+        );
         // Bound: f32 velocities and impulses summed over 400 steps, relative 1e-5.
         let err = (metered - p_b).length() / p_b.length();
-        assert!(err < 1e-5, "n = {n}: metered {metered:?} vs m·v {p_b:?} ({err:e})");
+        assert!(
+            err < 1e-5,
+            "n = {n}: metered {metered:?} vs m·v {p_b:?} ({err:e})"
+        );
         // The steady correction is off at the contact's start and end (not used for transfer).
         let err_c = (corrected - p_b).length() / p_b.length();
         println!("n = {n}: metered error {err:e}, steady-corrected error {err_c:e}");
@@ -144,7 +172,8 @@ fn a_wall_at_a_64_hz_world_step_is_felt_as_in_one_world_at_1_ms() {
     // The wall is fixed: its proxy is the wall, so the steady felt and contact forces equal the
     // one-world run's to the rig steps' difference (0.977 against 1 ms; both within 0.04 % of the
     // reference, docs/coupling.md). Bound 1 % (issue 24); the peak of the impact within 10 %.
-    let one = run(&scenario::Scenario::from_file(&root().join("assets/scenarios/wall_5m.toml")).unwrap());
+    let one =
+        run(&scenario::Scenario::from_file(&root().join("assets/scenarios/wall_5m.toml")).unwrap());
     let multi = run(&scenario_with("wall_5m.toml", MULTIRATE));
     let (f1, f2) = (mean_tail(&one.felt, 0.1), mean_tail(&multi.felt, 0.1));
     let (c1, c2) = (mean_tail(&one.contact, 0.1), mean_tail(&multi.contact, 0.1));
@@ -162,11 +191,18 @@ fn a_box_pushed_in_a_64_hz_world_receives_the_momentum_of_the_contact_force() {
     let integral: f64 = multi.contact.iter().sum::<f64>() * dt;
     let delivered = g.proxies.delivered.x as f64;
     println!("∫F dt = {integral}, delivered {delivered}");
-    let one = run(&scenario::Scenario::from_file(&root().join("assets/scenarios/box_push_5m.toml")).unwrap());
+    let one = run(&scenario::Scenario::from_file(
+        &root().join("assets/scenarios/box_push_5m.toml"),
+    )
+    .unwrap());
     let n = one.contact.len().min(multi.contact.len());
     let mut emax: f64 = 0.0;
     for i in 0..n {
         emax = emax.max((one.contact[i] - multi.contact[i]).abs());
     }
-    println!("box: max |contact diff| {emax}, felt tails {} / {}", mean_tail(&one.felt, 0.1), mean_tail(&multi.felt, 0.1));
+    println!(
+        "box: max |contact diff| {emax}, felt tails {} / {}",
+        mean_tail(&one.felt, 0.1),
+        mean_tail(&multi.felt, 0.1)
+    );
 }

@@ -7,7 +7,7 @@
 
 use crate::coupling::PneumaticSystem;
 use crate::pneumatics::Network;
-use crate::scenario::config::{Drive, Profile};
+use crate::scenario::config::{Drive, OperatorConfig, Profile};
 use bevy::prelude::*;
 
 /// One cylinder of a spawned rig: the network cylinder index, the entity carrying its prismatic
@@ -102,27 +102,7 @@ pub struct TeleopRigState {
     pub(crate) other_sensors: Vec<crate::coupling::ContactSensor>,
 }
 
-/// The state of one channel's operator.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OperatorState {
-    /// Force-driven hand `(x_h \[m\], v_h [m/s])` (only used by [`OperatorInput::HandForce`]).
-    pub(crate) hand_state: (f64, f64),
-    /// Force on the master rod at the end of the last step \[N\] and the hand position \[m\].
-    pub(crate) applied: (f64, f64),
-    /// Master coordinate at the start of this step \[m\].
-    pub(crate) x_master_start: f64,
-}
-
-impl OperatorState {
-    /// An operator whose hand rests at the master's coordinate `x_m` \[m\].
-    pub(crate) fn at(x_m: f64) -> Self {
-        Self {
-            hand_state: (x_m, 0.0),
-            applied: (0.0, x_m),
-            x_master_start: x_m,
-        }
-    }
-}
+pub use crate::scenario::operator::OperatorState;
 
 impl TeleopRigState {
     /// A state for `system` just bound, the master at `x_m` \[m\], hand at rest there.
@@ -265,6 +245,59 @@ pub struct ScriptedOperator {
     pub profile: Profile,
     /// Optional extra force profile \[N\] on the master rod (added to whatever `drive` gives).
     pub disturbance: Option<Profile>,
+}
+
+impl ScriptedOperator {
+    /// The script as an operator configuration (the runner's `[operator]` table).
+    pub fn config(&self) -> OperatorConfig {
+        OperatorConfig {
+            drive: self.drive,
+            profile: self.profile.clone(),
+            disturbance: self.disturbance.clone(),
+        }
+    }
+}
+
+/// Scripted operators of a multi-axis rig's other channels ([`TeleopRig::others`]), by channel
+/// name (the runner's `[drives.<channel>]`); a scripted channel ignores its [`ChannelInputs`]
+/// entry.
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct ScriptedChannels(pub Vec<(String, OperatorConfig)>);
+
+impl ScriptedChannels {
+    /// The script of channel `name`, if any.
+    pub fn get(&self, name: &str) -> Option<&OperatorConfig> {
+        self.0.iter().find(|(n, _)| n == name).map(|(_, c)| c)
+    }
+}
+
+/// How a rig steps inside the game's fixed step (chosen per rig: [`super::TeleopRigSpec`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RigStepping {
+    /// The rig in a Rapier world of its own ([`super::multirate::RigWorld`]), stepped at the
+    /// largest step ≤ `max_step` \[s\] that nests in the game's fixed step (64 Hz, 1 ms: 16 steps
+    /// of 0.977 ms), with `joints`; the game's colliders near the end effectors are mirrored into
+    /// it and the tool's momentum goes back to the game's bodies (`docs/bevy.md`). The rig's
+    /// entities in the game world are kinematic sensors that follow it. The default.
+    Multirate {
+        /// Largest rig step \[s\] (default 1 ms).
+        max_step: f64,
+        /// Joint representation in the rig's world (default multibody: `docs/bevy.md`).
+        joints: crate::rig::build::JointMode,
+    },
+    /// The rig's bodies and impulse joints in the game's own Rapier world, one Rapier step per
+    /// fixed step: right only when the game's fixed step is the rig's (≈ 1 kHz;
+    /// `docs/coupling.md` gives the errors at 60 Hz).
+    GameStep,
+}
+
+impl Default for RigStepping {
+    fn default() -> Self {
+        Self::Multirate {
+            max_step: 1e-3,
+            joints: crate::rig::build::JointMode::Multibody,
+        }
+    }
 }
 
 /// What the operator feels and what the slave touches, updated after every fixed step.

@@ -58,6 +58,7 @@
 //! not be moved by game code while it runs (move the whole rig by respawning).
 
 pub mod components;
+pub mod multirate;
 pub mod spawn;
 pub mod systems;
 #[cfg(feature = "bevy_render")]
@@ -181,15 +182,19 @@ impl Plugin for PneumaticTeleopPlugin {
             self.schedule,
             (
                 systems::bind_rigs,
+                multirate::bind_rig_worlds,
                 systems::drive_scripts,
                 systems::pre_step,
+                multirate::step_rig_worlds,
             )
                 .chain()
                 .in_set(PneumaticTeleopSystems::PreStep),
         );
         app.add_systems(
             self.schedule,
-            systems::post_step.in_set(PneumaticTeleopSystems::PostStep),
+            (systems::post_step, multirate::finish_rig_worlds)
+                .chain()
+                .in_set(PneumaticTeleopSystems::PostStep),
         );
     }
 }

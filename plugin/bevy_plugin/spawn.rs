@@ -21,8 +21,10 @@
 //! joints bevy_rapier created (see [`super::systems`]). Only impulse joints are spawned.
 
 use super::components::*;
+use super::multirate::RigWorld;
+use crate::coupling::multirate::ProxySet;
 use crate::pneumatics::{CircuitSpec, Network};
-use crate::rig::build::{build_rig, JointMode};
+use crate::rig::build::{build_rig, build_rig_at, JointMode};
 use crate::rig::urdf::{load_rig_file, load_rig_str, RigDescription, DEFAULT_RIG_URDF};
 use crate::rig::RigError;
 use crate::scenario::Scenario;
@@ -61,8 +63,13 @@ pub struct TeleopRigSpec {
     /// Collision groups of the end effector (default: memberships
     /// [`RIG_GROUP`] | [`END_EFFECTOR_GROUP`], filters all).
     pub end_effector_groups: CollisionGroups,
-    /// Whether the end effector's colliders emit bevy_rapier `ContactForceEvent`s (threshold 0).
+    /// Whether the end effector's colliders emit bevy_rapier `ContactForceEvent`s (threshold 0;
+    /// [`RigStepping::GameStep`] only: with multirate stepping the contacts are in the rig's own
+    /// world, read them from [`TeleopReadout`]).
     pub contact_force_events: bool,
+    /// How the rig steps inside the game's fixed step (default: multirate, its own world at
+    /// ≤ 1 ms with multibody joints).
+    pub stepping: RigStepping,
 }
 
 impl TeleopRigSpec {
@@ -79,6 +86,7 @@ impl TeleopRigSpec {
             rig_groups: CollisionGroups::new(RIG_GROUP, Group::ALL),
             end_effector_groups: CollisionGroups::new(RIG_GROUP | END_EFFECTOR_GROUP, Group::ALL),
             contact_force_events: true,
+            stepping: RigStepping::default(),
         }
     }
 
@@ -101,8 +109,9 @@ impl TeleopRigSpec {
     }
 
     /// The rig of a scenario with its parameter and controller overrides, channel, initial
-    /// positions, hand parameters and network sub-step (not its operator, obstacles or timing:
-    /// those are game code; see [`ScriptedOperator`] and the tests).
+    /// positions, hand parameters, network sub-step, and multirate stepping at its
+    /// `physics_step` with its joints (not its operator, obstacles or world timing: those are
+    /// game code; see [`ScriptedOperator`] and the tests).
     pub fn from_scenario(s: &Scenario) -> Self {
         let mut spec = Self::new(s.rig.clone());
         spec.circuit = s.circuit.clone();
@@ -122,6 +131,10 @@ impl TeleopRigSpec {
         }
         spec.hand = HandParameters(s.hand.clone());
         spec.pneumatic_substep = s.config.pneumatic_substep;
+        spec.stepping = RigStepping::Multirate {
+            max_step: s.config.physics_step,
+            joints: s.config.joints,
+        };
         spec
     }
 }
@@ -159,20 +172,22 @@ fn transform_of(p: &rp::Pose) -> Transform {
 // ones before.
 pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result<Entity, RigError> {
     // Seal friction is a second Rapier joint between barrel and rod (coupling::seal_friction),
-    // which this plugin does not spawn yet: refuse rather than simulate without it.
+    // which this plugin does not spawn into the game's world: refuse rather than simulate
+    // without it (the multirate rig's own world has it).
+    let multirate = matches!(spec.stepping, RigStepping::Multirate { .. });
     if let Some(c) = spec
         .circuit
         .cylinders
         .iter()
-        .find(|c| !c.seal_friction.is_none())
+        .find(|c| !c.seal_friction.is_none() && !multirate)
     {
         return Err(RigError::Invalid {
             file: spec.rig.file.clone(),
             element: "cylinder".into(),
             name: c.name.clone(),
             attribute: "coulomb_friction".into(),
-            message: "seal friction is not supported by the Bevy plugin yet; run the rig \
-                      headless (scenario runner) or set it to 0"
+            message: "seal friction is not supported with RigStepping::GameStep; use the \
+                      default multirate stepping, run the rig headless, or set it to 0"
                 .into(),
         });
     }
@@ -224,7 +239,10 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         let h = inst.links[&link.name];
         let rb = &bodies[h];
         let pose = root_pose * transform_of(rb.position());
-        let body = if rb.is_fixed() {
+        let body = if multirate {
+            // The rig's own world moves it; the game's copy follows (module docs).
+            RigidBody::KinematicPositionBased
+        } else if rb.is_fixed() {
             RigidBody::Fixed
         } else {
             RigidBody::Dynamic
@@ -282,8 +300,12 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
                 },
                 ChildOf(link_entity),
             ));
+            if multirate {
+                // Sensors: the game's bodies touch the rig through proxies in its own world.
+                c.insert(Sensor);
+            }
             if is_ee {
-                if spec.contact_force_events {
+                if spec.contact_force_events && !multirate {
                     c.insert((
                         ActiveEvents::CONTACT_FORCE_EVENTS,
                         ContactForceEventThreshold(0.0),
@@ -298,8 +320,9 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         by_handle.insert(h, link_entity);
         link_entities.push((link.name.clone(), link_entity));
     }
-    // Joints: each URDF joint as an ImpulseJoint on its child link, parent = the parent link.
-    for (_, j) in impulse_joints.iter() {
+    // Joints: each URDF joint as an ImpulseJoint on its child link, parent = the parent link
+    // (multirate: the joints are in the rig's own world).
+    for (_, j) in impulse_joints.iter().filter(|_| !multirate) {
         let (Some(&parent), Some(&child)) = (by_handle.get(&j.body1()), by_handle.get(&j.body2()))
         else {
             return Err(invalid(
@@ -368,6 +391,10 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             .collect(),
     );
     let visuals = RigVisuals(link_visuals(&spec.rig.urdf_text, &link_entities));
+    if let RigStepping::Multirate { max_step, joints } = spec.stepping {
+        let rw = rig_world(spec, joints, max_step, &link_entities, &ee_links)?;
+        commands.entity(root).insert(rw);
+    }
     let network: Network = inst.system.network.clone();
     commands.entity(root).insert((
         TeleopRig {
@@ -392,6 +419,84 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         visuals,
     ));
     Ok(root)
+}
+
+/// The rig's own world for multirate stepping: the rig built at the spec's pose with `joints`,
+/// the spec's collision groups, each link's body paired with its game entity.
+fn rig_world(
+    spec: &TeleopRigSpec,
+    joints: JointMode,
+    max_step: f64,
+    link_entities: &[(String, Entity)],
+    ee_links: &[String],
+) -> Result<RigWorld, RigError> {
+    if !(max_step.is_finite() && max_step > 0.0) {
+        return Err(invalid(
+            spec,
+            "stepping",
+            "max_step",
+            format!("{max_step} s must be finite and > 0"),
+        ));
+    }
+    let mut world = rp::PhysicsWorld::new();
+    let origin = rp::Pose::from_parts(spec.transform.translation, spec.transform.rotation);
+    let mut inst = build_rig_at(
+        &spec.rig,
+        &spec.circuit,
+        joints,
+        &spec.initial_x,
+        origin,
+        &mut world.bodies,
+        &mut world.colliders,
+        &mut world.impulse_joints,
+        &mut world.multibody_joints,
+    )?;
+    if let Some(h) = spec.pneumatic_substep {
+        inst.system.network.h_max = h;
+    }
+    for (link, cols) in &inst.colliders {
+        let g: rp::InteractionGroups = if ee_links.contains(link) {
+            spec.end_effector_groups.into()
+        } else {
+            spec.rig_groups.into()
+        };
+        for c in cols {
+            if let Some(co) = world.colliders.get_mut(*c) {
+                co.set_collision_groups(g);
+            }
+        }
+    }
+    let links = link_entities
+        .iter()
+        .filter_map(|(n, e)| inst.links.get(n).map(|h| (*h, *e)))
+        .collect();
+    let ch = match &spec.channel {
+        Some(n) => inst.channels.iter().position(|c| &c.name == n),
+        None => Some(0),
+    }
+    .unwrap_or(0);
+    let sensor = inst.channels[ch].sensor.clone();
+    let others = inst
+        .channels
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != ch)
+        .map(|(_, c)| c.sensor.clone())
+        .collect();
+    let tool = inst
+        .channels
+        .iter()
+        .flat_map(|c| c.sensor.colliders.iter().copied())
+        .collect();
+    Ok(RigWorld {
+        world,
+        links,
+        proxies: ProxySet::new(tool),
+        max_step,
+        clock: None,
+        rig_steps: Vec::new(),
+        pending: Some((inst.system, sensor, others)),
+    })
 }
 
 /// The URDF's `<visual>` elements of every link (boxes, cylinders, spheres).

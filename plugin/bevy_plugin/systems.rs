@@ -16,10 +16,12 @@
 //! components in place of a `PhysicsWorld`.
 
 use super::components::*;
+use super::multirate::RigWorld;
 use crate::coupling::{
     ContactSensor, PneumaticSystem, PrismaticForceGenerator, PrismaticJointHandle,
 };
-use crate::scenario::config::Drive;
+use crate::scenario::config::{Drive, OperatorConfig};
+use crate::scenario::operator::live;
 use bevy::prelude::*;
 use bevy_rapier3d::plugin::context::{
     DefaultRapierContext, RapierContextColliders, RapierContextEntityLink, RapierContextJoints,
@@ -47,7 +49,11 @@ pub fn bind_rigs(
     mut commands: Commands,
     rigs: Query<
         (Entity, &TeleopRig, Option<&HandParameters>),
-        (Without<TeleopRigState>, Without<TeleopBindError>),
+        (
+            Without<TeleopRigState>,
+            Without<TeleopBindError>,
+            Without<super::multirate::RigWorld>,
+        ),
     >,
     timestep: Option<Res<TimestepMode>>,
     ctx_links: Query<&RapierContextEntityLink>,
@@ -197,14 +203,18 @@ pub fn drive_scripts(mut rigs: Query<(&TeleopRigState, &ScriptedOperator, &mut O
 // load at the kick time; one pass over the rig's components.
 #[allow(clippy::type_complexity)]
 pub fn pre_step(
-    mut rigs: Query<(
-        &TeleopRig,
-        &mut TeleopRigState,
-        &OperatorInput,
-        &HandParameters,
-        Option<&ScriptedOperator>,
-        Option<&ChannelInputs>,
-    )>,
+    mut rigs: Query<
+        (
+            &TeleopRig,
+            &mut TeleopRigState,
+            &OperatorInput,
+            &HandParameters,
+            Option<&ScriptedOperator>,
+            Option<&ChannelInputs>,
+            Option<&ScriptedChannels>,
+        ),
+        Without<RigWorld>,
+    >,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
     mut contexts: Query<(
@@ -216,7 +226,7 @@ pub fn pre_step(
     mode: Res<TimestepMode>,
     time: Res<Time>,
 ) {
-    for (desc, mut rig, input, hand, script, other_inputs) in &mut rigs {
+    for (desc, mut rig, input, hand, script, other_inputs, other_scripts) in &mut rigs {
         let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
             continue;
         };
@@ -242,43 +252,37 @@ pub fn pre_step(
             &mut joints.impulse_joints,
             &mut joints.multibody_joints,
         );
-        let m = desc.channel.master;
         let model: &crate::pneumatics::HandParams = hand;
-        let tau = sys.kick_time();
-        let (f, x_h) = load_at_kick(sys, m, model, input, &mut rig.operator);
-        // The other channels' operators, the same way (no disturbance scripts).
-        let inputs = other_inputs;
+        let t = rig.time;
+        // Every channel's operator: its script, else its live input (held over the step).
+        let main = operator_config(script.map(|s| s.config()).as_ref(), input, t);
+        let (f, jump) = rig
+            .operator
+            .load(sys, model, main.as_ref(), desc.channel.master, t);
+        sys.add_rod_load(
+            &mut bodies.bodies,
+            &mut joints.impulse_joints,
+            &mut joints.multibody_joints,
+            desc.channel.master,
+            f,
+            jump,
+            0.0,
+            0.0,
+        );
         for (k, ch) in desc.others.iter().enumerate() {
-            let input = other_input(inputs, &ch.name);
-            let st = &mut rig.others[k];
-            let (f, x_h) = load_at_kick(sys, ch.master, model, &input, st);
+            let cfg = other_config(other_scripts, other_inputs, &ch.name, t);
+            let (f, jump) = rig.others[k].load(sys, model, cfg.as_ref(), ch.master, t);
             sys.add_rod_load(
                 &mut bodies.bodies,
                 &mut joints.impulse_joints,
                 &mut joints.multibody_joints,
                 ch.master,
                 f,
-                0.0,
+                jump,
                 0.0,
                 0.0,
             );
-            st.applied = (f, x_h);
         }
-        let f_dist = script
-            .and_then(|s| s.disturbance.as_ref())
-            .map_or(0.0, |p| p.eval(rig.time + tau, 0.0).0);
-        // The input is sampled once per step: a jump in it is not known here (jump 0).
-        sys.add_rod_load(
-            &mut bodies.bodies,
-            &mut joints.impulse_joints,
-            &mut joints.multibody_joints,
-            m,
-            f + f_dist,
-            0.0,
-            0.0,
-            0.0,
-        );
-        rig.operator.applied = (f, x_h);
     }
 }
 
@@ -288,22 +292,27 @@ pub fn pre_step(
 // network, advance the hand, fill the readout components; one pass over the rig's components.
 #[allow(clippy::type_complexity)]
 pub fn post_step(
-    mut rigs: Query<(
-        &TeleopRig,
-        &mut TeleopRigState,
-        &OperatorInput,
-        &HandParameters,
-        &mut TeleopReadout,
-        &mut Cylinders,
-        &mut Valves,
-        &mut Lines,
-        &mut Controllers,
+    mut rigs: Query<
         (
-            Option<&ChannelInputs>,
-            Option<&mut ChannelReadouts>,
-            Option<&mut TeleopForceVectors>,
+            &TeleopRig,
+            &mut TeleopRigState,
+            &OperatorInput,
+            &HandParameters,
+            &mut TeleopReadout,
+            &mut Cylinders,
+            &mut Valves,
+            &mut Lines,
+            &mut Controllers,
+            (
+                Option<&ChannelInputs>,
+                Option<&mut ChannelReadouts>,
+                Option<&mut TeleopForceVectors>,
+                Option<&ScriptedOperator>,
+                Option<&ScriptedChannels>,
+            ),
         ),
-    )>,
+        Without<RigWorld>,
+    >,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
     contexts: Query<(
@@ -323,7 +332,7 @@ pub fn post_step(
         mut valves,
         mut lines,
         mut ctrls,
-        (other_inputs, other_readouts, vectors),
+        (other_inputs, other_readouts, vectors, script, other_scripts),
     ) in &mut rigs
     {
         let Some(ctx) = context_of(desc, &ctx_links, &default_ctx) else {
@@ -347,146 +356,132 @@ pub fn post_step(
             dt,
         );
         let model: &crate::pneumatics::HandParams = hand;
-        end_of_step(
-            sys,
-            desc.channel.master,
-            model,
-            input,
-            &mut rig.operator,
-            dt,
-        );
-        let inputs = other_inputs;
+        let t = rig.time;
+        let main = operator_config(script.map(|s| s.config()).as_ref(), input, t);
+        rig.operator
+            .end(sys, model, main.as_ref(), desc.channel.master, (t, dt));
         for (k, ch) in desc.others.iter().enumerate() {
-            let input = other_input(inputs, &ch.name);
-            end_of_step(sys, ch.master, model, &input, &mut rig.others[k], dt);
+            let cfg = other_config(other_scripts, other_inputs, &ch.name, t);
+            rig.others[k].end(sys, model, cfg.as_ref(), ch.master, (t, dt));
         }
         rig.time += dt;
         rig.steps += 1;
-        *readout = channel_readout(
+        let vecs = TeleopVectors::read(desc, rig, &sim.narrow_phase, params);
+        *readout = vecs.main;
+        if let Some(mut o) = other_readouts {
+            o.0 = vecs.others;
+        }
+        if let Some(mut v) = vectors {
+            *v = vecs.vectors;
+        }
+        mirror(&rig.system, &mut cyl, &mut valves, &mut lines, &mut ctrls);
+    }
+}
+
+/// Every channel's readout after a step and the world force vectors.
+pub(crate) struct TeleopVectors {
+    /// The driven channel.
+    pub(crate) main: TeleopReadout,
+    /// The other channels.
+    pub(crate) others: Vec<ChannelReadout>,
+    /// Felt and contact forces as world vectors.
+    pub(crate) vectors: TeleopForceVectors,
+}
+
+impl TeleopVectors {
+    /// Reads every channel of `desc` from `rig` and the contacts of `narrow_phase`.
+    pub(crate) fn read(
+        desc: &TeleopRig,
+        rig: &TeleopRigState,
+        narrow_phase: &bevy_rapier3d::rapier::geometry::NarrowPhase,
+        params: &bevy_rapier3d::rapier::dynamics::IntegrationParameters,
+    ) -> Self {
+        let sys = &rig.system;
+        let main = channel_readout(
             sys,
             &desc.channel,
             &rig.sensor,
-            rig.operator.applied,
+            rig.operator.last,
             rig.time,
-            &sim.narrow_phase,
+            narrow_phase,
             params,
         );
         let world_axis = |c: usize| {
             let a = sys.end[c].axis;
             Vec3::new(a.x, a.y, a.z)
         };
-        let mut felt = world_axis(desc.channel.master) * readout.felt_force as f32;
-        let mut contact = world_axis(desc.channel.slave) * readout.contact_force as f32;
-        let mut outs = Vec::with_capacity(desc.others.len());
+        let mut felt = world_axis(desc.channel.master) * main.felt_force as f32;
+        let mut contact = world_axis(desc.channel.slave) * main.contact_force as f32;
+        let mut others = Vec::with_capacity(desc.others.len());
         for (k, ch) in desc.others.iter().enumerate() {
             let r = channel_readout(
                 sys,
                 ch,
                 rig.other_sensors.get(k).unwrap_or(&rig.sensor),
-                rig.others[k].applied,
+                rig.others[k].last,
                 rig.time,
-                &sim.narrow_phase,
+                narrow_phase,
                 params,
             );
             felt += world_axis(ch.master) * r.felt_force as f32;
             contact += world_axis(ch.slave) * r.contact_force as f32;
-            outs.push(ChannelReadout {
+            others.push(ChannelReadout {
                 channel: ch.name.clone(),
                 readout: r,
             });
         }
-        if let Some(mut o) = other_readouts {
-            o.0 = outs;
+        let m = contact.length();
+        let vectors = TeleopForceVectors {
+            felt,
+            contact,
+            transparency_error: if m > crate::scenario::vector::MIN_CONTACT_N as f32 {
+                (felt - contact).length() / m
+            } else {
+                f32::NAN
+            },
+        };
+        Self {
+            main,
+            others,
+            vectors,
         }
-        if let Some(mut v) = vectors {
-            let m = contact.length();
-            *v = TeleopForceVectors {
-                felt,
-                contact,
-                transparency_error: if m > crate::scenario::vector::MIN_CONTACT_N as f32 {
-                    (felt - contact).length() / m
-                } else {
-                    f32::NAN
-                },
-            };
-        }
-        mirror(sys, &mut cyl, &mut valves, &mut lines, &mut ctrls);
     }
 }
 
-/// What the operator of a channel other than the driven one does: its [`ChannelInputs`] entry,
-/// else released.
-fn other_input(inputs: Option<&ChannelInputs>, name: &str) -> OperatorInput {
-    inputs
+/// The operator configuration of a channel for the step from `t` \[s\]: its script, else its
+/// live input held over the step ([`crate::scenario::operator::live`]); `None` when released.
+pub(crate) fn operator_config(
+    script: Option<&OperatorConfig>,
+    input: &OperatorInput,
+    t: f64,
+) -> Option<OperatorConfig> {
+    if let Some(s) = script {
+        return Some(s.clone());
+    }
+    match *input {
+        OperatorInput::HandPosition { x_h, v_h } => Some(live(Drive::HandPosition, x_h, v_h, t)),
+        OperatorInput::HandForce { force } => Some(live(Drive::HandForce, force, 0.0, t)),
+        OperatorInput::RodForce { force } => Some(live(Drive::RodForce, force, 0.0, t)),
+        OperatorInput::Released => None,
+    }
+}
+
+/// The operator configuration of channel `name` (not the driven one): its [`ScriptedChannels`]
+/// entry, else its [`ChannelInputs`] entry, else released.
+pub(crate) fn other_config(
+    scripts: Option<&ScriptedChannels>,
+    inputs: Option<&ChannelInputs>,
+    name: &str,
+    t: f64,
+) -> Option<OperatorConfig> {
+    let input = inputs
         .and_then(|i| i.0.iter().find(|c| c.channel == name))
-        .map_or(OperatorInput::Released, |c| c.input)
-}
-
-/// The operator's explicit load \[N\] on master `m` at the scheme's kick time, the rod's state
-/// predicted there (`PneumaticSystem::kick_state`; the input's rate carries the hand forward),
-/// and the hand position \[m\]; records the step's start in `op`.
-fn load_at_kick(
-    sys: &PneumaticSystem,
-    m: usize,
-    model: &crate::pneumatics::HandParams,
-    input: &OperatorInput,
-    op: &mut OperatorState,
-) -> (f64, f64) {
-    let x_m = sys.start[m].q - sys.generators[m].q_min;
-    op.x_master_start = x_m;
-    let tau = sys.kick_time();
-    let (f, x_h) = match *input {
-        OperatorInput::HandPosition { x_h, v_h } => {
-            (sys.hand_force_at_kick(m, model, x_h + v_h * tau, v_h), x_h)
-        }
-        OperatorInput::HandForce { force } => {
-            let (xk, vk) = sys.hand_at_kick(m, model, force, op.hand_state);
-            (sys.hand_force_at_kick(m, model, xk, vk), op.hand_state.0)
-        }
-        OperatorInput::RodForce { force } => (force, x_m),
-        OperatorInput::Released => (0.0, x_m),
-    };
-    if !matches!(input, OperatorInput::HandForce { .. }) {
-        // Keep the force-driven hand where the master is, ready for a switch of drive.
-        op.hand_state = (x_h, 0.0);
-    }
-    (f, x_h)
-}
-
-/// After the step of `dt` \[s\]: advances a force-driven hand along master `m`'s path and sets
-/// `op.applied` to the felt force at the end of the step (what the readout's time says) and the
-/// hand position.
-fn end_of_step(
-    sys: &PneumaticSystem,
-    m: usize,
-    model: &crate::pneumatics::HandParams,
-    input: &OperatorInput,
-    op: &mut OperatorState,
-    dt: f64,
-) {
-    let x_m1 = sys.positions()[m];
-    if let OperatorInput::HandForce { force } = *input {
-        let x_m0 = op.x_master_start;
-        let v_path = (x_m1 - x_m0) / dt;
-        let (xh, vh) = op.hand_state;
-        op.hand_state = model.step_force_driven(force, xh, vh, x_m0, v_path, dt);
-    }
-    op.applied = match *input {
-        OperatorInput::HandPosition { x_h, v_h } => {
-            let xh = x_h + v_h * dt;
-            (sys.hand_force_at_end(m, model, xh, v_h), xh)
-        }
-        OperatorInput::HandForce { .. } => {
-            let (xh, vh) = op.hand_state;
-            (sys.hand_force_at_end(m, model, xh, vh), xh)
-        }
-        OperatorInput::RodForce { force } => (force, x_m1),
-        OperatorInput::Released => (0.0, x_m1),
-    };
+        .map_or(OperatorInput::Released, |c| c.input);
+    operator_config(scripts.and_then(|s| s.get(name)), &input, t)
 }
 
 /// The figures of channel `ch` after a step: `applied` = (felt force \[N\], hand position \[m\]).
-fn channel_readout(
+pub(crate) fn channel_readout(
     sys: &PneumaticSystem,
     ch: &RigChannel,
     sensor: &ContactSensor,
@@ -518,7 +513,7 @@ fn channel_readout(
 }
 
 /// Copies the network state into the reflected mirror components.
-fn mirror(
+pub(crate) fn mirror(
     sys: &PneumaticSystem,
     cyl: &mut Cylinders,
     valves: &mut Valves,

@@ -109,6 +109,18 @@ pub enum Profile {
         /// The channel's master axis, world frame, unit.
         axis: [f64; 3],
     },
+    /// A live input (the Bevy plugin's mouse, keys or haptic device, set each game step, not
+    /// written in a scenario): `value + rate·(t − since)` for every `t`
+    /// ([`super::operator::live`]).
+    #[serde(skip)]
+    Live {
+        /// Value at `since`.
+        value: f64,
+        /// Rate (per second).
+        rate: f64,
+        /// Time of the sample \[s\].
+        since: f64,
+    },
 }
 
 impl Profile {
@@ -201,6 +213,7 @@ impl Profile {
                 (points[points.len() - 1][1], 0.0)
             }
             Profile::Path { path, axis } => path.along(*axis, default, t),
+            Profile::Live { value, rate, since } => (value + rate * (t - since), *rate),
         }
     }
 
@@ -287,6 +300,11 @@ impl Profile {
                 Ok(())
             }
             Profile::Path { path, .. } => path.check(),
+            Profile::Live { value, rate, since } => {
+                finite("value", *value)?;
+                finite("rate", *rate)?;
+                finite("since", *since)
+            }
         }
     }
 }

@@ -4,6 +4,7 @@ pub mod config;
 pub mod divergence;
 pub mod energy;
 pub mod error;
+pub mod operator;
 pub mod path;
 pub mod reference_check;
 pub mod runner;

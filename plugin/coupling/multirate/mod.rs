@@ -38,8 +38,7 @@ impl WorldClock {
     /// so the rig's step `T/N` is the largest that nests and does not exceed `max_rig_dt`
     /// (64 Hz with 1 ms: `N` = 16, 0.977 ms). `None` for non-positive or non-finite steps.
     pub fn new(world_dt: f64, max_rig_dt: f64) -> Option<Self> {
-        if !(world_dt.is_finite() && max_rig_dt.is_finite() && world_dt > 0.0 && max_rig_dt > 0.0)
-        {
+        if !(world_dt.is_finite() && max_rig_dt.is_finite() && world_dt > 0.0 && max_rig_dt > 0.0) {
             return None;
         }
         let r = world_dt / max_rig_dt;

@@ -122,7 +122,10 @@ pub struct ProxySet {
 /// Bounding box of `co` at its body's current pose (collider poses are synced from bodies only
 /// during a step).
 fn collider_aabb(co: &Collider, bodies: &RigidBodySet) -> Aabb {
-    match (co.parent().and_then(|b| bodies.get(b)), co.position_wrt_parent()) {
+    match (
+        co.parent().and_then(|b| bodies.get(b)),
+        co.position_wrt_parent(),
+    ) {
         (Some(rb), Some(local)) => co.shape().compute_aabb(&(*rb.position() * *local)),
         _ => co.compute_aabb(),
     }
@@ -191,7 +194,9 @@ impl ProxySet {
             if !collider_aabb(co, game_bodies).intersects(&region) {
                 continue;
             }
-            let body = co.parent().and_then(|b| game_bodies.get(b).map(|rb| (b, rb)));
+            let body = co
+                .parent()
+                .and_then(|b| game_bodies.get(b).map(|rb| (b, rb)));
             let same = |p: &Proxy| match body {
                 Some((b, _)) => p.game_body == Some(b),
                 None => p.game_body.is_none() && p.game_collider == h,

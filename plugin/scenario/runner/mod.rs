@@ -13,6 +13,7 @@
 
 use super::config::{Drive, Fault, Obstacle, OperatorConfig, ScenarioConfig, SlaveMode};
 use super::error::ScenarioError;
+use super::operator::OperatorState;
 use super::trace::TraceRow;
 use crate::coupling::multirate::{ProxySet, WorldClock};
 use crate::coupling::PneumaticSystem;

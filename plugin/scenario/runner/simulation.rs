@@ -17,11 +17,8 @@ pub struct Simulation {
     pub time: f64,
     /// Steps taken.
     pub steps: u64,
-    pub(super) hand_x: f64,
-    pub(super) hand_v: f64,
-    pub(super) x_m_initial: f64,
-    pub(super) last_hand_force: f64,
-    pub(super) last_hand_pos: f64,
+    /// The scenario channel's operator.
+    pub(super) op: OperatorState,
     pub(super) controller_switched: bool,
     pub(super) _built: Built,
     pub(super) fault_active: Vec<bool>,
@@ -55,19 +52,18 @@ pub(super) struct ChannelDrive {
     /// Master cylinder index.
     pub(super) master: usize,
     pub(super) op: Option<OperatorConfig>,
-    /// Force-driven hand state (position \[m\], velocity [m/s]).
-    pub(super) hand: (f64, f64),
-    pub(super) x_m_initial: f64,
-    /// Master coordinate at the start of the step \[m\].
-    pub(super) x_m_start: f64,
-    pub(super) last_force: f64,
-    pub(super) last_pos: f64,
+    /// That operator's state.
+    pub(super) state: OperatorState,
 }
 
 /// Rig colliders: group 1; the end effector `ee`: groups 1 and 2 (touches obstacles).
 fn set_rig_groups(rig: &RigInstance, ee: &str, world: &mut PhysicsWorld) {
     for (link, cols) in &rig.colliders {
-        let m = if link == ee { G_RIG | G_OBSTACLE } else { G_RIG };
+        let m = if link == ee {
+            G_RIG | G_OBSTACLE
+        } else {
+            G_RIG
+        };
         for c in cols {
             if let Some(co) = world.colliders.get_mut(*c) {
                 co.set_collision_groups(InteractionGroups::new(
@@ -92,7 +88,11 @@ fn multirate_worlds(
 ) -> Result<(PhysicsWorld, RigInstance, GameWorld), ScenarioError> {
     let cfg = &scenario.config;
     let clock = WorldClock::new(world_step, cfg.physics_step).ok_or_else(|| {
-        ScenarioError::invalid(&scenario.file, "world_step", "not a valid world step".into())
+        ScenarioError::invalid(
+            &scenario.file,
+            "world_step",
+            "not a valid world step".into(),
+        )
     })?;
     let mut inner = PhysicsWorld::new();
     inner.gravity = world.gravity;
@@ -127,82 +127,6 @@ fn multirate_worlds(
             substep: 0,
         },
     ))
-}
-
-/// The operator `op`'s load \[N\] on master `m` for the step from `t`: the force at the scheme's
-/// kick time and its jump at `t` (a drive that starts or steps there). `hand_now` is a
-/// force-driven hand's state, `x0` the master's initial coordinate (hand-position profiles are
-/// relative to it).
-fn operator_load(
-    sys: &PneumaticSystem,
-    hand: &HandParams,
-    op: &OperatorConfig,
-    m: usize,
-    t: f64,
-    hand_now: (f64, f64),
-    x0: f64,
-) -> (f64, f64) {
-    let tk = t + sys.kick_time();
-    // The drive's value at time `ta`, a force-driven hand at `hand_xv`.
-    let load_at = |ta: f64, (hx, hv): (f64, f64)| -> f64 {
-        match op.drive {
-            Drive::HandPosition => {
-                let (xh, vh) = op.profile.eval(ta, x0);
-                sys.hand_force_at_kick(m, hand, xh, vh)
-            }
-            Drive::HandForce => sys.hand_force_at_kick(m, hand, hx, hv),
-            Drive::RodForce => op.profile.eval(ta, 0.0).0,
-        }
-    };
-    let hand_kick = match op.drive {
-        Drive::HandForce => {
-            let f_h = op.profile.eval(t, 0.0).0;
-            sys.hand_at_kick(m, hand, f_h, hand_now)
-        }
-        _ => hand_now,
-    };
-    let mut f_load = load_at(tk, hand_kick);
-    // A drive that starts or steps at t (the hand's state is continuous).
-    let eps = 1e-9 * t.abs().max(1.0);
-    let mut jump = load_at(t + eps, hand_now) - load_at(t - eps, hand_now);
-    if let Some(p) = op.disturbance.as_ref() {
-        f_load += p.eval(tk, 0.0).0;
-        jump += p.eval(t + eps, 0.0).0 - p.eval(t - eps, 0.0).0;
-    }
-    (f_load, jump)
-}
-
-/// After the Rapier step from `t` to `t + dt`: advances a force-driven hand (`hand`, from the
-/// master's start coordinate `x_m` \[m\]) and returns what the trace reports at `t + dt`, the
-/// hand's force on the rod \[N\] and the hand position \[m\].
-#[allow(clippy::too_many_arguments)] // the operator's state, each a separate physical input
-fn operator_end(
-    sys: &PneumaticSystem,
-    hand_p: &HandParams,
-    op: &OperatorConfig,
-    m: usize,
-    (t, dt): (f64, f64),
-    hand: &mut (f64, f64),
-    x_m: f64,
-    x0: f64,
-) -> (f64, f64) {
-    let x_m1 = sys.positions()[m];
-    if op.drive == Drive::HandForce {
-        let v_path = (x_m1 - x_m) / dt;
-        let f_h = op.profile.eval(t + 0.5 * dt, 0.0).0;
-        *hand = hand_p.step_force_driven(f_h, hand.0, hand.1, x_m, v_path, dt);
-    }
-    // The hand force at t + dt, from the end positions and the end velocity (second-order
-    // estimate).
-    let t1 = t + dt;
-    match op.drive {
-        Drive::HandPosition => {
-            let (xh, vh) = op.profile.eval(t1, x0);
-            (sys.hand_force_at_end(m, hand_p, xh, vh), xh)
-        }
-        Drive::HandForce => (sys.hand_force_at_end(m, hand_p, hand.0, hand.1), hand.0),
-        Drive::RodForce => (op.profile.eval(t1, 0.0).0, x_m1),
-    }
 }
 
 impl Simulation {
@@ -296,11 +220,7 @@ impl Simulation {
                     channel: i,
                     master: c.master,
                     op: cfg.drives.get(&c.name).cloned(),
-                    hand: (x0, 0.0),
-                    x_m_initial: x0,
-                    x_m_start: x0,
-                    last_force: 0.0,
-                    last_pos: x0,
+                    state: OperatorState::at(x0),
                 }
             })
             .collect();
@@ -368,11 +288,7 @@ impl Simulation {
             scenario: own,
             time: 0.0,
             steps: 0,
-            hand_x: x_m0,
-            hand_v: 0.0,
-            x_m_initial: x_m0,
-            last_hand_force: 0.0,
-            last_hand_pos: x_m0,
+            op: OperatorState::at(x_m0),
             controller_switched: false,
             _built: built,
             fault_active: vec![false; cfg.faults.len()],
@@ -454,8 +370,13 @@ impl Simulation {
         if let Some(g) = self.game.as_mut().filter(|g| g.substep == 0) {
             // A world step starts: mirror the obstacles near the end effectors.
             let ws = g.clock.world_dt as Real;
-            g.proxies
-                .sync(&mut self.world, &g.world.bodies, &g.world.colliders, ws, |_| false);
+            g.proxies.sync(
+                &mut self.world,
+                &g.world.bodies,
+                &g.world.colliders,
+                ws,
+                |_| false,
+            );
         }
         let w = &mut self.world;
         self.rig.system.pre_step(
@@ -466,18 +387,10 @@ impl Simulation {
         );
         // The operator's load, explicit: evaluated at the scheme's kick time with the rod in
         // its predicted kick state (`PneumaticSystem::kick_state`).
-        let sys = &self.rig.system;
-        let x_m = sys.start[ch_master].q - sys.generators[ch_master].q_min;
         let hand = &self.scenario.hand;
-        let (f_load, jump) = operator_load(
-            sys,
-            hand,
-            &cfg.operator,
-            ch_master,
-            t,
-            (self.hand_x, self.hand_v),
-            self.x_m_initial,
-        );
+        let (f_load, jump) =
+            self.op
+                .load(&self.rig.system, hand, Some(&cfg.operator), ch_master, t);
         self.rig.system.add_rod_load(
             &mut w.bodies,
             &mut w.impulse_joints,
@@ -492,10 +405,12 @@ impl Simulation {
         );
         // The other channels' operators, the same way.
         for d in &mut self.drives {
-            let sys = &self.rig.system;
-            d.x_m_start = sys.start[d.master].q - sys.generators[d.master].q_min;
-            let Some(op) = &d.op else { continue };
-            let (f, j) = operator_load(sys, hand, op, d.master, t, d.hand, d.x_m_initial);
+            let (f, j) = d
+                .state
+                .load(&self.rig.system, hand, d.op.as_ref(), d.master, t);
+            if d.op.is_none() {
+                continue;
+            }
             self.rig.system.add_rod_load(
                 &mut w.bodies,
                 &mut w.impulse_joints,
@@ -524,34 +439,10 @@ impl Simulation {
             }
         }
         let sys = &self.rig.system;
-        let mut hand_state = (self.hand_x, self.hand_v);
-        let (f_hand, x_hand) = operator_end(
-            sys,
-            hand,
-            &cfg.operator,
-            ch_master,
-            (t, dt),
-            &mut hand_state,
-            x_m,
-            self.x_m_initial,
-        );
-        (self.hand_x, self.hand_v) = hand_state;
-        self.last_hand_force = f_hand;
-        self.last_hand_pos = x_hand;
+        self.op
+            .end(sys, hand, Some(&cfg.operator), ch_master, (t, dt));
         for d in &mut self.drives {
-            (d.last_force, d.last_pos) = match &d.op {
-                Some(op) => operator_end(
-                    sys,
-                    hand,
-                    op,
-                    d.master,
-                    (t, dt),
-                    &mut d.hand,
-                    d.x_m_start,
-                    d.x_m_initial,
-                ),
-                None => (0.0, sys.positions()[d.master]),
-            };
+            d.state.end(sys, hand, d.op.as_ref(), d.master, (t, dt));
         }
         self.time = (self.steps + 1) as f64 * dt;
         self.steps += 1;
@@ -563,7 +454,7 @@ impl Simulation {
     /// The trace row of the scenario's channel for the current state (forces: those of the
     /// last step).
     pub fn row(&self) -> TraceRow {
-        self.row_of(self.channel, self.last_hand_force, self.last_hand_pos)
+        self.row_of(self.channel, self.op.last.0, self.op.last.1)
     }
 
     /// Names of the rig's other channels, in the order of [`Self::channel_rows`].
@@ -579,7 +470,7 @@ impl Simulation {
     /// force and the master's position as the hand's.
     pub fn channel_rows(&self, mut f: impl FnMut(usize, TraceRow)) {
         for (k, d) in self.drives.iter().enumerate() {
-            f(k, self.row_of(d.channel, d.last_force, d.last_pos));
+            f(k, self.row_of(d.channel, d.state.last.0, d.state.last.1));
         }
     }
 
@@ -680,7 +571,7 @@ impl Simulation {
             },
         };
         let profile = cfg.operator.profile.clone();
-        let x0 = self.x_m_initial;
+        let x0 = self.op.x_initial;
         let drive = match cfg.operator.drive {
             Drive::HandPosition => {
                 ReferenceDrive::HandPosition(Box::new(move |t| profile.eval(t, x0)))
@@ -707,7 +598,7 @@ impl Simulation {
         for c in 0..r.v.len() {
             r.v[c] = sys.velocity(c);
         }
-        r.hand_state = (self.hand_x, self.hand_v);
+        r.hand_state = self.op.hand;
         if let Some(d) = cfg.operator.disturbance.clone() {
             r.disturbance = Some(Box::new(move |t| d.eval(t, 0.0)));
         }
