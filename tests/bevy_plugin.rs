@@ -628,3 +628,309 @@ fn a_two_axis_gantry_is_driven_on_every_channel_and_reads_out_world_force_vector
     let last = vectors.last().unwrap();
     assert!(last.transparency_error < 0.01, "{last:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Multirate stepping at a game's 64 Hz (issue 24): the rig at its own step inside each game
+// step, against the headless runner at 1 ms on the same scenarios.
+// ---------------------------------------------------------------------------------------------
+
+/// The game's fixed step [s]: Bevy's default 64 Hz.
+const GAME_DT: f64 = 1.0 / 64.0;
+
+/// A shipped scenario with some of its lines replaced (`(old, new)` pairs, each present).
+fn scenario_edit(name: &str, edits: &[(&str, &str)]) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios")
+        .join(name);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (old, new) in edits {
+        assert!(text.contains(old), "{name} has no `{old}`");
+        text = text.replace(old, new);
+    }
+    Scenario::from_str(&text, name, path.parent().unwrap()).expect("variant loads")
+}
+
+/// Every rig step's readout of a multirate rig over `frames` game steps at 64 Hz.
+fn run_rig_steps(app: &mut App, rig: Entity, frames: u64) -> Vec<TeleopReadout> {
+    use pneumatic_teleop::bevy_plugin::multirate::RigWorld;
+    let mut out = Vec::new();
+    let mut taken = 0;
+    let mut updates = 0;
+    while taken < frames {
+        app.update();
+        updates += 1;
+        assert!(updates < frames + 10, "fixed steps stalled at {taken}");
+        let Some(r) = app.world().get::<TeleopRigState>(rig) else {
+            continue;
+        };
+        if r.steps > taken {
+            assert_eq!(r.steps, taken + 1, "one game step per update");
+            taken = r.steps;
+            out.extend_from_slice(&app.world().get::<RigWorld>(rig).unwrap().rig_steps);
+        }
+    }
+    out
+}
+
+/// The runner's trace value `f` at time `t` [s], linear between its 1 ms rows (the
+/// interpolation error, `Δt²·ÿ/8`, is below 1e-5 of the amplitude for these drives).
+fn at(
+    trace: &[pneumatic_teleop::scenario::TraceRow],
+    t: f64,
+    f: impl Fn(&pneumatic_teleop::scenario::TraceRow) -> f64,
+) -> f64 {
+    let dt = trace[1].t_s - trace[0].t_s;
+    let i = (((t - trace[0].t_s) / dt).floor() as usize).min(trace.len() - 2);
+    let (a, b) = (&trace[i], &trace[i + 1]);
+    let s = ((t - a.t_s) / (b.t_s - a.t_s)).clamp(0.0, 1.0);
+    f(a) + s * (f(b) - f(a))
+}
+
+/// Largest deviation of the Bevy rig steps from the runner over the run, divided by the
+/// runner's amplitude (half its peak-to-peak): docs/coupling.md's error figure.
+fn max_error(
+    rows: &[TeleopReadout],
+    trace: &[pneumatic_teleop::scenario::TraceRow],
+    bevy: impl Fn(&TeleopReadout) -> f64,
+    runner: impl Fn(&pneumatic_teleop::scenario::TraceRow) -> f64 + Copy,
+) -> f64 {
+    let (lo, hi) = trace
+        .iter()
+        .map(runner)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+    let amp = 0.5 * (hi - lo);
+    let t_end = trace.last().unwrap().t_s;
+    rows.iter()
+        .filter(|r| r.time <= t_end)
+        .map(|r| (bevy(r) - at(trace, r.time, runner)).abs())
+        .fold(0.0, f64::max)
+        / amp
+}
+
+/// A multirate rig of scenario `s` driven by its script in a 64 Hz headless app.
+fn multirate_app(s: &Scenario) -> (App, Entity) {
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+    let rig = spawn(
+        &mut app,
+        &TeleopRigSpec::from_scenario(s),
+        Some(script_of(s)),
+    );
+    (app, rig)
+}
+
+/// Free-slave tracking at 64 Hz (5 mm / 2 Hz, 20 mm / 0.4 Hz hand positions; 3 N / 1.5 Hz hand
+/// force): master and slave within 1 % of their amplitude of the runner at 1 ms, the felt force
+/// within 3 % of its amplitude, the force-driven hand within 2 % (issue 24's bounds). Both sides
+/// are the same coupling at 0.977 and 1 ms, each within 0.03–0.2 % of the reference ODE
+/// (docs/coupling.md); what the bounds test is that the game's 64 Hz step adds nothing.
+#[test]
+fn multirate_tracking_at_64_hz_matches_the_runner_at_1_ms() {
+    let cases = [
+        (
+            "5 mm 2 Hz",
+            "profile = { kind = \"sine\", amplitude = 0.005, frequency = 2.0 }",
+            "hand_position",
+            0.01,
+        ),
+        (
+            "20 mm 0.4 Hz",
+            "profile = { kind = \"sine\", amplitude = 0.02, frequency = 0.4 }",
+            "hand_position",
+            0.01,
+        ),
+        (
+            "3 N 1.5 Hz",
+            "profile = { kind = \"sine\", amplitude = 3.0, frequency = 1.5 }",
+            "hand_force",
+            0.02,
+        ),
+    ];
+    for (name, profile, drive, bound) in cases {
+        let s = scenario_edit(
+            "tracking_5m.toml",
+            &[
+                (
+                    "profile = { kind = \"sine\", amplitude = 0.0125, frequency = 0.4 }",
+                    profile,
+                ),
+                ("drive = \"hand_position\"", &format!("drive = \"{drive}\"")),
+                ("duration = 10.0", "duration = 3.0"),
+            ],
+        );
+        let reference = scenario::run(&s, |_| {}).unwrap();
+        let (mut app, rig) = multirate_app(&s);
+        let rows = run_rig_steps(&mut app, rig, (3.0 / GAME_DT) as u64);
+        let tr = &reference.trace;
+        let e_m = max_error(&rows, tr, |r| r.x_master, |r| r.x_master_m);
+        let e_s = max_error(&rows, tr, |r| r.x_slave, |r| r.x_slave_m);
+        let e_f = max_error(&rows, tr, |r| r.felt_force, |r| r.f_hand_n);
+        println!("{name}: master {e_m:.2e}, slave {e_s:.2e}, felt {e_f:.2e}");
+        assert!(
+            e_m < bound && e_s < bound,
+            "{name}: master {e_m}, slave {e_s}"
+        );
+        assert!(e_f < 0.03, "{name}: felt {e_f}");
+    }
+}
+
+/// Wall (steady push) and held slave at 64 Hz: steady felt and contact forces within 1 % of the
+/// runner at 1 ms; the wall impact's peak contact force within 10 % (issue 24). The wall is a
+/// fixed game collider, so its proxy is the wall itself.
+#[test]
+fn multirate_wall_held_and_impact_at_64_hz_match_the_runner() {
+    for name in ["wall_5m.toml", "wall_impact_5m.toml", "held_ramp_5m.toml"] {
+        let s = scenario(name);
+        let reference = scenario::run(&s, |_| {}).unwrap();
+        let (mut app, rig) = multirate_app(&s);
+        match s.config.slave.obstacles.first() {
+            Some(pneumatic_teleop::scenario::config::Obstacle::Wall { position }) => {
+                spawn_wall(&mut app, ee_face(*position), true);
+            }
+            _ => {
+                let x_s0 = 0.5 * 0.275;
+                spawn_wall(&mut app, ee_face(x_s0), true);
+                spawn_wall(&mut app, ee_face(x_s0) - 0.03, false);
+            }
+        }
+        let rows = run_rig_steps(&mut app, rig, (s.config.duration / GAME_DT).round() as u64);
+        let tr = &reference.trace;
+        let tail = |f: &dyn Fn(&TeleopReadout) -> f64| steady(&rows, f);
+        let n = tr.len() / 10;
+        let rtail = |f: &dyn Fn(&pneumatic_teleop::scenario::TraceRow) -> f64| {
+            tr[tr.len() - n..].iter().map(f).sum::<f64>() / n as f64
+        };
+        if name == "wall_impact_5m.toml" {
+            let peak = rows.iter().map(|r| r.contact_force).fold(0.0, f64::max);
+            let peak_r = tr.iter().map(|r| r.f_contact_n).fold(0.0, f64::max);
+            println!("{name}: peak {peak} N vs runner {peak_r} N");
+            assert!(rel(peak, peak_r) < 0.1, "{name}: peak {peak} vs {peak_r}");
+            continue;
+        }
+        let (felt, felt_r) = (tail(&|r| r.felt_force), rtail(&|r| r.f_hand_n));
+        let (x, x_r) = (
+            tail(&|r| r.x_master - r.x_slave),
+            rtail(&|r| r.x_master_m - r.x_slave_m),
+        );
+        println!("{name}: felt {felt} vs {felt_r} N, x_m − x_s {x} vs {x_r} m");
+        assert!(rel(felt, felt_r) < 0.01, "{name}: felt {felt} vs {felt_r}");
+        assert!(rel(x, x_r) < 0.01, "{name}: deflection {x} vs {x_r}");
+        if name == "wall_5m.toml" {
+            let (c, c_r) = (tail(&|r| r.contact_force), rtail(&|r| r.f_contact_n));
+            assert!(rel(c, c_r) < 0.01, "{name}: contact {c} vs {c_r}");
+        }
+    }
+}
+
+/// A free dynamic box (0.5 kg, no gravity, no friction) hit by the slave in a 64 Hz world:
+/// the momentum the game's body receives equals the time integral of the rig's contact force
+/// (summed over every rig step) within 1 % (issue 24), and the momentum the proxies metered
+/// (momentum conservation across the two worlds; bound 1e-4, f32 round-off). The contact force
+/// is the metered one: the steady-load correction of Rapier's impulses reads this short impact
+/// 5 % low (measured: 0.0181 against 0.0191 N·s).
+#[test]
+fn a_box_pushed_at_64_hz_receives_the_momentum_of_the_contact_force() {
+    use pneumatic_teleop::bevy_plugin::multirate::RigWorld;
+    let s = scenario_edit(
+        "wall_5m.toml",
+        &[
+            ("mode = \"obstacles\"", "mode = \"free\""),
+            ("obstacles = [{ kind = \"wall\", position = 0.16 }]", ""),
+            ("duration = 5.0", "duration = 2.0"),
+        ],
+    );
+    let (mut app, rig) = multirate_app(&s);
+    let (m, half): (f32, f32) = (0.5, 0.04);
+    let body = app
+        .world_mut()
+        .spawn((
+            RigidBody::Dynamic,
+            Collider::cuboid(half, half, half),
+            ColliderMassProperties::Mass(m),
+            Friction::coefficient(0.0),
+            GravityScale(0.0),
+            Velocity::default(),
+            Sleeping::disabled(),
+            Transform::from_xyz(ee_face(0.16) + half, SLAVE_YZ.0, SLAVE_YZ.1),
+        ))
+        .id();
+    let rows = run_rig_steps(&mut app, rig, (2.0 / GAME_DT) as u64);
+    let dt = GAME_DT / 16.0;
+    let integral: f64 = rows.iter().map(|r| r.contact_force * dt).sum();
+    let v = app.world().get::<Velocity>(body).unwrap().linear;
+    let p = (m * v.x) as f64;
+    let delivered = app
+        .world()
+        .get::<RigWorld>(rig)
+        .unwrap()
+        .proxies
+        .delivered
+        .x as f64;
+    println!("box: m·v {p} N·s, ∫F dt {integral} N·s, delivered {delivered} N·s");
+    assert!(p > 0.01, "the box was pushed: {p} N·s");
+    assert!(rel(p, integral) < 0.01, "m·v {p} vs ∫F dt {integral}");
+    assert!(rel(p, delivered) < 1e-4, "m·v {p} vs delivered {delivered}");
+}
+
+/// The x-y gantry against the frictionless 45° wall at 64 Hz (multirate, multibody joints in
+/// the rig's world, the y channel scripted through `ScriptedChannels`): the felt vector equals
+/// the contact vector within 1 % and each axis's felt force the runner's at 1 ms (multibody
+/// joints) within 1 % (issue 24).
+#[test]
+fn multirate_gantry_against_a_45_degree_wall_at_64_hz_feels_the_contact_vector() {
+    use pneumatic_teleop::bevy_plugin::{ChannelReadouts, ScriptedChannels, TeleopForceVectors};
+    let mut s = scenario("multi_axis/gantry_wall45_5m.toml");
+    s.config.joints = pneumatic_teleop::rig::build::JointMode::Multibody;
+    let reference = scenario::run(&s, |_| {}).unwrap();
+    let (mut app, rig) = multirate_app(&s);
+    app.world_mut()
+        .entity_mut(rig)
+        .insert(ScriptedChannels(vec![(
+            "y".into(),
+            s.config.drives["y"].clone(),
+        )]));
+    let pneumatic_teleop::scenario::config::Obstacle::Plane { point, normal, .. } =
+        s.config.slave.obstacles[0].clone()
+    else {
+        panic!("the scenario's wall is a plane");
+    };
+    let n = Vec3::new(normal[0] as f32, normal[1] as f32, normal[2] as f32).normalize();
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::halfspace(n).unwrap(),
+        CollisionGroups::new(
+            Group::GROUP_3,
+            pneumatic_teleop::bevy_plugin::END_EFFECTOR_GROUP,
+        ),
+        Transform::from_xyz(point[0] as f32, point[1] as f32, point[2] as f32),
+    ));
+    let frames = (s.config.duration / GAME_DT).round() as u64;
+    let rows = run_rig_steps(&mut app, rig, frames);
+    let v = *app.world().get::<TeleopForceVectors>(rig).unwrap();
+    let y = app.world().get::<ChannelReadouts>(rig).unwrap().0[0].readout;
+    let x = rows.last().unwrap();
+    let (fx, fy) = (
+        reference.summary.steady.f_hand_n,
+        reference.channels[0].summary.steady.f_hand_n,
+    );
+    println!(
+        "gantry 64 Hz: felt {:?} contact {:?}; x {} / {fx}, y {} / {fy}",
+        v.felt, v.contact, x.felt_force, y.felt_force
+    );
+    let mag = v.contact.length();
+    assert!(
+        mag > 5.0 && (v.felt - v.contact).length() <= 0.01 * mag,
+        "{v:?}"
+    );
+    assert!(
+        rel(x.felt_force, fx) < 0.01,
+        "x felt {} vs runner {fx}",
+        x.felt_force
+    );
+    assert!(
+        rel(y.felt_force, fy) < 0.01,
+        "y felt {} vs runner {fy}",
+        y.felt_force
+    );
+}

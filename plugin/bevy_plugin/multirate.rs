@@ -251,6 +251,7 @@ pub fn step_rig_worlds(
                 t + dt,
                 &w.narrow_phase,
                 params,
+                Some(&rw.proxies.meter),
             );
             rw.rig_steps.push(r);
         }
@@ -273,7 +274,13 @@ pub fn step_rig_worlds(
         }
         let (mut readout, other_readouts, vectors) = outs;
         let w = &rw.world;
-        let vecs = TeleopVectors::read(desc, st, &w.narrow_phase, &w.integration_parameters);
+        let vecs = TeleopVectors::read(
+            desc,
+            st,
+            &w.narrow_phase,
+            &w.integration_parameters,
+            Some(&rw.proxies.meter),
+        );
         *readout = vecs.main;
         if let Some(mut o) = other_readouts {
             o.0 = vecs.others;

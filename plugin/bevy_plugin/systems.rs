@@ -366,7 +366,7 @@ pub fn post_step(
         }
         rig.time += dt;
         rig.steps += 1;
-        let vecs = TeleopVectors::read(desc, rig, &sim.narrow_phase, params);
+        let vecs = TeleopVectors::read(desc, rig, &sim.narrow_phase, params, None);
         *readout = vecs.main;
         if let Some(mut o) = other_readouts {
             o.0 = vecs.others;
@@ -389,12 +389,14 @@ pub(crate) struct TeleopVectors {
 }
 
 impl TeleopVectors {
-    /// Reads every channel of `desc` from `rig` and the contacts of `narrow_phase`.
+    /// Reads every channel of `desc` from `rig` and the contacts of `narrow_phase` (or the
+    /// exact `meter` where one runs).
     pub(crate) fn read(
         desc: &TeleopRig,
         rig: &TeleopRigState,
         narrow_phase: &bevy_rapier3d::rapier::geometry::NarrowPhase,
         params: &bevy_rapier3d::rapier::dynamics::IntegrationParameters,
+        meter: Option<&crate::coupling::multirate::ImpulseMeter>,
     ) -> Self {
         let sys = &rig.system;
         let main = channel_readout(
@@ -405,6 +407,7 @@ impl TeleopVectors {
             rig.time,
             narrow_phase,
             params,
+            meter,
         );
         let world_axis = |c: usize| {
             let a = sys.end[c].axis;
@@ -422,6 +425,7 @@ impl TeleopVectors {
                 rig.time,
                 narrow_phase,
                 params,
+                meter,
             );
             felt += world_axis(ch.master) * r.felt_force as f32;
             contact += world_axis(ch.slave) * r.contact_force as f32;
@@ -489,6 +493,7 @@ pub(crate) fn channel_readout(
     time: f64,
     narrow_phase: &bevy_rapier3d::rapier::geometry::NarrowPhase,
     params: &bevy_rapier3d::rapier::dynamics::IntegrationParameters,
+    meter: Option<&crate::coupling::multirate::ImpulseMeter>,
 ) -> TeleopReadout {
     let (m, sl) = (ch.master, ch.slave);
     let n = ch.nodes;
@@ -496,7 +501,14 @@ pub(crate) fn channel_readout(
     TeleopReadout {
         time,
         felt_force: applied.0,
-        contact_force: sensor.axial_force(narrow_phase, params, sys.end[sl].axis),
+        // The exact metered momentum where a meter runs (multirate), else the sensor's
+        // steady-load-corrected impulses.
+        contact_force: match meter {
+            Some(m) => m
+                .force_of(&sensor.colliders, params.dt as f64)
+                .dot(sys.end[sl].axis) as f64,
+            None => sensor.axial_force(narrow_phase, params, sys.end[sl].axis),
+        },
         in_contact: sensor.in_contact(narrow_phase),
         x_hand: applied.1,
         x_master: sys.positions()[m],

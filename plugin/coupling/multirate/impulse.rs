@@ -61,8 +61,15 @@ pub struct ImpulseMeter {
 }
 
 impl ImpulseMeter {
-    /// A meter for the tool made of `tool`'s colliders.
-    pub fn new(tool: Vec<ColliderHandle>) -> Self {
+    /// A meter for the tool made of `tool`'s colliders (each counted once: channels of a
+    /// multi-axis rig share their end effector).
+    pub fn new(mut tool: Vec<ColliderHandle>) -> Self {
+        let mut seen = Vec::with_capacity(tool.len());
+        tool.retain(|c| {
+            let new = !seen.contains(c);
+            seen.push(*c);
+            new
+        });
         Self {
             tool,
             ..Default::default()
@@ -79,11 +86,27 @@ impl ImpulseMeter {
         self.pairs.iter().map(|p| p.impulse).sum()
     }
 
+    /// Mean force \[N\] (world frame) the tool colliders `of` exerted on everything else during
+    /// the last step of `dt` \[s\]: their pairs' momentum over `dt` (exact where the steady-load
+    /// correction of [`crate::coupling::contact`] is not: impacts, first and last steps).
+    pub fn force_of(&self, of: &[ColliderHandle], dt: f64) -> Vector {
+        let j: Vector = self
+            .pairs
+            .iter()
+            .filter(|p| of.contains(&p.tool))
+            .map(|p| p.impulse)
+            .sum();
+        j / dt as Real
+    }
+
     /// Reads the step just taken from `narrow_phase` (whose colliders are `colliders`).
     pub fn after_step(&mut self, narrow_phase: &NarrowPhase, colliders: &ColliderSet) {
         self.pairs.clear();
         self.next_warm.clear();
-        for &c in &self.tool {
+        for (i, &c) in self.tool.iter().enumerate() {
+            if self.tool[..i].contains(&c) {
+                continue; // listed twice
+            }
             for pair in narrow_phase.contact_pairs_with(c) {
                 let tool_first = self.tool.contains(&pair.collider1);
                 if tool_first == self.tool.contains(&pair.collider2) {
