@@ -6,7 +6,8 @@
 //! [`OperatorInput`] and [`ChannelInputs`]); when the tool meets the wall, the arrows show the
 //! force the operator feels (yellow, at the master handle) and the contact force (magenta, at
 //! the tool) as world vectors ([`TeleopForceVectors`]), and the HUD prints both and the vector
-//! transparency `|F_felt − F_contact|/|F_contact|`.
+//! transparency `|F_felt − F_contact|/|F_contact|`. The world steps at Bevy's 64 Hz; the rig
+//! runs its own 1 kHz loop inside each step (multirate stepping, `docs/bevy.md`).
 //!
 //! Run: `cargo run --features bevy_render --example bevy_gantry`
 //!
@@ -61,11 +62,9 @@ fn main() {
     let mut app = App::new();
     app.add_plugins(window::window_plugins("pneumatic_teleop — x-y gantry"))
         .add_plugins(RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule())
-        // 1 kHz: with impulse joints (the plugin's representation) the carried y cylinder's fixed
-        // joint is too soft at a game's 64 Hz — the y axis binds and never reaches the wall
-        // (measured headless: impulse joints reach the 45° wall's 4.12 N per axis at 1–2 ms, 3.4 N
-        // at 4 ms, not at all at 15.6 ms; multibody joints at every step).
-        .add_plugins(PneumaticTeleopPlugin::with_rate(1000.0))
+        // The game's own 64 Hz: the rig runs its 1 kHz loop in a world of its own inside each
+        // game step, with multibody joints (the carried y cylinder exact; docs/bevy.md).
+        .add_plugins(PneumaticTeleopPlugin::default())
         .add_plugins(PneumaticTeleopVisualsPlugin::default())
         .insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
         .insert_resource(Hand {

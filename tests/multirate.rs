@@ -63,9 +63,9 @@ fn a_world_step_that_is_not_a_multiple_of_the_physics_step_is_refused() {
     let path = root().join("assets/scenarios/wall_5m.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     let text = text.replacen("\n[", "\nworld_step = 0.0155\n[", 1);
-    let e = Scenario::from_str(&text, "wall.toml", path.parent().unwrap())
-        .err()
-        .expect("refused");
+    let Err(e) = Scenario::from_str(&text, "wall.toml", path.parent().unwrap()) else {
+        panic!("a world step of 15.5 physics steps was accepted");
+    };
     let msg = e.to_string();
     assert!(
         msg.contains("world_step") && msg.contains("wall.toml"),
@@ -183,6 +183,11 @@ fn a_wall_at_a_64_hz_world_step_is_felt_as_in_one_world_at_1_ms() {
     assert!(multi.sim.game.is_some());
 }
 
+/// The 2 kg box of `box_push_5m.toml` (μ = 0.3) pushed in its own 64 Hz world: the momentum the
+/// proxies handed to the game's box (metered from the solver's impulses) equals the time
+/// integral of the rig's contact force (the steady-load-corrected sensor, an independent
+/// reading) within 1 %, and while the box slides at 20 and 40 mm/s the felt force is the
+/// one-world run's within 1 % (window means: `μ·m·g` + the viscous terms, no transients).
 #[test]
 fn a_box_pushed_in_a_64_hz_world_receives_the_momentum_of_the_contact_force() {
     let multi = run(&scenario_with("box_push_5m.toml", MULTIRATE));
@@ -190,19 +195,49 @@ fn a_box_pushed_in_a_64_hz_world_receives_the_momentum_of_the_contact_force() {
     let dt = multi.sim.scenario.config.physics_step;
     let integral: f64 = multi.contact.iter().sum::<f64>() * dt;
     let delivered = g.proxies.delivered.x as f64;
-    println!("∫F dt = {integral}, delivered {delivered}");
-    let one = run(&scenario::Scenario::from_file(
-        &root().join("assets/scenarios/box_push_5m.toml"),
-    )
-    .unwrap());
-    let n = one.contact.len().min(multi.contact.len());
-    let mut emax: f64 = 0.0;
-    for i in 0..n {
-        emax = emax.max((one.contact[i] - multi.contact[i]).abs());
+    assert!(integral > 10.0, "pushed: {integral} N·s");
+    assert!(
+        (delivered - integral).abs() < 0.01 * integral,
+        "delivered {delivered} vs ∫F dt {integral}"
+    );
+    let one = run(&Scenario::from_file(&root().join("assets/scenarios/box_push_5m.toml")).unwrap());
+    let window_mean = |r: &Run, t0: f64, t1: f64| {
+        let v: Vec<f64> =
+            r.t.iter()
+                .zip(&r.felt)
+                .filter(|(t, _)| **t >= t0 && **t <= t1)
+                .map(|(_, f)| *f)
+                .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    for (t0, t1) in [(2.0, 3.4), (4.0, 4.9)] {
+        let (a, b) = (window_mean(&one, t0, t1), window_mean(&multi, t0, t1));
+        assert!(
+            (a - b).abs() < 0.01 * a,
+            "sliding {t0}-{t1} s: felt {b} vs one world {a}"
+        );
     }
-    println!(
-        "box: max |contact diff| {emax}, felt tails {} / {}",
-        mean_tail(&one.felt, 0.1),
-        mean_tail(&multi.felt, 0.1)
+}
+
+/// A spring plate (a prismatic joint's spring in the obstacles' world, which the plate's proxy
+/// does not have) at a 64 Hz world step: the environment force carries the spring into the
+/// rig's steps, so the steady contact force and the slave's travel into the plate (`F/k`,
+/// 6 mm) are the one-world run's within 1 %.
+#[test]
+fn a_spring_plate_in_a_64_hz_world_pushes_back_with_its_spring() {
+    let s = scenario_with("soft_plate_5m.toml", MULTIRATE);
+    let one =
+        run(&Scenario::from_file(&root().join("assets/scenarios/soft_plate_5m.toml")).unwrap());
+    let multi = run(&s);
+    let (f1, f2) = (mean_tail(&one.felt, 0.1), mean_tail(&multi.felt, 0.1));
+    let (c1, c2) = (mean_tail(&one.contact, 0.1), mean_tail(&multi.contact, 0.1));
+    println!("plate: felt {f1} / {f2}, contact {c1} / {c2}");
+    assert!((f2 - f1).abs() < 0.01 * f1.abs(), "felt {f2} vs {f1}");
+    assert!((c2 - c1).abs() < 0.01 * c1.abs(), "contact {c2} vs {c1}");
+    let travel = |r: &Run| mean_tail(&r.x_slave, 0.1) - r.x_slave[0];
+    let (d1, d2) = (travel(&one), travel(&multi));
+    assert!(
+        d1 > 0.004 && (d2 - d1).abs() < 0.01 * d1,
+        "travel {d2} vs {d1} m"
     );
 }

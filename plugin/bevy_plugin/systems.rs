@@ -485,6 +485,7 @@ pub(crate) fn other_config(
 }
 
 /// The figures of channel `ch` after a step: `applied` = (felt force \[N\], hand position \[m\]).
+#[allow(clippy::too_many_arguments)] // the channel's state and the three contact inputs
 pub(crate) fn channel_readout(
     sys: &PneumaticSystem,
     ch: &RigChannel,

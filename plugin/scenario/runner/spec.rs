@@ -283,7 +283,7 @@ impl Scenario {
         if let Some(v) = c.world_step {
             pos("world_step", v)?;
             let r = v / c.physics_step;
-            if r > 1e6 || r < 1.0 - 1e-9 || (r - r.round()).abs() > 1e-9 * r {
+            if !(1.0 - 1e-9..=1e6).contains(&r) || (r - r.round()).abs() > 1e-9 * r {
                 return Err(ScenarioError::invalid(
                     f,
                     "world_step",
