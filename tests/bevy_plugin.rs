@@ -934,3 +934,114 @@ fn multirate_gantry_against_a_45_degree_wall_at_64_hz_feels_the_contact_vector()
         y.felt_force
     );
 }
+
+/// Synthetic mouse, keyboard and gamepad input through `TeleopInputPlugin` moves each channel's
+/// hand as `TeleopInputMap` maps it: a 100 px drag right at 0.1 mm/px is 10 mm on x, a drag up
+/// on the gantry map is +y, a key held for 32 frames at 20 mm/s is 10 mm, a full stick likewise;
+/// the release key lets go (Released) and force mode gives HandForce (issue 24).
+#[test]
+fn synthetic_mouse_keyboard_and_gamepad_input_move_the_hand_as_mapped() {
+    use bevy::input::gamepad::{Gamepad, GamepadAxis};
+    use bevy::input::keyboard::{Key, KeyboardInput};
+    use bevy::input::mouse::{MouseButtonInput, MouseMotion};
+    use bevy::input::{ButtonState, InputPlugin};
+    use pneumatic_teleop::bevy_plugin::{
+        ChannelInputs, HandInputMode, TeleopInputMap, TeleopInputPlugin,
+    };
+    let s = scenario("multi_axis/gantry_wall45_5m.toml");
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+    app.add_plugins((InputPlugin, TeleopInputPlugin));
+    app.insert_resource(TeleopInputMap::gantry_xy());
+    let rig = spawn(&mut app, &TeleopRigSpec::from_scenario(&s), None);
+    for _ in 0..3 {
+        app.update();
+    }
+    let base_x = app
+        .world()
+        .get::<TeleopRigState>(rig)
+        .unwrap()
+        .x_master_initial;
+    let hand = |app: &App| -> (f64, f64) {
+        let x = match *app.world().get::<OperatorInput>(rig).unwrap() {
+            OperatorInput::HandPosition { x_h, .. } => x_h,
+            other => panic!("x: {other:?}"),
+        };
+        let y = match app.world().get::<ChannelInputs>(rig).unwrap().0[0].input {
+            OperatorInput::HandPosition { x_h, .. } => x_h,
+            other => panic!("y: {other:?}"),
+        };
+        (x, y)
+    };
+    let (x0, y0) = hand(&app);
+    assert!(
+        (x0 - base_x).abs() < 1e-12,
+        "no input, hand at the master: {x0} vs {base_x}"
+    );
+    // Drag: press, move 100 px right and 50 px up, release.
+    let window = Entity::PLACEHOLDER;
+    let button = |state| MouseButtonInput {
+        button: MouseButton::Left,
+        state,
+        window,
+    };
+    app.world_mut().write_message(button(ButtonState::Pressed));
+    app.world_mut().write_message(MouseMotion {
+        delta: Vec2::new(100.0, -50.0),
+    });
+    app.update();
+    app.world_mut().write_message(button(ButtonState::Released));
+    app.update();
+    let (x1, y1) = hand(&app);
+    assert!(((x1 - x0) - 0.01).abs() < 1e-9, "drag right: {} m", x1 - x0);
+    assert!(((y1 - y0) - 0.005).abs() < 1e-9, "drag up: {} m", y1 - y0);
+    // A key held for 32 frames of 1/64 s at 20 mm/s: 10 mm.
+    let key = |code, state| KeyboardInput {
+        key_code: code,
+        logical_key: Key::Unidentified(bevy::input::keyboard::NativeKey::Unidentified),
+        state,
+        text: None,
+        repeat: false,
+        window,
+    };
+    app.world_mut()
+        .write_message(key(KeyCode::ArrowRight, ButtonState::Pressed));
+    for _ in 0..32 {
+        app.update();
+    }
+    app.world_mut()
+        .write_message(key(KeyCode::ArrowRight, ButtonState::Released));
+    app.update();
+    let (x2, _) = hand(&app);
+    assert!(((x2 - x1) - 0.01).abs() < 1e-9, "key: {} m", x2 - x1);
+    // A gamepad's left stick fully down for 32 frames: −10 mm on y.
+    let mut pad = Gamepad::default();
+    pad.analog_mut().set(GamepadAxis::LeftStickY, -1.0);
+    let pad = app.world_mut().spawn(pad).id();
+    for _ in 0..32 {
+        app.update();
+    }
+    app.world_mut().entity_mut(pad).despawn();
+    app.update();
+    let (_, y3) = hand(&app);
+    assert!(((y3 - y1) + 0.01).abs() < 1e-9, "stick: {} m", y3 - y1);
+    // The release key lets go of the handle.
+    app.world_mut()
+        .write_message(key(KeyCode::Space, ButtonState::Pressed));
+    app.update();
+    assert_eq!(
+        *app.world().get::<OperatorInput>(rig).unwrap(),
+        OperatorInput::Released
+    );
+    app.world_mut()
+        .write_message(key(KeyCode::Space, ButtonState::Released));
+    app.update();
+    // Force mode: the commands are forces.
+    app.world_mut()
+        .write_message(key(KeyCode::Space, ButtonState::Pressed));
+    app.world_mut().resource_mut::<TeleopInputMap>().mode = HandInputMode::Force;
+    app.update();
+    assert!(matches!(
+        *app.world().get::<OperatorInput>(rig).unwrap(),
+        OperatorInput::HandForce { .. }
+    ));
+}

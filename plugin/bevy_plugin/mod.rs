@@ -58,6 +58,7 @@
 //! not be moved by game code while it runs (move the whole rig by respawning).
 
 pub mod components;
+pub mod input;
 pub mod multirate;
 pub mod spawn;
 pub mod systems;
@@ -65,6 +66,7 @@ pub mod systems;
 pub mod visuals;
 
 pub use components::*;
+pub use input::{HandControl, HandInputMode, TeleopInputMap, TeleopInputPlugin};
 pub use spawn::{spawn_teleop_rig, TeleopRigSpec, END_EFFECTOR_GROUP, RIG_GROUP};
 
 use bevy::app::{App, FixedUpdate, Plugin};
