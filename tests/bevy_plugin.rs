@@ -1045,3 +1045,102 @@ fn synthetic_mouse_keyboard_and_gamepad_input_move_the_hand_as_mapped() {
         OperatorInput::HandForce { .. }
     ));
 }
+
+/// Runs `app` for `seconds` of wall-clock time at 64 Hz (game time = wall time, as a game
+/// runs), returning the driven channel's readout per frame and the `HapticDeviceLost` messages.
+fn run_real_time(
+    app: &mut App,
+    rig: Entity,
+    seconds: f64,
+) -> (
+    Vec<TeleopReadout>,
+    Vec<pneumatic_teleop::bevy_plugin::HapticDeviceLost>,
+) {
+    use pneumatic_teleop::bevy_plugin::HapticDeviceLost;
+    let start = std::time::Instant::now();
+    let (mut rows, mut lost) = (Vec::new(), Vec::new());
+    let mut frame = 0u32;
+    while start.elapsed().as_secs_f64() < seconds {
+        app.update();
+        frame += 1;
+        if app.world().get::<TeleopRigState>(rig).is_some() {
+            rows.push(*app.world().get::<TeleopReadout>(rig).unwrap());
+        }
+        let msgs = app.world().resource::<Messages<HapticDeviceLost>>();
+        lost.extend(msgs.iter_current_update_messages().cloned());
+        let next = Duration::from_secs_f64(frame as f64 * GAME_DT);
+        std::thread::sleep(next.saturating_sub(start.elapsed()));
+    }
+    (rows, lost)
+}
+
+/// A loopback device (a simulated hand: 0.5 kg on a 300 N/m spring to an intended position
+/// 30 mm behind the wall, 20 N·s/m) on its own thread at 1 kHz closes the loop with the rig,
+/// which steps in real time on its own thread; the game runs at 64 Hz. In steady contact the
+/// felt force equals the headless runner's with the hand held where the device's hand settled,
+/// within 1 % (issue 24; a static equilibrium, so the device's timing jitter does not enter),
+/// and equals the device's own spring force. A device that stalls sends the rig to its passive
+/// fallback: one `HapticDeviceLost` message, the controllers off, the rig still stepping, no
+/// panic.
+#[test]
+fn a_loopback_device_closes_the_loop_and_a_stalled_one_falls_back() {
+    use pneumatic_teleop::bevy_plugin::{Controllers, HapticDeviceLink, LoopbackHand};
+    let s = scenario("wall_5m.toml");
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+    let rig = spawn(&mut app, &TeleopRigSpec::from_scenario(&s), None);
+    spawn_wall(&mut app, ee_face(0.16), true);
+    let x_ref = 0.19;
+    let hand = LoopbackHand::new(0.5, 300.0, 20.0, vec![Some(x_ref)]);
+    app.world_mut()
+        .entity_mut(rig)
+        .insert(HapticDeviceLink::new(hand));
+    let (rows, lost) = run_real_time(&mut app, rig, 4.0);
+    assert!(lost.is_empty(), "{lost:?}");
+    let last = *rows.last().unwrap();
+    assert!(last.in_contact && last.time > 3.0, "{last:?}");
+    let tail = &rows[rows.len() * 7 / 8..];
+    let felt = tail.iter().map(|r| r.felt_force).sum::<f64>() / tail.len() as f64;
+    let x_h = tail.iter().map(|r| r.x_hand).sum::<f64>() / tail.len() as f64;
+    let s_hold = scenario_edit(
+        "wall_5m.toml",
+        &[(
+            "profile = { kind = \"ramp\", to = 0.2, start = 0.2, duration = 2.0 }",
+            &format!("profile = {{ kind = \"hold\", value = {x_h} }}"),
+        )],
+    );
+    let reference = scenario::run(&s_hold, |_| {}).unwrap();
+    let felt_r = reference.summary.steady.f_hand_n;
+    println!(
+        "loopback: felt {felt} N at x_h {x_h} m; runner {felt_r} N; spring {} N",
+        300.0 * (x_ref - x_h)
+    );
+    assert!(
+        felt > 5.0 && rel(felt, felt_r) < 0.01,
+        "felt {felt} vs runner {felt_r}"
+    );
+    // The device's hand is in equilibrium: its spring carries what it feels (1 %: the hand's
+    // damper at the residual motion).
+    assert!(rel(300.0 * (x_ref - x_h), felt) < 0.01);
+
+    // A device that stops answering after 0.5 s.
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+    let rig = spawn(&mut app, &TeleopRigSpec::from_scenario(&s), None);
+    spawn_wall(&mut app, ee_face(0.16), true);
+    let mut hand = LoopbackHand::new(0.5, 300.0, 20.0, vec![Some(x_ref)]);
+    hand.stall_after = Some(500);
+    app.world_mut()
+        .entity_mut(rig)
+        .insert(HapticDeviceLink::new(hand));
+    let (rows, lost) = run_real_time(&mut app, rig, 1.5);
+    assert_eq!(lost.len(), 1, "{lost:?}");
+    assert!(app
+        .world()
+        .get::<HapticDeviceLink>(rig)
+        .unwrap()
+        .in_fallback());
+    let ctrls = app.world().get::<Controllers>(rig).unwrap();
+    assert!(ctrls.0.iter().all(|c| !c.enabled), "{ctrls:?}");
+    let last = rows.last().unwrap();
+    assert!(last.time > 1.0 && last.x_master.is_finite(), "{last:?}");
+    assert_eq!(last.felt_force, 0.0, "released hand");
+}

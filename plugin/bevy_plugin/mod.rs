@@ -58,6 +58,7 @@
 //! not be moved by game code while it runs (move the whole rig by respawning).
 
 pub mod components;
+pub mod haptic;
 pub mod input;
 pub mod multirate;
 pub mod spawn;
@@ -66,6 +67,10 @@ pub mod systems;
 pub mod visuals;
 
 pub use components::*;
+pub use haptic::{
+    HandSample, HapticDevice, HapticDeviceLink, HapticDeviceLost, HapticError, HapticFeedback,
+    LoopbackHand,
+};
 pub use input::{HandControl, HandInputMode, TeleopInputMap, TeleopInputPlugin};
 pub use spawn::{spawn_teleop_rig, TeleopRigSpec, END_EFFECTOR_GROUP, RIG_GROUP};
 
@@ -148,6 +153,7 @@ impl Plugin for PneumaticTeleopPlugin {
     fn build(&self, app: &mut App) {
         register_rapier_message::<ContactForceEvent>(app);
         register_rapier_message::<CollisionEvent>(app);
+        app.add_message::<haptic::HapticDeviceLost>();
         if let Some(hz) = self.fixed_hz {
             app.insert_resource(Time::<Fixed>::from_hz(hz));
             app.insert_resource(TimestepMode::Fixed {
@@ -188,6 +194,8 @@ impl Plugin for PneumaticTeleopPlugin {
                 systems::drive_scripts,
                 systems::pre_step,
                 multirate::step_rig_worlds,
+                haptic::start_haptic_links,
+                haptic::sync_haptic_rigs,
             )
                 .chain()
                 .in_set(PneumaticTeleopSystems::PreStep),

@@ -57,6 +57,78 @@ fn game_dt(mode: Option<&TimestepMode>, time: &Time<Fixed>) -> f64 {
     }
 }
 
+/// The master cylinder of each channel: the driven one and the others, in
+/// [`TeleopRig::others`] order.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Masters {
+    pub(crate) main: usize,
+    pub(crate) others: Vec<usize>,
+}
+
+impl Masters {
+    pub(crate) fn of(desc: &TeleopRig) -> Self {
+        Self {
+            main: desc.channel.master,
+            others: desc.others.iter().map(|c| c.master).collect(),
+        }
+    }
+}
+
+/// One rig step of `dt` \[s\] from `t` in `w`: [`PneumaticSystem::pre_step`], every channel's
+/// operator load (`ops`: the driven channel's configuration and the others'), Rapier's step,
+/// [`PneumaticSystem::post_step`], the operators' end of step. The headless runner's bracket.
+pub(crate) fn rig_step(
+    w: &mut rp::PhysicsWorld,
+    st: &mut TeleopRigState,
+    masters: &Masters,
+    (main, others): (
+        Option<&crate::scenario::config::OperatorConfig>,
+        &[Option<crate::scenario::config::OperatorConfig>],
+    ),
+    hand: &crate::pneumatics::HandParams,
+    (t, dt): (f64, f64),
+) {
+    let sys = &mut st.system;
+    sys.pre_step(
+        &w.integration_parameters,
+        &mut w.bodies,
+        &mut w.impulse_joints,
+        &mut w.multibody_joints,
+    );
+    let (f, jump) = st.operator.load(sys, hand, main, masters.main, t);
+    sys.add_rod_load(
+        &mut w.bodies,
+        &mut w.impulse_joints,
+        &mut w.multibody_joints,
+        masters.main,
+        f,
+        jump,
+        0.0,
+        0.0,
+    );
+    for (k, &m) in masters.others.iter().enumerate() {
+        let cfg = others.get(k).and_then(Option::as_ref);
+        let (f, jump) = st.others[k].load(sys, hand, cfg, m, t);
+        sys.add_rod_load(
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+            m,
+            f,
+            jump,
+            0.0,
+            0.0,
+        );
+    }
+    w.step();
+    sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+    st.operator.end(sys, hand, main, masters.main, (t, dt));
+    for (k, &m) in masters.others.iter().enumerate() {
+        let cfg = others.get(k).and_then(Option::as_ref);
+        st.others[k].end(sys, hand, cfg, m, (t, dt));
+    }
+}
+
 /// Binds every multirate rig not yet bound: the clock from the game's fixed step, gravity from
 /// its Rapier configuration, the hand's stable step checked against the rig's step.
 #[allow(clippy::type_complexity)]
@@ -147,6 +219,7 @@ pub fn step_rig_worlds(
             Option<&ScriptedOperator>,
             Option<&ScriptedChannels>,
             Option<&ChannelInputs>,
+            Option<&super::haptic::HapticDeviceLink>,
         ),
         (
             &mut TeleopReadout,
@@ -177,7 +250,10 @@ pub fn step_rig_worlds(
         if !config.physics_pipeline_active {
             continue;
         }
-        let (script, other_scripts, other_inputs) = scripts;
+        let (script, other_scripts, other_inputs, haptic) = scripts;
+        if haptic.is_some_and(|h| h.core.is_some()) {
+            continue; // a device's real-time thread steps this rig (super::haptic)
+        }
         let st = &mut *st;
         let rw = &mut *rw;
         let big_t = clock.world_dt;
@@ -200,57 +276,27 @@ pub fn step_rig_worlds(
             .collect();
         let model: &crate::pneumatics::HandParams = hand;
         rw.rig_steps.clear();
+        let masters = Masters::of(desc);
         for j in 0..clock.substeps {
             let t = t0 + j as f64 * dt;
-            let w = &mut rw.world;
-            let sys = &mut st.system;
-            sys.pre_step(
-                &w.integration_parameters,
-                &mut w.bodies,
-                &mut w.impulse_joints,
-                &mut w.multibody_joints,
+            rig_step(
+                &mut rw.world,
+                st,
+                &masters,
+                (main.as_ref(), &others),
+                model,
+                (t, dt),
             );
-            let m = desc.channel.master;
-            let (f, jump) = st.operator.load(sys, model, main.as_ref(), m, t);
-            sys.add_rod_load(
-                &mut w.bodies,
-                &mut w.impulse_joints,
-                &mut w.multibody_joints,
-                m,
-                f,
-                jump,
-                0.0,
-                0.0,
-            );
-            for (k, ch) in desc.others.iter().enumerate() {
-                let (f, jump) = st.others[k].load(sys, model, others[k].as_ref(), ch.master, t);
-                sys.add_rod_load(
-                    &mut w.bodies,
-                    &mut w.impulse_joints,
-                    &mut w.multibody_joints,
-                    ch.master,
-                    f,
-                    jump,
-                    0.0,
-                    0.0,
-                );
-            }
-            w.step();
-            sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
-            st.operator.end(sys, model, main.as_ref(), m, (t, dt));
-            for (k, ch) in desc.others.iter().enumerate() {
-                st.others[k].end(sys, model, others[k].as_ref(), ch.master, (t, dt));
-            }
-            rw.proxies.after_rig_step(w);
-            let params = &w.integration_parameters;
+            rw.proxies.after_rig_step(&rw.world);
+            let w = &rw.world;
             let r = channel_readout(
-                sys,
+                &st.system,
                 &desc.channel,
                 &st.sensor,
                 st.operator.last,
                 t + dt,
                 &w.narrow_phase,
-                params,
+                &w.integration_parameters,
                 Some(&rw.proxies.meter),
             );
             rw.rig_steps.push(r);
@@ -295,19 +341,30 @@ pub fn step_rig_worlds(
 
 /// After bevy_rapier's step: takes back the forces [`step_rig_worlds`] put on the game's bodies.
 pub fn finish_rig_worlds(
-    mut rigs: Query<(&TeleopRig, &mut RigWorld)>,
+    mut rigs: Query<(
+        &TeleopRig,
+        &mut RigWorld,
+        Option<&super::haptic::HapticDeviceLink>,
+    )>,
     ctx_links: Query<&RapierContextEntityLink>,
     default_ctx: Query<Entity, With<DefaultRapierContext>>,
     mut contexts: Query<&mut RapierRigidBodySet>,
 ) {
-    for (desc, mut rw) in &mut rigs {
+    for (desc, mut rw, haptic) in &mut rigs {
         let ctx = desc
             .links
             .iter()
             .find_map(|(_, e)| ctx_links.get(*e).ok().map(|l| l.0))
             .or_else(|| default_ctx.single().ok());
         if let Some(Ok(mut bodies)) = ctx.map(|c| contexts.get_mut(c)) {
-            rw.proxies.remove_forces(&mut bodies.bodies);
+            match haptic.and_then(|h| h.core.as_ref()) {
+                Some(core) => {
+                    if let Ok(mut core) = core.lock() {
+                        core.proxies.remove_forces(&mut bodies.bodies);
+                    }
+                }
+                None => rw.proxies.remove_forces(&mut bodies.bodies),
+            }
         }
     }
 }
