@@ -1144,3 +1144,132 @@ fn a_loopback_device_closes_the_loop_and_a_stalled_one_falls_back() {
     assert!(last.time > 1.0 && last.x_master.is_finite(), "{last:?}");
     assert_eq!(last.felt_force, 0.0, "released hand");
 }
+
+/// `P_eq` of eq. 17 (docs/model.md): the bias pressure at which a valve opening fills from the
+/// supply `p_s` as fast as it vents to `p_t`, with ISO 6358 flow of critical ratio `b` through
+/// equal conductances, `p_s·ψ(P/p_s) = P·ψ(p_t/P)`, solved by bisection (independent of the
+/// library's solver).
+fn p_eq_iso6358(p_s: f64, p_t: f64, b: f64) -> f64 {
+    let psi = |r: f64| {
+        if r <= b {
+            1.0
+        } else {
+            (1.0 - ((r - b) / (1.0 - b)).powi(2)).max(0.0).sqrt()
+        }
+    };
+    let g = |p: f64| p_s * psi(p / p_s) - p * psi(p_t / p);
+    let (mut lo, mut hi) = (p_t, p_s);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Rig files as Bevy assets with hot reload: a rig loaded through the asset server runs; its
+/// file edited to a lower supply pressure and reloaded rebinds the rig, whose `P_eq` moves to
+/// eq. 17's value for the new supply (bisection above; 5.311 bar at 7.013 bar as docs/model.md
+/// gives); the file edited into invalid XML and reloaded keeps the last good rig running and
+/// reports the typed error on the source (issue 24).
+#[test]
+fn a_rig_asset_hot_reloads_a_changed_supply_and_keeps_the_rig_on_a_broken_file() {
+    use bevy::asset::{AssetPlugin, AssetServer};
+    use pneumatic_teleop::bevy_plugin::{Controllers, TeleopAssetsPlugin, TeleopRigSource};
+    let dir = std::env::temp_dir().join(format!("pneumatic_teleop_assets_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/teleop_5m.urdf"))
+            .unwrap();
+    let supply = "<reservoir name=\"supply\" pressure=\"701325\"/>";
+    assert!(urdf.contains(supply));
+    std::fs::write(dir.join("rig.urdf"), &urdf).unwrap();
+    let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+    app.add_plugins(AssetPlugin {
+        file_path: dir.display().to_string(),
+        ..Default::default()
+    })
+    .add_plugins(TeleopAssetsPlugin);
+    let handle = app.world().resource::<AssetServer>().load("rig.urdf");
+    let source = app
+        .world_mut()
+        .spawn(TeleopRigSource::rig(handle, None))
+        .id();
+    let p_eq = |app: &mut App, generation: u64| -> f64 {
+        for _ in 0..500 {
+            app.update();
+            std::thread::sleep(Duration::from_millis(2));
+            let src = app.world().get::<TeleopRigSource>(source).unwrap();
+            if let (Some(rig), true) = (src.rig, src.generation == generation) {
+                if app.world().get::<TeleopRigState>(rig).is_some() {
+                    app.update();
+                    return app.world().get::<Controllers>(rig).unwrap().0[0].p_eq;
+                }
+            }
+        }
+        let src = app.world().get::<TeleopRigSource>(source).unwrap();
+        let state = match &src.asset {
+            pneumatic_teleop::bevy_plugin::RigSourceAsset::Rig(h) => {
+                format!(
+                    "{:?}",
+                    app.world().resource::<AssetServer>().load_state(h.id())
+                )
+            }
+            _ => String::new(),
+        };
+        panic!("generation {generation} never ran: {src:?}, load state {state}");
+    };
+    let (p_t, b) = (101325.0, 0.3);
+    let p1 = p_eq(&mut app, 1);
+    let expected1 = p_eq_iso6358(701325.0, p_t, b);
+    assert!(
+        (expected1 - 5.311e5).abs() < 1e2,
+        "eq. 17 at 7.013 bar: {expected1}"
+    );
+    assert!(rel(p1, expected1) < 1e-6, "P_eq {p1} vs {expected1}");
+    // Hot reload: the supply lowered to 6.013 bar.
+    std::fs::write(
+        dir.join("rig.urdf"),
+        urdf.replace(supply, "<reservoir name=\"supply\" pressure=\"601325\"/>"),
+    )
+    .unwrap();
+    app.world().resource::<AssetServer>().reload("rig.urdf");
+    let p2 = p_eq(&mut app, 2);
+    let expected2 = p_eq_iso6358(601325.0, p_t, b);
+    assert!(
+        rel(p2, expected2) < 1e-6,
+        "reloaded P_eq {p2} vs {expected2}"
+    );
+    let running = app
+        .world()
+        .get::<TeleopRigSource>(source)
+        .unwrap()
+        .rig
+        .unwrap();
+    // A broken edit: the rig keeps running, the source reports the error.
+    std::fs::write(dir.join("rig.urdf"), urdf.replace("</robot>", "")).unwrap();
+    app.world().resource::<AssetServer>().reload("rig.urdf");
+    let mut error = None;
+    for _ in 0..500 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        error = app
+            .world()
+            .get::<TeleopRigSource>(source)
+            .unwrap()
+            .error
+            .clone();
+        if error.is_some() {
+            break;
+        }
+    }
+    let error = error.expect("the broken file is reported");
+    assert!(error.contains("rig.urdf"), "{error}");
+    let src = app.world().get::<TeleopRigSource>(source).unwrap();
+    assert_eq!((src.rig, src.generation), (Some(running), 2));
+    assert!(app.world().get::<TeleopRigState>(running).is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}

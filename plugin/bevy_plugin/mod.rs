@@ -57,6 +57,7 @@
 //! (substeps = 1; the contact force reading and the network step need it); the rig's links must
 //! not be moved by game code while it runs (move the whole rig by respawning).
 
+pub mod assets;
 pub mod components;
 pub mod haptic;
 pub mod input;
@@ -66,6 +67,7 @@ pub mod systems;
 #[cfg(feature = "bevy_render")]
 pub mod visuals;
 
+pub use assets::{RigAsset, RigSourceAsset, ScenarioAsset, TeleopAssetsPlugin, TeleopRigSource};
 pub use components::*;
 pub use haptic::{
     HandSample, HapticDevice, HapticDeviceLink, HapticDeviceLost, HapticError, HapticFeedback,
