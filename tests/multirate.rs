@@ -241,3 +241,24 @@ fn a_spring_plate_in_a_64_hz_world_pushes_back_with_its_spring() {
         "travel {d2} vs {d1} m"
     );
 }
+
+/// The run's health monitors hold in multirate runs: every shipped obstacle scenario with a
+/// 64 Hz world step stays bounded, the energy balance over both worlds (the proxies left out)
+/// included — the coupling between the worlds creates no energy beyond the balance's
+/// tolerance.
+#[test]
+fn multirate_runs_of_the_shipped_obstacle_scenarios_stay_bounded() {
+    for name in [
+        "wall_5m.toml",
+        "wall_impact_5m.toml",
+        "box_push_5m.toml",
+        "soft_plate_5m.toml",
+        "held_ramp_5m.toml",
+    ] {
+        let s = scenario_with(name, MULTIRATE);
+        let r = scenario::run(&s, |_| {}).unwrap();
+        let e = &r.summary.energy;
+        println!("{name}: bounded {}, energy margin {:.3e} J of throughput {:.3e} J", r.summary.bounded, e.margin_min_j, e.throughput_j);
+        assert!(r.summary.bounded, "{name}: {:?}", r.summary.divergence);
+    }
+}
