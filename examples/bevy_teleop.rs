@@ -30,7 +30,7 @@ use pneumatic_teleop::bevy_plugin::visuals::{
 };
 use pneumatic_teleop::bevy_plugin::{
     spawn_teleop_rig, Controllers, OperatorInput, PneumaticTeleopPlugin, ScriptedOperator,
-    TeleopReadout, TeleopRig, TeleopRigSpec,
+    TeleopReadout, TeleopRig, TeleopRigSpec, CONTACT_DISPLAY_THRESHOLD_N,
 };
 use pneumatic_teleop::scenario::config::{Drive, Profile};
 use std::f32::consts::FRAC_PI_2;
@@ -411,7 +411,11 @@ fn hud(
         r.time,
         r.felt_force,
         r.contact_force,
-        if r.in_contact { "   CONTACT" } else { "" },
+        if r.in_contact_above(CONTACT_DISPLAY_THRESHOLD_N) {
+            "   CONTACT"
+        } else {
+            ""
+        },
         r.x_hand * 1e3,
         r.x_master * 1e3,
         r.x_slave * 1e3,

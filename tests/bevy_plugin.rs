@@ -1273,3 +1273,46 @@ fn a_rig_asset_hot_reloads_a_changed_supply_and_keeps_the_rig_on_a_broken_file()
     assert!(app.world().get::<TeleopRigState>(running).is_some());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `spec.transform` places a multirate rig: the 5 m rig turned into a Y-up world and moved 2 m,
+/// pushed against a wall placed by the same transform, feels what the untransformed rig feels
+/// (the runner's 16.48 N steady wall force within 1 %), with impulse and multibody joints.
+#[test]
+fn a_transformed_multirate_rig_meets_a_wall_placed_by_the_same_transform() {
+    let s = scenario("wall_5m.toml");
+    let reference = scenario::run(&s, |_| {}).unwrap();
+    for joints in [
+        pneumatic_teleop::rig::build::JointMode::Impulse,
+        pneumatic_teleop::rig::build::JointMode::Multibody,
+    ] {
+        let mut app = app_with(true, PneumaticTeleopPlugin::default(), GAME_DT);
+        let mut spec = TeleopRigSpec::from_scenario(&s);
+        spec.stepping = RigStepping::Multirate {
+            max_step: 1e-3,
+            joints,
+        };
+        let place = Transform::from_xyz(0.5, 1.0, -2.0)
+            .with_rotation(Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2));
+        spec.transform = place;
+        let rig = spawn(&mut app, &spec, Some(script_of(&s)));
+        let face = ee_face(0.16);
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(0.05, 0.1, 0.1),
+            Transform::from_translation(place.transform_point(Vec3::new(
+                face + 0.05,
+                SLAVE_YZ.0,
+                SLAVE_YZ.1,
+            )))
+            .with_rotation(place.rotation),
+        ));
+        let rows = run_rig_steps(&mut app, rig, (5.0 / GAME_DT) as u64);
+        let felt = steady(&rows, |r| r.felt_force);
+        let felt_r = reference.summary.steady.f_hand_n;
+        println!("{joints:?}: felt {felt} vs {felt_r}");
+        assert!(
+            rel(felt, felt_r) < 0.01,
+            "{joints:?}: felt {felt} vs runner {felt_r}"
+        );
+    }
+}

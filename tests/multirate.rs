@@ -258,7 +258,10 @@ fn multirate_runs_of_the_shipped_obstacle_scenarios_stay_bounded() {
         let s = scenario_with(name, MULTIRATE);
         let r = scenario::run(&s, |_| {}).unwrap();
         let e = &r.summary.energy;
-        println!("{name}: bounded {}, energy margin {:.3e} J of throughput {:.3e} J", r.summary.bounded, e.margin_min_j, e.throughput_j);
+        println!(
+            "{name}: bounded {}, energy margin {:.3e} J of throughput {:.3e} J",
+            r.summary.bounded, e.margin_min_j, e.throughput_j
+        );
         assert!(r.summary.bounded, "{name}: {:?}", r.summary.divergence);
     }
 }

@@ -1458,3 +1458,54 @@ fn thermal_chambers_are_read_and_contradictions_refused() {
         );
     }
 }
+
+/// Regression (issue 24): `build_rig_at` with multibody joints put the whole rig back at the
+/// world origin (Rapier's multibody starts from an identity root pose unless it reads the root
+/// body's). Built at a translated and rotated origin, every link of the multibody rig sits where
+/// the impulse-joint rig's does, which is `origin · (its pose at the identity origin)`; bound
+/// 1e-5 m (f32 positions about a metre from the origin).
+#[test]
+fn a_multibody_rig_built_at_an_origin_is_placed_there() {
+    use pneumatic_teleop::rig::build::{build_rig_at, JointMode};
+    use pneumatic_teleop::rig::urdf::{load_rig_str, DEFAULT_RIG_URDF};
+    use rapier3d::prelude::*;
+    let desc = load_rig_str(DEFAULT_RIG_URDF, "builtin").unwrap();
+    let origin = Pose::from_parts(
+        Vector::new(0.5, 1.0, -2.0),
+        Rotation::from_rotation_x(-std::f32::consts::FRAC_PI_2),
+    );
+    let place = |mode, origin| {
+        let mut w = PhysicsWorld::new();
+        let inst = build_rig_at(
+            &desc,
+            &desc.circuit,
+            mode,
+            &std::collections::HashMap::new(),
+            origin,
+            &mut w.bodies,
+            &mut w.colliders,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+        )
+        .unwrap();
+        inst.links
+            .iter()
+            .map(|(n, h)| (n.clone(), *w.bodies[*h].position()))
+            .collect::<std::collections::HashMap<_, _>>()
+    };
+    let at_identity = place(JointMode::Impulse, Pose::IDENTITY);
+    for mode in [JointMode::Impulse, JointMode::Multibody] {
+        let placed = place(mode, origin);
+        for (name, p0) in &at_identity {
+            let want = origin * *p0;
+            let got = placed[name];
+            let d = (got.translation - want.translation).length();
+            assert!(
+                d < 1e-5,
+                "{mode:?} {name}: {:?} vs {:?}",
+                got.translation,
+                want.translation
+            );
+        }
+    }
+}

@@ -339,6 +339,19 @@ pub struct TeleopReadout {
     pub gas_mass: f64,
 }
 
+/// Contact force \[N\] above which a HUD should call it contact (0.1 N: Rapier keeps
+/// speculative contacts carrying no force within its prediction distance, so the contact flag
+/// alone says "near", not "pushing").
+pub const CONTACT_DISPLAY_THRESHOLD_N: f64 = 0.1;
+
+impl TeleopReadout {
+    /// Whether the end effector touches something with more than `threshold` \[N\] of contact
+    /// force (see [`CONTACT_DISPLAY_THRESHOLD_N`]).
+    pub fn in_contact_above(&self, threshold: f64) -> bool {
+        self.in_contact && self.contact_force.abs() > threshold
+    }
+}
+
 /// The operator of one of the rig's other channels ([`TeleopRig::others`]).
 #[derive(Clone, Debug, Default, PartialEq, Reflect)]
 pub struct ChannelInput {

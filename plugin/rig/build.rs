@@ -399,7 +399,9 @@ fn cylinder_generator(
                     link.joint
                         .apply_displacement(&[dq, 0.0, 0.0, 0.0, 0.0, 0.0]);
                 }
-                mb.forward_kinematics(bodies, false);
+                // The root's pose from its body (the rig's origin): Rapier's multibody starts
+                // with an identity root and would put the whole rig back at the world origin.
+                mb.forward_kinematics(bodies, true);
                 mb.update_rigid_bodies(bodies, true);
             }
         }
