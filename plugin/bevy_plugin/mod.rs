@@ -18,11 +18,18 @@
 //!     .run();
 //! ```
 //!
-//! - [`spawn::spawn_teleop_rig`] spawns a URDF rig as one bevy_rapier entity per link (bodies,
-//!   child colliders, impulse joints), so bevy_rapier writes the transforms back and the slave
-//!   collides with whatever colliders the game spawns;
-//! - [`systems`] runs the library's [`crate::coupling::PneumaticSystem`] around bevy_rapier's
-//!   step in the fixed schedule, in the sets [`PneumaticTeleopSystems`];
+//! - [`spawn::spawn_teleop_rig`] spawns a URDF rig as one bevy_rapier entity per link with its
+//!   child colliders; with the default [`RigStepping::Multirate`] the links are kinematic
+//!   sensors following the rig's own Rapier world ([`multirate::RigWorld`]), with
+//!   [`RigStepping::GameStep`] ordinary bodies and impulse joints in the game's world;
+//! - [`multirate`] runs the rig's 1 kHz loop inside each game fixed step against proxies of the
+//!   game's colliders near its end effectors (`docs/bevy.md`); [`systems`] runs the library's
+//!   [`crate::coupling::PneumaticSystem`] around bevy_rapier's own step (game-step rigs); both
+//!   in the sets [`PneumaticTeleopSystems`];
+//! - [`haptic`]: a force-feedback device on its own thread ([`HapticDevice`],
+//!   [`HapticDeviceLink`]), the rig stepping in real time; [`input`]: mouse, keys and gamepad
+//!   ([`TeleopInputPlugin`], [`TeleopInputMap`]); [`assets`]: rigs and scenarios as assets with
+//!   hot reload ([`TeleopAssetsPlugin`], [`TeleopRigSource`]);
 //! - [`components`] holds the operator input ([`OperatorInput`] for the driven channel,
 //!   [`ChannelInputs`] for every other channel of a multi-axis rig, [`ScriptedOperator`]), hand
 //!   parameters and the readable figures ([`TeleopReadout`], [`ChannelReadouts`],
@@ -38,10 +45,10 @@
 //! changes are applied) and before `StepSimulation`, and [`PneumaticTeleopSystems::PostStep`]
 //! after `StepSimulation` and before `Writeback`. By default it keeps the game's `Time<Fixed>`
 //! and sets bevy_rapier's `TimestepMode::Fixed { dt: that period, substeps: 1 }`;
-//! [`PneumaticTeleopPlugin::with_rate`] sets both to a rate of its own (e.g. 1 kHz where the
-//! figures matter: 0.04 % instead of ≈ 3 % at 60 Hz, `docs/coupling.md`). One Rapier step per
-//! fixed step is what the bracket requires (the network is integrated over exactly the step
-//! Rapier took).
+//! [`PneumaticTeleopPlugin::with_rate`] sets both to a rate of its own. A multirate rig takes
+//! its own steps (≤ 1 ms) inside each game step whatever the rate; a game-step rig needs one
+//! Rapier step per fixed step (the network is integrated over exactly the step Rapier took) and
+//! is only accurate at ≈ 1 kHz (`docs/coupling.md`).
 //!
 //! # bevy_rapier's messages
 //! bevy_rapier3d 0.36 inserts the `Messages<CollisionEvent>` and `Messages<ContactForceEvent>`
@@ -53,9 +60,11 @@
 //! *before* both plugins makes them cleared twice per frame (readers see them for one frame).
 //!
 //! # Limitations
-//! Impulse joints only (no multibody representation); one Rapier step per fixed step
-//! (substeps = 1; the contact force reading and the network step need it); the rig's links must
-//! not be moved by game code while it runs (move the whole rig by respawning).
+//! Multirate: the game's bodies touch the rig only near its end effectors (the rest is a sensor
+//! in the game's world); tool friction is not handed back; a live input is held linearly over
+//! the game step (`docs/bevy.md`). Game step: impulse joints only, one Rapier step per fixed
+//! step (substeps = 1). Both: the rig's links must not be moved by game code while it runs
+//! (move the whole rig by respawning).
 
 pub mod assets;
 pub mod components;

@@ -33,7 +33,7 @@
 //! so a joint, a spring or a game force on the body acts inside the world step too (lagged by
 //! one world step), while contacts the proxies reproduce (a floor, a wall) are not counted twice.
 //!
-//! The game body receives `J` and `L` as a constant force `J/T` [N] and torque `L/T` [N·m] over its
+//! The game body receives `J` and `L` as a constant force `J/T` \[N\] and torque `L/T` \[N·m\] over its
 //! world step ([`ProxySet::apply_forces`] before the game's step, [`ProxySet::remove_forces`]
 //! after it), so the momentum the tool lost inside the rig's world is exactly the momentum the
 //! game body gains: the multirate coupling conserves momentum. A constant force rather than an
