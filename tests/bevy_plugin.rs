@@ -1046,8 +1046,10 @@ fn synthetic_mouse_keyboard_and_gamepad_input_move_the_hand_as_mapped() {
     ));
 }
 
-/// Runs `app` for `seconds` of wall-clock time at 64 Hz (game time = wall time, as a game
-/// runs), returning the driven channel's readout per frame and the `HapticDeviceLost` messages.
+/// Runs `app` at 64 Hz in wall-clock time (game time = wall time, as a game runs) until the
+/// rig's own real-time clock reaches `seconds` (at most ten times that in wall time, for a
+/// loaded machine), returning the driven channel's readout per frame and the
+/// `HapticDeviceLost` messages.
 fn run_real_time(
     app: &mut App,
     rig: Entity,
@@ -1060,7 +1062,8 @@ fn run_real_time(
     let start = std::time::Instant::now();
     let (mut rows, mut lost) = (Vec::new(), Vec::new());
     let mut frame = 0u32;
-    while start.elapsed().as_secs_f64() < seconds {
+    let rig_time = |rows: &Vec<TeleopReadout>| rows.last().map_or(0.0, |r| r.time);
+    while rig_time(&rows) < seconds && start.elapsed().as_secs_f64() < 10.0 * seconds {
         app.update();
         frame += 1;
         if app.world().get::<TeleopRigState>(rig).is_some() {
@@ -1097,7 +1100,7 @@ fn a_loopback_device_closes_the_loop_and_a_stalled_one_falls_back() {
     let (rows, lost) = run_real_time(&mut app, rig, 4.0);
     assert!(lost.is_empty(), "{lost:?}");
     let last = *rows.last().unwrap();
-    assert!(last.in_contact && last.time > 3.0, "{last:?}");
+    assert!(last.in_contact && last.time >= 4.0, "{last:?}");
     let tail = &rows[rows.len() * 7 / 8..];
     let felt = tail.iter().map(|r| r.felt_force).sum::<f64>() / tail.len() as f64;
     let x_h = tail.iter().map(|r| r.x_hand).sum::<f64>() / tail.len() as f64;
@@ -1141,7 +1144,7 @@ fn a_loopback_device_closes_the_loop_and_a_stalled_one_falls_back() {
     let ctrls = app.world().get::<Controllers>(rig).unwrap();
     assert!(ctrls.0.iter().all(|c| !c.enabled), "{ctrls:?}");
     let last = rows.last().unwrap();
-    assert!(last.time > 1.0 && last.x_master.is_finite(), "{last:?}");
+    assert!(last.time >= 1.5 && last.x_master.is_finite(), "{last:?}");
     assert_eq!(last.felt_force, 0.0, "released hand");
 }
 
