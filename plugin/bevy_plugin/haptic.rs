@@ -30,8 +30,8 @@
 //! step. The rig thread holds the rig's lock for one rig step at a time (≈ 10–30 µs).
 
 use super::components::*;
-use super::multirate::{rig_step, Masters, RigWorld};
-use super::systems::{mirror, TeleopVectors};
+use super::multirate::{follow_rig, rig_step, Masters, RigWorld};
+use super::systems::{context_of, mirror, TeleopVectors};
 use crate::coupling::multirate::ProxySet;
 use crate::scenario::config::{Drive, OperatorConfig};
 use crate::scenario::operator::live;
@@ -376,11 +376,7 @@ pub fn sync_haptic_rigs(
         let (Some(core), Some(clock)) = (&link.core, rw.clock) else {
             continue;
         };
-        let ctx = desc
-            .links
-            .iter()
-            .find_map(|(_, e)| ctx_links.get(*e).ok().map(|l| l.0))
-            .or_else(|| default_ctx.single().ok());
+        let ctx = context_of(desc, &ctx_links, &default_ctx);
         let Some(Ok((mut bodies, colliders))) = ctx.map(|c| contexts.get_mut(c)) else {
             continue;
         };
@@ -395,17 +391,7 @@ pub fn sync_haptic_rigs(
             big_t,
             |_| false,
         );
-        for (h, e) in &rw.links {
-            let (Some(rb), Some(&gh)) = (core.world.bodies.get(*h), bodies.entity2body().get(e))
-            else {
-                continue;
-            };
-            let pose = *rb.position();
-            let gh: rp::RigidBodyHandle = gh;
-            if let Some(g) = bodies.bodies.get_mut(gh) {
-                g.set_next_kinematic_position(pose);
-            }
-        }
+        follow_rig(&rw.links, &core.world, &mut bodies);
         let steps = st.steps;
         *st = core.state.clone();
         st.steps = steps + 1;

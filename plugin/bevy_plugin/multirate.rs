@@ -20,7 +20,9 @@
 //! rig's state at the end of the game step; [`RigWorld::rig_steps`] has every rig step's.
 
 use super::components::*;
-use super::systems::{channel_readout, mirror, operator_config, other_config, TeleopVectors};
+use super::systems::{
+    channel_readout, context_of, mirror, operator_config, other_config, TeleopVectors,
+};
 use crate::coupling::multirate::{ProxySet, WorldClock};
 use crate::coupling::{ContactSensor, PneumaticSystem};
 use bevy::prelude::*;
@@ -129,6 +131,25 @@ pub(crate) fn rig_step(
     }
 }
 
+/// Sets the game-side link bodies `links` (kinematic sensors) to follow the rig's bodies in
+/// `world` over the game's step (bevy_rapier writes the transforms back).
+pub(crate) fn follow_rig(
+    links: &[(rp::RigidBodyHandle, Entity)],
+    world: &rp::PhysicsWorld,
+    game: &mut RapierRigidBodySet,
+) {
+    for (h, e) in links {
+        let (Some(rb), Some(&gh)) = (world.bodies.get(*h), game.entity2body().get(e)) else {
+            continue;
+        };
+        let pose = *rb.position();
+        let gh: rp::RigidBodyHandle = gh;
+        if let Some(g) = game.bodies.get_mut(gh) {
+            g.set_next_kinematic_position(pose);
+        }
+    }
+}
+
 /// Binds every multirate rig not yet bound: the clock from the game's fixed step, gravity from
 /// its Rapier configuration, the hand's stable step checked against the rig's step.
 #[allow(clippy::type_complexity)]
@@ -145,11 +166,7 @@ pub fn bind_rig_worlds(
     configs: Query<&RapierConfiguration>,
 ) {
     for (entity, rig, mut rw, hand) in &mut rigs {
-        let ctx = rig
-            .links
-            .iter()
-            .find_map(|(_, e)| ctx_links.get(*e).ok().map(|l| l.0))
-            .or_else(|| default_ctx.single().ok());
+        let ctx = context_of(rig, &ctx_links, &default_ctx);
         let Some(config) = ctx.and_then(|c| configs.get(c).ok()) else {
             continue;
         };
@@ -237,11 +254,7 @@ pub fn step_rig_worlds(
     )>,
 ) {
     for (desc, mut st, mut rw, (input, hand), scripts, outs, mirrors) in &mut rigs {
-        let ctx = desc
-            .links
-            .iter()
-            .find_map(|(_, e)| ctx_links.get(*e).ok().map(|l| l.0))
-            .or_else(|| default_ctx.single().ok());
+        let ctx = context_of(desc, &ctx_links, &default_ctx);
         let Some(Ok((mut game_bodies, game_colliders, config))) = ctx.map(|c| contexts.get_mut(c))
         else {
             continue;
@@ -307,17 +320,7 @@ pub fn step_rig_worlds(
         // rig follows (kinematic, so bevy_rapier writes the transforms back).
         rw.proxies
             .apply_forces(&mut game_bodies.bodies, big_t as rp::Real);
-        for (h, e) in &rw.links {
-            let (Some(rb), Some(&gh)) = (rw.world.bodies.get(*h), game_bodies.entity2body().get(e))
-            else {
-                continue;
-            };
-            let pose = *rb.position();
-            let gh: rp::RigidBodyHandle = gh;
-            if let Some(g) = game_bodies.bodies.get_mut(gh) {
-                g.set_next_kinematic_position(pose);
-            }
-        }
+        follow_rig(&rw.links, &rw.world, &mut game_bodies);
         let (mut readout, other_readouts, vectors) = outs;
         let w = &rw.world;
         let vecs = TeleopVectors::read(
@@ -351,11 +354,7 @@ pub fn finish_rig_worlds(
     mut contexts: Query<&mut RapierRigidBodySet>,
 ) {
     for (desc, mut rw, haptic) in &mut rigs {
-        let ctx = desc
-            .links
-            .iter()
-            .find_map(|(_, e)| ctx_links.get(*e).ok().map(|l| l.0))
-            .or_else(|| default_ctx.single().ok());
+        let ctx = context_of(desc, &ctx_links, &default_ctx);
         if let Some(Ok(mut bodies)) = ctx.map(|c| contexts.get_mut(c)) {
             match haptic.and_then(|h| h.core.as_ref()) {
                 Some(core) => {

@@ -30,7 +30,7 @@ use bevy_rapier3d::plugin::context::{
 use bevy_rapier3d::plugin::{RapierConfiguration, TimestepMode};
 
 /// Which Rapier context a rig lives in: the one its first link is linked to, else the default.
-fn context_of(
+pub(crate) fn context_of(
     rig: &TeleopRig,
     links: &Query<&RapierContextEntityLink>,
     default: &Query<Entity, With<DefaultRapierContext>>,
