@@ -1,5 +1,5 @@
 //! The fuzz targets, shared by the cargo-fuzz binaries (`fuzz/fuzz_targets/*.rs`) and the
-//! stable-toolchain driver (`tests/fuzz_driver.rs`), so that both exercise the same code.
+//! stable-toolchain driver (`tests/suite/fuzz_driver.rs`), so that both exercise the same code.
 //!
 //! A target returns normally for every input, accepted or refused; a panic, abort or hang is a
 //! finding.
@@ -10,7 +10,7 @@ use std::path::Path;
 
 /// Folder that relative rig paths of fuzzed scenarios resolve against. It does not exist, so a
 /// scenario naming a rig file gets an I/O error instead of reading the file system; absolute
-/// paths are still read (see `rig_path_to_a_device_is_refused` in tests/fuzz_driver.rs).
+/// paths are still read (see `rig_path_to_a_device_is_refused` in tests/suite/fuzz_driver.rs).
 pub const NO_DIR: &str = "/nonexistent-fuzz-base";
 
 /// Parses `text` as a rig file.

@@ -19,7 +19,7 @@
 //! The whole state `[network | x_c | ẋ_c | x_h | ẋ_h]` advances with classical RK4 at a fixed
 //! step `h` (default 10 µs), split at controller sample instants; at 10 µs the RK4 error of the
 //! shipped rig's fastest modes (`λ·h` ≈ 0.06 for the dead-volume chamber, 0.006 for the spool)
-//! is far below the errors being measured (checked by halving `h` in `tests/coupling_accuracy.rs`).
+//! is far below the errors being measured (checked by halving `h` in `tests/suite/coupling_accuracy.rs`).
 //!
 //! # Source
 //! The model of docs/model.md (Elmasry & Liermann, FPMC2013, eq. 1–17); written for issue 12 as

@@ -10,7 +10,7 @@
 //! This Rapier (TGS-soft with `n = num_solver_iterations` substeps) reports the accumulated
 //! impulse of a steady load `(n + 1)/n` times too high. The reading is therefore scaled by
 //! `n/(n + 1)` ([`impulse_bias_correction`]);
-//! `tests/rapier_coupling.rs::contact_sensor_reads_resting_weight` checks the corrected reading
+//! `tests/suite/rapier_coupling.rs::contact_sensor_reads_resting_weight` checks the corrected reading
 //! against a resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
 //!
 //! # Limitations

@@ -35,7 +35,7 @@
 //!   (node, series element), the last series element also a half — the end nodes receive no
 //!   line volume.
 //!
-//! Measured (`tests/distributed_line.rs`, `docs/lines.md`): against the exact line, the
+//! Measured (`tests/suite/distributed_line.rs`, `docs/lines.md`): against the exact line, the
 //! blocked-end `P₂/P₁` and `Q₁/P₁` and the open-end `Q₂/Q₁` and `P₁/Q₁` within 1.6 % of the
 //! exact magnitude and 1.0° (max over a 600-point grid on 0.05–30 Hz) for 4 mm lines of 5, 10
 //! and 15 m at `P̄` = 5.3 bar, `f_max` = 30 Hz.

@@ -262,7 +262,7 @@ impl EnergyBalance {
 /// may create before the balance calls it unbounded: 1 %. Not a physical bound — a passive rig
 /// creates none — but the accuracy the product states for its forces (the transparency and
 /// tracking figures are quoted to 1 %); a step that creates more has forces wrong by about
-/// as much. Measured (`tests/energy_balance.rs`): the shipped scenarios tested at 1 ms and
+/// as much. Measured (`tests/suite/energy_balance.rs`): the shipped scenarios tested at 1 ms and
 /// 1/60 s keep `D + lag ≥ 0` at every step, without using this allowance; the passive held
 /// ramp at 30 ms created 13.5 J, 32 % of its 43 J throughput, before the balance stopped it.
 pub const RELATIVE_TOLERANCE: f64 = 0.01;

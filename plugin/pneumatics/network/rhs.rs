@@ -209,7 +209,7 @@ impl Network {
     /// \[m\] and velocities `v` [m/s] (`None` for an isothermal node): the enthalpy carried in,
     /// the wall heat in, and the work done on the piston `P·V̇_c`, all \[W\]; `U_c = P·V_c/(κ − 1)`
     /// \[J\] is the chamber gas's internal energy. The first law `dU_c/dt = H + Q̇ − P·V̇_c` is what
-    /// the integrator conserves (tests/thermal_chambers.rs closes it to 1e-6).
+    /// the integrator conserves (tests/suite/thermal_chambers.rs closes it to 1e-6).
     pub fn chamber_energy_flows(
         &self,
         state: &NetworkState,

@@ -8,11 +8,11 @@
 //! (accepted or refused) without a panic and within a time bound; a watchdog thread aborts the
 //! process with the offending input written to `target/fuzz-findings/` if one hangs.
 //!
-//! - `cargo test --test fuzz_driver`: the quick run (2000 inputs per target).
-//! - `FUZZ_ITERS=1000000 cargo test --release --test fuzz_driver -- --ignored --nocapture`:
+//! - `cargo test --test suite fuzz_driver::`: the quick run (2000 inputs per target).
+//! - `FUZZ_ITERS=1000000 cargo test --release --test suite fuzz_driver:: -- --ignored --nocapture`:
 //!   the long run (default 200 000 inputs per target); `FUZZ_SEED` picks another sequence.
 
-#[path = "../fuzz/targets.rs"]
+#[path = "../../fuzz/targets.rs"]
 mod targets;
 
 use pneumatic_teleop::rig::{load_rig_file, RigError};

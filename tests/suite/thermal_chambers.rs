@@ -16,7 +16,7 @@ const KAPPA: f64 = 1.4;
 const R: f64 = 287.05;
 const T_WALL: f64 = 293.15;
 
-mod common;
+use crate::common;
 
 /// One fpmc2013 cylinder on nodes `a` (chamber 1) and `b`, nothing else, all at `p0` \[Pa\].
 fn closed_cylinder(thermal: ChamberThermal, p0: f64) -> CircuitSpec {

@@ -4,7 +4,7 @@
 //! computation written out here (never from the code under test), and every tolerance says why it
 //! has its size. Numbers are SI throughout; pressures are absolute.
 
-mod common;
+use crate::common;
 
 use pneumatic_teleop::pneumatics::chamber::{self, ChamberSide};
 use pneumatic_teleop::pneumatics::controller::{bias_pressure, stiffness_law};

@@ -90,7 +90,7 @@ fn recovers_a_known_dead_volume_from_its_passive_stiffness() {
 fn fitted_dead_volume_solves_the_gas_spring_formula() {
     // k_t = 2·A_p²·P_eq/(2·V_d + A_p·l + A·L) solved for V_d; P_eq depends only on supply and
     // exhaust (eq. 17), not on V_d. The linear model equals the formula to round-off (see
-    // tests/linear_analysis.rs, 1e-9 bound there, ~1e-15 in fact); with elasticity ≈ −0.52 at
+    // tests/suite/linear_analysis.rs, 1e-9 bound there, ~1e-15 in fact); with elasticity ≈ −0.52 at
     // the solution (98 cm³) and the 1e-10 step test in ln V_d, the fit is within ~1e-10 of the
     // formula (observed 9e-11): 1e-6 relative holds with a wide margin.
     let base = rig_scenario("");

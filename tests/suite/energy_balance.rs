@@ -16,7 +16,7 @@ const R: f64 = 287.05;
 const T0: f64 = 293.15;
 const P_AMB: f64 = 101_325.0;
 
-mod common;
+use crate::common;
 
 fn cylinder(thermal: ChamberThermal, p0: f64, valves: bool) -> CircuitSpec {
     common::one_cylinder(thermal, p0, valves)

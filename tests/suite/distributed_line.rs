@@ -3,7 +3,7 @@
 //! linearisation against that ladder, and its steady and conservative behaviour in the time
 //! domain. Every expected value comes from the exact line, a closed form or a conservation law.
 
-mod common;
+use crate::common;
 
 use nalgebra::Complex;
 use pneumatic_teleop::pneumatics::line_distributed::{self, Design, LineGas};
@@ -285,7 +285,7 @@ fn the_design_follows_the_band() {
 #[test]
 fn the_rig_with_distributed_lines_keeps_the_closed_form_rest_error_of_a_valve_offset() {
     // At rest no gas flows, so the line model cannot matter: the rest error of a null-offset
-    // pair is A_p·(x₀,₁ − x₀,₂)/(K_s·K_v·K_p) (tests/model_extensions.rs) whatever the line.
+    // pair is A_p·(x₀,₁ − x₀,₂)/(K_s·K_v·K_p) (tests/suite/model_extensions.rs) whatever the line.
     // Here on the whole Rapier rig with both 5 m lines distributed (band 10 Hz, 2 × ≈ 110
     // states): the time-domain element runs stably in the coupled rig and settles to it.
     use pneumatic_teleop::pneumatics::circuit::LineModel;

@@ -1,6 +1,6 @@
 //! Long run (issue 7): one simulated hour of the free-tracking scenario (Fig. 9/10) must stay
 //! bounded with no drift. Ignored by default (≈ 4 min in release on 2 cores); run with
-//! `cargo test --release --test long_run -- --ignored --nocapture`.
+//! `cargo test --release --test suite long_run:: -- --ignored --nocapture`.
 
 use pneumatic_teleop::scenario::{Scenario, Simulation};
 use std::path::Path;
