@@ -27,7 +27,14 @@
 //! openings and end stops are absent. The sampled model has no computation delay (as the
 //! simulation).
 
-use super::lti::{log_grid, margins_from_samples, Domain, FreqEvaluator, Lti, Margins};
+use super::lti::{
+    log_grid, margins_from_samples, unstable_count, Domain, FreqEvaluator, Lti, Margins,
+};
+
+/// Relative margin of the stability tests ([`Lti::is_stable`]): a pole within `1e-9` of the
+/// boundary (relative to the largest pole's magnitude) counts as not stable, so round-off on a
+/// marginal mode (a conserved gas mass) is never reported as stable.
+pub const STABILITY_TOL: f64 = 1e-9;
 use super::plant::{Load, RigPlant};
 use nalgebra::{Complex, DMatrix};
 
@@ -58,7 +65,10 @@ pub struct StiffnessLoop {
     pub slave: usize,
     valves: [usize; 2],
     p_out: [usize; 2],
-    sampled: Lti,
+    /// The plant's ZOH equivalent at `period`, computed when first asked for (a matrix
+    /// exponential of the whole plant: seconds for distributed lines, and only sampled analyses
+    /// need it).
+    sampled: std::sync::OnceLock<Lti>,
 }
 
 /// What one `(K_p, K_s)` point gives.
@@ -85,7 +95,6 @@ impl StiffnessLoop {
         let c = net.controllers().get(controller)?.clone();
         let master = net.sensor_cylinder(c.xm)?;
         let slave = net.sensor_cylinder(c.xs)?;
-        let sampled = plant.lti.zoh(c.period);
         Some(Self {
             controller,
             area: c.area,
@@ -94,7 +103,7 @@ impl StiffnessLoop {
             slave,
             valves: c.valves,
             p_out: [plant.output_sensor(c.p[0]), plant.output_sensor(c.p[1])],
-            sampled,
+            sampled: std::sync::OnceLock::new(),
             plant,
         })
     }
@@ -102,7 +111,7 @@ impl StiffnessLoop {
     fn base(&self, timing: Timing) -> &Lti {
         match timing {
             Timing::Continuous => &self.plant.lti,
-            Timing::Sampled => &self.sampled,
+            Timing::Sampled => self.sampled.get_or_init(|| self.plant.lti.zoh(self.period)),
         }
     }
 
@@ -228,7 +237,7 @@ impl StiffnessLoop {
     pub fn analyse(&self, kp: f64, ks: f64, timing: Timing, freqs: &[f64]) -> LoopAnalysis {
         let inner = self.inner(kp, timing);
         let ev = inner.evaluator();
-        let h: Vec<Complex<f64>> = freqs.iter().map(|&f| ev.freq_response(f, 0, 0)).collect();
+        let h = ev.freq_responses(freqs, 0, 0);
         self.analyse_evaluated(&inner, &ev, &h, kp, ks, freqs)
     }
 
@@ -256,20 +265,45 @@ impl StiffnessLoop {
         ks: f64,
         freqs: &[f64],
     ) -> LoopAnalysis {
-        let k = -ks / self.area;
-        let vals: Vec<Complex<f64>> = h.iter().map(|z| z * k).collect();
-        let lf = |f: f64| ev.freq_response(f, 0, 0) * k;
-        let margins = margins_from_samples(&lf, freqs, &vals);
+        let margins = self.margins_with(ev, h, ks, freqs);
         let cl = self.close_outer(inner, ks);
+        // One eigenvalue decomposition per model: the poles and their stability.
         let poles = cl.poles();
         LoopAnalysis {
             kp,
             ks,
             margins,
-            closed_loop_stable: cl.is_stable(1e-9),
-            inner_stable: inner.is_stable(1e-9),
+            closed_loop_stable: unstable_count(&poles, cl.domain, STABILITY_TOL) == 0,
+            inner_stable: inner.is_stable(STABILITY_TOL),
             poles,
         }
+    }
+
+    /// Margins of `L = −(K_s/A_p)·H` at `ks` [N/m] from `H` sampled on `freqs` (`h`) and the
+    /// inner loop's evaluator `ev` (for the refinement between grid points).
+    pub fn margins_with(
+        &self,
+        ev: &FreqEvaluator,
+        h: &[Complex<f64>],
+        ks: f64,
+        freqs: &[f64],
+    ) -> Margins {
+        self.margins_of(&|f| ev.freq_response(f, 0, 0), h, ks, freqs)
+    }
+
+    /// [`Self::margins_with`] with `H(f)` from `h_at` (a map row memoises it: the phase
+    /// refinements are the same frequencies for every `K_s` of the row).
+    pub fn margins_of(
+        &self,
+        h_at: &dyn Fn(f64) -> Complex<f64>,
+        h: &[Complex<f64>],
+        ks: f64,
+        freqs: &[f64],
+    ) -> Margins {
+        let k = -ks / self.area;
+        let vals: Vec<Complex<f64>> = h.iter().map(|z| z * k).collect();
+        let lf = |f: f64| h_at(f) * k;
+        margins_from_samples(&lf, freqs, &vals)
     }
 
     /// The loop gain `L = −(K_s/A_p)·H` as a model: input `ΔP_ref` \[Pa\] (column 0), output 0
@@ -301,7 +335,7 @@ pub fn held_stiffness(template: &StiffnessLoop, kp: f64, ks: f64) -> f64 {
     // side is a conserved quantity (an eigenvalue at 0 that the force does not excite), which
     // makes sI − A singular at exactly s = 0. At 1 µHz the quasi-static gain differs from the
     // static one by O((ω/ω_1)²) < 1e-12.
-    1.0 / cl.freq_response(1e-6, 1, 1).re
+    1.0 / cl.evaluator().freq_response(1e-6, 1, 1).re
 }
 
 /// Tracking response `x_s/x_m` [-] at `f` \[Hz\] with the master's motion prescribed and the
@@ -317,11 +351,13 @@ pub fn tracking_response(
     let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {
         return Complex::new(f64::NAN, f64::NAN);
     };
-    tracking_gain(&l.closed(kp, ks, timing), f)
+    let cl = l.closed(kp, ks, timing);
+    tracking_gain(&cl, &cl.evaluator(), f)
 }
 
-/// `x_s/x_m` at `f` \[Hz\] of a closed loop built with the master fixed (prescribed).
-fn tracking_gain(cl: &Lti, f: f64) -> Complex<f64> {
+/// `x_s/x_m` at `f` \[Hz\] of a closed loop built with the master fixed (prescribed), `ev` its
+/// [`Lti::evaluator`] (O(n²) per frequency).
+fn tracking_gain(cl: &Lti, ev: &FreqEvaluator, f: f64) -> Complex<f64> {
     let v = cl.freq_var(f);
     let w = 2.0 * std::f64::consts::PI * f;
     // Prescribed motion X with V = s·X (continuous) — for the sampled model use the
@@ -330,7 +366,8 @@ fn tracking_gain(cl: &Lti, f: f64) -> Complex<f64> {
         Domain::Continuous => Complex::new(0.0, w),
         Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
     };
-    cl.eval_at(v, 2, 2) + cl.eval_at(v, 2, 3) * sv
+    let g = ev.eval_inputs_at(v, 2, &[2, 3]);
+    g[0] + g[1] * sv
 }
 
 /// Tracking bandwidth \[Hz\]: the master prescribed, the lowest frequency where
@@ -341,19 +378,25 @@ pub fn tracking_bandwidth(template: &StiffnessLoop, kp: f64, ks: f64, timing: Ti
     };
     let cl = l.closed(kp, ks, timing);
     let grid = l.default_grid(timing);
-    let g = |f: f64| tracking_gain(&cl, f);
-    let g0 = g(grid[0]).norm();
-    let target = g0 / 2f64.sqrt();
-    let mut prev = (grid[0], g0);
-    for &f in &grid[1..] {
-        let m = g(f).norm();
-        if m < target {
+    let ev = cl.evaluator();
+    let gain = |&f: &f64| tracking_gain(&cl, &ev, f).norm();
+    // The whole grid at once, in parallel (the crossing is usually in its upper part, so an
+    // early exit saves less than the second core gives).
+    #[cfg(feature = "parallel")]
+    let mags: Vec<f64> = {
+        use rayon::prelude::*;
+        grid.par_iter().map(gain).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let mags: Vec<f64> = grid.iter().map(gain).collect();
+    let target = mags[0] / 2f64.sqrt();
+    for k in 1..grid.len() {
+        if mags[k] < target {
             // Log-linear interpolation between the two grid points.
-            let (f0, m0) = prev;
+            let (f0, m0, f, m) = (grid[k - 1], mags[k - 1], grid[k], mags[k]);
             let t = (target.ln() - m0.ln()) / (m.ln() - m0.ln());
             return (f0.ln() + t * (f.ln() - f0.ln())).exp();
         }
-        prev = (f, m);
     }
     f64::NAN
 }

@@ -92,6 +92,9 @@ pub enum FreqEvaluator {
     Hessenberg {
         /// Upper Hessenberg state matrix.
         h: DMatrix<f64>,
+        /// `−H` row-major as complex numbers (each evaluation copies its band and adds `v` on
+        /// the diagonal).
+        neg_h_rows: Vec<Complex<f64>>,
         /// Input matrix in those coordinates.
         b: DMatrix<f64>,
         /// Output matrix in those coordinates.
@@ -106,81 +109,208 @@ pub enum FreqEvaluator {
 impl FreqEvaluator {
     /// `G(v)[out, inp]` at the frequency variable `v` (as [`Lti::eval_at`]; NaN at a pole).
     pub fn eval_at(&self, v: Complex<f64>, out: usize, inp: usize) -> Complex<f64> {
-        let (h, b, c, d) = match self {
-            FreqEvaluator::Direct(g) => return g.eval_at(v, out, inp),
-            FreqEvaluator::Hessenberg { h, b, c, d, .. } => (h, b, c, d),
-        };
-        let n = h.nrows();
-        let d = Complex::new(d[(out, inp)], 0.0);
-        if n == 0 {
-            return d;
-        }
-        // (vI − H)·y = b by Gaussian elimination with partial pivoting between adjacent rows:
-        // H is upper Hessenberg, so each column has one sub-diagonal entry to eliminate.
-        let zero = Complex::new(0.0, 0.0);
-        let mut m: Vec<Complex<f64>> = (0..n * n)
-            .map(|k| {
-                let (i, j) = (k / n, k % n);
-                let diag = if i == j { v } else { zero };
-                if i > j + 1 {
-                    zero
-                } else {
-                    diag - Complex::new(h[(i, j)], 0.0)
-                }
-            })
-            .collect();
-        let mut y: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(b[(i, inp)], 0.0)).collect();
-        for k in 0..n.saturating_sub(1) {
-            if m[(k + 1) * n + k].norm() > m[k * n + k].norm() {
-                for j in k..n {
-                    m.swap(k * n + j, (k + 1) * n + j);
-                }
-                y.swap(k, k + 1);
-            }
-            let piv = m[k * n + k];
-            if piv.norm() == 0.0 {
-                continue;
-            }
-            let f = m[(k + 1) * n + k] / piv;
-            if f.norm() != 0.0 {
-                for j in k..n {
-                    let t = m[k * n + j];
-                    m[(k + 1) * n + j] -= f * t;
-                }
-                let t = y[k];
-                y[k + 1] -= f * t;
-            }
-        }
-        for k in (0..n).rev() {
-            let mut s = y[k];
-            for j in k + 1..n {
-                s -= m[k * n + j] * y[j];
-            }
-            let piv = m[k * n + k];
-            if piv.norm() == 0.0 {
-                return Complex::new(f64::NAN, f64::NAN);
-            }
-            y[k] = s / piv;
-        }
-        let mut s = d;
-        for (i, yi) in y.iter().enumerate() {
-            s += Complex::new(c[(out, i)], 0.0) * yi;
-        }
-        s
+        self.eval_inputs_at(v, out, &[inp])[0]
     }
 
-    /// `G(f)[out, inp]` at `freq_hz` \[Hz\] (as [`Lti::freq_response`]).
-    pub fn freq_response(&self, freq_hz: f64, out: usize, inp: usize) -> Complex<f64> {
+    /// `G(v)[out, inp]` for every `inp` of `inps`, from one factorisation of `vI − H` (the
+    /// elimination is shared; each further input costs one O(n²) substitution).
+    pub fn eval_inputs_at(&self, v: Complex<f64>, out: usize, inps: &[usize]) -> Vec<Complex<f64>> {
+        let (h, b, c, d) = match self {
+            FreqEvaluator::Direct(g) => {
+                return inps.iter().map(|&i| g.eval_at(v, out, i)).collect();
+            }
+            FreqEvaluator::Hessenberg {
+                h,
+                neg_h_rows,
+                b,
+                c,
+                d,
+                ..
+            } => ((h, neg_h_rows), b, c, d),
+        };
+        let (h, neg_h) = h;
+        let n = h.nrows();
+        if n == 0 {
+            return inps
+                .iter()
+                .map(|&i| Complex::new(d[(out, i)], 0.0))
+                .collect();
+        }
+        EVAL_BUFFER.with(|buf| {
+            let mut m = buf.borrow_mut();
+            if m.len() < n * n {
+                m.resize(n * n, Complex::new(0.0, 0.0));
+            }
+            hessenberg_solve(&mut m[..n * n], neg_h, n, v, b, c, d, out, inps)
+        })
+    }
+
+    /// The frequency variable for `freq_hz` \[Hz\]: `jω` or `e^{jωT}`.
+    pub fn freq_var(&self, freq_hz: f64) -> Complex<f64> {
         let domain = match self {
             FreqEvaluator::Direct(g) => g.domain,
             FreqEvaluator::Hessenberg { domain, .. } => *domain,
         };
         let w = 2.0 * std::f64::consts::PI * freq_hz;
-        let v = match domain {
+        match domain {
             Domain::Continuous => Complex::new(0.0, w),
             Domain::Sampled(t) => Complex::from_polar(1.0, w * t),
-        };
-        self.eval_at(v, out, inp)
+        }
+    }
+
+    /// `G(f)[out, inp]` at `freq_hz` \[Hz\] (as [`Lti::freq_response`]).
+    pub fn freq_response(&self, freq_hz: f64, out: usize, inp: usize) -> Complex<f64> {
+        self.eval_at(self.freq_var(freq_hz), out, inp)
+    }
+
+    /// `G(f)[out, inp]` at every frequency of `freqs` \[Hz\], in parallel (rayon, feature
+    /// `parallel`; sequential without it).
+    pub fn freq_responses(&self, freqs: &[f64], out: usize, inp: usize) -> Vec<Complex<f64>> {
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            freqs
+                .par_iter()
+                .map(|&f| self.freq_response(f, out, inp))
+                .collect()
+        }
+        #[cfg(not(feature = "parallel"))]
+        {
+            freqs
+                .iter()
+                .map(|&f| self.freq_response(f, out, inp))
+                .collect()
+        }
+    }
+}
+
+thread_local! {
+    /// Work space of [`FreqEvaluator::eval_inputs_at`]: `n²` complex numbers reused between
+    /// evaluations (allocating and zeroing them was a third of an evaluation at 800 states).
+    static EVAL_BUFFER: std::cell::RefCell<Vec<Complex<f64>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `G(v)[out, inp]` for each of `inps` by the Hessenberg solve of `(vI − H)·y = b` in `m`
+/// (`n²` work space; only the band at and above the sub-diagonal is written and read).
+#[allow(clippy::too_many_arguments)]
+fn hessenberg_solve(
+    m: &mut [Complex<f64>],
+    neg_h: &[Complex<f64>],
+    n: usize,
+    v: Complex<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    out: usize,
+    inps: &[usize],
+) -> Vec<Complex<f64>> {
+    let nan = Complex::new(f64::NAN, f64::NAN);
+    // |re| + |im|, the pivot size LAPACK's izamax compares (no square root).
+    let cabs1 = |z: Complex<f64>| z.re.abs() + z.im.abs();
+    // Row i of vI − H, read from −H (columns from j, the diagonal with v added).
+    let orig = |i: usize, j: usize| {
+        let x = neg_h[i * n + j];
+        if i == j {
+            x + v
+        } else {
+            x
+        }
+    };
+    for (j, x) in m[..n].iter_mut().enumerate() {
+        *x = orig(0, j);
+    }
+    let mut ys: Vec<Vec<Complex<f64>>> = inps
+        .iter()
+        .map(|&inp| (0..n).map(|i| Complex::new(b[(i, inp)], 0.0)).collect())
+        .collect();
+    // Gaussian elimination with partial pivoting between adjacent rows: H is upper Hessenberg,
+    // so each column has one sub-diagonal entry to eliminate. Row k + 1 is read from −H in the
+    // same pass that eliminates it (no separate copy of the matrix).
+    for k in 0..n - 1 {
+        let (upper, lower) = m.split_at_mut((k + 1) * n);
+        let row_k = &mut upper[k * n..k * n + n];
+        let row_k1 = &mut lower[..n];
+        let sub = orig(k + 1, k);
+        if cabs1(sub) > cabs1(row_k[k]) {
+            // Swap: the new row k is the original row k + 1; the new row k + 1 is the old row
+            // k minus f times it.
+            let f = row_k[k] / sub;
+            let src = &neg_h[(k + 1) * n..(k + 2) * n];
+            // The diagonal entry (k + 1, k + 1) carries v.
+            let (dk, dt) = (src[k + 1] + v, row_k[k + 1]);
+            for ((o, t), r1) in src[k..]
+                .iter()
+                .zip(row_k[k..].iter_mut())
+                .zip(row_k1[k..].iter_mut())
+            {
+                let old = *t;
+                *t = *o;
+                *r1 = old - f * o;
+            }
+            row_k[k + 1] = dk;
+            row_k1[k + 1] = dt - f * dk;
+            for y in &mut ys {
+                y.swap(k, k + 1);
+                let t = y[k];
+                y[k + 1] -= f * t;
+            }
+        } else {
+            let piv = row_k[k];
+            let f = if cabs1(piv) == 0.0 {
+                Complex::new(0.0, 0.0)
+            } else {
+                sub / piv
+            };
+            let src = &neg_h[(k + 1) * n..(k + 2) * n];
+            for ((o, t), r1) in src[k..]
+                .iter()
+                .zip(row_k[k..].iter())
+                .zip(row_k1[k..].iter_mut())
+            {
+                *r1 = o - f * t;
+            }
+            row_k1[k + 1] += v;
+            for y in &mut ys {
+                let t = y[k];
+                y[k + 1] -= f * t;
+            }
+        }
+    }
+    ys.iter_mut()
+        .zip(inps)
+        .map(|(y, &inp)| {
+            for k in (0..n).rev() {
+                let row = &m[k * n..k * n + n];
+                let mut s = y[k];
+                for j in k + 1..n {
+                    s -= row[j] * y[j];
+                }
+                let piv = row[k];
+                if cabs1(piv) == 0.0 {
+                    return nan;
+                }
+                y[k] = s / piv;
+            }
+            let mut s = Complex::new(d[(out, inp)], 0.0);
+            for (i, yi) in y.iter().enumerate() {
+                s += Complex::new(c[(out, i)], 0.0) * yi;
+            }
+            s
+        })
+        .collect()
+}
+
+/// How many of `poles` (of a model in `domain`) are not strictly stable with the relative
+/// margin `tol` of [`Lti::is_stable`]: continuous `Re s ≥ −tol·max(1, max|s|)`, sampled
+/// `|z| ≥ 1 − tol`. One eigenvalue decomposition gives both the poles and their stability.
+pub fn unstable_count(poles: &[Complex<f64>], domain: Domain, tol: f64) -> usize {
+    match domain {
+        Domain::Continuous => {
+            let scale = poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
+            poles.iter().filter(|z| z.re >= -tol * scale).count()
+        }
+        Domain::Sampled(_) => poles.iter().filter(|z| z.norm() >= 1.0 - tol).count(),
     }
 }
 
@@ -233,14 +363,7 @@ impl Lti {
     /// Whether every pole is strictly stable (`Re s < 0`, or `|z| < 1`), with a relative margin
     /// `tol` (e.g. 1e-9) so that round-off on a marginal pole does not count as stable.
     pub fn is_stable(&self, tol: f64) -> bool {
-        let p = self.poles();
-        match self.domain {
-            Domain::Continuous => {
-                let scale = p.iter().map(|z| z.norm()).fold(1.0, f64::max);
-                p.iter().all(|z| z.re < -tol * scale)
-            }
-            Domain::Sampled(_) => p.iter().all(|z| z.norm() < 1.0 - tol),
-        }
+        unstable_count(&self.poles(), self.domain, tol) == 0
     }
 
     /// The frequency variable for `freq_hz`: `jω` or `e^{jωT}`.
@@ -339,10 +462,14 @@ impl Lti {
         let b = DMatrix::from_fn(n, self.b.ncols(), |i, j| self.b[(i, j)] / scale[i]);
         let c = DMatrix::from_fn(self.c.nrows(), n, |i, j| self.c[(i, j)] * scale[j]);
         let (q, h) = a.hessenberg().unpack();
+        let neg_h_rows = (0..n * n)
+            .map(|k| Complex::new(-h[(k / n, k % n)], 0.0))
+            .collect();
         FreqEvaluator::Hessenberg {
             b: q.transpose() * b,
             c: c * &q,
             h,
+            neg_h_rows,
             d: self.d.clone(),
             domain: self.domain,
         }
@@ -356,10 +483,7 @@ impl Lti {
     /// Bode data at `freqs` \[Hz\] (ascending), phase unwrapped from the first frequency.
     pub fn bode(&self, freqs: &[f64], out: usize, inp: usize) -> Vec<BodePoint> {
         let ev = self.evaluator();
-        let g: Vec<Complex<f64>> = freqs
-            .iter()
-            .map(|&f| ev.freq_response(f, out, inp))
-            .collect();
+        let g = ev.freq_responses(freqs, out, inp);
         let ph = unwrap_phase_refined(&|f| ev.freq_response(f, out, inp), freqs, &g);
         freqs
             .iter()
@@ -520,6 +644,52 @@ pub fn margins_from_samples<F: Fn(f64) -> Complex<f64>>(
         }
         x
     };
+    // Gain crossover: Illinois (modified regula falsi) on log f for ln|L| = 0, which is smooth
+    // between two grid points; converges in a handful of evaluations where bisection takes 40.
+    let root = |f0: f64, f1: f64, g: &dyn Fn(f64) -> f64| -> f64 {
+        let (mut a, mut b) = (f0.ln(), f1.ln());
+        let (mut ga, mut gb) = (g(f0), g(f1));
+        if !(ga.is_finite() && gb.is_finite()) || ga * gb > 0.0 {
+            return refine(f0, f1, g);
+        }
+        let mut side = 0;
+        for _ in 0..60 {
+            if ga == 0.0 {
+                return a.exp();
+            }
+            if gb == 0.0 || (b - a).abs() <= 1e-14 * a.abs().max(1.0) {
+                break;
+            }
+            let m = (a * gb - b * ga) / (gb - ga);
+            let gm = g(m.exp());
+            if !gm.is_finite() {
+                return refine(f0, f1, g);
+            }
+            if gm.abs() < 1e-14 {
+                return m.exp();
+            }
+            if (gm > 0.0) == (gb > 0.0) {
+                b = m;
+                gb = gm;
+                if side == -1 {
+                    ga *= 0.5;
+                }
+                side = -1;
+            } else {
+                a = m;
+                ga = gm;
+                if side == 1 {
+                    gb *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        if ga.abs() < gb.abs() {
+            a.exp()
+        } else {
+            b.exp()
+        }
+    };
     let mut best_gm_dist = f64::INFINITY;
     for i in 0..freqs.len().saturating_sub(1) {
         let (m0, m1) = (vals[i].norm(), vals[i + 1].norm());
@@ -528,7 +698,7 @@ pub fn margins_from_samples<F: Fn(f64) -> Complex<f64>>(
         }
         // Gain crossover.
         if (m0 - 1.0) * (m1 - 1.0) < 0.0 || (m0 == 1.0 && i == 0) {
-            let fc = refine(freqs[i], freqs[i + 1], &|f| l(f).norm().ln());
+            let fc = root(freqs[i], freqs[i + 1], &|f| l(f).norm().ln());
             let p = phase[i] + phase_change(l, (freqs[i], vals[i]), (fc, l(fc)), 40);
             let pm = wrap(180.0 + p);
             if out.phase_margin_deg.is_nan() || pm < out.phase_margin_deg {

@@ -5,7 +5,8 @@
 //! crossings and checks the closed-loop poles. Rows of `K_p` run in parallel (rayon, cargo feature
 //! `parallel`, on by default; sequential without it).
 
-use super::loops::{StiffnessLoop, Timing};
+use super::crossing;
+use super::loops::{StiffnessLoop, Timing, STABILITY_TOL};
 use nalgebra::Complex;
 #[cfg(feature = "parallel")]
 use rayon::prelude::*;
@@ -73,18 +74,43 @@ pub fn phase_margin_map(
     let rows = kps.iter();
     rows.map(|&kp| {
         let inner = l.inner(kp, timing);
-        let h: Vec<Complex<f64>> = freqs.iter().map(|&f| l.h(&inner, f)).collect();
+        // Per row: one Hessenberg reduction, H on the grid (in parallel), the gains where a
+        // closed-loop pole crosses the boundary, and two eigenvalue decompositions to anchor and
+        // check the count (analysis::crossing); per point only the margins' rescaling.
+        let ev = inner.evaluator();
+        let h = ev.freq_responses(&freqs, 0, 0);
+        let gains: Vec<f64> = kss.iter().map(|ks| ks / l.area).collect();
+        let stable = crossing::stable_along(
+            &ev,
+            &freqs,
+            &h,
+            &gains,
+            &|k| l.close_outer(&inner, k * l.area),
+            STABILITY_TOL,
+        );
+        // H(f) memoised over the row: the unwrap and phase-crossover refinements ask for the
+        // same frequencies at every K_s (the phase of −k·H does not depend on k > 0).
+        let memo = std::cell::RefCell::new(std::collections::HashMap::<u64, Complex<f64>>::new());
+        let h_at = |f: f64| {
+            if let Some(&z) = memo.borrow().get(&f.to_bits()) {
+                return z;
+            }
+            let z = ev.freq_response(f, 0, 0);
+            memo.borrow_mut().insert(f.to_bits(), z);
+            z
+        };
         let row = kss
             .iter()
-            .map(|&ks| {
-                let a = l.analyse_with(&inner, &h, kp, ks, &freqs);
+            .zip(stable.stable)
+            .map(|(&ks, closed_loop_stable)| {
+                let margins = l.margins_of(&h_at, &h, ks, &freqs);
                 MapPoint {
                     kp,
                     ks,
-                    phase_margin_deg: a.margins.phase_margin_deg,
-                    gain_margin_db: a.margins.gain_margin_db,
-                    crossover_hz: a.margins.crossover_hz,
-                    closed_loop_stable: a.closed_loop_stable,
+                    phase_margin_deg: margins.phase_margin_deg,
+                    gain_margin_db: margins.gain_margin_db,
+                    crossover_hz: margins.crossover_hz,
+                    closed_loop_stable,
                 }
             })
             .collect();

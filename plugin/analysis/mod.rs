@@ -7,10 +7,13 @@
 //! - [`plant`]: the rig linearised about its equilibrium (dual numbers);
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
+//! - [`crossing`]: the gains where a closed-loop pole crosses the stability boundary (a map
+//!   row's stability from two eigenvalue decompositions);
 //! - [`export`]: JSON/CSV export (the phase-margin map's PNG is [`crate::report`]'s).
 //! - [`calibrate`]: parameters fitted to target figures by Levenberg–Marquardt.
 
 pub mod calibrate;
+pub mod crossing;
 pub mod export;
 pub mod loops;
 pub mod lti;

@@ -44,7 +44,10 @@ pub fn is_stable(
     timing: Timing,
 ) -> bool {
     environment_loop(template, hand, env)
-        .map(|l| l.closed(kp, ks, timing).is_stable(1e-9))
+        .map(|l| {
+            l.closed(kp, ks, timing)
+                .is_stable(crate::analysis::loops::STABILITY_TOL)
+        })
         .unwrap_or(false)
 }
 
@@ -64,7 +67,10 @@ pub fn max_stable_ks(
         return f64::NAN;
     };
     let inner = l.inner(kp, timing);
-    let stable = |ks: f64| l.close_outer(&inner, ks).is_stable(1e-9);
+    let stable = |ks: f64| {
+        l.close_outer(&inner, ks)
+            .is_stable(crate::analysis::loops::STABILITY_TOL)
+    };
     let n = 60;
     let lo0 = ks_max * 1e-3;
     if !stable(lo0) {

@@ -2,7 +2,7 @@
 //! with the nonlinear Rapier simulation. Expected values come from closed-form physics
 //! (docs/model.md) or from an independent computation (finite differences, the nonlinear run).
 
-use pneumatic_teleop::analysis::loops::{held_stiffness, tracking_bandwidth};
+use pneumatic_teleop::analysis::loops::{held_stiffness, tracking_bandwidth, STABILITY_TOL};
 use pneumatic_teleop::analysis::map::phase_margin_map;
 use pneumatic_teleop::analysis::{self, RigPlant, Timing};
 use pneumatic_teleop::scenario::{self, Scenario};
@@ -395,5 +395,48 @@ fn prescribed_master_reaction_was_dropped_from_the_inner_loop() {
             (k - expect).abs() < 1e-3 * expect,
             "K_e = {ke}: {k} vs {expect}"
         );
+    }
+}
+
+#[test]
+fn map_rows_decided_by_boundary_crossings_equal_every_points_eigenvalues() {
+    // analysis::crossing: along a K_s row the closed-loop poles cross the stability boundary
+    // only where H(f) is real (k* = 1/H); two eigenvalue decompositions anchor and check the
+    // count. Every point of rows across the boundary (both timings, 5 m and 15 m rigs) must
+    // agree with its own eigenvalues, and the crossings (not the fallback) must decide.
+    use pneumatic_teleop::analysis::crossing;
+    for (rig, timing) in [
+        ("teleop_5m.urdf", Timing::Sampled),
+        ("teleop_5m.urdf", Timing::Continuous),
+        ("teleop_15m.urdf", Timing::Sampled),
+    ] {
+        let text = format!(
+            "rig = \"{rig}\"\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\n\
+             profile = {{ kind = \"hold\" }}\n"
+        );
+        let sc = Scenario::from_str(&text, rig, &root().join("urdf")).expect("rig loads");
+        let l = analysis::stiffness_loop(&sc).unwrap();
+        let freqs = l.default_grid(timing);
+        let kss: Vec<f64> = (1..=60).map(|i| i as f64 * 200.0).collect();
+        let mut changes = 0;
+        for kp in [0.5e-5, 2.9e-5, 8e-5] {
+            let inner = l.inner(kp, timing);
+            let ev = inner.evaluator();
+            let h = ev.freq_responses(&freqs, 0, 0);
+            let gains: Vec<f64> = kss.iter().map(|ks| ks / l.area).collect();
+            let close = |k: f64| l.close_outer(&inner, k * l.area);
+            let along = crossing::stable_along(&ev, &freqs, &h, &gains, &close, STABILITY_TOL);
+            // Two eigenvalue decompositions for the row, the rest from the crossings.
+            assert!(along.by_crossings, "{rig} {timing:?} K_p {kp}: {along:?}");
+            assert_eq!(along.eigen_decompositions, 2);
+            let eig: Vec<bool> = gains
+                .iter()
+                .map(|&k| close(k).is_stable(STABILITY_TOL))
+                .collect();
+            assert_eq!(along.stable, eig, "{rig} {timing:?} K_p {kp}");
+            changes += eig.windows(2).filter(|w| w[0] != w[1]).count();
+        }
+        // The rows cross the boundary (else the test would not test the counting).
+        assert!(changes > 0, "{rig} {timing:?}: no row crosses the boundary");
     }
 }
