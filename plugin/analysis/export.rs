@@ -57,6 +57,9 @@ pub struct Linearization {
     pub passive_stiffness_n_per_m: f64,
     /// Tracking bandwidth `|x_s/x_m|` −3 dB \[Hz\].
     pub bandwidth_hz: f64,
+    /// The band chosen for distributed lines whose rig leaves `max_frequency` out
+    /// ([`super::line_band`]); `None` when there are none.
+    pub line_band: Option<super::line_band::BandChoice>,
 }
 
 fn ser_margins<S: serde::Serializer>(m: &Margins, s: S) -> Result<S::Ok, S::Error> {
@@ -78,11 +81,30 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 
 /// The linear model of `scenario` and what it gives at the scenario's gains.
 pub fn linearization(scenario: &Scenario, timing: Timing) -> Result<Linearization, AnalysisError> {
+    linearization_with(scenario, timing, &mut |_, _| {})
+}
+
+/// [`linearization`] reporting its progress: `progress(fraction done, stage just finished)`.
+pub fn linearization_with(
+    scenario: &Scenario,
+    timing: Timing,
+    progress: &mut dyn FnMut(f64, &str),
+) -> Result<Linearization, AnalysisError> {
+    let (scenario, line_band) = super::line_band::resolve(scenario, timing)?;
+    let scenario = &scenario;
+    progress(0.05, "line band");
     let l = super::stiffness_loop(scenario)?;
+    progress(0.15, "linear model");
     let ctrl = l.plant.network.controllers()[l.controller].clone();
     let (kp, ks) = (ctrl.kp, ctrl.ks);
     let freqs = l.default_grid(timing);
     let an = l.analyse(kp, ks, timing, &freqs);
+    progress(0.55, "margins and poles");
+    let closed_loop_stiffness_n_per_m = held_stiffness(&l, kp, ks);
+    let passive_stiffness_n_per_m = held_stiffness(&l, 0.0, ks);
+    progress(0.75, "stiffness");
+    let bandwidth_hz = tracking_bandwidth(&l, kp, ks, timing);
+    progress(1.0, "bandwidth");
     let lti = match timing {
         Timing::Continuous => l.plant.lti.clone(),
         Timing::Sampled => l.plant.lti.zoh(l.period),
@@ -111,9 +133,10 @@ pub fn linearization(scenario: &Scenario, timing: Timing) -> Result<Linearizatio
         margins: an.margins,
         closed_loop_stable: an.closed_loop_stable,
         closed_loop_poles: an.poles.iter().map(|z| [z.re, z.im]).collect(),
-        closed_loop_stiffness_n_per_m: held_stiffness(&l, kp, ks),
-        passive_stiffness_n_per_m: held_stiffness(&l, 0.0, ks),
-        bandwidth_hz: tracking_bandwidth(&l, kp, ks, timing),
+        closed_loop_stiffness_n_per_m,
+        passive_stiffness_n_per_m,
+        bandwidth_hz,
+        line_band,
     })
 }
 

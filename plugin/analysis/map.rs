@@ -46,6 +46,14 @@ pub fn stable_margin_grid(map: &[Vec<MapPoint>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// How many points of `map` have a stable closed loop.
+pub fn stable_count(map: &[Vec<MapPoint>]) -> usize {
+    map.iter()
+        .flatten()
+        .filter(|p| p.closed_loop_stable)
+        .count()
+}
+
 /// `n` values evenly spaced from `lo` to `hi` (one value `lo` when `n = 1`).
 pub fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     match n {

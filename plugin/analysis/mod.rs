@@ -9,12 +9,14 @@
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
 //! - [`crossing`]: the gains where a closed-loop pole crosses the stability boundary (a map
 //!   row's stability from two eigenvalue decompositions);
+//! - [`line_band`]: the band of distributed lines a rig leaves unset, chosen from the margins;
 //! - [`export`]: JSON/CSV export (the phase-margin map's PNG is [`crate::report`]'s).
 //! - [`calibrate`]: parameters fitted to target figures by Levenberg–Marquardt.
 
 pub mod calibrate;
 pub mod crossing;
 pub mod export;
+pub mod line_band;
 pub mod loops;
 pub mod lti;
 pub mod map;

@@ -269,10 +269,14 @@ fn progress_bar() -> impl FnMut(f64) {
 }
 
 fn coupling() -> Res {
-    use pneumatic_teleop::report::coupling::{markdown, measure};
+    use pneumatic_teleop::report::coupling::{
+        iterations_markdown, markdown, measure, measure_iterations,
+    };
     eprintln!("coupling: Rapier runs against the reference ...");
     let rows = measure()?;
     println!("{}", markdown(&rows));
+    eprintln!("coupling: Rapier sub-steps per step (solver iterations) ...");
+    println!("{}", iterations_markdown(&measure_iterations()?));
     Ok(())
 }
 
@@ -643,7 +647,8 @@ fn params(path: &Path, json: bool) -> Res {
 
 fn linearize(path: &Path, json: bool, timing: Timing) -> Res {
     let sc = scenario_or_rig(path)?;
-    let lin = analysis::export::linearization(&sc, timing)?;
+    let mut bar = progress_bar();
+    let lin = analysis::export::linearization_with(&sc, timing, &mut |f, _| bar(f))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&lin)?);
         return Ok(());
@@ -654,6 +659,9 @@ fn linearize(path: &Path, json: bool, timing: Timing) -> Res {
         lin.states.len(),
         timing
     );
+    if let Some(b) = &lin.line_band {
+        print_band(b);
+    }
     println!(
         "operating point       P_eq {:.4} bar abs, residual {:.2e} 1/s",
         lin.p_eq_pa * 1e-5,
@@ -687,6 +695,19 @@ fn linearize(path: &Path, json: bool, timing: Timing) -> Res {
     Ok(())
 }
 
+/// What `analysis::line_band` chose for lines whose rig leaves `max_frequency` out.
+fn print_band(b: &analysis::line_band::BandChoice) {
+    println!(
+        "line band             {:.2} Hz chosen for {} ({} states): margins within {:.4} deg and {:.4} dB of {:.2} Hz (set max_frequency in the rig to decide it)",
+        b.band_hz,
+        b.lines.join(", "),
+        b.states,
+        b.phase_margin_change_deg,
+        b.gain_margin_change_db,
+        b.previous_band_hz
+    );
+}
+
 /// Parses `MIN:MAX:N`.
 fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), String> {
     let parts: Vec<&str> = s.split(':').collect();
@@ -715,6 +736,10 @@ fn stability(
     let sc = scenario_or_rig(path)?;
     let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
     let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
+    let (sc, band) = analysis::line_band::resolve(&sc, timing)?;
+    if let Some(b) = &band {
+        print_band(b);
+    }
     let l = analysis::stiffness_loop(&sc)?;
     // Command line: V/bar and N/mm; model: V/Pa and N/m.
     let kps: Vec<f64> = analysis::map::linspace(kp_lo, kp_hi, kp_n)
@@ -763,11 +788,7 @@ fn stability(
         return Ok(());
     }
     write_map(out, &map, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
-    let stable = map
-        .iter()
-        .flatten()
-        .filter(|p| p.closed_loop_stable)
-        .count();
+    let stable = analysis::map::stable_count(&map);
     println!(
         "map                   {} x {} points in {:.3} s ({} stable)",
         kp_n, ks_n, wall, stable

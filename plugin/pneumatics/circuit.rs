@@ -112,6 +112,18 @@ pub const MAX_LINE_SEGMENTS: usize = 256;
 /// Most segments a distributed line may have (explicit or from its `max_frequency`).
 pub const MAX_DISTRIBUTED_SEGMENTS: usize = 1024;
 
+/// Why a distributed line whose rig leaves `max_frequency` out is built for 0–30 Hz (the source
+/// of that default; [`band_left_out`] recognises it): simulations use this band, linear analyses
+/// choose their own from the loop (`analysis::line_band`).
+pub const DISTRIBUTED_DEFAULT_BAND: &str =
+    "distributed line built for 0–30 Hz (the band docs/lines.md validates); left out in the rig";
+
+/// Whether a distributed line's band `max_frequency` is the default of a rig that left it out
+/// (not set in the rig, a scenario or code).
+pub fn band_left_out(max_frequency: &Param) -> bool {
+    matches!(max_frequency.source, super::params::Source::Assumption(s) if s == DISTRIBUTED_DEFAULT_BAND)
+}
+
 /// Which model a line uses.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LineModel {

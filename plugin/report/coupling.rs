@@ -119,6 +119,87 @@ pub fn measure() -> Result<Vec<CouplingRow>, ScenarioError> {
         .collect()
 }
 
+/// Rapier's sub-steps per physics step (`num_solver_iterations`) of the solver table.
+pub const SOLVER_ITERATIONS: [usize; 4] = [1, 2, 4, 8];
+
+/// One row of the solver table: a drive at the 1 ms step with `iterations` sub-steps.
+#[derive(Clone, Debug)]
+pub struct IterationRow {
+    /// Joint kind (`impulse`, `multibody`).
+    pub joints: &'static str,
+    /// Drive label.
+    pub case: &'static str,
+    /// `num_solver_iterations`.
+    pub iterations: usize,
+    /// The comparison.
+    pub result: ReferenceComparison,
+}
+
+/// The accuracy cost of fewer Rapier sub-steps: every drive of [`cases`] at the 1 ms step with
+/// the predicted scheme, for each joint kind and each of [`SOLVER_ITERATIONS`], against the
+/// reference at 20 µs (in parallel).
+pub fn measure_iterations() -> Result<Vec<IterationRow>, ScenarioError> {
+    let mut jobs = Vec::new();
+    for joints in ["impulse", "multibody"] {
+        for case in cases() {
+            for n in SOLVER_ITERATIONS {
+                jobs.push((joints, case.clone(), n));
+            }
+        }
+    }
+    jobs.par_iter()
+        .map(|(joints, case, n)| {
+            let text = format!(
+                "rig = \"builtin:teleop_5m\"\nduration = {}\nphysics_step = 0.001\n\
+                 solver_iterations = {n}\njoints = \"{joints}\"\n[operator]\n{}\n\
+                 [slave]\nmode = \"free\"\n",
+                case.duration, case.operator
+            );
+            let sc = Scenario::from_str(&text, "solver_table.toml", Path::new("."))?;
+            Ok(IterationRow {
+                joints,
+                case: case.name,
+                iterations: *n,
+                result: compare_with_reference(&sc, 2e-5, 1e6)?,
+            })
+        })
+        .collect()
+}
+
+/// The solver table as markdown: a column per sub-step count, each cell
+/// `master / slave / felt` in % of the amplitude (as [`markdown`]).
+pub fn iterations_markdown(rows: &[IterationRow]) -> String {
+    let mut s = String::new();
+    for joints in ["impulse", "multibody"] {
+        let _ = writeln!(
+            s,
+            "\n**predicted, {joints} joints, 1 ms** — max error in % of the amplitude, master / \
+             slave / felt force, by Rapier sub-steps per step\n"
+        );
+        let _ = write!(s, "| drive |");
+        for n in SOLVER_ITERATIONS {
+            let _ = write!(s, " n = {n} |");
+        }
+        let _ = writeln!(s);
+        let _ = write!(s, "|---|");
+        for _ in SOLVER_ITERATIONS {
+            let _ = write!(s, "---|");
+        }
+        let _ = writeln!(s);
+        for case in cases() {
+            let _ = write!(s, "| {} |", case.name);
+            for n in SOLVER_ITERATIONS {
+                let r = rows
+                    .iter()
+                    .find(|r| r.joints == joints && r.case == case.name && r.iterations == n);
+                s.push_str(&cell(r.map(|r| &r.result)));
+            }
+            let _ = writeln!(s);
+        }
+    }
+    s
+}
+
 fn order(rows: &[&CouplingRow], f: impl Fn(&ReferenceComparison) -> f64) -> f64 {
     let e = |dt: f64| {
         rows.iter()
@@ -156,20 +237,8 @@ pub fn markdown(rows: &[CouplingRow]) -> String {
                     .collect();
                 let _ = write!(s, "| {} |", case.name);
                 for dt in STEPS {
-                    match mine.iter().find(|r| (r.dt - dt).abs() < 1e-12) {
-                        Some(r) => {
-                            let _ = write!(
-                                s,
-                                " {} / {} / {} |",
-                                pct(r.result.master.relative()),
-                                pct(r.result.slave.relative()),
-                                pct(r.result.felt.relative())
-                            );
-                        }
-                        None => {
-                            let _ = write!(s, " – |");
-                        }
-                    }
+                    let r = mine.iter().find(|r| (r.dt - dt).abs() < 1e-12);
+                    s.push_str(&cell(r.map(|r| &r.result)));
                 }
                 let _ = writeln!(
                     s,
@@ -182,6 +251,19 @@ pub fn markdown(rows: &[CouplingRow]) -> String {
         }
     }
     s
+}
+
+/// One table cell: ` master / slave / felt |` in % of the amplitude, or ` – |`.
+fn cell(r: Option<&ReferenceComparison>) -> String {
+    match r {
+        Some(c) => format!(
+            " {} / {} / {} |",
+            pct(c.master.relative()),
+            pct(c.slave.relative()),
+            pct(c.felt.relative())
+        ),
+        None => " – |".into(),
+    }
 }
 
 fn step_label(dt: f64) -> String {

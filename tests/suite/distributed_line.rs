@@ -313,3 +313,57 @@ fn the_rig_with_distributed_lines_keeps_the_closed_form_rest_error_of_a_valve_of
         "rest error {e:e} m, closed form {expect:e} m"
     );
 }
+
+/// The 5 m distributed rig as a scenario, its lines' `max_frequency` left out (`None`) or set.
+fn distributed_5m(band: Option<f64>) -> pneumatic_teleop::scenario::Scenario {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("urdf/teleop_5m_distributed.urdf")).unwrap();
+    let attr = band.map_or(String::new(), |f| format!(" max_frequency=\"{f}\""));
+    let text = text.replace(" max_frequency=\"30\"", &attr);
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let name = format!(
+        "band_{}.urdf",
+        band.map_or("auto".into(), |f| f.to_string())
+    );
+    std::fs::write(dir.join(&name), text).unwrap();
+    let sc = format!(
+        "rig = \"{name}\"\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\n\
+         profile = {{ kind = \"hold\" }}\n"
+    );
+    pneumatic_teleop::scenario::Scenario::from_str(&sc, &name, dir).expect("rig loads")
+}
+
+#[test]
+fn a_left_out_line_band_is_chosen_from_the_margins_within_the_stated_accuracy() {
+    use pneumatic_teleop::analysis::{self, line_band, Timing};
+    let margins = |sc: &pneumatic_teleop::scenario::Scenario| {
+        let l = analysis::stiffness_loop(sc).unwrap();
+        let c = &l.plant.network.controllers()[l.controller];
+        let inner = l.inner(c.kp, Timing::Sampled);
+        let ev = inner.evaluator();
+        let freqs = l.default_grid(Timing::Sampled);
+        let h = ev.freq_responses(&freqs, 0, 0);
+        (l.margins_with(&ev, &h, c.ks, &freqs), l.plant.lti.order())
+    };
+    // Set in the rig: never changed.
+    let (_, none) = line_band::resolve(&distributed_5m(Some(30.0)), Timing::Sampled).unwrap();
+    assert_eq!(none, None);
+    // Left out: a smaller model whose margins match the full 30 Hz band (the simulation's
+    // default, 832 states) to the stated accuracy. The comparison is against the larger model,
+    // not the band the rule compared with.
+    let (sc, choice) = line_band::resolve(&distributed_5m(None), Timing::Sampled).unwrap();
+    let choice = choice.expect("the lines leave their band out");
+    assert_eq!(choice.lines, ["l1", "l2"]);
+    let (full, full_states) = margins(&distributed_5m(Some(30.0)));
+    let (chosen, states) = margins(&sc);
+    assert_eq!(states, choice.states);
+    assert!(choice.band_hz < 30.0 && states < full_states, "{choice:?}");
+    assert!(
+        (chosen.phase_margin_deg - full.phase_margin_deg).abs() <= line_band::PHASE_MARGIN_TOL_DEG,
+        "{chosen:?} vs {full:?}"
+    );
+    assert!(
+        (chosen.gain_margin_db - full.gain_margin_db).abs() <= line_band::GAIN_MARGIN_TOL_DB,
+        "{chosen:?} vs {full:?}"
+    );
+}

@@ -385,9 +385,7 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
                 "max_frequency",
                 &Param::new(
                     30.0,
-                    Source::Assumption(
-                        "distributed line built for 0–30 Hz (the band docs/lines.md validates)",
-                    ),
+                    Source::Assumption(crate::pneumatics::circuit::DISTRIBUTED_DEFAULT_BAND),
                 ),
             )?;
             let f = max_frequency.value;
