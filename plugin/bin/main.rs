@@ -901,7 +901,21 @@ fn calibrate(
             .map(|t| cal::Target::parse(t))
             .collect::<Result<_, _>>()?
     };
-    let report = cal::calibrate(&sc, &fit, &targets, timing)?;
+    // Progress on stderr (a terminal only): one line per Levenberg–Marquardt step.
+    let tty = {
+        use std::io::IsTerminal;
+        std::io::stderr().is_terminal()
+    };
+    let t0 = std::time::Instant::now();
+    let report = cal::calibrate_with(&sc, &fit, &targets, timing, &mut |k, cost| {
+        if tty {
+            eprintln!(
+                "[{:6.1} s] step {k:2}/{}  cost {cost:.3e}",
+                t0.elapsed().as_secs_f64(),
+                cal::MAX_ITERATIONS
+            );
+        }
+    })?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -232,6 +232,19 @@ pub fn calibrate(
     targets: &[Target],
     timing: Timing,
 ) -> Result<CalibrationReport, CalibrationError> {
+    calibrate_with(base, params, targets, timing, &mut |_, _| {})
+}
+
+/// [`calibrate`] reporting its progress: `progress(iteration, cost)` before each trial step
+/// (`cost = ½·Σ r²` of the current point; at most [`super::MAX_ITERATIONS`] calls). Each step
+/// costs a linearisation per parameter: on distributed lines, seconds.
+pub fn calibrate_with(
+    base: &Scenario,
+    params: &[String],
+    targets: &[Target],
+    timing: Timing,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<CalibrationReport, CalibrationError> {
     let file = base.file.clone();
     if params.is_empty() {
         return Err(CalibrationError::Empty {
@@ -318,6 +331,7 @@ pub fn calibrate(
             break;
         }
         let predicted = -(g.dot(&step) + 0.5 * step.dot(&(&a * &step)));
+        progress(iterations, cost);
         let trial = pb.metrics_at(&u_new).ok().map(|mn| {
             let rn = pb.residuals(&mn);
             let cn = 0.5 * rn.norm_squared();
