@@ -88,7 +88,7 @@ pub fn linearization(scenario: &Scenario, timing: Timing) -> Result<Linearizatio
 pub fn linearization_with(
     scenario: &Scenario,
     timing: Timing,
-    progress: &mut dyn FnMut(f64, &str),
+    progress: &mut (dyn FnMut(f64, &str) + Send),
 ) -> Result<Linearization, AnalysisError> {
     let (scenario, line_band) = super::line_band::resolve(scenario, timing)?;
     let scenario = &scenario;
@@ -98,13 +98,32 @@ pub fn linearization_with(
     let ctrl = l.plant.network.controllers()[l.controller].clone();
     let (kp, ks) = (ctrl.kp, ctrl.ks);
     let freqs = l.default_grid(timing);
-    let an = l.analyse(kp, ks, timing, &freqs);
-    progress(0.55, "margins and poles");
-    let closed_loop_stiffness_n_per_m = held_stiffness(&l, kp, ks);
-    let passive_stiffness_n_per_m = held_stiffness(&l, 0.0, ks);
-    progress(0.75, "stiffness");
-    let bandwidth_hz = tracking_bandwidth(&l, kp, ks, timing);
-    progress(1.0, "bandwidth");
+    // The loaded loop's margins and poles, and the held and prescribed-master plants (each
+    // re-linearised, the latter discretised again when sampled), are independent.
+    // Each finished part adds its share to the fraction done (the two run concurrently).
+    let progress = std::sync::Mutex::new((0.15, progress));
+    let step = |share: f64, what: &str| {
+        if let Ok(mut g) = progress.lock() {
+            g.0 += share;
+            let done = g.0;
+            (g.1)(done, what);
+        }
+    };
+    let (an, (closed_loop_stiffness_n_per_m, passive_stiffness_n_per_m, bandwidth_hz)) =
+        super::join(
+            || {
+                let an = l.analyse(kp, ks, timing, &freqs);
+                step(0.5, "margins and poles");
+                an
+            },
+            || {
+                let held = (held_stiffness(&l, kp, ks), held_stiffness(&l, 0.0, ks));
+                step(0.05, "stiffness");
+                let bw = tracking_bandwidth(&l, kp, ks, timing);
+                step(0.3, "bandwidth");
+                (held.0, held.1, bw)
+            },
+        );
     let lti = match timing {
         Timing::Continuous => l.plant.lti.clone(),
         Timing::Sampled => l.plant.lti.zoh(l.period),

@@ -80,10 +80,9 @@ pub struct LoopAnalysis {
     pub ks: f64,
     /// Margins of `L`.
     pub margins: Margins,
-    /// Whether the closed loop (inner and outer) is stable.
+    /// Whether the closed loop (inner and outer) is stable. (The inner loops alone:
+    /// [`StiffnessLoop::inner_is_stable`], an eigenvalue decomposition of its own.)
     pub closed_loop_stable: bool,
-    /// Whether the inner loops alone are stable.
-    pub inner_stable: bool,
     /// Closed-loop poles (`s` [1/s] continuous, `z` sampled).
     pub poles: Vec<Complex<f64>>,
 }
@@ -224,6 +223,13 @@ impl StiffnessLoop {
         inner.freq_response(freq_hz, 0, 0)
     }
 
+    /// Whether the inner (pressure) loops alone are stable at `kp` [V/Pa]: the Nyquist
+    /// criterion's open-loop pole count for `L`. One eigenvalue decomposition (kept out of
+    /// [`Self::analyse`], which nothing needs it for).
+    pub fn inner_is_stable(&self, kp: f64, timing: Timing) -> bool {
+        self.inner(kp, timing).is_stable(STABILITY_TOL)
+    }
+
     /// Default frequency grid \[Hz\]: 1 mHz to 1 kHz (or Nyquist), 80 points per decade.
     pub fn default_grid(&self, timing: Timing) -> Vec<f64> {
         let hi = match timing {
@@ -236,9 +242,23 @@ impl StiffnessLoop {
     /// Margins, stability and poles at `(kp, ks)`.
     pub fn analyse(&self, kp: f64, ks: f64, timing: Timing, freqs: &[f64]) -> LoopAnalysis {
         let inner = self.inner(kp, timing);
-        let ev = inner.evaluator();
-        let h = ev.freq_responses(freqs, 0, 0);
-        self.analyse_evaluated(&inner, &ev, &h, kp, ks, freqs)
+        // The closed loop's poles and the inner loop's frequency response are independent
+        // O(n³) steps (one eigenvalue decomposition, one Hessenberg reduction or band ordering).
+        let (poles, margins) = super::join(
+            || self.close_outer(&inner, ks).poles(),
+            || {
+                let ev = inner.evaluator();
+                let h = ev.freq_responses(freqs, 0, 0);
+                self.margins_with(&ev, &h, ks, freqs)
+            },
+        );
+        LoopAnalysis {
+            kp,
+            ks,
+            margins,
+            closed_loop_stable: unstable_count(&poles, inner.domain, STABILITY_TOL) == 0,
+            poles,
+        }
     }
 
     /// [`Self::analyse`] with the inner loop and `H` on `freqs` precomputed (for maps: `H`
@@ -274,7 +294,6 @@ impl StiffnessLoop {
             ks,
             margins,
             closed_loop_stable: unstable_count(&poles, cl.domain, STABILITY_TOL) == 0,
-            inner_stable: inner.is_stable(STABILITY_TOL),
             poles,
         }
     }

@@ -29,6 +29,7 @@
 //! per decade. Margins describe the loop only where the closed loop is stable — check
 //! [`Lti::is_stable`] of the closed loop, which is what the map reports.
 
+use super::banded::BandedEvaluator;
 use nalgebra::{Complex, DMatrix};
 
 /// Time domain of an [`Lti`].
@@ -104,6 +105,15 @@ pub enum FreqEvaluator {
         /// Continuous or sampled.
         domain: Domain,
     },
+    /// Balanced sparse model reordered into a band (continuous time only).
+    Banded {
+        /// The band form of `vI − A` with its `B` and `C`.
+        banded: Box<BandedEvaluator>,
+        /// Feed-through.
+        d: DMatrix<f64>,
+        /// Continuous.
+        domain: Domain,
+    },
 }
 
 impl FreqEvaluator {
@@ -118,6 +128,14 @@ impl FreqEvaluator {
         let (h, b, c, d) = match self {
             FreqEvaluator::Direct(g) => {
                 return inps.iter().map(|&i| g.eval_at(v, out, i)).collect();
+            }
+            FreqEvaluator::Banded { banded, d, .. } => {
+                return banded
+                    .eval_inputs_at(v, out, inps)
+                    .into_iter()
+                    .zip(inps)
+                    .map(|(g, &i)| g + d[(out, i)])
+                    .collect();
             }
             FreqEvaluator::Hessenberg {
                 h,
@@ -149,7 +167,9 @@ impl FreqEvaluator {
     pub fn freq_var(&self, freq_hz: f64) -> Complex<f64> {
         let domain = match self {
             FreqEvaluator::Direct(g) => g.domain,
-            FreqEvaluator::Hessenberg { domain, .. } => *domain,
+            FreqEvaluator::Hessenberg { domain, .. } | FreqEvaluator::Banded { domain, .. } => {
+                *domain
+            }
         };
         let w = 2.0 * std::f64::consts::PI * freq_hz;
         match domain {
@@ -408,15 +428,44 @@ impl Lti {
         }
     }
 
-    /// A precomputed form for many frequency evaluations: the state matrix reduced once to
-    /// upper Hessenberg form `A = Q·H·Qᵀ` (O(n³)), after which each evaluation is one O(n²)
-    /// Hessenberg solve instead of an O(n³) LU. Models with distributed lines have hundreds of
-    /// states, where this is the difference between milliseconds and seconds per frequency.
+    /// A precomputed form for many frequency evaluations. A sparse continuous model whose
+    /// states form chains (distributed lines) is reordered into a narrow band once
+    /// ([`BandedEvaluator`]: `O(n·k²)` per frequency, no `O(n³)` step); otherwise the state
+    /// matrix is reduced once to upper Hessenberg form `A = Q·H·Qᵀ` (O(n³)), after which each
+    /// evaluation is one O(n²) Hessenberg solve instead of an O(n³) LU.
     pub fn evaluator(&self) -> FreqEvaluator {
         let n = self.order();
         if n <= DIRECT_EVAL_MAX_ORDER {
             return FreqEvaluator::Direct(self.clone());
         }
+        let (a, b, c) = self.balanced();
+        if self.domain == Domain::Continuous {
+            if let Some(banded) = BandedEvaluator::new(&a, &b, &c) {
+                return FreqEvaluator::Banded {
+                    banded: Box::new(banded),
+                    d: self.d.clone(),
+                    domain: self.domain,
+                };
+            }
+        }
+        let (q, h) = a.hessenberg().unpack();
+        let neg_h_rows = (0..n * n)
+            .map(|k| Complex::new(-h[(k / n, k % n)], 0.0))
+            .collect();
+        FreqEvaluator::Hessenberg {
+            b: q.transpose() * b,
+            c: c * &q,
+            h,
+            neg_h_rows,
+            d: self.d.clone(),
+            domain: self.domain,
+        }
+    }
+
+    /// The model balanced by a diagonal similarity `D⁻¹·A·D`, `D⁻¹·B`, `C·D` (powers of two;
+    /// `G` unchanged): Parlett & Reinsch, as LAPACK's `gebal` without permutations.
+    fn balanced(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let n = self.order();
         // Balance first (Parlett & Reinsch: powers-of-two diagonal scaling until rows and
         // columns have comparable norms): the rig's states span masses of 1e-5 kg to positions
         // and pressures, and an orthogonal reduction of the unbalanced matrix loses the small
@@ -461,18 +510,7 @@ impl Lti {
         }
         let b = DMatrix::from_fn(n, self.b.ncols(), |i, j| self.b[(i, j)] / scale[i]);
         let c = DMatrix::from_fn(self.c.nrows(), n, |i, j| self.c[(i, j)] * scale[j]);
-        let (q, h) = a.hessenberg().unpack();
-        let neg_h_rows = (0..n * n)
-            .map(|k| Complex::new(-h[(k / n, k % n)], 0.0))
-            .collect();
-        FreqEvaluator::Hessenberg {
-            b: q.transpose() * b,
-            c: c * &q,
-            h,
-            neg_h_rows,
-            d: self.d.clone(),
-            domain: self.domain,
-        }
+        (a, b, c)
     }
 
     /// Frequency response `G(f)[out, inp]` at `freq_hz` \[Hz\].
@@ -802,19 +840,37 @@ mod tests {
     }
 
     // ZOH of a/(s + a): Φ = e^{−aT}, Γ = 1 − e^{−aT} exactly (FPW §4.3.3).
+    /// Uniform numbers in [−0.5, 0.5) from a fixed 64-bit LCG (Knuth's MMIX constants).
+    fn lcg(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// `ev` against the direct solve of `g` at a few frequencies and input/output pairs, to
+    /// `1e-10` of the response's size (floor 1).
+    fn assert_evaluator_matches(g: &Lti, ev: &FreqEvaluator) {
+        for f in [0.01, 0.3, 7.0, 40.0] {
+            for (o, i) in [(0, 0), (2, 1), (1, 0)] {
+                let (x, y) = (g.freq_response(f, o, i), ev.freq_response(f, o, i));
+                assert!(
+                    (x - y).norm() < 1e-10 * x.norm().max(1.0),
+                    "{f} Hz: {x} vs {y}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn the_hessenberg_evaluator_equals_the_direct_solve() {
         // A dense, non-symmetric 80-state MIMO model (entries from a fixed LCG) whose states are
         // scaled by 1e-4 … 1e4 (as the rig's masses, flows and positions are), both domains:
         // the balanced Hessenberg path and the direct LU solve the same system, so they agree
         // to rounding amplified by the condition of jωI − A (≈ 1e3 here): 1e-10.
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = lcg(12345);
         let n = 80;
         assert!(n > DIRECT_EVAL_MAX_ORDER);
         let sc = |i: usize| 10f64.powi((i % 9) as i32 - 4);
@@ -833,16 +889,45 @@ mod tests {
             };
             let ev = g.evaluator();
             assert!(matches!(ev, FreqEvaluator::Hessenberg { .. }));
-            for f in [0.01, 0.3, 7.0, 40.0] {
-                for (o, i) in [(0, 0), (2, 1), (1, 0)] {
-                    let (x, y) = (g.freq_response(f, o, i), ev.freq_response(f, o, i));
-                    assert!(
-                        (x - y).norm() < 1e-10 * x.norm().max(1.0),
-                        "{f} Hz: {x} vs {y}"
-                    );
+            assert_evaluator_matches(&g, &ev);
+        }
+    }
+
+    #[test]
+    fn the_banded_evaluator_equals_the_direct_solve() {
+        // A 150-state chain of three-state cells (each coupled to its neighbours, the last to
+        // the first: a closed loop), entries from a fixed LCG, states scaled by 1e-4 … 1e4:
+        // sparse, so the evaluator bands it; the direct LU solves the same system, so they
+        // agree to rounding amplified by the condition of jωI − A: 1e-10 as the Hessenberg test.
+        let mut rnd = lcg(777);
+        let (cells, w) = (50, 3);
+        let n = cells * w;
+        let sc = |i: usize| 10f64.powi((i % 9) as i32 - 4);
+        let mut a0 = DMatrix::<f64>::zeros(n, n);
+        for k in 0..cells {
+            for i in 0..w {
+                for j in 0..w {
+                    a0[(k * w + i, k * w + j)] = rnd() - if i == j { 4.0 } else { 0.0 };
                 }
+                let nb = ((k + 1) % cells) * w + i;
+                a0[(k * w + i, nb)] = rnd();
+                a0[(nb, k * w + i)] = rnd();
             }
         }
+        let a = DMatrix::from_fn(n, n, |i, j| a0[(i, j)] * sc(j) / sc(i));
+        let b = DMatrix::from_fn(n, 2, |i, _| rnd() / sc(i));
+        let c = DMatrix::from_fn(3, n, |_, j| rnd() * sc(j));
+        let d = DMatrix::from_fn(3, 2, |_, _| rnd());
+        let g = Lti {
+            a,
+            b,
+            c,
+            d,
+            domain: Domain::Continuous,
+        };
+        let ev = g.evaluator();
+        assert!(matches!(ev, FreqEvaluator::Banded { .. }));
+        assert_evaluator_matches(&g, &ev);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! Layering: uses the pure pneumatic models and the rig / scenario descriptions; no Rapier.
 //!
 //! - [`lti`]: state-space models, ZOH, frequency response, margins;
+//! - [`banded`]: sparse state matrices reordered into a band, for frequency evaluations;
 //! - [`plant`]: the rig linearised about its equilibrium (dual numbers);
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
@@ -13,6 +14,7 @@
 //! - [`export`]: JSON/CSV export (the phase-margin map's PNG is [`crate::report`]'s).
 //! - [`calibrate`]: parameters fitted to target figures by Levenberg–Marquardt.
 
+pub mod banded;
 pub mod calibrate;
 pub mod crossing;
 pub mod export;
@@ -27,6 +29,24 @@ pub use plant::{Load, RigPlant};
 
 use crate::rig::urdf::{JointKind, RigDescription};
 use crate::scenario::Scenario;
+
+/// `(a(), b())`, on two threads with the feature `parallel` (rayon's `join`), one after the
+/// other without it. For independent O(n³) steps of an analysis (a model's eigenvalues and its
+/// frequency response; the loaded and the held plant), each a single-threaded dense
+/// decomposition.
+pub fn join<A: Send, B: Send>(
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::join(a, b)
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (a(), b())
+    }
+}
 
 /// Why a rig cannot be analysed.
 #[derive(Debug, thiserror::Error, PartialEq)]
