@@ -1,8 +1,11 @@
 //! The fit: parameter patterns resolved against the scenario, the least-squares problem in
 //! `ln θ` and the Levenberg–Marquardt iteration.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    apply, eval_metrics, Bound, CalibrationError, CalibrationReport, DMatrix, DVector, FitParam,
+    Matches, Metric, Scenario, Sensitivities, StopReason, Target, TargetResult, Timing, COST_FLOOR,
+    COST_TOLERANCE, FD_STEP, MAX_ITERATIONS, MAX_LOG_STEP, STEP_TOLERANCE,
+};
 
 /// A resolved fit parameter: pattern, matches, start, unit, bound, `ln θ` limits.
 pub(super) struct Resolved {

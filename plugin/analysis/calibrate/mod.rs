@@ -75,7 +75,6 @@ use crate::pneumatics::params::Source;
 use crate::pneumatics::params::{name_matches, Bound, Param, ParamVisitor};
 use crate::scenario::Scenario;
 use nalgebra::{DMatrix, DVector};
-use std::fmt::Write as _;
 use std::path::Path;
 
 mod fit;

@@ -1,8 +1,8 @@
 //! The calibration report (values, residuals, sensitivities, identifiability), its Markdown
 //! and the fitted parameter file.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{Bound, Metric, Path, Timing};
+use std::fmt::Write;
 
 pub(super) fn ser_bound<S: serde::Serializer>(b: &Bound, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(&b.describe())

@@ -1,7 +1,6 @@
 //! Calibration targets: the metrics of the linear model a fit can aim at, and the paper's figures.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{held_stiffness, tracking_bandwidth, CalibrationError, Scenario, Timing};
 
 /// A figure of the linear analysis, in the unit its name states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -1,7 +1,10 @@
 //! Compiling a validated circuit into a [`Network`]: resolved cylinders, valves, lines, sensors, controllers, node volumes, `P_eq`.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    controller, line, ChamberSide, CircuitError, CircuitSpec, ControllerRes, CylRes, LineLump,
+    LineModel, LineRes, LinkRes, Network, NetworkFaults, SensorKind, SensorRes, ThermalRes,
+    ValveRes,
+};
 
 impl Network {
     /// Validates and compiles a circuit. `P_eq` is solved (eq. 17) for controllers without one.

@@ -1,7 +1,6 @@
 //! The network's stored exergy and the exergy its reservoirs deliver ([`crate::pneumatics::exergy`]).
 
-#[allow(unused_imports)]
-use super::*;
+use super::{chamber, line, Network, NetworkState, Scalar};
 use crate::pneumatics::exergy;
 
 impl Network {

@@ -1,7 +1,6 @@
 //! Integration over a physics step: controller sampling (zero-order hold), RK4 sub-steps split at sample instants, clamps, state packing.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{controller, CylinderMotion, LineRes, Network, NetworkState, SensorRes, SpoolState};
 
 impl Network {
     pub(super) fn sensor_value(&self, s: usize, state: &NetworkState, x: &[f64]) -> f64 {

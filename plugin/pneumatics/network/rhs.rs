@@ -1,7 +1,8 @@
 //! The right-hand side of the network ODE, generic over the scalar (f64 or dual numbers).
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    chamber, leakage, line, valve, ChamberSide, Network, NetworkState, Scalar, ThermalRes,
+};
 
 /// Energy flows of a thermal chamber ([`Network::chamber_energy_flows`]).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,7 +1,6 @@
 //! Bode plots: magnitude over phase for several curves.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{panels, LinePlot, Path, PlotError, Series};
 
 /// One curve of a [`bode_plot`]: label, magnitude points `(f \[Hz\], dB)`, phase points
 /// `(f \[Hz\], deg)`, dashed.

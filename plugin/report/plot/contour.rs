@@ -1,7 +1,16 @@
 //! Contour maps over a parameter plane: marching-squares iso-lines, labels, the stability boundary.
 
-#[allow(unused_imports)]
-use super::*;
+use super::line::{draw_legend, draw_marker, legend_size, y_label_area, LegendEntry, Swatch};
+use super::style::{
+    viridis, Style, DESC_PX, EXTRA_PALETTE, GRID_BOLD, LABEL_PX, TICK_PX, TITLE_PX, UNDEFINED_FILL,
+};
+use super::{
+    check_size, clip_polyline, fmt_num, fmt_tick, render, Area, BitMapBackend, ChartBuilder,
+    ChartContext, ContourPlot, DashedLineSeries, Failure, HPos, HashMap, Path, PathElement,
+    PendingLabel, PlotError, Pos, RGBColor, Rectangle, Segment, Text, VPos, BLACK, TRANSPARENT,
+    UNSTABLE_FILL, WHITE,
+};
+use plotters::style::Color;
 
 /// Writes a contour map as a PNG file of `size = (width, height)` pixels (at least 300×200).
 ///

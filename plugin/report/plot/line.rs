@@ -1,7 +1,15 @@
 //! Line plots and stacked panels sharing one x axis: series preparation, ranges, clipping, legends.
 
-#[allow(unused_imports)]
-use super::*;
+use super::style::{
+    palette, Style, DESC_PX, GRID_BOLD, GRID_LIGHT, LEGEND_PX, MARKER_FILL, TICK_PX, TITLE_PX,
+};
+use super::{
+    check_size, fmt_num, fmt_tick, render, Area, AsRangedCoord, ChartBuilder, Circle,
+    DashedLineSeries, DashedPathElement, Failure, HPos, LinePlot, LineSeries, Path, PathElement,
+    PlotError, Pos, RGBColor, Rectangle, Text, VPos, ValueFormatter, BLACK, WHITE,
+};
+use plotters::prelude::IntoLogRange;
+use plotters::style::Color;
 
 /// Writes one x–y panel as a PNG file of `size = (width, height)` pixels (at least 200×150).
 ///

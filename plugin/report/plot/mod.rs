@@ -29,14 +29,10 @@ mod line;
 mod style;
 
 pub use bode::{bode_plot, BodeCurve};
-#[allow(unused_imports)]
-use contour::*;
 pub use contour::{contour_plot, iso_segments};
-#[allow(unused_imports)]
-use line::*;
+use line::clip_polyline;
 pub use line::{line_plot, panels};
-#[allow(unused_imports)]
-use style::*;
+use style::{fmt_num, fmt_tick, UNSTABLE_FILL};
 
 // ---------------------------------------------------------------------------------------------
 // Public data types
@@ -263,6 +259,9 @@ where
 
 #[cfg(test)]
 mod tests {
+    use super::contour::components;
+    use super::line::clip_segment;
+    use super::style::PALETTE;
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -1,7 +1,7 @@
 //! Figure style: font sizes scaled with the figure width, palettes, grid colours, number formatting.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{RGBColor, TextStyle, BLACK, FONT_FAMILY};
+use plotters::style::IntoFont;
 
 /// Font sizes and line widths, scaled with the figure width.
 pub(super) struct Style {

@@ -3,9 +3,9 @@
 //! (2 mm mean tracking error in motion, 0.6 mm at rest, 0.23 N/mm open-loop stiffness), each
 //! identified from one figure and then checked against the others by simulation.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{scenario, ParamSet, ReproError, Scenario, Timing, HELD, TRACKING};
 use crate::analysis::calibrate::{self, Metric, Target};
+use std::fmt::Write;
 
 /// The paper's measured figures (§6, results): mean tracking error in motion \[m\], error at
 /// rest \[m\], open-loop stiffness [N/m].

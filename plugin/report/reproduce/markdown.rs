@@ -1,7 +1,7 @@
 //! reproduction.md: the claims table, the line-length tables, why the numbers differ, the figures.
 
-#[allow(unused_imports)]
-use super::*;
+use super::Reproduction;
+use std::fmt::Write;
 
 pub(super) fn f(v: f64, digits: usize) -> String {
     if v.is_nan() {

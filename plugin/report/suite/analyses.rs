@@ -1,7 +1,12 @@
 //! The suite-wide analyses: the felt-stiffness sweep and the Z-width rows.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    felt_stiffness, held_stiffness, log_grid, max_stable_ks, scenario, series,
+    stable_stiffness_ranges, stiffness_loop, Drive, Environment, FeltPoint, Load, Obstacle,
+    Profile, ReportError, Scenario, Source, SuiteError, Timing, ZWidthRow,
+};
+use rayon::iter::IntoParallelRefIterator;
+use rayon::iter::ParallelIterator;
 
 /// Felt stiffness against a spring plate of each stiffness in `k_env` [N/m], controller on and
 /// off, from `base` (a rod-force scenario against one spring plate with two force holds; the

@@ -1,7 +1,10 @@
 //! The suite report: its figures and Markdown.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    bode_plot, line_plot, FeltPoint, LinePlot, Path, Series, StiffnessRanges, SuiteError,
+    SuiteReport,
+};
+use std::fmt::Write;
 
 // Long (127 lines) on purpose: one figure after another for one scenario, each a self-contained
 // plot call.

@@ -31,7 +31,6 @@ use crate::transparency::zwidth::{
 };
 use crate::transparency::PassivityObserver;
 use rayon::prelude::*;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 mod scenarios;

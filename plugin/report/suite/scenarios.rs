@@ -1,7 +1,10 @@
 //! One scenario of the suite: its run, figure and metrics.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    panels, predicted_zt, scenario, stiffness_loop, tracking_error, Environment, ImpedanceEstimate,
+    LinePlot, Obstacle, PassivityObserver, Path, Profile, ReportError, Scenario, ScenarioResult,
+    Series, SuiteError, SuiteOptions, Timing, TraceRow,
+};
 
 pub(super) fn stem(p: &Path) -> String {
     p.file_stem()

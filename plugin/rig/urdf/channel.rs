@@ -1,7 +1,10 @@
 //! Teleoperation channels: inferred from the circuit or declared, and checked against it.
 
-#[allow(unused_imports)]
-use super::*;
+use super::xml::El;
+use super::{
+    bad, ChannelSpec, CircuitSpec, HashMap, HashSet, JointInfo, LinkInfo, Node, RigError,
+    SensorKind,
+};
 
 pub(super) fn infer_channel(
     top: &El,

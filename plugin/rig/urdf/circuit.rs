@@ -1,7 +1,14 @@
 //! The `<pneumatic_circuit>` extension: nodes, cylinders, valves, lines, sensors, controllers, and circuit errors mapped to file, element and attribute.
 
-#[allow(unused_imports)]
-use super::*;
+use super::channel::{check_channels, infer_channel};
+use super::xml::{line_of, El};
+use super::{
+    elements, fpmc2013, ChamberThermal, ChannelSpec, CircuitError, CircuitSpec, CylinderLeakage,
+    CylinderSpec, Fpmc2013, Gas, JointInfo, JointKind, LineLump, LineModel, LineSpec, LinkInfo,
+    Node, NodeSpec, Param, ReservoirSpec, RigError, SealFriction, SensorKind, SensorSpec, Source,
+    SpoolParams, StiffnessControllerSpec, ValveImperfections, ValveParams, ValveSpec,
+    MAX_DISTRIBUTED_SEGMENTS, MAX_LINE_SEGMENTS, STROKE_TOLERANCE,
+};
 
 pub(super) fn empty_circuit() -> CircuitSpec {
     CircuitSpec {

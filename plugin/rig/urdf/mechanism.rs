@@ -1,7 +1,9 @@
 //! The mechanism: links, geometry, materials, joints, the kinematic topology and the urdf-rs cross-check.
 
-#[allow(unused_imports)]
-use super::*;
+use super::xml::{required_name, At};
+use super::{
+    bad, elements, parse_vec, HashMap, HashSet, JointInfo, JointKind, LinkInfo, Node, RigError,
+};
 
 pub(super) fn parse_link(file: &str, node: Node) -> Result<LinkInfo, RigError> {
     let name = required_name(file, node, "link")?;

@@ -367,18 +367,15 @@ mod circuit;
 mod mechanism;
 mod xml;
 
-#[allow(unused_imports)]
-use channel::*;
-#[allow(unused_imports)]
-use circuit::*;
-#[allow(unused_imports)]
-use mechanism::*;
+use circuit::{empty_circuit, parse_circuit};
+use mechanism::{check_topology, check_with_urdf_rs, parse_joint, parse_link, parse_material};
 pub use xml::MAX_NUMBER_MAGNITUDE;
-#[allow(unused_imports)]
-use xml::*;
+use xml::{bad, check_depth, elements, parse_vec};
 
 #[cfg(test)]
 mod tests {
+    use super::circuit::split_param_name;
+    use super::xml::parse_number;
     use super::*;
 
     #[test]

@@ -1,7 +1,6 @@
 //! XML reading: nesting depth, elements, line numbers, numbers and vectors, attribute access with typed errors.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{Node, Param, RigError, Source, MAX_DEPTH};
 
 /// Rejects nesting deeper than [`MAX_DEPTH`] with a linear scan of the raw text (comments,
 /// CDATA, processing instructions, declarations and quoted attribute values are skipped).

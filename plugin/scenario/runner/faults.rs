@@ -1,7 +1,6 @@
 //! Fault modes: the checks of a scenario's `[[faults]]` and their switching during a run.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{Fault, Scenario, ScenarioError, Simulation};
 
 impl Scenario {
     // Long (106 lines) on purpose: one match arm per fault kind, each validating its own keys.

@@ -43,7 +43,5 @@ mod obstacles;
 mod simulation;
 mod spec;
 
-#[allow(unused_imports)]
-use obstacles::*;
 pub use simulation::{GameWorld, Simulation};
 pub use spec::Scenario;

@@ -1,7 +1,11 @@
 //! What the slave touches: walls, boxes on a floor, spring plates, the held-slave vise, as Rapier bodies.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    ChannelInstance, CoefficientCombineRule, Collider, ColliderBuilder, Group, InteractionGroups,
+    InteractionTestMode, MotorModel, Obstacle, PhysicsWorld, Pose, PrismaticJointBuilder, Real,
+    RigInstance, RigidBodyBuilder, RigidBodyHandle, Rotation, Scenario, Shape, SharedShape,
+    SlaveMode, Vector,
+};
 
 /// What the slave end effector touches, as built.
 #[derive(Clone, Debug, Default)]

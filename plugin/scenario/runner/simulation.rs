@@ -1,7 +1,12 @@
 //! The running simulation: the Rapier world, the rig and the operator, one physics step at a time.
 
-#[allow(unused_imports)]
-use super::*;
+use super::obstacles::{build_obstacles, Built, G_OBSTACLE, G_RIG};
+use super::{
+    build_rig, ChannelInstance, Drive, Fault, Group, HashMap, InteractionGroups,
+    InteractionTestMode, Obstacle, OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem,
+    ProxySet, Real, RigInstance, RigidBodyHandle, Scenario, ScenarioError, SlaveMode, TraceRow,
+    Vector, WorldClock,
+};
 
 /// A running simulation.
 pub struct Simulation {

@@ -1,7 +1,11 @@
 //! The scenario as loaded and checked: rig, circuit, hand, configuration, parameter overrides.
 
-#[allow(unused_imports)]
-use super::*;
+use super::{
+    load_rig_file, load_rig_str, CircuitSpec, HandParams, Obstacle, ParamLister, ParamRow,
+    ParamSetter, ParamVisitor, Path, PathBuf, RigDescription, ScenarioConfig, ScenarioError,
+    SlaveMode, Source, DEFAULT_RIG_URDF, DEFAULT_SCENARIO_TOML, MAX_SCENARIO_FILE_BYTES,
+    MIN_PNEUMATIC_SUBSTEP,
+};
 
 /// A loaded scenario: configuration, rig and resolved parameters.
 #[derive(Clone, Debug)]
