@@ -22,7 +22,7 @@
 //! after the other in each sub-step. Impulse joints only carry it: a multibody rig gets the
 //! friction joint as an impulse joint between its two links (Rapier supports that mix).
 
-use super::prismatic::{joint_parts, CouplingError, PrismaticJointHandle};
+use super::joint::{joint_parts, CouplingError, PrismaticJointHandle};
 use crate::pneumatics::seal_friction::SealFriction;
 use rapier3d::prelude::*;
 
