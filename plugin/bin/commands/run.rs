@@ -1,0 +1,149 @@
+//! `run` and the default command: one scenario, its trace and summary.
+
+use crate::{progress_bar, Res};
+use pneumatic_teleop::scenario::{self, Scenario, Summary};
+use std::path::Path;
+
+pub(crate) fn print_summary(s: &Summary) {
+    let fmt_opt = |v: Option<f64>, scale: f64, unit: &str| {
+        v.map_or("n/a".to_string(), |x| format!("{:.4} {unit}", x * scale))
+    };
+    println!("scenario              {}", s.scenario);
+    println!(
+        "simulated             {:.3} s in {} steps of {:.3} ms ({:.3} s wall, {:.1}x real time)",
+        s.duration_s,
+        s.steps,
+        s.physics_step_s * 1e3,
+        s.wall_time_s,
+        s.real_time_factor
+    );
+    println!(
+        "steady hand force     {:.4} N   (force the operator feels)",
+        s.steady.f_hand_n
+    );
+    println!(
+        "steady contact force  {:.4} N   (force the slave exerts on the environment)",
+        s.steady.f_contact_n
+    );
+    println!(
+        "transparency error    {}",
+        fmt_opt(s.transparency_error, 100.0, "%")
+    );
+    println!("steady x_m - x_s      {:.4} mm", s.steady.error_m * 1e3);
+    println!(
+        "steady stiffness      {}",
+        fmt_opt(s.steady_stiffness_n_per_m, 1e-3, "N/mm")
+    );
+    println!(
+        "tracking error        mean |e| {:.4} mm, rms {:.4} mm, max {:.4} mm",
+        s.tracking_error_mean_abs_m * 1e3,
+        s.tracking_error_rms_m * 1e3,
+        s.tracking_error_max_m * 1e3
+    );
+    println!(
+        "pressures             {:.4} .. {:.4} bar abs, P_eq {}",
+        s.min_pressure_pa * 1e-5,
+        s.max_pressure_pa * 1e-5,
+        fmt_opt(s.p_eq_pa, 1e-5, "bar")
+    );
+    println!(
+        "gas mass drift        {:.3e} (relative)",
+        s.gas_mass_drift_rel
+    );
+    for f in &s.faults {
+        println!(
+            "fault                 {} {} from {:.3} s to {}",
+            f.kind,
+            f.target,
+            f.start_s,
+            f.end_s
+                .map_or("the end".to_string(), |e| format!("{e:.3} s"))
+        );
+    }
+    println!("bounded               {}", s.bounded);
+}
+
+pub(crate) fn run_default() -> Res {
+    let sc = Scenario::default_wall()?;
+    println!("pneumatic-teleop: default scenario (5 m rig, slave pushed against a rigid wall)");
+    let r = scenario::run(&sc, progress_bar())?;
+    println!();
+    println!("   t [s]   hand force [N]   wall force [N]   x_master [mm]   x_slave [mm]");
+    let every = (r.trace.len() / 10).max(1);
+    for row in r.trace.iter().step_by(every).chain(r.trace.last()) {
+        println!(
+            "{:8.3}   {:14.4}   {:14.4}   {:13.3}   {:12.3}",
+            row.t_s,
+            row.f_hand_n,
+            row.f_contact_n,
+            row.x_master_m * 1e3,
+            row.x_slave_m * 1e3
+        );
+    }
+    println!();
+    print_summary(&r.summary);
+    Ok(())
+}
+
+pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
+    let sc = Scenario::from_file(path)?;
+    let r = scenario::run(&sc, progress_bar())?;
+    std::fs::create_dir_all(out)?;
+    let trace_path = out.join("trace.csv");
+    scenario::trace::write_csv(
+        std::io::BufWriter::new(std::fs::File::create(&trace_path)?),
+        &r.trace,
+    )?;
+    let sum_path = out.join("summary.json");
+    std::fs::write(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
+    print_summary(&r.summary);
+    // A multi-axis rig's other channels: the same files, suffixed with the channel name.
+    for c in &r.channels {
+        let t = out.join(format!("trace_{}.csv", c.name));
+        scenario::trace::write_csv(
+            std::io::BufWriter::new(std::fs::File::create(&t)?),
+            &c.trace,
+        )?;
+        let s = out.join(format!("summary_{}.json", c.name));
+        std::fs::write(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        println!();
+        println!("channel `{}`", c.name);
+        print_summary(&c.summary);
+        println!("wrote                 {} and {}", t.display(), s.display());
+    }
+    if let Some(v) = &r.summary.vector {
+        let all = out.join("trace_all.csv");
+        scenario::vector::write_csv(
+            std::io::BufWriter::new(std::fs::File::create(&all)?),
+            &r.channel_traces(),
+        )?;
+        let f = |a: [f64; 3]| format!("({:.4}, {:.4}, {:.4}) N", a[0], a[1], a[2]);
+        println!();
+        println!("world vectors         channels {}", v.channels.join(", "));
+        println!("steady felt force     {}", f(v.steady_felt_n));
+        println!("steady contact force  {}", f(v.steady_contact_n));
+        match v.transparency_error {
+            Some(e) => println!("vector transparency   {:.4} %", 100.0 * e),
+            None => println!("vector transparency   n/a"),
+        }
+        println!("wrote                 {}", all.display());
+    }
+    println!(
+        "wrote                 {} and {}",
+        trace_path.display(),
+        sum_path.display()
+    );
+    if let Some(d) = &r.summary.divergence {
+        return Err(format!(
+            "{}: the run diverged at t = {} s: {} = {:e} (bound: {}); likely cause: {}",
+            path.display(),
+            d.t_s,
+            d.quantity,
+            d.value,
+            d.bound,
+            d.likely_cause
+        )
+        .into());
+    }
+    Ok(())
+}

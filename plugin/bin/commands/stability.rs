@@ -1,0 +1,113 @@
+//! `stability`: the phase-margin map over `(K_p, K_s)`.
+
+use super::linearize::print_band;
+use crate::{parse_shard, progress_bar, scenario_or_rig, write_shard_part, Res};
+use pneumatic_teleop::analysis::{self, Timing};
+use std::path::Path;
+
+/// Parses `MIN:MAX:N`.
+pub(crate) fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let bad = || format!("--{what} {s:?}: expected MIN:MAX:N (N >= 1, MIN <= MAX, finite, > 0)");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let lo: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+    let hi: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+    let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo && (1..=10_000).contains(&n)) {
+        return Err(bad());
+    }
+    Ok((lo, hi, n))
+}
+
+pub(crate) fn stability(
+    path: &Path,
+    kp: &str,
+    ks: &str,
+    out: &Path,
+    timing: Timing,
+    shard: Option<&str>,
+) -> Res {
+    let shard = parse_shard(shard)?;
+    let sc = scenario_or_rig(path)?;
+    let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
+    let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
+    let (sc, band) = analysis::line_band::resolve(&sc, timing)?;
+    if let Some(b) = &band {
+        print_band(b);
+    }
+    let l = analysis::stiffness_loop(&sc)?;
+    // Command line: V/bar and N/mm; model: V/Pa and N/m.
+    let kps: Vec<f64> = analysis::map::linspace(kp_lo, kp_hi, kp_n)
+        .iter()
+        .map(|v| v * 1e-5)
+        .collect();
+    let kss: Vec<f64> = analysis::map::linspace(ks_lo, ks_hi, ks_n)
+        .iter()
+        .map(|v| v * 1e3)
+        .collect();
+    let bar = std::sync::Mutex::new(progress_bar());
+    let t0 = std::time::Instant::now();
+    let rows: Vec<usize> = match shard {
+        Some(s) => analysis::map::shard_rows(kps.len(), s.index, s.count),
+        None => (0..kps.len()).collect(),
+    };
+    let my_kps: Vec<f64> = rows.iter().map(|&i| kps[i]).collect();
+    let map = analysis::map::phase_margin_map(&l, &my_kps, &kss, timing, &|f| {
+        if let Ok(mut b) = bar.lock() {
+            b(f)
+        }
+    });
+    let wall = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out)?;
+    let ctrl = &l.plant.network.controllers()[l.controller];
+    if let Some(s) = shard {
+        let part = analysis::map::MapPart {
+            shard: s.index,
+            count: s.count,
+            kps: kps.clone(),
+            kss: kss.clone(),
+            operating_point: (ctrl.kp, ctrl.ks),
+            source: sc.file.clone(),
+            sampled: timing == Timing::Sampled,
+            rows: rows.into_iter().zip(map).collect(),
+        };
+        let path = write_shard_part(out, "stability-", &s, &part)?;
+        println!(
+            "shard {}/{}: {} rows in {wall:.3} s",
+            s.index,
+            s.count,
+            part.rows.len()
+        );
+        println!("wrote                 {}", path.display());
+        return Ok(());
+    }
+    write_map(out, &map, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
+    let stable = analysis::map::stable_count(&map);
+    println!(
+        "map                   {} x {} points in {:.3} s ({} stable)",
+        kp_n, ks_n, wall, stable
+    );
+    Ok(())
+}
+
+/// Writes `stability.csv` and `stability.png` of `map` into `out`.
+pub(crate) fn write_map(
+    out: &Path,
+    map: &[Vec<analysis::map::MapPoint>],
+    op: (f64, f64),
+    source: &str,
+    timing: Timing,
+) -> Res {
+    let csv = out.join("stability.csv");
+    analysis::export::write_map_csv(&csv, map)?;
+    let png = out.join("stability.png");
+    pneumatic_teleop::report::map_figure::plot_map(&png, map, op, source, timing)?;
+    println!(
+        "wrote                 {} and {}",
+        csv.display(),
+        png.display()
+    );
+    Ok(())
+}
