@@ -8,7 +8,8 @@
 //!
 //! Layers, each importing only from those above it in this list:
 //! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier), and
-//!    [`reference`](mod@reference), the whole rig as one ODE (the coupling tests' oracle);
+//!    [`reference`](mod@reference), the whole rig as one ODE (the coupling tests' oracle), and
+//!    [`numeric`] (the RK4 stepper and bisection they share);
 //! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
 //!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
@@ -26,6 +27,7 @@ pub mod analysis;
 #[cfg(feature = "bevy")]
 pub mod bevy_plugin;
 pub mod coupling;
+pub mod numeric;
 pub mod pneumatics;
 pub mod prelude;
 pub mod reference;

@@ -32,6 +32,7 @@
 //! order at the instant of impact). The wall is a unilateral Kelvin–Voigt penalty, a stand-in
 //! for Rapier's soft contact: steady forces do not depend on its stiffness, transients do.
 
+use crate::numeric::Rk4;
 use crate::pneumatics::hand::HandParams;
 use crate::pneumatics::network::{Network, NetworkState};
 
@@ -126,8 +127,8 @@ pub struct RigReference {
     /// Simulated time \[s\].
     pub time: f64,
     y: Vec<f64>,
-    k: [Vec<f64>; 4],
-    tmp: Vec<f64>,
+    /// RK4 stage buffers.
+    rk: Rk4,
     xbuf: Vec<f64>,
 }
 
@@ -224,8 +225,7 @@ impl RigReference {
             load,
             h: 1e-5,
             y: Vec::with_capacity(n),
-            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            tmp: vec![0.0; n],
+            rk: Rk4::new(n),
             xbuf: vec![0.0; nc],
         })
     }
@@ -269,7 +269,8 @@ impl RigReference {
     /// Derivative of the packed state `z` at time `t` into `dz`.
     fn deriv(&self, t: f64, z: &[f64], dz: &mut [f64], xbuf: &mut [f64]) {
         let nc = self.x.len();
-        let ny = self.ny();
+        // The packed state is [network | x_c | ẋ_c | x_h | ẋ_h] (`z` may be an RK4 stage).
+        let ny = z.len() - 2 * nc - 2;
         let (yn, mech) = z.split_at(ny);
         let (xs, rest) = mech.split_at(nc);
         let (vs, hand) = rest.split_at(nc);
@@ -332,30 +333,14 @@ impl RigReference {
     }
 
     fn rk4(&mut self, t: f64, h: f64) {
-        let n = self.y.len();
-        let mut k = std::mem::take(&mut self.k);
-        let mut tmp = std::mem::take(&mut self.tmp);
+        let mut rk = std::mem::take(&mut self.rk);
+        let mut y = std::mem::take(&mut self.y);
         let mut xb = std::mem::take(&mut self.xbuf);
-        let y = &self.y;
-        self.deriv(t, y, &mut k[0], &mut xb);
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k[0][i];
-        }
-        self.deriv(t + 0.5 * h, &tmp, &mut k[1], &mut xb);
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k[1][i];
-        }
-        self.deriv(t + 0.5 * h, &tmp, &mut k[2], &mut xb);
-        for i in 0..n {
-            tmp[i] = y[i] + h * k[2][i];
-        }
-        self.deriv(t + h, &tmp, &mut k[3], &mut xb);
-        let [k1, k2, k3, k4] = &k;
-        for (i, yi) in self.y.iter_mut().enumerate() {
-            *yi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        self.k = k;
-        self.tmp = tmp;
+        rk.step(&mut y, t, h, |_, ts, ys, dy| {
+            self.deriv(ts, ys, dy, &mut xb)
+        });
+        self.rk = rk;
+        self.y = y;
         self.xbuf = xb;
         // Network clamps (spool stops, empty nodes) and the cylinders' end stops.
         let ny = self.ny();

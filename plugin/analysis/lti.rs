@@ -30,6 +30,7 @@
 //! [`Lti::is_stable`] of the closed loop, which is what the map reports.
 
 use super::banded::BandedEvaluator;
+use crate::numeric::{bisect, Stop};
 use nalgebra::{Complex, DMatrix};
 
 /// Time domain of an [`Lti`].
@@ -663,16 +664,9 @@ pub fn margins_from_samples<F: Fn(f64) -> Complex<f64>>(
     };
     // Bisection on log f between two grid points for a sign change of g.
     let refine = |f0: f64, f1: f64, g: &dyn Fn(f64) -> f64| -> f64 {
-        let (mut a, mut b) = (f0.ln(), f1.ln());
         let ga = g(f0);
-        for _ in 0..40 {
-            let m = 0.5 * (a + b);
-            if (g(m.exp()) > 0.0) == (ga > 0.0) {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
+        let same_side = |m: f64| (g(m.exp()) > 0.0) == (ga > 0.0);
+        let (a, b) = bisect(f0.ln(), f1.ln(), same_side, Stop::Halvings(40));
         (0.5 * (a + b)).exp()
     };
     let wrap = |p: f64| {

@@ -27,6 +27,7 @@
 //! Ideal sensors (no noise, bias, quantisation or delay beyond the sample-and-hold).
 
 use super::valve::FlowLaw;
+use crate::numeric::{bisect, Stop};
 
 /// Solves paper eq. 17 for the bias pressure `P_eq` \[Pa\] between exhaust `p_t` and supply `p_s`
 /// (absolute Pa) with the valve's flow law. Returns `None` unless `0 < p_t < p_s` and finite.
@@ -36,18 +37,11 @@ pub fn bias_pressure(law: &FlowLaw, p_s: f64, p_t: f64) -> Option<f64> {
     }
     // Any common reference state cancels; use ρ0 = 1, T0 = T = 1.
     let g = |p: f64| law.mass_flow(p_s, p, 1.0, 1.0, 1.0) - law.mass_flow(p, p_t, 1.0, 1.0, 1.0);
-    let (mut lo, mut hi) = (p_t, p_s);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if g(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo <= 1e-9 * hi {
-            break;
-        }
-    }
+    let stop = Stop::Relative {
+        rel: 1e-9,
+        max: 200,
+    };
+    let (lo, hi) = bisect(p_t, p_s, |p| g(p) > 0.0, stop);
     Some(0.5 * (lo + hi))
 }
 

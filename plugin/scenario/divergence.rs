@@ -31,6 +31,7 @@
 //! runner applies both.
 
 use super::trace::TraceRow;
+use crate::numeric::{bisect, Stop};
 
 /// The largest physics step \[s\] for which the explicit hand spring `k_h` [N/m] and damper
 /// `b_h` [N·s/m] acting on a rod of mass `m` \[kg\] are stable (module docs); ∞ without a hand.
@@ -59,15 +60,7 @@ pub fn stable_step(m: f64, k_h: f64, b_h: f64) -> f64 {
             return f64::INFINITY;
         }
     }
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if radius(mid) <= 1.0 + 1e-12 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
+    bisect(lo, hi, |h| radius(h) <= 1.0 + 1e-12, Stop::Halvings(100)).0
 }
 
 /// A run that left physical bounds.

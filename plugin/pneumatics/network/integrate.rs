@@ -1,6 +1,7 @@
 //! Integration over a physics step: controller sampling (zero-order hold), RK4 sub-steps split at sample instants, clamps, state packing.
 
 use super::{controller, CylinderMotion, LineRes, Network, NetworkState, SensorRes, SpoolState};
+use crate::numeric::Rk4;
 
 impl Network {
     pub(super) fn sensor_value(&self, s: usize, state: &NetworkState, x: &[f64]) -> f64 {
@@ -125,7 +126,6 @@ impl Network {
         voltage: &[f64],
     ) {
         let nc = self.cyl.len();
-        let n = ws.y.len();
         let set_x = |x: &mut [f64], tt: f64| {
             for c in 0..nc {
                 x[c] = motion[c].x0 + motion[c].v * (tt - t_start);
@@ -133,11 +133,7 @@ impl Network {
         };
         let Workspace {
             y,
-            k1,
-            k2,
-            k3,
-            k4,
-            tmp,
+            rk,
             x,
             v,
             p,
@@ -148,28 +144,12 @@ impl Network {
         // RK4 weights as the masses it goes with.
         let mut b = [0.0; 4];
         let track = *track_exergy;
-        let [b0, b1, b2, b3] = &mut b;
-        set_x(x, t);
-        self.derivative(y, voltage, x, v, k1, p, track.then_some(b0));
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k1[i];
-        }
-        set_x(x, t + 0.5 * h);
-        self.derivative(tmp, voltage, x, v, k2, p, track.then_some(b1));
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k2[i];
-        }
-        self.derivative(tmp, voltage, x, v, k3, p, track.then_some(b2));
-        for i in 0..n {
-            tmp[i] = y[i] + h * k3[i];
-        }
-        set_x(x, t + h);
-        self.derivative(tmp, voltage, x, v, k4, p, track.then_some(b3));
+        rk.step(y, t, h, |stage, ts, ys, dy| {
+            set_x(x, ts);
+            self.derivative(ys, voltage, x, v, dy, p, track.then_some(&mut b[stage]));
+        });
         if track {
             *exergy_in += h / 6.0 * (b[0] + 2.0 * b[1] + 2.0 * b[2] + b[3]);
-        }
-        for i in 0..n {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
 
@@ -272,11 +252,8 @@ impl Network {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     pub(super) y: Vec<f64>,
-    pub(super) k1: Vec<f64>,
-    pub(super) k2: Vec<f64>,
-    pub(super) k3: Vec<f64>,
-    pub(super) k4: Vec<f64>,
-    pub(super) tmp: Vec<f64>,
+    /// RK4 stage buffers (`k[0]` doubles as the derivative of [`Network::node_mass_rates`]).
+    pub(super) rk: Rk4,
     pub(super) x: Vec<f64>,
     /// Cylinder velocities over the step [m/s].
     pub(super) v: Vec<f64>,
@@ -292,7 +269,7 @@ pub struct Workspace {
 impl Workspace {
     /// The packed derivative of the last [`Network::node_mass_rates`] call (node masses first).
     pub(crate) fn rates(&self) -> &[f64] {
-        &self.k1
+        &self.rk.k[0]
     }
 
     /// Buffers sized for `net`.
@@ -304,11 +281,7 @@ impl Workspace {
         let nn = net.node_fixed_volume.len();
         Self {
             y: Vec::with_capacity(n),
-            k1: vec![0.0; n],
-            k2: vec![0.0; n],
-            k3: vec![0.0; n],
-            k4: vec![0.0; n],
-            tmp: vec![0.0; n],
+            rk: Rk4::new(n),
             x: vec![0.0; net.cyl.len()],
             v: vec![0.0; net.cyl.len()],
             p: if nn > 64 { vec![0.0; nn] } else { Vec::new() },

@@ -349,10 +349,18 @@ impl Network {
     /// voltages, into `ws` (read it with [`Workspace::rates`]): node mass rates [kg/s] first.
     pub(crate) fn node_mass_rates(&self, state: &NetworkState, x: &[f64], ws: &mut Workspace) {
         self.pack(state, &mut ws.y);
-        ws.k1.resize(ws.y.len(), 0.0);
+        ws.rk.k[0].resize(ws.y.len(), 0.0);
         // Volumes frozen: no piston velocity (the rates of gas flow and wall heat alone).
         ws.v.clear();
-        self.derivative(&ws.y, &state.voltage, x, &ws.v, &mut ws.k1, &mut ws.p, None);
+        self.derivative(
+            &ws.y,
+            &state.voltage,
+            x,
+            &ws.v,
+            &mut ws.rk.k[0],
+            &mut ws.p,
+            None,
+        );
     }
 
     /// [`Self::cylinder_pressure_force`] for a packed state `y` (see [`Self::rhs`]).

@@ -5,6 +5,7 @@
 
 use super::{scenario, ParamSet, ReproError, Scenario, Timing, HELD, TRACKING};
 use crate::analysis::calibrate::{self, Metric, Target};
+use crate::numeric::{try_bisect, Stop};
 use std::fmt::Write;
 
 /// The paper's measured figures (§6, results): mean tracking error in motion \[m\], error at
@@ -131,7 +132,7 @@ fn measure(label: &str, params: &ParamSet) -> Result<ExperimentRow, ReproError> 
 fn solve(
     mut f: impl FnMut(f64) -> Result<f64, ReproError>,
     target: f64,
-    (mut lo, mut hi): (f64, f64),
+    (lo, hi): (f64, f64),
     rel: f64,
 ) -> Result<f64, ReproError> {
     let (flo, fhi) = (f(lo)?, f(hi)?);
@@ -141,14 +142,10 @@ fn solve(
         return Ok(f64::NAN);
     }
     let rising = fhi > flo;
-    while hi - lo > rel * hi {
-        let mid = 0.5 * (lo + hi);
-        if (f(mid)? < target) == rising {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    // At most 2000 halvings: far beyond the 53 that exhaust an f64 bracket.
+    let stop = Stop::Relative { rel, max: 2000 };
+    let holds = |x| -> Result<bool, ReproError> { Ok((f(x)? < target) == rising) };
+    let (lo, hi) = try_bisect(lo, hi, holds, stop)?;
     Ok(0.5 * (lo + hi))
 }
 
