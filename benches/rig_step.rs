@@ -127,10 +127,9 @@ impl Fleet {
             &(),
             &(),
         );
-        let dt = self.params.dt as f64;
         for (r, _) in &mut self.rigs {
             r.system
-                .post_step(&self.bodies, &self.impulse, &self.multibody, dt);
+                .post_step(&self.bodies, &self.impulse, &self.multibody);
         }
     }
 }
@@ -174,7 +173,7 @@ fn bench_step(c: &mut Criterion) {
             let w = &post.world;
             post.rig
                 .system
-                .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, 1e-3)
+                .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints)
         })
     });
     g.finish();

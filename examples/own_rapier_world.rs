@@ -146,12 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &(),
             &(),
         );
-        system.post_step(
-            &bodies,
-            &impulse_joints,
-            &multibody_joints,
-            params.dt as f64,
-        );
+        system.post_step(&bodies, &impulse_joints, &multibody_joints);
         // What the operator feels at the end of the step, and what the wall pushes back with.
         let t1 = t + params.dt as f64;
         let (x_h, v_h) = hand_at(t1);

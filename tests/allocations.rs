@@ -62,7 +62,7 @@ fn steady_loop_allocates_nothing_outside_rapier() {
             let w = &sim.world;
             sim.rig
                 .system
-                .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, 1e-3);
+                .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
             std::hint::black_box(sim.row());
         });
     }

@@ -91,6 +91,7 @@ pub(crate) fn rig_step(
     (t, dt): (f64, f64),
 ) {
     let sys = &mut st.system;
+    sys.set_step(dt);
     sys.pre_step(
         &w.integration_parameters,
         &mut w.bodies,
@@ -123,7 +124,7 @@ pub(crate) fn rig_step(
         );
     }
     w.step();
-    sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+    sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
     st.operator.end(sys, hand, main, masters.main, (t, dt));
     for (k, &m) in masters.others.iter().enumerate() {
         let cfg = others.get(k).and_then(Option::as_ref);

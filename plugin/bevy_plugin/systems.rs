@@ -353,7 +353,6 @@ pub fn post_step(
             &bodies.bodies,
             &joints.impulse_joints,
             &joints.multibody_joints,
-            dt,
         );
         let model: &crate::pneumatics::HandParams = hand;
         let t = rig.time;

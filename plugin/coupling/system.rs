@@ -110,8 +110,14 @@ pub struct PneumaticSystem {
     applied_pair: Vec<f64>,
     /// Explicit rod-only force applied this step \[N\].
     applied_rod: Vec<f64>,
-    /// Physics step of the current step \[s\].
+    /// Physics step of the current step as Rapier takes it (its `f32` `dt`) \[s\]: the
+    /// solver's sub-steps and the joint accelerations.
     dt: f64,
+    /// The physics step \[s\] the network integrates over: the caller's exact step
+    /// ([`Self::set_step`]) when it rounds to Rapier's `dt`, else Rapier's `dt`. The controller's
+    /// sample instants are multiples of its period in this clock, so an exact `1e-3` keeps them on
+    /// step boundaries where `f32(1e-3)` would let them drift by 5e-8 per step.
+    step: Option<f64>,
     /// Rapier sub-steps of the current step.
     substeps: usize,
     stepped: bool,
@@ -197,6 +203,7 @@ impl PneumaticSystem {
             applied_pair: vec![0.0; n],
             applied_rod: vec![0.0; n],
             dt: 0.0,
+            step: None,
             substeps: 1,
             x_buf: x,
             motion: vec![CylinderMotion::default(); n],
@@ -476,14 +483,32 @@ impl PneumaticSystem {
         }
     }
 
-    /// Step 3: sample joints again and integrate the network over `dt` \[s\].
+    /// The exact physics step \[s\] (e.g. `1e-3`, which Rapier's `f32` `dt` only rounds to) for
+    /// [`Self::post_step`]'s integration of the network. It is checked against Rapier's `dt` at
+    /// every [`Self::pre_step`]: a step that does not round to it is not used (Rapier's is).
+    pub fn set_step(&mut self, dt: f64) {
+        self.step = Some(dt);
+    }
+
+    /// The step \[s\] [`Self::post_step`] integrates the network over: [`Self::set_step`]'s when it
+    /// agrees with the `dt` of the last [`Self::pre_step`], else that `dt`.
+    pub fn network_step(&self) -> f64 {
+        match self.step {
+            Some(s) if s as Real == self.dt as Real => s,
+            _ => self.dt,
+        }
+    }
+
+    /// Step 3: sample joints again and integrate the network over the physics step
+    /// [`Self::pre_step`] read from the integration parameters (held here, so the two cannot
+    /// disagree).
     pub fn post_step(
         &mut self,
         bodies: &RigidBodySet,
         impulse_joints: &ImpulseJointSet,
         multibody_joints: &MultibodyJointSet,
-        dt: f64,
     ) {
+        let dt = self.network_step();
         for (i, g) in self.generators.iter().enumerate() {
             if let Some(s) = g.sample(bodies, impulse_joints, multibody_joints) {
                 self.end[i] = s;

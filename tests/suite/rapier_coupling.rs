@@ -240,12 +240,14 @@ fn contact_sensor_reads_resting_weight() {
     }
 }
 
-#[test]
-fn action_equals_reaction_on_a_free_floating_cylinder() {
-    // Barrel and rod both free (no gravity, no world anchor), joined by the prismatic joint
-    // that carries the pneumatic force. Chamber 1 starts above chamber 2, so the force pushes
-    // them apart. Internal forces only: total linear momentum stays zero (to f32 round-off of
-    // the bodies' velocities), and the rod and barrel move in opposite directions.
+/// A cylinder whose barrel and rod are both free (no gravity, no anchor), joined by the
+/// prismatic joint carrying the pneumatic force, at mid-stroke, 3 bar in both chambers, 1 ms.
+fn free_floating_cylinder() -> (
+    PhysicsWorld,
+    PneumaticSystem,
+    RigidBodyHandle,
+    RigidBodyHandle,
+) {
     use pneumatic_teleop::pneumatics::circuit::*;
     use pneumatic_teleop::pneumatics::params::Source;
     let mut w = PhysicsWorld::new();
@@ -305,6 +307,18 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
         &w.multibody_joints,
     )
     .unwrap();
+    // The network integrates over the exact 1 ms (Rapier's f32 dt rounds it).
+    sys.set_step(1e-3);
+    (w, sys, barrel, rod)
+}
+
+#[test]
+fn action_equals_reaction_on_a_free_floating_cylinder() {
+    // Barrel and rod both free (no gravity, no world anchor), joined by the prismatic joint
+    // that carries the pneumatic force. Chamber 1 starts above chamber 2, so the force pushes
+    // them apart. Internal forces only: total linear momentum stays zero (to f32 round-off of
+    // the bodies' velocities), and the rod and barrel move in opposite directions.
+    let (mut w, mut sys, barrel, rod) = free_floating_cylinder();
     // Raise chamber 1: double its gas mass.
     sys.state.node_mass[0] *= 2.0;
     for _ in 0..200 {
@@ -321,7 +335,7 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
             "{net_user:?}"
         );
         w.step();
-        sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, 1e-3);
+        sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
     }
     let p_tot = w.bodies[rod].linvel() * w.bodies[rod].mass()
         + w.bodies[barrel].linvel() * w.bodies[barrel].mass();
@@ -332,6 +346,34 @@ fn action_equals_reaction_on_a_free_floating_cylinder() {
         "net momentum {p_tot:?} vs rod {p_rod}"
     );
     assert!(w.bodies[rod].linvel().x > 0.0 && w.bodies[barrel].linvel().x < 0.0);
+}
+
+#[test]
+fn post_step_integrated_over_a_step_pre_step_never_saw() {
+    // Regression: pre_step read Rapier's f32 dt and post_step took the step again as an argument,
+    // unchecked. Now the system holds it: the caller's exact step when it rounds to Rapier's dt
+    // (1e-3, not f32(1e-3) = 1.0000000475e-3, so controller samples stay on step boundaries),
+    // else Rapier's own dt.
+    let (mut w, mut sys, _, _) = free_floating_cylinder();
+    let step = |w: &mut PhysicsWorld, sys: &mut PneumaticSystem| {
+        sys.pre_step(
+            &w.integration_parameters,
+            &mut w.bodies,
+            &mut w.impulse_joints,
+            &mut w.multibody_joints,
+        );
+        w.step();
+        sys.post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
+    };
+    step(&mut w, &mut sys);
+    assert_eq!(sys.network_step(), 1e-3);
+    let t0 = sys.state.time;
+    step(&mut w, &mut sys);
+    assert_eq!(sys.state.time - t0, 1e-3);
+    // The world's step changes without telling the system: the network follows Rapier's.
+    w.integration_parameters.dt = 2e-3;
+    step(&mut w, &mut sys);
+    assert_eq!(sys.network_step(), 2e-3f32 as f64);
 }
 
 const OBSTACLE_BASE: &str = r#"

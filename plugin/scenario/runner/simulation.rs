@@ -384,6 +384,7 @@ impl Simulation {
             );
         }
         let w = &mut self.world;
+        self.rig.system.set_step(dt);
         self.rig.system.pre_step(
             &w.integration_parameters,
             &mut w.bodies,
@@ -430,7 +431,7 @@ impl Simulation {
         w.step();
         self.rig
             .system
-            .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints, dt);
+            .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
         if let Some(g) = self.game.as_mut() {
             g.proxies.after_rig_step(w);
             g.substep += 1;
