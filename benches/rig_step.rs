@@ -340,6 +340,10 @@ fn scaling_plot(path: &str, fleet: &[(f64, f64)], pool: &[(f64, f64)], threads: 
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "the side-by-side timing table: one measurement after another, printed in table order"
+)]
 fn ratios() {
     println!();
     // Many rigs in one world: cost per rig-step, N = 1 … 256 (median of 11 batches).

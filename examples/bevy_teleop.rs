@@ -122,6 +122,10 @@ fn main() {
     app.run();
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "an example's setup reads top to bottom: camera, light, rig, wall, HUD"
+)]
 fn setup(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,

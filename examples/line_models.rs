@@ -24,6 +24,10 @@ use pneumatic_teleop::pneumatics::{controller, Gas, ValveParams};
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "an example's main reads top to bottom: the line models, the frequency sweep, the table"
+)]
 fn main() {
     let gas = Gas::default();
     let d = fpmc2013();

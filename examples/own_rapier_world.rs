@@ -23,6 +23,10 @@ const BARREL_X: f32 = -0.3375;
 /// Front face of the slave's end effector in the rod frame [m].
 const EE_FRONT: f32 = 0.43;
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "an example's main reads top to bottom: the world, the rig, the step loop, the readout"
+)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();

@@ -102,8 +102,10 @@ pub struct RigPlant {
 impl RigPlant {
     /// Linearises `network` with rod masses `masses` \[kg\], `loads`, at cylinder coordinates `x0`
     /// \[m\] with every node at pressure `p` \[Pa\] (lines at rest, spools centred).
-    // Long (130 lines) on purpose: assembles the linear plant's matrices element by element in
-    // state order; splitting would scatter the state-index bookkeeping.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "assembles the linear plant's matrices element by element in state order; splitting would scatter the state-index bookkeeping"
+    )]
     pub fn new(network: &Network, masses: &[f64], loads: &[Load], x0: &[f64], p: f64) -> Self {
         let nc = network.num_cylinders();
         let net0: NetworkState = network.initial_state(Some(p), x0);

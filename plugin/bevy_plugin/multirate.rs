@@ -223,7 +223,7 @@ pub fn bind_rig_worlds(
 }
 
 /// Steps every bound multirate rig through one game step (module docs).
-// Long (110 lines) on purpose: the game step's three stages (mirror, the rig's steps with every
+// The game step's three stages (mirror, the rig's steps with every
 // channel's operator, hand back and follow) over one rig's components, in the order they must
 // happen.
 #[allow(clippy::type_complexity)]

@@ -167,9 +167,10 @@ fn transform_of(p: &rp::Pose) -> Transform {
 /// Spawns the rig described by `spec`; returns the rig's root entity (carrying [`TeleopRig`]).
 /// The pneumatic system is bound at the next fixed step, once bevy_rapier has created the
 /// bodies and joints.
-// Long (187 lines) on purpose: spawns the rig's entities in one pass over the built Rapier sets
-// (bodies, colliders, joints, visuals, the state component); each step needs the handle maps of the
-// ones before.
+#[expect(
+    clippy::too_many_lines,
+    reason = "spawns the rig's entities in one pass over the built Rapier sets (bodies, colliders, joints, visuals, the state component); each step needs the handle maps of the ones before"
+)]
 pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result<Entity, RigError> {
     // Seal friction is a second Rapier joint between barrel and rod (coupling::seal_friction),
     // which this plugin does not spawn into the game's world: refuse rather than simulate

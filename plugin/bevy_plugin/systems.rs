@@ -45,6 +45,10 @@ pub(crate) fn context_of(
 /// inserts [`TeleopRigState`] on success, [`TeleopBindError`] when a joint cannot carry its
 /// cylinder or the system cannot read them (query it to report the failure).
 #[allow(clippy::type_complexity)]
+#[expect(
+    clippy::too_many_lines,
+    reason = "binds every new rig in one pass: joints, generators, system, operator, readouts; each stage needs the previous one's handles"
+)]
 pub fn bind_rigs(
     mut commands: Commands,
     rigs: Query<
@@ -199,7 +203,7 @@ pub fn drive_scripts(mut rigs: Query<(&TeleopRigState, &ScriptedOperator, &mut O
 }
 
 /// Step 1 of the bracket: [`PneumaticSystem::pre_step`] and the operator's force.
-// Long (85 lines) on purpose: step 1 of the bracket for every rig: pre_step, then the operator's
+// Step 1 of the bracket for every rig: pre_step, then the operator's
 // load at the kick time; one pass over the rig's components.
 #[allow(clippy::type_complexity)]
 pub fn pre_step(
@@ -288,7 +292,7 @@ pub fn pre_step(
 
 /// Step 3 of the bracket: [`PneumaticSystem::post_step`], the force-driven hand, the contact
 /// force and the reflected mirrors.
-// Long (92 lines) on purpose: step 3 of the bracket for every rig: read the joints, integrate the
+// Step 3 of the bracket for every rig: read the joints, integrate the
 // network, advance the hand, fill the readout components; one pass over the rig's components.
 #[allow(clippy::type_complexity)]
 pub fn post_step(

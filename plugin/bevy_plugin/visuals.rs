@@ -121,7 +121,7 @@ fn collider_face(
 }
 
 /// Force arrows, hand target, chambers and lines.
-// Long (89 lines) on purpose: draws one rig's gizmos (cylinders, pressures, forces) in z-order.
+// Draws one rig's gizmos (cylinders, pressures, forces) in z-order.
 fn draw_rig_gizmos(
     mut gizmos: Gizmos,
     settings: Res<TeleopVisualSettings>,

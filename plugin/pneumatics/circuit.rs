@@ -360,7 +360,10 @@ impl CircuitSpec {
     /// `valve.<name>.{sonic_conductance,critical_ratio,laminar_ratio,natural_frequency,damping_ratio,gain,max_voltage}`,
     /// `line.<name>.{length,diameter}`, `controller.<name>.{kp,ks,period,p_eq}`, and the
     /// `gas.*` constants.
-    // Long (94 lines) on purpose: the table of every circuit parameter with its unit and bound.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the table of every circuit parameter with its unit and bound"
+    )]
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
         self.gas.visit_params(v);
         for r in &mut self.reservoirs {
@@ -471,9 +474,10 @@ impl CircuitSpec {
     }
 
     /// Checks names, references and parameter bounds. Never panics.
-    // Long (175 lines) on purpose: the circuit's consistency rules one after another, each a few
-    // self-contained lines; kept together so that the whole rule set (and its error catalogue)
-    // reads in one place.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the circuit's consistency rules one after another, each a few self-contained lines; kept together so that the whole rule set (and its error catalogue) reads in one place"
+    )]
     pub fn validate(&self) -> Result<(), CircuitError> {
         check_unique("reservoir", self.reservoirs.iter().map(|x| x.name.as_str()))?;
         check_unique("node", self.nodes.iter().map(|x| x.name.as_str()))?;

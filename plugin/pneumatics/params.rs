@@ -311,7 +311,7 @@ pub struct Fpmc2013 {
 }
 
 impl Default for Fpmc2013 {
-    // Long (82 lines) on purpose: the table of fpmc2013 values, each with its source.
+    // The table of fpmc2013 values, each with its source.
     fn default() -> Self {
         use Source::*;
         Self {

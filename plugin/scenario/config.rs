@@ -125,7 +125,7 @@ pub enum Profile {
 
 impl Profile {
     /// Value and time derivative at `t` \[s\], with `default` for unspecified base values.
-    // Long (87 lines) on purpose: one match arm per drive profile kind, each a closed-form value
+    // One match arm per drive profile kind, each a closed-form value
     // and rate.
     pub fn eval(&self, t: f64, default: f64) -> (f64, f64) {
         match self {
@@ -218,7 +218,7 @@ impl Profile {
     }
 
     /// Checks durations, frequencies and table ordering; returns the offending field.
-    // Long (82 lines) on purpose: the config's value checks one after another, each naming its key.
+    // The config's value checks one after another, each naming its key.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
         let finite = |name: &'static str, v: f64| {
             if v.is_finite() {

@@ -71,6 +71,10 @@ pub struct ChannelRun {
 }
 
 /// Runs `scenario` to its duration; `progress(fraction)` is called about 100 times.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the run loop: step, trace, monitors, summary in the order they happen"
+)]
 pub fn run(scenario: &Scenario, mut progress: impl FnMut(f64)) -> Result<RunResult, ScenarioError> {
     let cfg = &scenario.config;
     let mut sim = Simulation::new(scenario)?;

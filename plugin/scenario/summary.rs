@@ -125,7 +125,7 @@ pub struct RunInfo {
 
 /// The summary of a run: the metrics of its trace (output period `output_dt` \[s\]) and what
 /// `info` adds. The one place a [`Summary`] is built.
-// Long (81 lines) on purpose: computes the summary's metrics from one trace in one pass, each a few
+// Computes the summary's metrics from one trace in one pass, each a few
 // lines.
 pub fn summarize(rows: &[TraceRow], output_dt: f64, info: RunInfo) -> Summary {
     let duration_s = info.steps as f64 * info.physics_step_s;

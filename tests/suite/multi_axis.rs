@@ -783,6 +783,10 @@ fn pushing_a_box_diagonally_the_contact_force_is_the_floor_friction_along_the_di
 }
 
 #[test]
+#[expect(
+    clippy::too_many_lines,
+    reason = "one test: two hand-driven runs, the impedance matrix and its checks against the per-axis model"
+)]
 fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances() {
     // Two runs of the free x-y gantry (multibody joints), run e moving channel e's hand with a
     // multisine (0.25–4 Hz, 1 mm per line), the other hand holding its master. Z_t = F̂·V̂⁻¹

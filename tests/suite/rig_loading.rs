@@ -72,6 +72,10 @@ fn chain(extra_joints: &str) -> String {
     )
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "checks every element of a shipped rig one after another"
+)]
 fn check_shipped(rig: &RigDescription, robot: &str, length: f64) {
     assert_eq!(rig.robot_name, robot);
     let c = &rig.circuit;

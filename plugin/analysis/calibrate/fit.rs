@@ -241,6 +241,10 @@ pub fn calibrate(
 /// [`calibrate`] reporting its progress: `progress(iteration, cost)` before each trial step
 /// (`cost = ½·Σ r²` of the current point; at most [`super::MAX_ITERATIONS`] calls). Each step
 /// costs a linearisation per parameter: on distributed lines, seconds.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the Levenberg-Marquardt iteration as one loop: Jacobian, damped step, acceptance, stopping rules, in the order of the algorithm"
+)]
 pub fn calibrate_with(
     base: &Scenario,
     params: &[String],

@@ -125,6 +125,10 @@ pub(super) fn readable(value: f64, unit: &str) -> Option<String> {
 impl CalibrationReport {
     /// The report as Markdown: summary, then tables of parameters (initial → fitted, unit),
     /// targets (before, after, target, residual) and elasticities.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "straight-line report text, its sections in document order"
+    )]
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
         let timing = match self.timing {

@@ -8,9 +8,10 @@ use super::{
 
 impl Network {
     /// Validates and compiles a circuit. `P_eq` is solved (eq. 17) for controllers without one.
-    // Long (138 lines) on purpose: compiles the element kinds in dependency order (nodes,
-    // cylinders, valves, lines, sensors, controllers), each a short block that needs the index maps
-    // of the ones before.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "compiles the element kinds in dependency order (nodes, cylinders, valves, lines, sensors, controllers), each a short block that needs the index maps of the ones before"
+    )]
     pub fn new(spec: &CircuitSpec) -> Result<Self, CircuitError> {
         spec.validate()?;
         let gas = spec.gas.clone();

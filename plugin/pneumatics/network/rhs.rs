@@ -38,6 +38,10 @@ impl Network {
     /// also the rate \[W\] at which the reservoirs deliver exergy ([`Self::boundary_exergy_rate`],
     /// from the same flows).
     #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the network ODE's right-hand side in one pass over the element kinds (the hot path: no calls between the stages, no temporaries)"
+    )]
     pub(super) fn rhs_with<S: Scalar>(
         &self,
         y: &[S],

@@ -306,6 +306,10 @@ impl Levels<'_> {
     }
 }
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "draws one map bottom to top (cells, iso-lines, boundary, labels, legend); split, the z-order would be spread over several functions"
+)]
 pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Result<(), Failure> {
     let (nx, ny) = (plot.xs.len(), plot.ys.len());
     let (gx0, gx1) = (plot.xs[0], plot.xs[nx - 1]);

@@ -224,9 +224,11 @@ pub(super) fn draw_line_panel(
     }
 }
 
-// Long (154 lines) on purpose: draws one chart bottom to top (axes, bands, series, markers,
-// legend); the order is the z-order.
 #[allow(clippy::type_complexity)]
+#[expect(
+    clippy::too_many_lines,
+    reason = "draws one chart bottom to top (axes, bands, series, markers, legend); the order is the z-order"
+)]
 pub(super) fn draw_line_chart<X, Y>(
     area: &Area,
     p: &PreparedPlot,

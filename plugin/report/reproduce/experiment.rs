@@ -150,6 +150,10 @@ fn solve(
 }
 
 /// Identifies each imperfection from one measured figure and simulates every candidate set.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the identification experiment's steps in order, each a few lines with its own figure"
+)]
 pub fn identify(progress: &mut dyn FnMut(&str)) -> Result<Experiment, ReproError> {
     progress("experiment: supply pressure for 0.23 N/mm");
     let wall = Scenario::default_wall()?;

@@ -45,6 +45,10 @@ pub fn markdown(doc: &Reproduction, cal: Option<(&Reproduction, &str)>, fig_rel:
 }
 
 /// The claims table: one row per claim of the paper, a column per parameter set.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the claims table: one row per claim of the paper, in the paper's order"
+)]
 pub(super) fn claims_table(s: &mut String, sets: &[&Reproduction]) {
     let hdr = |s: &mut String| {
         let _ = write!(s, "\n| claim | paper |");

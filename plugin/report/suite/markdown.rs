@@ -6,8 +6,10 @@ use super::{
 };
 use std::fmt::Write;
 
-// Long (127 lines) on purpose: one figure after another for one scenario, each a self-contained
-// plot call.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one figure after another for one scenario, each a self-contained plot call"
+)]
 pub(super) fn write_figures(r: &SuiteReport, dir: &Path) -> Result<(), SuiteError> {
     for s in &r.scenarios {
         let (Some(est), false) = (&s.impedance, s.impedance_predicted.is_empty()) else {
@@ -164,7 +166,10 @@ pub(super) fn ranges_text(r: &StiffnessRanges) -> String {
 }
 
 /// The report as markdown (figures under `figures/`).
-// Long (169 lines) on purpose: straight-line report text, its sections in document order.
+#[expect(
+    clippy::too_many_lines,
+    reason = "straight-line report text, its sections in document order"
+)]
 pub fn markdown(r: &SuiteReport) -> String {
     let mut m = String::new();
     let _ = writeln!(m, "# Contact-scenario suite\n");

@@ -191,6 +191,10 @@ fn parse_node(file: &str, c: Node) -> Result<NodeSpec, RigError> {
 
 /// `<cylinder name joint chamber1 chamber2 area dead_volume friction stroke>`: the stroke is the
 /// prismatic joint's limit range (a given `stroke` must agree with it).
+#[expect(
+    clippy::too_many_lines,
+    reason = "one <cylinder> element: its attributes in document order, each parsed and bounded where it is read"
+)]
 fn parse_cylinder(
     file: &str,
     c: Node,

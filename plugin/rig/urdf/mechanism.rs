@@ -154,8 +154,10 @@ pub(super) fn link_ref(at: &At, joint: Node, tag: &str) -> Result<String, RigErr
     }
 }
 
-// Long (110 lines) on purpose: one URDF <joint> element: its attributes and children in the order
-// the format lists them, each validated where it is read.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one URDF <joint> element: its attributes and children in the order the format lists them, each validated where it is read"
+)]
 pub(super) fn parse_joint(file: &str, node: Node) -> Result<JointInfo, RigError> {
     let name = required_name(file, node, "joint")?;
     let at = At {
@@ -267,8 +269,10 @@ pub(super) fn parse_joint(file: &str, node: Node) -> Result<JointInfo, RigError>
     })
 }
 
-// Long (115 lines) on purpose: the tree checks one after another (roots, cycles, parents, prismatic
-// limits), each with its own typed error.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the tree checks one after another (roots, cycles, parents, prismatic limits), each with its own typed error"
+)]
 pub(super) fn check_topology(
     file: &str,
     links: &[LinkInfo],

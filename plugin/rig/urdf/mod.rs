@@ -252,7 +252,7 @@ pub fn load_rig_file(path: &Path) -> Result<RigDescription, RigError> {
 }
 
 /// Loads a rig from its text; `file_label` names it in errors and parameter sources.
-// Long (107 lines) on purpose: the loader's stages in order (depth guard, XML, mechanism, circuit,
+// The loader's stages in order (depth guard, XML, mechanism, circuit,
 // topology), each one call; the function is the pipeline.
 pub fn load_rig_str(text: &str, file_label: &str) -> Result<RigDescription, RigError> {
     let file = file_label;

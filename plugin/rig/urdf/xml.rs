@@ -4,7 +4,7 @@ use super::{Node, Param, RigError, Source, MAX_DEPTH};
 
 /// Rejects nesting deeper than [`MAX_DEPTH`] with a linear scan of the raw text (comments,
 /// CDATA, processing instructions, declarations and quoted attribute values are skipped).
-// Long (86 lines) on purpose: a hand-written, non-recursive tag scanner (the guard that runs before
+// A hand-written, non-recursive tag scanner (the guard that runs before
 // any XML parser); its states are in one loop.
 pub(super) fn check_depth(text: &str, file: &str) -> Result<(), RigError> {
     let b = text.as_bytes();

@@ -3,7 +3,10 @@
 use super::{Fault, Scenario, ScenarioError, Simulation};
 
 impl Scenario {
-    // Long (106 lines) on purpose: one match arm per fault kind, each validating its own keys.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one match arm per fault kind, each validating its own keys"
+    )]
     pub(super) fn check_fault(&self, i: usize, fault: &Fault) -> Result<(), ScenarioError> {
         let f = &self.file;
         let key = |k: &str| format!("faults[{i}].{k}");

@@ -164,8 +164,10 @@ fn ee_corners(world: &PhysicsWorld, ch: &ChannelInstance) -> Option<Vec<Vector>>
     (!out.is_empty()).then_some(out)
 }
 
-// Long (133 lines) on purpose: one match arm per obstacle kind (wall, box, plate, vise), each a
-// self-contained builder.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one match arm per obstacle kind (wall, box, plate, vise), each a self-contained builder"
+)]
 pub(super) fn build_obstacles(
     scenario: &Scenario,
     world: &mut PhysicsWorld,

@@ -136,8 +136,10 @@ fn multirate_worlds(
 
 impl Simulation {
     /// Builds the world for `scenario`.
-    // Long (99 lines) on purpose: builds the world, the rig, the obstacles and the initial state in
-    // order; each stage needs the handles of the ones before.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "builds the world, the rig, the obstacles and the initial state in order; each stage needs the handles of the ones before"
+    )]
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
         let cfg = &scenario.config;
         let f = &scenario.file;
@@ -352,9 +354,8 @@ impl Simulation {
     }
 
     /// Advances one physics step and returns the state at its end.
-    // Long (102 lines) on purpose: the physics-step bracket (pre_step, operator load at the kick
-    // time, Rapier step, post_step, hand, trace) in the order it must happen; split, that order
-    // would be hidden.
+    // The physics-step bracket (pre_step, operator load at the kick time, Rapier step,
+    // post_step, hand, trace) in the order it must happen; split, that order would be hidden.
     pub fn step(&mut self) -> TraceRow {
         let cfg = &self.scenario.config;
         let dt = cfg.physics_step;

@@ -256,8 +256,10 @@ impl Scenario {
         Ok(())
     }
 
-    // Long (160 lines) on purpose: the scenario's cross-checks one after another (each key against
-    // the rig), each self-contained.
+    #[expect(
+        clippy::too_many_lines,
+        reason = "the scenario's cross-checks one after another (each key against the rig), each self-contained"
+    )]
     pub(super) fn check(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
         let c = &self.config;
