@@ -499,9 +499,8 @@ pub(crate) fn channel_readout(
     params: &bevy_rapier3d::rapier::dynamics::IntegrationParameters,
     meter: Option<&crate::coupling::multirate::ImpulseMeter>,
 ) -> TeleopReadout {
-    let (m, sl) = (ch.master, ch.slave);
-    let n = ch.nodes;
-    let p = |i: usize| sys.node_pressure(i);
+    let sl = ch.slave;
+    let s = sys.channel_sample(ch.master, sl, ch.nodes);
     TeleopReadout {
         time,
         felt_force: applied.0,
@@ -515,14 +514,14 @@ pub(crate) fn channel_readout(
         },
         in_contact: sensor.in_contact(narrow_phase),
         x_hand: applied.1,
-        x_master: sys.positions()[m],
-        x_slave: sys.positions()[sl],
-        v_master: sys.velocity(m),
-        v_slave: sys.velocity(sl),
-        p_master_1: p(n[0]),
-        p_master_2: p(n[1]),
-        p_slave_1: p(n[2]),
-        p_slave_2: p(n[3]),
+        x_master: s.x_master,
+        x_slave: s.x_slave,
+        v_master: s.v_master,
+        v_slave: s.v_slave,
+        p_master_1: s.p[0],
+        p_master_2: s.p[1],
+        p_slave_1: s.p[2],
+        p_slave_2: s.p[3],
         slave_rod_force: sys.rod_force(sl),
         gas_mass: sys.network.total_mass(&sys.state),
     }

@@ -20,4 +20,4 @@ pub use contact::ContactSensor;
 pub use joint::{CouplingError, PrismaticJointHandle};
 pub use prismatic::{JointSample, PrismaticForceGenerator};
 pub use seal_friction::SealFrictionJoint;
-pub use system::{CouplingScheme, PneumaticSystem};
+pub use system::{ChannelSample, CouplingScheme, PneumaticSystem};

@@ -146,6 +146,21 @@ struct Parts {
     load_damping: f64,
 }
 
+/// One channel's coordinates, rates and chamber pressures ([`PneumaticSystem::channel_sample`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChannelSample {
+    /// Master cylinder coordinate \[m\].
+    pub x_master: f64,
+    /// Slave cylinder coordinate \[m\].
+    pub x_slave: f64,
+    /// Master rate over the step [m/s].
+    pub v_master: f64,
+    /// Slave rate over the step [m/s].
+    pub v_slave: f64,
+    /// Chamber pressures `[m1, m2, s1, s2]` [Pa abs].
+    pub p: [f64; 4],
+}
+
 impl PneumaticSystem {
     /// Couples `network` to `generators` (one per cylinder, in cylinder order). The initial
     /// state puts every node at the network's default initial pressure at the current joint
@@ -292,6 +307,20 @@ impl PneumaticSystem {
     /// Rapier sub-steps per physics step as the last [`Self::pre_step`] read them.
     pub fn substeps(&self) -> usize {
         self.substeps
+    }
+
+    /// The state of one teleoperation channel: master cylinder `master`, slave `slave` and
+    /// the chamber nodes `nodes = [m1, m2, s1, s2]` (the one read-out the headless trace and
+    /// the Bevy readout share).
+    pub fn channel_sample(&self, master: usize, slave: usize, nodes: [usize; 4]) -> ChannelSample {
+        let x = self.positions();
+        ChannelSample {
+            x_master: x[master],
+            x_slave: x[slave],
+            v_master: self.velocity(master),
+            v_slave: self.velocity(slave),
+            p: nodes.map(|n| self.node_pressure(n)),
+        }
     }
 
     /// Pressure of node `n` \[Pa\] at the last end-of-step positions.

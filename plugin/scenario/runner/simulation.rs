@@ -492,7 +492,6 @@ impl Simulation {
             &self.world.integration_parameters,
             axis,
         );
-        let p = |n: usize| sys.node_pressure(n);
         let line =
             |l: Option<usize>| l.map_or(f64::NAN, |i| sys.network.line_inlet_flow(&sys.state, i));
         let spool = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.spools[i].x);
@@ -510,19 +509,20 @@ impl Simulation {
             })
         };
         let _ = line;
+        let s = sys.channel_sample(ch.master, ch.slave, ch.nodes);
         TraceRow {
             t_s: self.time,
             x_hand_m: x_hand,
-            x_master_m: sys.positions()[ch.master],
-            x_slave_m: sys.positions()[ch.slave],
-            v_master_m_s: sys.velocity(ch.master),
-            v_slave_m_s: sys.velocity(ch.slave),
+            x_master_m: s.x_master,
+            x_slave_m: s.x_slave,
+            v_master_m_s: s.v_master,
+            v_slave_m_s: s.v_slave,
             f_hand_n: f_hand,
             f_contact_n: f_contact,
-            p_m1_pa: p(ch.nodes[0]),
-            p_m2_pa: p(ch.nodes[1]),
-            p_s1_pa: p(ch.nodes[2]),
-            p_s2_pa: p(ch.nodes[3]),
+            p_m1_pa: s.p[0],
+            p_m2_pa: s.p[1],
+            p_s1_pa: s.p[2],
+            p_s2_pa: s.p[3],
             mdot_l1_kg_s: line_dir(ch.lines[0], ch.nodes[0]),
             mdot_l2_kg_s: line_dir(ch.lines[1], ch.nodes[1]),
             spool_1: spool(ch.valves[0]),
