@@ -463,22 +463,24 @@ pub enum Obstacle {
 /// to the rig's circuit (`pneumatic-teleop params` lists them). Equations:
 /// [`crate::pneumatics::fault`].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Fault {
+#[serde(from = "RawFault")]
+pub struct Fault {
+    /// Start \[s\].
+    pub at: f64,
+    /// Duration \[s\] (default: for good).
+    pub duration: Option<f64>,
+    /// What fails (the `kind` key and the kind's own keys).
+    pub kind: FaultKind,
+}
+
+/// What a [`Fault`] does, with the keys of its kind.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FaultKind {
     /// The channel's controller fails: voltages to zero, spools centre, gas trapped (passive).
-    ControllerFailure {
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
-    },
+    ControllerFailure,
     /// The supply of every valve of the channel drops to `pressure` [Pa abs] (default: the
     /// exhaust pressure, a vented supply line).
     SupplyLoss {
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
         /// Remaining supply pressure [Pa abs].
         pressure: Option<f64>,
     },
@@ -486,10 +488,6 @@ pub enum Fault {
     Leak {
         /// Node name (a chamber node, e.g. `m1`, `s2`).
         node: String,
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
         /// Sonic conductance of the leak [m³/(Pa·s)] (> 0; the valves have 4.5e-9).
         conductance: f64,
         /// Critical pressure ratio [-] (default 0.3).
@@ -499,10 +497,6 @@ pub enum Fault {
     StuckSpool {
         /// Valve name.
         valve: String,
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
         /// Relative spool position it sticks at [-] in [−1, 1] (default: where it is).
         position: Option<f64>,
     },
@@ -510,10 +504,6 @@ pub enum Fault {
     SensorBias {
         /// Sensor name.
         sensor: String,
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
         /// Bias [sensor unit].
         bias: f64,
     },
@@ -521,10 +511,6 @@ pub enum Fault {
     SensorNoise {
         /// Sensor name.
         sensor: String,
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
         /// Standard deviation [sensor unit] (≥ 0).
         std: f64,
         /// Seed of the noise generator (default: fixed).
@@ -534,49 +520,149 @@ pub enum Fault {
     SensorDropout {
         /// Sensor name.
         sensor: String,
-        /// Start \[s\].
-        at: f64,
-        /// Duration \[s\] (default: for good).
-        duration: Option<f64>,
     },
 }
 
 impl Fault {
+    /// End \[s\]: `at + duration`, or ∞ without a duration.
+    pub fn end(&self) -> f64 {
+        self.duration.map_or(f64::INFINITY, |d| self.at + d)
+    }
+
     /// `(kind, target, start \[s\], end \[s\] or ∞)`.
     pub fn span(&self) -> (&'static str, &str, f64, f64) {
-        let end = |at: f64, d: &Option<f64>| d.map_or(f64::INFINITY, |d| at + d);
+        (self.kind.name(), self.kind.target(), self.at, self.end())
+    }
+}
+
+impl FaultKind {
+    /// The kind's name in the scenario file (`kind = "..."`).
+    pub fn name(&self) -> &'static str {
         match self {
-            Fault::ControllerFailure { at, duration } => {
-                ("controller_failure", "", *at, end(*at, duration))
+            FaultKind::ControllerFailure => "controller_failure",
+            FaultKind::SupplyLoss { .. } => "supply_loss",
+            FaultKind::Leak { .. } => "leak",
+            FaultKind::StuckSpool { .. } => "stuck_spool",
+            FaultKind::SensorBias { .. } => "sensor_bias",
+            FaultKind::SensorNoise { .. } => "sensor_noise",
+            FaultKind::SensorDropout { .. } => "sensor_dropout",
+        }
+    }
+
+    /// The named circuit element it acts on (node, valve or sensor), `""` for the channel-wide
+    /// kinds (controller failure, supply loss).
+    pub fn target(&self) -> &str {
+        match self {
+            FaultKind::ControllerFailure | FaultKind::SupplyLoss { .. } => "",
+            FaultKind::Leak { node, .. } => node,
+            FaultKind::StuckSpool { valve, .. } => valve,
+            FaultKind::SensorBias { sensor, .. }
+            | FaultKind::SensorNoise { sensor, .. }
+            | FaultKind::SensorDropout { sensor } => sensor,
+        }
+    }
+}
+
+/// The file form of a [`Fault`]: one table per fault, `kind` as the tag, `at` and `duration`
+/// beside the kind's own keys (serde's `flatten` would lose `deny_unknown_fields`). Field docs:
+/// [`Fault`] and [`FaultKind`].
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum RawFault {
+    ControllerFailure {
+        at: f64,
+        duration: Option<f64>,
+    },
+    SupplyLoss {
+        at: f64,
+        duration: Option<f64>,
+        pressure: Option<f64>,
+    },
+    Leak {
+        node: String,
+        at: f64,
+        duration: Option<f64>,
+        conductance: f64,
+        critical_ratio: Option<f64>,
+    },
+    StuckSpool {
+        valve: String,
+        at: f64,
+        duration: Option<f64>,
+        position: Option<f64>,
+    },
+    SensorBias {
+        sensor: String,
+        at: f64,
+        duration: Option<f64>,
+        bias: f64,
+    },
+    SensorNoise {
+        sensor: String,
+        at: f64,
+        duration: Option<f64>,
+        std: f64,
+        seed: Option<u64>,
+    },
+    SensorDropout {
+        sensor: String,
+        at: f64,
+        duration: Option<f64>,
+    },
+}
+
+impl From<RawFault> for Fault {
+    fn from(raw: RawFault) -> Self {
+        let (at, duration, kind) = match raw {
+            RawFault::ControllerFailure { at, duration } => {
+                (at, duration, FaultKind::ControllerFailure)
             }
-            Fault::SupplyLoss { at, duration, .. } => ("supply_loss", "", *at, end(*at, duration)),
-            Fault::Leak {
-                node, at, duration, ..
-            } => ("leak", node, *at, end(*at, duration)),
-            Fault::StuckSpool {
+            RawFault::SupplyLoss {
+                at,
+                duration,
+                pressure,
+            } => (at, duration, FaultKind::SupplyLoss { pressure }),
+            RawFault::Leak {
+                node,
+                at,
+                duration,
+                conductance,
+                critical_ratio,
+            } => (
+                at,
+                duration,
+                FaultKind::Leak {
+                    node,
+                    conductance,
+                    critical_ratio,
+                },
+            ),
+            RawFault::StuckSpool {
                 valve,
                 at,
                 duration,
-                ..
-            } => ("stuck_spool", valve, *at, end(*at, duration)),
-            Fault::SensorBias {
+                position,
+            } => (at, duration, FaultKind::StuckSpool { valve, position }),
+            RawFault::SensorBias {
                 sensor,
                 at,
                 duration,
-                ..
-            } => ("sensor_bias", sensor, *at, end(*at, duration)),
-            Fault::SensorNoise {
+                bias,
+            } => (at, duration, FaultKind::SensorBias { sensor, bias }),
+            RawFault::SensorNoise {
                 sensor,
                 at,
                 duration,
-                ..
-            } => ("sensor_noise", sensor, *at, end(*at, duration)),
-            Fault::SensorDropout {
+                std,
+                seed,
+            } => (at, duration, FaultKind::SensorNoise { sensor, std, seed }),
+            RawFault::SensorDropout {
                 sensor,
                 at,
                 duration,
-            } => ("sensor_dropout", sensor, *at, end(*at, duration)),
-        }
+            } => (at, duration, FaultKind::SensorDropout { sensor }),
+        };
+        Fault { at, duration, kind }
     }
 }
 

@@ -1,7 +1,7 @@
 //! Fault modes (issue 7): each fault is a scenario option; each test states what must hold and
 //! takes its expected value from physics or from the same scenario without the fault.
 
-use pneumatic_teleop::scenario::config::Fault;
+use pneumatic_teleop::scenario::config::FaultKind;
 use pneumatic_teleop::scenario::{self, RunResult, Scenario, TraceRow};
 use pneumatic_teleop::transparency::steady::{tracking_error, window_mean};
 use std::path::Path;
@@ -120,7 +120,7 @@ fn leak_flow_shows_as_the_laminar_line_drop_between_felt_and_contact() {
     // but for the line drops). 2 %: the drop uses the mean line density (0.1 % from P_s1) and
     // the contact reading (≈ 0.1 %).
     let sc = scenario("fault_leak_5m.toml");
-    let Fault::Leak { conductance, .. } = sc.config.faults[0] else {
+    let FaultKind::Leak { conductance, .. } = sc.config.faults[0].kind else {
         panic!("leak")
     };
     let r = run(&sc);
@@ -215,8 +215,8 @@ fn sensor_bias_noise_and_dropout_act_as_modelled() {
         .config
         .faults
         .iter()
-        .find_map(|f| match f {
-            Fault::SensorBias { bias, .. } => Some(*bias),
+        .find_map(|f| match &f.kind {
+            FaultKind::SensorBias { bias, .. } => Some(*bias),
             _ => None,
         })
         .unwrap();

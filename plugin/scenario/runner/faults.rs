@@ -1,23 +1,33 @@
 //! Fault modes: the checks of a scenario's `[[faults]]` and their switching during a run.
 
-use super::{Fault, Scenario, ScenarioError, Simulation};
+use super::{Fault, FaultKind, Scenario, ScenarioError, Simulation};
 
 impl Scenario {
-    #[expect(
-        clippy::too_many_lines,
-        reason = "one match arm per fault kind, each validating its own keys"
-    )]
+    /// Checks `faults[i]`: its start and duration, then its kind's own keys.
     pub(super) fn check_fault(&self, i: usize, fault: &Fault) -> Result<(), ScenarioError> {
-        let f = &self.file;
-        let key = |k: &str| format!("faults[{i}].{k}");
-        let bad = |k: &str, m: String| Err(ScenarioError::invalid(f, &key(k), m));
-        let (_, _, at, end) = fault.span();
+        let bad = |k: &str, m: String| {
+            Err(ScenarioError::invalid(
+                &self.file,
+                &format!("faults[{i}].{k}"),
+                m,
+            ))
+        };
+        let (at, end) = (fault.at, fault.end());
         if !at.is_finite() {
             return bad("at", format!("{at} is not finite"));
         }
         if end.partial_cmp(&at) != Some(std::cmp::Ordering::Greater) {
             return bad("duration", "must be > 0".into());
         }
+        self.check_fault_kind(i, &fault.kind)
+    }
+
+    /// Checks the keys of `faults[i]`'s kind `kind`: one match arm per kind, names against the
+    /// circuit, values against their ranges.
+    fn check_fault_kind(&self, i: usize, kind: &FaultKind) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let key = |k: &str| format!("faults[{i}].{k}");
+        let bad = |k: &str, m: String| Err(ScenarioError::invalid(f, &key(k), m));
         let c = &self.circuit;
         let known = |what: &str, name: &str, names: Vec<&str>| -> Result<(), ScenarioError> {
             if names.contains(&name) {
@@ -33,24 +43,23 @@ impl Scenario {
                 ))
             }
         };
-        match fault {
-            Fault::ControllerFailure { .. } => {
+        match kind {
+            FaultKind::ControllerFailure => {
                 if self.channel_spec()?.controller.is_none() {
                     return bad("kind", "the channel has no controller".into());
                 }
             }
-            Fault::SupplyLoss { pressure, .. } => {
+            FaultKind::SupplyLoss { pressure } => {
                 if let Some(p) = pressure {
                     if !(p.is_finite() && *p > 0.0) {
                         return bad("pressure", format!("{p} Pa must be finite and > 0"));
                     }
                 }
             }
-            Fault::Leak {
+            FaultKind::Leak {
                 node,
                 conductance,
                 critical_ratio,
-                ..
             } => {
                 known(
                     "node",
@@ -69,9 +78,7 @@ impl Scenario {
                     }
                 }
             }
-            Fault::StuckSpool {
-                valve, position, ..
-            } => {
+            FaultKind::StuckSpool { valve, position } => {
                 known(
                     "valve",
                     valve,
@@ -83,7 +90,7 @@ impl Scenario {
                     }
                 }
             }
-            Fault::SensorBias { sensor, bias, .. } => {
+            FaultKind::SensorBias { sensor, bias } => {
                 known(
                     "sensor",
                     sensor,
@@ -93,7 +100,7 @@ impl Scenario {
                     return bad("bias", format!("{bias} is not finite"));
                 }
             }
-            Fault::SensorNoise { sensor, std, .. } => {
+            FaultKind::SensorNoise { sensor, std, .. } => {
                 known(
                     "sensor",
                     sensor,
@@ -103,7 +110,7 @@ impl Scenario {
                     return bad("std", format!("{std} must be finite and >= 0"));
                 }
             }
-            Fault::SensorDropout { sensor, .. } => {
+            FaultKind::SensorDropout { sensor } => {
                 known(
                     "sensor",
                     sensor,
@@ -125,32 +132,29 @@ impl Simulation {
         let ch = &self.rig.channels[self.channel];
         let sys = &mut self.rig.system;
         for (i, fault) in faults.iter().enumerate() {
-            let (_, _, start, end) = fault.span();
-            let on = t >= start - 1e-12 && t < end - 1e-12;
+            let on = t >= fault.at - 1e-12 && t < fault.end() - 1e-12;
             if on == self.fault_active[i] {
                 continue;
             }
             self.fault_active[i] = on;
             let net = &mut sys.network;
-            match fault {
-                Fault::ControllerFailure { .. } => {
+            match &fault.kind {
+                FaultKind::ControllerFailure => {
                     if let Some(ci) = ch.controller {
                         net.set_controller_enabled(ci, !on);
                     }
                 }
-                Fault::SupplyLoss { pressure, .. } => {
+                FaultKind::SupplyLoss { pressure } => {
                     for v in ch.valves.iter().flatten() {
                         let p = pressure.unwrap_or(net.valve_exhaust(*v));
                         net.set_valve_supply(*v, on.then_some(p));
                     }
                 }
-                Fault::Leak {
-                    node,
+                FaultKind::Leak {
                     conductance,
                     critical_ratio,
                     ..
                 } => {
-                    let _ = node;
                     let n = self.fault_target[i];
                     if on {
                         let b = critical_ratio.unwrap_or(0.3);
@@ -170,7 +174,7 @@ impl Simulation {
                         net.faults.leaks.retain(|l| l.node != n);
                     }
                 }
-                Fault::StuckSpool { position, .. } => {
+                FaultKind::StuckSpool { position, .. } => {
                     let v = self.fault_target[i];
                     net.faults.stuck[v] = on;
                     sys.state.spools[v].v = 0.0;
@@ -178,10 +182,10 @@ impl Simulation {
                         sys.state.spools[v].x = *x;
                     }
                 }
-                Fault::SensorBias { bias, .. } => {
+                FaultKind::SensorBias { bias, .. } => {
                     net.faults.sensor_bias[self.fault_target[i]] = if on { *bias } else { 0.0 };
                 }
-                Fault::SensorNoise { std, seed, .. } => {
+                FaultKind::SensorNoise { std, seed, .. } => {
                     net.faults.sensor_noise[self.fault_target[i]] = if on { *std } else { 0.0 };
                     if on {
                         if let Some(s) = seed {
@@ -189,7 +193,7 @@ impl Simulation {
                         }
                     }
                 }
-                Fault::SensorDropout { .. } => {
+                FaultKind::SensorDropout { .. } => {
                     net.faults.sensor_dropout[self.fault_target[i]] = on;
                 }
             }

@@ -11,7 +11,7 @@
 //!    force-driven hand mass advanced along the master's path, and the end effector's contact
 //!    force read from the contact impulses ([`crate::coupling::contact`]).
 
-use super::config::{Drive, Fault, Obstacle, OperatorConfig, ScenarioConfig, SlaveMode};
+use super::config::{Drive, Fault, FaultKind, Obstacle, OperatorConfig, ScenarioConfig, SlaveMode};
 use super::error::ScenarioError;
 use super::operator::OperatorState;
 use super::trace::TraceRow;

@@ -2,7 +2,7 @@
 
 use super::obstacles::{build_obstacles, Built, G_OBSTACLE, G_RIG};
 use super::{
-    build_rig, ChannelInstance, Drive, Fault, Group, HashMap, InteractionGroups,
+    build_rig, ChannelInstance, Drive, FaultKind, Group, HashMap, InteractionGroups,
     InteractionTestMode, Obstacle, OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem,
     ProxySet, Real, RigInstance, RigidBodyHandle, Scenario, ScenarioError, SlaveMode, TraceRow,
     Vector, WorldClock,
@@ -304,12 +304,12 @@ impl Simulation {
                 .iter()
                 .map(|fault| {
                     let c = &scenario.circuit;
-                    match fault {
-                        Fault::Leak { node, .. } => c.node_index(node),
-                        Fault::StuckSpool { valve, .. } => c.valve_index(valve),
-                        Fault::SensorBias { sensor, .. }
-                        | Fault::SensorNoise { sensor, .. }
-                        | Fault::SensorDropout { sensor, .. } => c.sensor_index(sensor),
+                    match &fault.kind {
+                        FaultKind::Leak { node, .. } => c.node_index(node),
+                        FaultKind::StuckSpool { valve, .. } => c.valve_index(valve),
+                        FaultKind::SensorBias { sensor, .. }
+                        | FaultKind::SensorNoise { sensor, .. }
+                        | FaultKind::SensorDropout { sensor } => c.sensor_index(sensor),
                         _ => Some(0),
                     }
                     .unwrap_or(0)
