@@ -7,6 +7,7 @@
 //! - [`banded`]: sparse state matrices reordered into a band, for frequency evaluations;
 //! - [`plant`]: the rig linearised about its equilibrium (dual numbers);
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
+//! - [`margins`]: phase and gain margins of a sampled loop gain;
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
 //! - [`crossing`]: the gains where a closed-loop pole crosses the stability boundary (a map
 //!   row's stability from two eigenvalue decompositions);
@@ -22,6 +23,7 @@ pub mod line_band;
 pub mod loops;
 pub mod lti;
 pub mod map;
+pub mod margins;
 pub mod plant;
 
 pub use loops::{StiffnessLoop, Timing};

@@ -63,17 +63,17 @@ pub struct Sensitivities {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
-    /// Cost below [`COST_FLOOR`]: targets met to round-off.
+    /// Cost below [`COST_FLOOR`](super::COST_FLOOR): targets met to round-off.
     ExactFit,
-    /// Relative cost decrease below [`COST_TOLERANCE`].
+    /// Relative cost decrease below [`COST_TOLERANCE`](super::COST_TOLERANCE).
     CostTolerance,
-    /// Step below [`STEP_TOLERANCE`].
+    /// Step below [`STEP_TOLERANCE`](super::STEP_TOLERANCE).
     StepTolerance,
-    /// [`MAX_ITERATIONS`] reached (not converged).
+    /// [`MAX_ITERATIONS`](super::MAX_ITERATIONS) reached (not converged).
     MaxIterations,
 }
 
-/// The outcome of [`calibrate`].
+/// The outcome of [`calibrate`](super::calibrate).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CalibrationReport {
     /// Rig or scenario file the fit started from.
