@@ -569,10 +569,11 @@ impl Lti {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn siso(a: &[f64], b: &[f64], c: &[f64], n: usize, domain: Domain) -> Lti {
+    /// A single-input single-output model from row-major `A` (`n×n`), `B`, `C`; `D = 0`.
+    pub(crate) fn siso(a: &[f64], b: &[f64], c: &[f64], n: usize, domain: Domain) -> Lti {
         Lti {
             a: DMatrix::from_row_slice(n, n, a),
             b: DMatrix::from_row_slice(n, 1, b),

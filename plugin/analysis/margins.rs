@@ -209,19 +209,9 @@ pub fn margins_from_samples<F: Fn(f64) -> Complex<f64>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::lti::tests::siso;
     use crate::analysis::lti::{log_grid, Domain, Lti};
-    use nalgebra::DMatrix;
     use std::f64::consts::PI;
-
-    fn siso(a: &[f64], b: &[f64], c: &[f64], n: usize, domain: Domain) -> Lti {
-        Lti {
-            a: DMatrix::from_row_slice(n, n, a),
-            b: DMatrix::from_row_slice(n, 1, b),
-            c: DMatrix::from_row_slice(1, n, c),
-            d: DMatrix::zeros(1, 1),
-            domain,
-        }
-    }
 
     // L(s) = K/(s(τs + 1)): ω_c solves K = ω_c·sqrt(1 + τ²ω_c²), PM = 90° − atan(τω_c), no
     // phase crossover (GM = ∞). The bisection resolves ω_c to ~1e-12 relative, so the margin
