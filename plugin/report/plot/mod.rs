@@ -12,7 +12,6 @@
 //! * line-plot legends go into the corner of the plotting area that hides the least data;
 //!   contour-plot legends get their own column to the right of the map.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -25,11 +24,13 @@ use super::{ensure_font, FONT_FAMILY};
 
 mod bode;
 mod contour;
+mod iso;
 mod line;
 mod style;
 
 pub use bode::{bode_plot, BodeCurve};
-pub use contour::{contour_plot, iso_segments};
+pub use contour::contour_plot;
+pub use iso::iso_segments;
 use line::clip_polyline;
 pub use line::{line_plot, panels};
 use style::{fmt_num, fmt_tick, UNSTABLE_FILL};

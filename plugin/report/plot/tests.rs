@@ -1,6 +1,6 @@
 //! Unit tests of the parent module.
 
-use super::contour::components;
+use super::iso::components;
 use super::line::clip_segment;
 use super::style::PALETTE;
 use super::*;
