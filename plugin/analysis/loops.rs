@@ -87,6 +87,19 @@ pub struct LoopAnalysis {
     pub poles: Vec<Complex<f64>>,
 }
 
+impl LoopAnalysis {
+    /// The analysis of one point from its margins and closed-loop poles (in `domain`).
+    fn of(kp: f64, ks: f64, margins: Margins, poles: Vec<Complex<f64>>, domain: Domain) -> Self {
+        Self {
+            kp,
+            ks,
+            margins,
+            closed_loop_stable: unstable_count(&poles, domain, STABILITY_TOL) == 0,
+            poles,
+        }
+    }
+}
+
 impl StiffnessLoop {
     /// The loop of controller `controller` of the plant's network.
     pub fn new(plant: RigPlant, controller: usize) -> Option<Self> {
@@ -252,13 +265,7 @@ impl StiffnessLoop {
                 self.margins_with(&ev, &h, ks, freqs)
             },
         );
-        LoopAnalysis {
-            kp,
-            ks,
-            margins,
-            closed_loop_stable: unstable_count(&poles, inner.domain, STABILITY_TOL) == 0,
-            poles,
-        }
+        LoopAnalysis::of(kp, ks, margins, poles, inner.domain)
     }
 
     /// [`Self::analyse`] with the inner loop and `H` on `freqs` precomputed (for maps: `H`
@@ -286,16 +293,9 @@ impl StiffnessLoop {
         freqs: &[f64],
     ) -> LoopAnalysis {
         let margins = self.margins_with(ev, h, ks, freqs);
-        let cl = self.close_outer(inner, ks);
         // One eigenvalue decomposition per model: the poles and their stability.
-        let poles = cl.poles();
-        LoopAnalysis {
-            kp,
-            ks,
-            margins,
-            closed_loop_stable: unstable_count(&poles, cl.domain, STABILITY_TOL) == 0,
-            poles,
-        }
+        let poles = self.close_outer(inner, ks).poles();
+        LoopAnalysis::of(kp, ks, margins, poles, inner.domain)
     }
 
     /// Margins of `L = −(K_s/A_p)·H` at `ks` [N/m] from `H` sampled on `freqs` (`h`) and the
