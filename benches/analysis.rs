@@ -9,7 +9,7 @@
 //! `cargo bench --bench analysis`
 
 use criterion::{black_box, Criterion};
-use pneumatic_teleop::analysis::export::linearization;
+use pneumatic_teleop::analysis::export::{linearization, linearization_with};
 use pneumatic_teleop::analysis::map::{linspace, phase_margin_map, stable_count};
 use pneumatic_teleop::analysis::{stiffness_loop, Timing};
 use pneumatic_teleop::scenario::Scenario;
@@ -79,7 +79,8 @@ fn targets() {
     ] {
         let sc = rig(name, auto);
         let t = Instant::now();
-        let lin = linearization(&sc, Timing::Sampled).unwrap();
+        // As `pneumatic-teleop linearize` without `--json`: the figures, not the matrices.
+        let lin = linearization_with(&sc, Timing::Sampled, false, &mut |_, _| {}).unwrap();
         println!(
             "linearize {name}{}: {} states, {:.1} s (goal 5 s); phase margin {:.3} deg",
             if auto { " (band left out)" } else { "" },

@@ -108,6 +108,59 @@ impl BandedEvaluator {
     /// `C[out, ·]·(vI − A)⁻¹·B[·, inp]` for every `inp` of `inps` from one factorisation (NaN
     /// at a pole, where a pivot vanishes). The feed-through is the caller's.
     pub fn eval_inputs_at(&self, v: Complex<f64>, out: usize, inps: &[usize]) -> Vec<Complex<f64>> {
+        match self.solve_inputs_at(v, inps) {
+            None => vec![Complex::new(f64::NAN, f64::NAN); inps.len()],
+            Some(xs) => xs
+                .iter()
+                .map(|y| {
+                    y.iter()
+                        .enumerate()
+                        .map(|(i, yi)| yi * self.c[(out, i)])
+                        .sum()
+                })
+                .collect(),
+        }
+    }
+
+    /// Order of the model.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// Input matrix, rows in the band's state order.
+    pub fn b(&self) -> &DMatrix<f64> {
+        &self.b
+    }
+
+    /// Output matrix, columns in the band's state order.
+    pub fn c(&self) -> &DMatrix<f64> {
+        &self.c
+    }
+
+    /// `y = A·x` for a real `x` in the band's state order (`O(n·(k_l + k_u))`).
+    pub fn mul_a(&self, x: &[f64], y: &mut [f64]) {
+        let (n, kl, ku) = (self.n, self.kl, self.ku);
+        let ld = 2 * kl + ku + 1;
+        let kv = kl + ku;
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (j, &xj) in x.iter().enumerate().take(n) {
+            if xj == 0.0 {
+                continue;
+            }
+            let lo = j.saturating_sub(ku);
+            for (i, yi) in y.iter_mut().enumerate().take((j + kl).min(n - 1) + 1).skip(lo) {
+                *yi -= self.neg_band[j * ld + kv + i - j].re * xj;
+            }
+        }
+    }
+
+    /// The states `(vI − A)⁻¹·B[·, inp]` for every `inp` of `inps` (band order) from one
+    /// factorisation; `None` at a pole (a pivot vanishes).
+    pub fn solve_inputs_at(
+        &self,
+        v: Complex<f64>,
+        inps: &[usize],
+    ) -> Option<Vec<Vec<Complex<f64>>>> {
         BAND_BUFFER.with(|buf| {
             let mut guard = buf.borrow_mut();
             let (ab, piv) = &mut *guard;
@@ -115,22 +168,20 @@ impl BandedEvaluator {
             ab.extend_from_slice(&self.neg_band);
             piv.clear();
             piv.resize(self.n, 0);
-            let ok = self.factor(ab, piv, v);
-            inps.iter()
-                .map(|&inp| {
-                    if !ok {
-                        return Complex::new(f64::NAN, f64::NAN);
-                    }
-                    let mut y: Vec<Complex<f64>> = (0..self.n)
-                        .map(|i| Complex::new(self.b[(i, inp)], 0.0))
-                        .collect();
-                    self.solve(ab, piv, &mut y);
-                    y.iter()
-                        .enumerate()
-                        .map(|(i, yi)| yi * self.c[(out, i)])
-                        .sum()
-                })
-                .collect()
+            if !self.factor(ab, piv, v) {
+                return None;
+            }
+            Some(
+                inps.iter()
+                    .map(|&inp| {
+                        let mut y: Vec<Complex<f64>> = (0..self.n)
+                            .map(|i| Complex::new(self.b[(i, inp)], 0.0))
+                            .collect();
+                        self.solve(ab, piv, &mut y);
+                        y
+                    })
+                    .collect(),
+            )
         })
     }
 

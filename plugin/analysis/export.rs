@@ -18,7 +18,8 @@ pub struct Linearization {
     pub timing: Timing,
     /// Sample period of `A`, `B` when sampled \[s\] (the control period), else 0.
     pub sample_period_s: f64,
-    /// State matrix, row-major (`A`, or `Φ` when sampled).
+    /// State matrix, row-major (`A`, or `Φ` when sampled); empty unless asked for
+    /// ([`linearization_with`]'s `matrices`: `Φ` of a large plant is a dense matrix exponential).
     pub a: Vec<Vec<f64>>,
     /// Input matrix, row-major (`B`, or `Γ`).
     pub b: Vec<Vec<f64>>,
@@ -49,8 +50,13 @@ pub struct Linearization {
     pub margins: Margins,
     /// Closed-loop stability at these gains.
     pub closed_loop_stable: bool,
-    /// Closed-loop poles `[re, im]` (`s` [1/s] or `z`).
+    /// Closed-loop poles `[re, im]` (`s` [1/s] or `z`) of the model analysed: with
+    /// `model_reduction` set, the reduced model's (Ritz values: the poles that carry the
+    /// response approximate the full model's, `super::reduce` says how well).
     pub closed_loop_poles: Vec<[f64; 2]>,
+    /// The plant reduction the margins, poles and bandwidth were computed on
+    /// ([`super::reduce`]; orders and the measured error), `None` for the full plant.
+    pub model_reduction: Option<super::reduce::ReductionInfo>,
     /// Held-slave transmission stiffness with the controller [N/m].
     pub closed_loop_stiffness_n_per_m: f64,
     /// Held-slave stiffness with spools centred (passive) [N/m].
@@ -81,13 +87,15 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 
 /// The linear model of `scenario` and what it gives at the scenario's gains.
 pub fn linearization(scenario: &Scenario, timing: Timing) -> Result<Linearization, AnalysisError> {
-    linearization_with(scenario, timing, &mut |_, _| {})
+    linearization_with(scenario, timing, true, &mut |_, _| {})
 }
 
-/// [`linearization`] reporting its progress: `progress(fraction done, stage just finished)`.
+/// [`linearization`] reporting its progress: `progress(fraction done, stage just finished)`;
+/// with `matrices` false the state-space matrices are left empty (the figures only).
 pub fn linearization_with(
     scenario: &Scenario,
     timing: Timing,
+    matrices: bool,
     progress: &mut (dyn FnMut(f64, &str) + Send),
 ) -> Result<Linearization, AnalysisError> {
     let (scenario, line_band) = super::line_band::resolve(scenario, timing)?;
@@ -124,9 +132,17 @@ pub fn linearization_with(
                 (held.0, held.1, bw)
             },
         );
-    let lti = match timing {
-        Timing::Continuous => l.plant.lti.clone(),
-        Timing::Sampled => l.plant.lti.zoh(l.period),
+    let empty = || nalgebra::DMatrix::zeros(0, 0);
+    let lti = match (matrices, timing) {
+        (false, _) => super::lti::Lti {
+            a: empty(),
+            b: empty(),
+            c: empty(),
+            d: empty(),
+            domain: l.plant.lti.domain,
+        },
+        (true, Timing::Continuous) => l.plant.lti.clone(),
+        (true, Timing::Sampled) => l.plant.lti.zoh(l.period),
     };
     Ok(Linearization {
         source: scenario.file.clone(),
@@ -152,6 +168,7 @@ pub fn linearization_with(
         margins: an.margins,
         closed_loop_stable: an.closed_loop_stable,
         closed_loop_poles: an.poles.iter().map(|z| [z.re, z.im]).collect(),
+        model_reduction: l.reduction().map(|r| r.info.clone()),
         closed_loop_stiffness_n_per_m,
         passive_stiffness_n_per_m,
         bandwidth_hz,

@@ -36,6 +36,7 @@ use super::lti::{
 /// marginal mode (a conserved gas mass) is never reported as stable.
 pub const STABILITY_TOL: f64 = 1e-9;
 use super::plant::{Load, RigPlant};
+use super::reduce::{reduce, Reduction, REDUCE_MIN_ORDER, REDUCTION_TOL};
 use nalgebra::{Complex, DMatrix};
 
 /// Continuous controller, or sampled at its period with zero-order hold.
@@ -66,9 +67,13 @@ pub struct StiffnessLoop {
     valves: [usize; 2],
     p_out: [usize; 2],
     /// The plant's ZOH equivalent at `period`, computed when first asked for (a matrix
-    /// exponential of the whole plant: seconds for distributed lines, and only sampled analyses
-    /// need it).
+    /// exponential of the (reduced) plant, and only sampled analyses need it).
     sampled: std::sync::OnceLock<Lti>,
+    /// The plant reduced by [`super::reduce`] when its order is at least
+    /// [`REDUCE_MIN_ORDER`], computed when first asked for (`None`: not reduced).
+    reduced: std::sync::OnceLock<Option<Reduction>>,
+    /// Plants of this order and above are reduced ([`Self::reduce_from`]).
+    reduce_from: usize,
 }
 
 /// What one `(K_p, K_s)` point gives.
@@ -116,14 +121,51 @@ impl StiffnessLoop {
             valves: c.valves,
             p_out: [plant.output_sensor(c.p[0]), plant.output_sensor(c.p[1])],
             sampled: std::sync::OnceLock::new(),
+            reduced: std::sync::OnceLock::new(),
+            reduce_from: REDUCE_MIN_ORDER,
             plant,
         })
     }
 
+    /// The continuous plant the loop analyses use: the plant itself, or for models of order
+    /// [`REDUCE_MIN_ORDER`] and above its reduction ([`super::reduce`], checked to
+    /// [`REDUCTION_TOL`] up to `100/T`, which the ZOH folds into the band) when it succeeds.
+    fn model(&self) -> &Lti {
+        match self.reduction() {
+            Some(r) => &r.lti,
+            None => &self.plant.lti,
+        }
+    }
+
+    /// The same loop with plants of order `order` and above reduced (default
+    /// [`REDUCE_MIN_ORDER`]; `usize::MAX`: never), kept by [`Self::with_loads`].
+    #[must_use]
+    pub fn reduce_from(mut self, order: usize) -> Self {
+        self.reduce_from = order;
+        self.reduced = std::sync::OnceLock::new();
+        self.sampled = std::sync::OnceLock::new();
+        self
+    }
+
+    /// The reduction of the plant the analyses run on (`None`: the full plant is used — below
+    /// the reduction threshold ([`Self::reduce_from`]), or the reduction did not reach its
+    /// tolerance).
+    pub fn reduction(&self) -> Option<&Reduction> {
+        if self.plant.lti.order() < self.reduce_from {
+            return None;
+        }
+        self.reduced
+            .get_or_init(|| {
+                let f_hi = (100.0 / self.period).max(1e4);
+                reduce(&self.plant.lti, f_hi, REDUCTION_TOL)
+            })
+            .as_ref()
+    }
+
     fn base(&self, timing: Timing) -> &Lti {
         match timing {
-            Timing::Continuous => &self.plant.lti,
-            Timing::Sampled => self.sampled.get_or_init(|| self.plant.lti.zoh(self.period)),
+            Timing::Continuous => self.model(),
+            Timing::Sampled => self.sampled.get_or_init(|| self.model().zoh(self.period)),
         }
     }
 
@@ -132,7 +174,18 @@ impl StiffnessLoop {
     /// columns unless the master is prescribed); outputs
     /// `[x_m − x_s, x_m, x_s \[m\], P_m1, P_m2 \[Pa\]]`.
     pub fn inner(&self, kp: f64, timing: Timing) -> Lti {
-        let g = self.base(timing);
+        self.inner_of(self.base(timing), kp)
+    }
+
+    /// Inner and outer loops closed at `kp` [V/Pa], `ks` [N/m] around the full continuous
+    /// plant (never reduced): for evaluations at a few frequencies, which the band solve makes
+    /// cheap and exact.
+    pub fn closed_full(&self, kp: f64, ks: f64) -> Lti {
+        self.close_outer(&self.inner_of(&self.plant.lti, kp), ks)
+    }
+
+    /// [`Self::inner`] around the plant model `g` (the plant, its reduction or their ZOH).
+    fn inner_of(&self, g: &Lti, kp: f64) -> Lti {
         let p = &self.plant;
         let n = g.order();
         // u = K_p·(s·ΔP_ref − C_p·z − D_p·w), s = [−1/2, +1/2].
@@ -228,7 +281,7 @@ impl StiffnessLoop {
         loads[self.slave] = slave;
         let p_eq = p.network.controllers()[self.controller].p_eq;
         let plant = RigPlant::new(&p.network, &p.masses, &loads, &p.x0, p_eq);
-        Self::new(plant, self.controller)
+        Self::new(plant, self.controller).map(|l| l.reduce_from(self.reduce_from))
     }
 
     /// `H(f) = (x_m − x_s)/ΔP_ref` [m/Pa] at `freq_hz` with the inner loops closed.
@@ -349,7 +402,7 @@ pub fn held_stiffness(template: &StiffnessLoop, kp: f64, ks: f64) -> f64 {
     let Some(l) = template.with_loads(Load::Free, Load::Fixed) else {
         return f64::NAN;
     };
-    let cl = l.closed(kp, ks, Timing::Continuous);
+    let cl = l.closed_full(kp, ks);
     // Evaluate at 1 µHz rather than s = 0: with the spools centred the trapped gas mass of each
     // side is a conserved quantity (an eigenvalue at 0 that the force does not excite), which
     // makes sI − A singular at exactly s = 0. At 1 µHz the quasi-static gain differs from the
@@ -370,7 +423,12 @@ pub fn tracking_response(
     let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {
         return Complex::new(f64::NAN, f64::NAN);
     };
-    let cl = l.closed(kp, ks, timing);
+    // One frequency: the full continuous model's band solve is exact and cheap; the sampled
+    // one needs the ZOH, of the reduced plant when there is one.
+    let cl = match timing {
+        Timing::Continuous => l.closed_full(kp, ks),
+        Timing::Sampled => l.closed(kp, ks, timing),
+    };
     tracking_gain(&cl, &cl.evaluator(), f)
 }
 

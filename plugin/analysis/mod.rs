@@ -6,6 +6,7 @@
 //! - [`lti`]: state-space models, ZOH, frequency response, margins;
 //! - [`banded`]: sparse state matrices reordered into a band, for frequency evaluations;
 //! - [`plant`]: the rig linearised about its equilibrium (dual numbers);
+//! - [`reduce`]: large sparse plants reduced by rational Krylov projection, error checked;
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
 //! - [`margins`]: phase and gain margins of a sampled loop gain;
 //! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
@@ -25,6 +26,7 @@ pub mod lti;
 pub mod map;
 pub mod margins;
 pub mod plant;
+pub mod reduce;
 
 pub use loops::{StiffnessLoop, Timing};
 pub use plant::{Load, RigPlant};

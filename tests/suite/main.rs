@@ -19,6 +19,7 @@ mod invariants;
 mod linear_analysis;
 mod long_run;
 mod model_extensions;
+mod model_reduction;
 mod multi_axis;
 mod multirate;
 mod pneumatics_models;

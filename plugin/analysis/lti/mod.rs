@@ -142,8 +142,57 @@ impl FreqEvaluator {
             if m.len() < n * n {
                 m.resize(n * n, Complex::new(0.0, 0.0));
             }
-            hessenberg_solve(&mut m[..n * n], neg_h, n, v, b, c, d, out, inps)
+            hessenberg_solve(&mut m[..n * n], neg_h, n, v, b, c, d, &[out], inps)
         })
+    }
+
+    /// The whole transfer matrix `G(v)` (outputs × inputs) from one factorisation (NaN
+    /// entries at a pole).
+    pub fn eval_matrix_at(&self, v: Complex<f64>) -> DMatrix<Complex<f64>> {
+        match self {
+            FreqEvaluator::Direct(g) => {
+                DMatrix::from_fn(g.c.nrows(), g.b.ncols(), |o, i| g.eval_at(v, o, i))
+            }
+            FreqEvaluator::Banded { banded, d, .. } => {
+                let inps: Vec<usize> = (0..d.ncols()).collect();
+                let nan = Complex::new(f64::NAN, f64::NAN);
+                match banded.solve_inputs_at(v, &inps) {
+                    None => DMatrix::from_element(d.nrows(), d.ncols(), nan),
+                    Some(x) => DMatrix::from_fn(d.nrows(), d.ncols(), |o, i| {
+                        let c = banded.c();
+                        x[i].iter()
+                            .enumerate()
+                            .map(|(k, xk)| xk * c[(o, k)])
+                            .sum::<Complex<f64>>()
+                            + d[(o, i)]
+                    }),
+                }
+            }
+            FreqEvaluator::Hessenberg {
+                h,
+                neg_h_rows,
+                b,
+                c,
+                d,
+                ..
+            } => {
+                let (p, m_in) = (d.nrows(), d.ncols());
+                let n = h.nrows();
+                if n == 0 {
+                    return d.map(|x| Complex::new(x, 0.0));
+                }
+                let outs: Vec<usize> = (0..p).collect();
+                let inps: Vec<usize> = (0..m_in).collect();
+                let g = EVAL_BUFFER.with(|buf| {
+                    let mut m = buf.borrow_mut();
+                    if m.len() < n * n {
+                        m.resize(n * n, Complex::new(0.0, 0.0));
+                    }
+                    hessenberg_solve(&mut m[..n * n], neg_h_rows, n, v, b, c, d, &outs, &inps)
+                });
+                DMatrix::from_fn(p, m_in, |o, i| g[i * p + o])
+            }
+        }
     }
 
     /// The frequency variable for `freq_hz` \[Hz\]: `jω` or `e^{jωT}`.
@@ -205,7 +254,7 @@ fn hessenberg_solve(
     b: &DMatrix<f64>,
     c: &DMatrix<f64>,
     d: &DMatrix<f64>,
-    out: usize,
+    outs: &[usize],
     inps: &[usize],
 ) -> Vec<Complex<f64>> {
     let nan = Complex::new(f64::NAN, f64::NAN);
@@ -280,28 +329,35 @@ fn hessenberg_solve(
             }
         }
     }
-    ys.iter_mut()
-        .zip(inps)
-        .map(|(y, &inp)| {
-            for k in (0..n).rev() {
-                let row = &m[k * n..k * n + n];
-                let mut s = y[k];
-                for j in k + 1..n {
-                    s -= row[j] * y[j];
-                }
-                let piv = row[k];
-                if cabs1(piv) == 0.0 {
-                    return nan;
-                }
-                y[k] = s / piv;
+    let mut g = Vec::with_capacity(inps.len() * outs.len());
+    for (y, &inp) in ys.iter_mut().zip(inps) {
+        let mut singular = false;
+        for k in (0..n).rev() {
+            let row = &m[k * n..k * n + n];
+            let mut s = y[k];
+            for j in k + 1..n {
+                s -= row[j] * y[j];
+            }
+            let piv = row[k];
+            if cabs1(piv) == 0.0 {
+                singular = true;
+                break;
+            }
+            y[k] = s / piv;
+        }
+        for &out in outs {
+            if singular {
+                g.push(nan);
+                continue;
             }
             let mut s = Complex::new(d[(out, inp)], 0.0);
             for (i, yi) in y.iter().enumerate() {
                 s += Complex::new(c[(out, i)], 0.0) * yi;
             }
-            s
-        })
-        .collect()
+            g.push(s);
+        }
+    }
+    g
 }
 
 /// How many of `poles` (of a model in `domain`) are not strictly stable with the relative
@@ -447,24 +503,38 @@ impl Lti {
 
     /// The model balanced by a diagonal similarity `D⁻¹·A·D`, `D⁻¹·B`, `C·D` (powers of two;
     /// `G` unchanged): Parlett & Reinsch, as LAPACK's `gebal` without permutations.
-    fn balanced(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    pub(crate) fn balanced(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
         let n = self.order();
         // Balance first (Parlett & Reinsch: powers-of-two diagonal scaling until rows and
         // columns have comparable norms): the rig's states span masses of 1e-5 kg to positions
         // and pressures, and an orthogonal reduction of the unbalanced matrix loses the small
         // components' relative accuracy. D⁻¹·A·D, D⁻¹·B, C·D leave G unchanged.
-        let mut a = self.a.clone();
+        // The off-diagonal nonzeros by column and by row (ascending index: the sums below add
+        // in the order a dense sweep would, and zeros change no sum), with every entry's current
+        // value `a_ij·s_j/s_i` exact (the scales are powers of two): O(nnz) per sweep instead
+        // of a strided O(n²) — the distributed lines' matrices are 99 % zeros.
+        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        for (j, col) in self.a.column_iter().enumerate() {
+            for (i, &x) in col.iter().enumerate() {
+                if i != j && x != 0.0 {
+                    cols[j].push((i, x));
+                    rows[i].push((j, x));
+                }
+            }
+        }
         let mut scale = vec![1.0f64; n];
         for _ in 0..100 {
             let mut done = true;
             for i in 0..n {
-                let (mut c, mut r) = (0.0f64, 0.0f64);
-                for j in 0..n {
-                    if j != i {
-                        c += a[(j, i)].abs();
-                        r += a[(i, j)].abs();
-                    }
-                }
+                let c: f64 = cols[i]
+                    .iter()
+                    .map(|&(j, x)| (x * scale[i] / scale[j]).abs())
+                    .sum();
+                let r: f64 = rows[i]
+                    .iter()
+                    .map(|&(j, x)| (x * scale[j] / scale[i]).abs())
+                    .sum();
                 if c == 0.0 || r == 0.0 {
                     continue;
                 }
@@ -481,16 +551,13 @@ impl Lti {
                 if (cf2 + r) / f < 0.95 * s0 {
                     done = false;
                     scale[i] *= f;
-                    for j in 0..n {
-                        a[(i, j)] /= f;
-                        a[(j, i)] *= f;
-                    }
                 }
             }
             if done {
                 break;
             }
         }
+        let a = DMatrix::from_fn(n, n, |i, j| self.a[(i, j)] * scale[j] / scale[i]);
         let b = DMatrix::from_fn(n, self.b.ncols(), |i, j| self.b[(i, j)] / scale[i]);
         let c = DMatrix::from_fn(self.c.nrows(), n, |i, j| self.c[(i, j)] * scale[j]);
         (a, b, c)

@@ -7,7 +7,7 @@ use std::path::Path;
 pub(crate) fn linearize(path: &Path, json: bool, timing: Timing) -> Res {
     let sc = scenario_or_rig(path)?;
     let mut bar = progress_bar();
-    let lin = analysis::export::linearization_with(&sc, timing, &mut |f, _| bar(f))?;
+    let lin = analysis::export::linearization_with(&sc, timing, json, &mut |f, _| bar(f))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&lin)?);
         return Ok(());
@@ -20,6 +20,12 @@ pub(crate) fn linearize(path: &Path, json: bool, timing: Timing) -> Res {
     );
     if let Some(b) = &lin.line_band {
         print_band(b);
+    }
+    if let Some(r) = &lin.model_reduction {
+        println!(
+            "model reduction       {} -> {} states (rational Krylov, {} shifts): max relative error {:.1e} over {} frequencies {:.0e}..{:.0e} Hz",
+            r.full_order, r.order, r.shifts, r.max_rel_error, r.check_points, r.f_lo_hz, r.f_hi_hz
+        );
     }
     println!(
         "operating point       P_eq {:.4} bar abs, residual {:.2e} 1/s",
