@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/box_push_5m.toml");
     let sc = Scenario::from_file(&path)?;
     let (mass, mu) = match sc.config.slave.obstacles.first() {
-        Some(Obstacle::Box { mass, friction, .. }) => (*mass, *friction),
+        Some(Obstacle::Box(b)) => (b.mass, b.friction),
         _ => return Err("the scenario needs a box".into()),
     };
     let c = &sc.circuit;

@@ -16,15 +16,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/impedance_5m.toml");
     let sc = Scenario::from_file(&path)?;
     let env = match sc.config.slave.obstacles.first() {
-        Some(Obstacle::SpringPlate {
-            stiffness,
-            damping,
-            mass,
-            ..
-        }) => Environment {
-            stiffness: *stiffness,
-            damping: *damping,
-            mass: mass.unwrap_or(0.1),
+        Some(Obstacle::SpringPlate(plate)) => Environment {
+            stiffness: plate.stiffness,
+            damping: plate.damping,
+            mass: plate.mass.unwrap_or(0.1),
         },
         _ => return Err("the scenario needs a spring plate".into()),
     };

@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/wall_impact_5m.toml");
     let sc = Scenario::from_file(&path)?;
     let wall = match sc.config.slave.obstacles.first() {
-        Some(Obstacle::Wall { position }) => *position,
+        Some(Obstacle::Wall(wall)) => wall.position,
         _ => return Err("the scenario needs a wall".into()),
     };
     let r = scenario::run(&sc, |_| {})?;

@@ -131,7 +131,7 @@ fn run(app: &mut App, rig: Entity, steps: u64) -> Vec<TeleopReadout> {
 fn wall_run(app: &mut App, s: &Scenario, steps: u64) -> (Vec<TeleopReadout>, f64) {
     let rig = spawn(app, &TeleopRigSpec::from_scenario(s), Some(script_of(s)));
     let wall_x = match &s.config.slave.obstacles[0] {
-        pneumatic_teleop::scenario::config::Obstacle::Wall { position } => *position,
+        pneumatic_teleop::scenario::config::Obstacle::Wall(wall) => wall.position,
         o => panic!("unexpected obstacle {o:?}"),
     };
     spawn_wall(app, ee_face(wall_x), true);
@@ -541,11 +541,12 @@ fn a_two_axis_gantry_is_driven_on_every_channel_and_reads_out_world_force_vector
         &TeleopRigSpec::from_scenario(&s),
         Some(script_of(&s)),
     );
-    let pneumatic_teleop::scenario::config::Obstacle::Plane { point, normal, .. } =
+    let pneumatic_teleop::scenario::config::Obstacle::Plane(plane) =
         s.config.slave.obstacles[0].clone()
     else {
         panic!("the scenario's wall is a plane");
     };
+    let (point, normal) = (plane.point, plane.normal);
     let n = Vec3::new(normal[0] as f32, normal[1] as f32, normal[2] as f32).normalize();
     app.world_mut().spawn((
         RigidBody::Fixed,
@@ -785,8 +786,8 @@ fn multirate_wall_held_and_impact_at_64_hz_match_the_runner() {
         let reference = scenario::run(&s, |_| {}).unwrap();
         let (mut app, rig) = multirate_app(&s);
         match s.config.slave.obstacles.first() {
-            Some(pneumatic_teleop::scenario::config::Obstacle::Wall { position }) => {
-                spawn_wall(&mut app, ee_face(*position), true);
+            Some(pneumatic_teleop::scenario::config::Obstacle::Wall(wall)) => {
+                spawn_wall(&mut app, ee_face(wall.position), true);
             }
             _ => {
                 let x_s0 = 0.5 * 0.275;
@@ -890,11 +891,12 @@ fn multirate_gantry_against_a_45_degree_wall_at_64_hz_feels_the_contact_vector()
             "y".into(),
             s.config.drives["y"].clone(),
         )]));
-    let pneumatic_teleop::scenario::config::Obstacle::Plane { point, normal, .. } =
+    let pneumatic_teleop::scenario::config::Obstacle::Plane(plane) =
         s.config.slave.obstacles[0].clone()
     else {
         panic!("the scenario's wall is a plane");
     };
+    let (point, normal) = (plane.point, plane.normal);
     let n = Vec3::new(normal[0] as f32, normal[1] as f32, normal[2] as f32).normalize();
     app.world_mut().spawn((
         RigidBody::Fixed,

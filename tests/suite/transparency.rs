@@ -6,7 +6,7 @@
 use pneumatic_teleop::analysis::loops::{held_stiffness, Timing};
 use pneumatic_teleop::analysis::plant::Load;
 use pneumatic_teleop::analysis::stiffness_loop;
-use pneumatic_teleop::scenario::config::Obstacle;
+use pneumatic_teleop::scenario::config::{Obstacle, SlidingBox, SpringPlate, Wall};
 use pneumatic_teleop::scenario::{self, RunResult, Scenario, Simulation};
 use pneumatic_teleop::transparency::impedance::{predicted_zt, ImpedanceEstimate};
 use pneumatic_teleop::transparency::steady::{felt_stiffness, series, window_mean};
@@ -69,7 +69,7 @@ fn pushed_box_feels_coulomb_friction_plus_the_viscous_terms() {
     // of (local gas stiffness)·Δt ≈ 3 N·s/m at 1 ms (docs/coupling.md), about 2 % of the felt
     // force at 40 mm/s; Rapier's Coulomb friction is exact in the mean while sliding.
     let sc = scenario("box_push_5m.toml");
-    let Obstacle::Box { mass, friction, .. } = sc.config.slave.obstacles[0] else {
+    let Obstacle::Box(SlidingBox { mass, friction, .. }) = sc.config.slave.obstacles[0] else {
         panic!("box scenario")
     };
     let c = &sc.circuit;
@@ -181,7 +181,7 @@ fn impact_penetration_is_bounded_and_the_felt_force_peaks_then_settles() {
     // above its steady value (the impact) and settle to the contact force within 1 % (steady
     // transparency) before the release, and the slave must leave the wall after it.
     let sc = scenario("wall_impact_5m.toml");
-    let Obstacle::Wall { position } = sc.config.slave.obstacles[0] else {
+    let Obstacle::Wall(Wall { position }) = sc.config.slave.obstacles[0] else {
         panic!("wall")
     };
     let r = run(&sc);
@@ -458,12 +458,12 @@ fn measured_transmitted_impedance_matches_the_linear_model() {
     // small difference of large terms and the coupling error is magnified); 2 % on Z_e (contact
     // reading and the plate's own discretisation).
     let sc = scenario("impedance_5m.toml");
-    let Obstacle::SpringPlate {
+    let Obstacle::SpringPlate(SpringPlate {
         stiffness,
         damping,
         mass,
         ..
-    } = sc.config.slave.obstacles[0]
+    }) = sc.config.slave.obstacles[0]
     else {
         panic!("plate")
     };

@@ -46,8 +46,8 @@ pub fn felt_stiffness_sweep(base: &Scenario, k_env: &[f64]) -> Result<Vec<FeltPo
         .map(|&(k, on)| {
             let mut sc = base.clone();
             for o in &mut sc.config.slave.obstacles {
-                if let Obstacle::SpringPlate { stiffness, .. } = o {
-                    *stiffness = k;
+                if let Obstacle::SpringPlate(plate) = o {
+                    plate.stiffness = k;
                 }
             }
             let ci = 0;

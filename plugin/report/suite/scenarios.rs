@@ -84,15 +84,10 @@ pub(super) fn multisine_window(sc: &Scenario) -> Option<(Vec<f64>, f64, f64)> {
 
 pub(super) fn plate(sc: &Scenario) -> Option<Environment> {
     sc.config.slave.obstacles.iter().find_map(|o| match o {
-        Obstacle::SpringPlate {
-            stiffness,
-            damping,
-            mass,
-            ..
-        } => Some(Environment {
-            stiffness: *stiffness,
-            damping: *damping,
-            mass: mass.unwrap_or(0.1),
+        Obstacle::SpringPlate(plate) => Some(Environment {
+            stiffness: plate.stiffness,
+            damping: plate.damping,
+            mass: plate.mass.unwrap_or(0.1),
         }),
         _ => None,
     })

@@ -35,6 +35,7 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 
 mod fault;
+pub use super::runner::obstacles::{Cuboid, Mesh, Plane, SlidingBox, Sphere, SpringPlate, Wall};
 pub use fault::{Fault, FaultKind};
 
 /// A time profile `y(t)` (units of the quantity it drives: m for hand positions, N for forces).
@@ -374,92 +375,28 @@ impl Default for OperatorConfig {
     }
 }
 
-/// An obstacle on the slave axis. `position` is the slave cylinder coordinate \[m\] at which the
-/// end effector's front face (+x side) just touches the obstacle.
+/// An obstacle, by its TOML `kind`; each kind's fields, checks and Rapier bodies are one file
+/// of `scenario/runner/obstacles/`. The axis kinds (`wall`, `box`, `spring_plate`) have a
+/// `position`: the slave cylinder coordinate \[m\] at which the end effector's front face (+x
+/// side) just touches the obstacle; the world-space kinds (`plane`, `cuboid`, `mesh`,
+/// `sphere`) are placed in world coordinates.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Obstacle {
-    /// A fixed rigid wall.
-    Wall {
-        /// Contact position \[m\].
-        position: f64,
-    },
-    /// A fixed half-space in world coordinates, a wall at any angle (for multi-axis rigs): its
-    /// boundary plane passes through `point` \[m\] and `normal` (any length, normalised) points
-    /// out of it, towards the tool. Unlike the other obstacles it is not placed along the
-    /// slave axis: every channel's end effector can touch it.
-    Plane {
-        /// A point of the boundary plane, world frame \[m\].
-        point: [f64; 3],
-        /// Outward normal, world frame \[-\].
-        normal: [f64; 3],
-        /// Coulomb friction coefficient of the contact \[-\] (default 0: frictionless, the
-        /// contact force is along the normal).
-        friction: Option<f64>,
-    },
-    /// A box in world coordinates: centre `centre` \[m\], half extents `half_extents` \[m\]
-    /// along its own axes, turned by `yaw_deg` \[°\] about world z (default 0). Fixed, or with a
-    /// `mass` a free body resting on a fixed floor under it (gravity −z), which the tool can
-    /// push across the floor.
-    Cuboid {
-        /// Centre, world frame \[m\].
-        centre: [f64; 3],
-        /// Half extents along the box's axes \[m\], each > 0.
-        half_extents: [f64; 3],
-        /// Rotation about world z \[°\].
-        yaw_deg: Option<f64>,
-        /// Coulomb friction coefficient of the tool's contact \[-\] (default 0).
-        friction: Option<f64>,
-        /// Mass \[kg\] (> 0): the box is free, on a floor (default: fixed box, no floor).
-        mass: Option<f64>,
-        /// Coulomb friction coefficient box–floor \[-\] (≥ `friction`; default 0.5; only with
-        /// `mass`).
-        floor_friction: Option<f64>,
-    },
-    /// A fixed triangle mesh in world coordinates, read from a Wavefront OBJ file (`v` and `f`
-    /// lines; `runner::mesh`), scaled by `scale` (default 1) and then moved by `offset` \[m\].
-    Mesh {
-        /// OBJ file, relative to the scenario file.
-        file: String,
-        /// Translation added to every (scaled) vertex, world frame \[m\] (default 0).
-        offset: Option<[f64; 3]>,
-        /// Scale of the file's coordinates to metres \[-\] (default 1), > 0.
-        scale: Option<f64>,
-        /// Coulomb friction coefficient \[-\] (default 0).
-        friction: Option<f64>,
-    },
-    /// A fixed sphere in world coordinates.
-    Sphere {
-        /// Centre, world frame \[m\].
-        centre: [f64; 3],
-        /// Radius \[m\], > 0.
-        radius: f64,
-        /// Coulomb friction coefficient \[-\] (default 0).
-        friction: Option<f64>,
-    },
-    /// A box resting on a floor with Coulomb friction.
-    Box {
-        /// Contact position \[m\].
-        position: f64,
-        /// Box mass \[kg\] (> 0).
-        mass: f64,
-        /// Friction coefficient box–floor [-] (≥ 0).
-        friction: f64,
-        /// Edge length of the cubic box \[m\] (default 0.1).
-        size: Option<f64>,
-    },
-    /// A plate on a spring–damper along the slave axis.
-    SpringPlate {
-        /// Contact position \[m\] (spring at rest).
-        position: f64,
-        /// Spring stiffness [N/m] (> 0).
-        stiffness: f64,
-        /// Damping [N·s/m] (≥ 0).
-        #[serde(default)]
-        damping: f64,
-        /// Plate mass \[kg\] (default 0.1).
-        mass: Option<f64>,
-    },
+    /// A fixed rigid wall ([`Wall`]).
+    Wall(Wall),
+    /// A fixed half-space in world coordinates, a wall at any angle ([`Plane`]).
+    Plane(Plane),
+    /// A box in world coordinates, fixed or free on a floor ([`Cuboid`]).
+    Cuboid(Cuboid),
+    /// A fixed triangle mesh in world coordinates from an OBJ file ([`Mesh`]).
+    Mesh(Mesh),
+    /// A fixed sphere in world coordinates ([`Sphere`]).
+    Sphere(Sphere),
+    /// A box resting on a floor with Coulomb friction ([`SlidingBox`]).
+    Box(SlidingBox),
+    /// A plate on a spring–damper along the slave axis ([`SpringPlate`]).
+    SpringPlate(SpringPlate),
 }
 
 /// What the slave does.

@@ -96,11 +96,11 @@ pub(super) fn load_meshes(
         .iter()
         .enumerate()
         .map(|(i, o)| {
-            let Obstacle::Mesh { file: mesh, .. } = o else {
+            let Obstacle::Mesh(mesh) = o else {
                 return Ok(None);
             };
             let key = format!("slave.obstacles[{i}].file");
-            let path = base.join(mesh);
+            let path = base.join(&mesh.file);
             let bad =
                 |m: String| ScenarioError::invalid(file, &key, format!("{}: {m}", path.display()));
             let meta = std::fs::metadata(&path).map_err(|e| bad(e.to_string()))?;

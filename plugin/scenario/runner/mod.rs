@@ -39,7 +39,7 @@ pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
 
 mod faults;
 pub mod mesh;
-mod obstacles;
+pub(crate) mod obstacles;
 mod simulation;
 mod spec;
 

@@ -3,9 +3,9 @@
 use super::obstacles::{build_obstacles, Built, G_OBSTACLE, G_RIG};
 use super::{
     build_rig, ChannelInstance, Drive, FaultKind, Group, HashMap, InteractionGroups,
-    InteractionTestMode, Obstacle, OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem,
-    ProxySet, Real, RigInstance, RigidBodyHandle, Scenario, ScenarioError, SlaveMode, TraceRow,
-    Vector, WorldClock,
+    InteractionTestMode, OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem, ProxySet,
+    Real, RigInstance, RigidBodyHandle, Scenario, ScenarioError, SlaveMode, TraceRow, Vector,
+    WorldClock,
 };
 
 /// A running simulation.
@@ -563,19 +563,16 @@ impl Simulation {
             SlaveMode::Free => ReferenceLoad::Free,
             SlaveMode::Held => ReferenceLoad::Held,
             SlaveMode::Obstacles => match cfg.slave.obstacles.as_slice() {
-                [Obstacle::Wall { position }] => ReferenceLoad::Wall {
-                    position: *position,
-                    stiffness: wall_stiffness,
-                    damping: 0.0,
-                },
-                _ => {
-                    return Err(ScenarioError::invalid(
-                        &self.scenario.file,
-                        "slave",
-                        "the reference models a free, held or single-wall slave only".into(),
-                    ))
-                }
-            },
+                [o] => o.kind().reference_load(wall_stiffness),
+                _ => None,
+            }
+            .ok_or_else(|| {
+                ScenarioError::invalid(
+                    &self.scenario.file,
+                    "slave",
+                    "the reference models a free, held or single-wall slave only".into(),
+                )
+            })?,
         };
         let profile = cfg.operator.profile.clone();
         let x0 = self.op.x_initial;

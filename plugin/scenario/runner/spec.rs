@@ -1,10 +1,10 @@
 //! The scenario as loaded and checked: rig, circuit, hand, configuration, parameter overrides.
 
+use super::obstacles::FieldCheck;
 use super::{
-    load_rig_file, load_rig_str, CircuitSpec, HandParams, Obstacle, ParamLister, ParamRow,
-    ParamSetter, ParamVisitor, Path, PathBuf, RigDescription, ScenarioConfig, ScenarioError,
-    SlaveMode, Source, DEFAULT_RIG_URDF, DEFAULT_SCENARIO_TOML, MAX_SCENARIO_FILE_BYTES,
-    MIN_PNEUMATIC_SUBSTEP,
+    load_rig_file, load_rig_str, CircuitSpec, HandParams, ParamLister, ParamRow, ParamSetter,
+    ParamVisitor, Path, PathBuf, RigDescription, ScenarioConfig, ScenarioError, SlaveMode, Source,
+    DEFAULT_RIG_URDF, DEFAULT_SCENARIO_TOML, MAX_SCENARIO_FILE_BYTES, MIN_PNEUMATIC_SUBSTEP,
 };
 
 /// A loaded scenario: configuration, rig and resolved parameters.
@@ -350,143 +350,8 @@ impl Scenario {
                 })?;
             }
         }
-        for (i, o) in c.slave.obstacles.iter().enumerate() {
-            let key = |k: &str| format!("slave.obstacles[{i}].{k}");
-            // One check for every obstacle field, using the parameters' shared bounds.
-            use crate::pneumatics::params::Bound;
-            let check = |k: &str, v: f64, b: Bound| {
-                if b.admits(v) {
-                    Ok(())
-                } else {
-                    Err(ScenarioError::invalid(
-                        f,
-                        &key(k),
-                        format!("{v} must be {}", b.describe()),
-                    ))
-                }
-            };
-            let finite = Bound::Open(f64::NEG_INFINITY, f64::INFINITY);
-            let fin = |k: &str, v: f64| check(k, v, finite);
-            let posv = |k: &str, v: f64| check(k, v, Bound::Positive);
-            let nonneg = |k: &str, v: f64| check(k, v, Bound::NonNegative);
-            let each = |k: &str, a: &[f64; 3], b: Bound| {
-                a.iter()
-                    .enumerate()
-                    .try_for_each(|(j, v)| check(&format!("{k}[{j}]"), *v, b))
-            };
-            let friction_ok = |mu: &Option<f64>| mu.map_or(Ok(()), |m| nonneg("friction", m));
-            match o {
-                Obstacle::Wall { position } => fin("position", *position)?,
-                Obstacle::Plane {
-                    point,
-                    normal,
-                    friction,
-                } => {
-                    each("point", point, finite)?;
-                    each("normal", normal, finite)?;
-                    let len = normal.iter().map(|v| v * v).sum::<f64>().sqrt();
-                    if len <= 1e-12 {
-                        return Err(ScenarioError::invalid(
-                            f,
-                            &key("normal"),
-                            "the normal must not be zero".into(),
-                        ));
-                    }
-                    friction_ok(friction)?;
-                }
-                Obstacle::Cuboid {
-                    centre,
-                    half_extents,
-                    yaw_deg,
-                    friction,
-                    mass,
-                    floor_friction,
-                } => {
-                    each("centre", centre, finite)?;
-                    each("half_extents", half_extents, Bound::Positive)?;
-                    if let Some(y) = yaw_deg {
-                        fin("yaw_deg", *y)?;
-                    }
-                    friction_ok(friction)?;
-                    if let Some(m) = mass {
-                        posv("mass", *m)?;
-                    }
-                    match (mass, floor_friction) {
-                        (None, Some(_)) => {
-                            return Err(ScenarioError::invalid(
-                                f,
-                                &key("floor_friction"),
-                                "needs `mass` (a fixed box has no floor)".into(),
-                            ))
-                        }
-                        (Some(_), mu) => {
-                            let mu = mu.unwrap_or(0.5);
-                            nonneg("floor_friction", mu)?;
-                            if mu < friction.unwrap_or(0.0) {
-                                return Err(ScenarioError::invalid(
-                                    f,
-                                    &key("floor_friction"),
-                                    format!(
-                                        "{mu} is below the tool contact's friction {}: the \
-                                         contact solver would use the larger for the floor",
-                                        friction.unwrap_or(0.0)
-                                    ),
-                                ));
-                            }
-                        }
-                        _ => {}
-                    }
-                }
-                Obstacle::Mesh {
-                    offset,
-                    scale,
-                    friction,
-                    ..
-                } => {
-                    if let Some(o) = offset {
-                        each("offset", o, finite)?;
-                    }
-                    if let Some(k) = scale {
-                        posv("scale", *k)?;
-                    }
-                    friction_ok(friction)?;
-                }
-                Obstacle::Sphere {
-                    centre,
-                    radius,
-                    friction,
-                } => {
-                    each("centre", centre, finite)?;
-                    posv("radius", *radius)?;
-                    friction_ok(friction)?;
-                }
-                Obstacle::Box {
-                    position,
-                    mass,
-                    friction,
-                    size,
-                } => {
-                    fin("position", *position)?;
-                    posv("mass", *mass)?;
-                    nonneg("friction", *friction)?;
-                    if let Some(s) = size {
-                        posv("size", *s)?;
-                    }
-                }
-                Obstacle::SpringPlate {
-                    position,
-                    stiffness,
-                    damping,
-                    mass,
-                } => {
-                    fin("position", *position)?;
-                    posv("stiffness", *stiffness)?;
-                    nonneg("damping", *damping)?;
-                    if let Some(m) = mass {
-                        posv("mass", *m)?;
-                    }
-                }
-            }
+        for (index, o) in c.slave.obstacles.iter().enumerate() {
+            o.kind().check(&FieldCheck { file: f, index })?;
         }
         for (i, fault) in c.faults.iter().enumerate() {
             self.check_fault(i, fault)?;

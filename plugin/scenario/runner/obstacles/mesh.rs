@@ -1,0 +1,71 @@
+//! A fixed triangle mesh in world coordinates (`kind = "mesh"`), read from a Wavefront OBJ
+//! file when the scenario is loaded ([`crate::scenario::runner::mesh`]: `v` and `f` lines).
+//!
+//! Parameters: `file`, the OBJ file relative to the scenario file; `scale` \[-\], the scale of
+//! the file's coordinates to metres (default 1, > 0); `offset` \[m\], a translation added to
+//! every scaled vertex (world frame, default 0, finite); `friction` \[-\], the Coulomb
+//! coefficient of the contact (default 0, ≥ 0; the contact's, not averaged with the end
+//! effector's).
+//!
+//! At t = 0 the mesh must not intersect the end effector. Limitations: fixed only; at most
+//! [`crate::scenario::runner::mesh::MAX_MESH_ELEMENTS`] vertices or triangles.
+
+use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
+use crate::scenario::error::ScenarioError;
+use crate::scenario::runner::mesh::TriangleMesh;
+use rapier3d::prelude::{Pose, SharedShape};
+use serde::Deserialize;
+
+/// A fixed triangle mesh in world coordinates, read from a Wavefront OBJ file (`v` and `f`
+/// lines; `runner::mesh`), scaled by `scale` (default 1) and then moved by `offset` \[m\].
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    /// OBJ file, relative to the scenario file.
+    pub file: String,
+    /// Translation added to every (scaled) vertex, world frame \[m\] (default 0).
+    pub offset: Option<[f64; 3]>,
+    /// Scale of the file's coordinates to metres \[-\] (default 1), > 0.
+    pub scale: Option<f64>,
+    /// Coulomb friction coefficient \[-\] (default 0).
+    pub friction: Option<f64>,
+}
+
+impl Mesh {
+    /// Pose and shape of the loaded triangles `mesh`, scaled and moved.
+    fn solid(&self, mesh: Option<&TriangleMesh>) -> Result<(Pose, SharedShape), String> {
+        let m = mesh.ok_or("mesh not loaded")?;
+        let (k, d) = (self.scale.unwrap_or(1.0), self.offset.unwrap_or([0.0; 3]));
+        let verts = m
+            .vertices
+            .iter()
+            .map(|p| vector(&[p[0] * k + d[0], p[1] * k + d[1], p[2] * k + d[2]]))
+            .collect();
+        let shape = SharedShape::trimesh(verts, m.triangles.clone())
+            .map_err(|e| format!("the mesh is not a valid triangle mesh: {e:?}"))?;
+        Ok((Pose::IDENTITY, shape))
+    }
+}
+
+impl ObstacleKind for Mesh {
+    fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
+        if let Some(o) = &self.offset {
+            at.each("offset", o, FINITE)?;
+        }
+        if let Some(k) = self.scale {
+            at.positive("scale", k)?;
+        }
+        at.friction(self.friction)
+    }
+
+    fn check_start(&self, site: &Site<'_>, mesh: Option<&TriangleMesh>) -> Result<(), String> {
+        let (pose, shape) = self.solid(mesh)?;
+        site.check_solid_start(&pose, &*shape)
+    }
+
+    fn build(&self, site: &mut Site<'_>, mesh: Option<&TriangleMesh>) -> Result<(), String> {
+        let (pose, shape) = self.solid(mesh)?;
+        site.fixed_solid(pose, shape, self.friction);
+        Ok(())
+    }
+}
