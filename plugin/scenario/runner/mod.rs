@@ -40,6 +40,7 @@ pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
 mod faults;
 pub mod mesh;
 pub(crate) mod obstacles;
+mod reference;
 mod simulation;
 mod spec;
 
