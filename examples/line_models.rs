@@ -18,8 +18,8 @@ use pneumatic_teleop::pneumatics::line_distributed;
 use pneumatic_teleop::pneumatics::line_exact::{
     lumped_blocked_transfer, segmented_blocked_transfer, LineState,
 };
-use pneumatic_teleop::pneumatics::params::fpmc2013;
 use pneumatic_teleop::pneumatics::params::{Param, Source};
+use pneumatic_teleop::pneumatics::presets::fpmc2013;
 use pneumatic_teleop::pneumatics::{controller, Gas, ValveParams};
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;

@@ -15,51 +15,47 @@
 //! chambers ([`super::thermal`]) are the option that models it. The viscosity
 //! is constant (no temperature dependence).
 
-use super::params::{Bound, Param, ParamVisitor, Source};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
-/// Gas properties. All SI.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Gas {
-    /// Specific gas constant `R` [J/(kg·K)].
-    pub r: Param,
-    /// Gas temperature `T` \[K\] (isothermal).
-    pub temperature: Param,
-    /// Dynamic viscosity `μ` [Pa·s].
-    pub viscosity: Param,
-    /// ISO 8778 reference density `ρ_0` [kg/m³].
-    pub rho0: Param,
-    /// ISO 8778 reference temperature `T_0` \[K\].
-    pub t0: Param,
-    /// Ratio of specific heats `κ = c_p/c_v` \[-\], in `(1, 1.7)`; used where heat exchange
-    /// is modelled (distributed lines, [`super::line_distributed`]).
-    pub kappa: Param,
-    /// Prandtl number `σ = μ·c_p/λ` \[-\]; used by the distributed line's heat exchange.
-    pub prandtl: Param,
+param_table! {
+    /// Gas properties. All SI.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Gas {
+        params {
+            /// Specific gas constant `R` [J/(kg·K)], > 0.
+            r: "r", "J/(kg*K)", Bound::Positive, Some("r"),
+                Param::new(287.05, Source::Standard("dry air, R = 287.05 J/(kg·K)"));
+            /// Gas temperature `T` \[K\] (isothermal), > 0.
+            temperature: "temperature", "K", Bound::Positive, Some("temperature"),
+                Param::new(
+                    293.15,
+                    Source::Assumption("isothermal at 20 °C (paper §3.2: isothermal operation)"),
+                );
+            /// Dynamic viscosity `μ` [Pa·s], > 0.
+            viscosity: "viscosity", "Pa*s", Bound::Positive, Some("viscosity"),
+                Param::new(1.81e-5, Source::Standard("air at 20 °C, μ = 1.81e-5 Pa·s"));
+            /// ISO 8778 reference density `ρ_0` [kg/m³], > 0.
+            rho0: "rho0", "kg/m^3", Bound::Positive, Some("rho0"),
+                Param::new(1.185, Source::Standard("ISO 8778 reference density 1.185 kg/m³"));
+            /// ISO 8778 reference temperature `T_0` \[K\], > 0.
+            t0: "t0", "K", Bound::Positive, Some("t0"),
+                Param::new(293.15, Source::Standard("ISO 8778 reference temperature 293.15 K"));
+            /// Ratio of specific heats `κ = c_p/c_v` \[-\], in `(1, 1.7)`; used where heat
+            /// exchange is modelled (distributed lines, [`super::line_distributed`]). Not read
+            /// from the rig file.
+            kappa: "kappa", "1", Bound::Open(1.0, 1.7), None,
+                Param::new(1.4, Source::Standard("dry air, κ = 1.40 (diatomic ideal gas)"));
+            /// Prandtl number `σ = μ·c_p/λ` \[-\], > 0; used by the distributed line's heat
+            /// exchange. Not read from the rig file.
+            prandtl: "prandtl", "1", Bound::Positive, None,
+                Param::new(0.71, Source::Standard("air at 20 °C, Pr = 0.71"));
+        }
+    }
 }
 
 impl Default for Gas {
     fn default() -> Self {
-        Self {
-            r: Param::new(287.05, Source::Standard("dry air, R = 287.05 J/(kg·K)")),
-            temperature: Param::new(
-                293.15,
-                Source::Assumption("isothermal at 20 °C (paper §3.2: isothermal operation)"),
-            ),
-            viscosity: Param::new(1.81e-5, Source::Standard("air at 20 °C, μ = 1.81e-5 Pa·s")),
-            rho0: Param::new(
-                1.185,
-                Source::Standard("ISO 8778 reference density 1.185 kg/m³"),
-            ),
-            t0: Param::new(
-                293.15,
-                Source::Standard("ISO 8778 reference temperature 293.15 K"),
-            ),
-            kappa: Param::new(
-                1.4,
-                Source::Standard("dry air, κ = 1.40 (diatomic ideal gas)"),
-            ),
-            prandtl: Param::new(0.71, Source::Standard("air at 20 °C, Pr = 0.71")),
-        }
+        Self::with_defaults()
     }
 }
 
@@ -74,22 +70,6 @@ impl Gas {
     }
     /// Visits the gas parameters (`gas.*`).
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
-        v.visit("gas.r", "J/(kg*K)", Bound::Positive, &mut self.r);
-        v.visit(
-            "gas.temperature",
-            "K",
-            Bound::Positive,
-            &mut self.temperature,
-        );
-        v.visit(
-            "gas.viscosity",
-            "Pa*s",
-            Bound::Positive,
-            &mut self.viscosity,
-        );
-        v.visit("gas.rho0", "kg/m^3", Bound::Positive, &mut self.rho0);
-        v.visit("gas.t0", "K", Bound::Positive, &mut self.t0);
-        v.visit("gas.kappa", "1", Bound::Open(1.0, 1.7), &mut self.kappa);
-        v.visit("gas.prandtl", "1", Bound::Positive, &mut self.prandtl);
+        visit_table("gas", Self::PARAMS, self, v);
     }
 }

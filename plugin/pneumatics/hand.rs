@@ -15,36 +15,46 @@
 //! In the Rapier coupling the hand force is applied explicitly once per physics step; with the
 //! default values this is stable for steps up to ≈ 2·sqrt(m_p/k_h) (≈ 40 ms).
 
-use super::params::{Bound, Param, ParamVisitor};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
-/// Hand parameters. All SI.
-#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
-#[derive(Clone, Debug, PartialEq)]
-pub struct HandParams {
-    /// Hand mass `m_h` \[kg\], > 0.
-    pub mass: Param,
-    /// Hand damping `B_h` [N·s/m], ≥ 0.
-    pub damping: Param,
-    /// Hand stiffness `k_h` [N/m], > 0.
-    pub stiffness: Param,
+param_table! {
+    /// Hand parameters. All SI.
+    #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct HandParams {
+        params {
+            /// Hand mass `m_h` \[kg\], > 0.
+            mass: "mass", "kg", Bound::Positive, None,
+                Param::new(
+                    0.5,
+                    Source::Assumption(
+                        "0.5 kg, within the range of second-order hand/arm models reviewed by Speich, \
+                         Shao & Goldfarb 2005 (paper ref. [13]); the paper gives none",
+                    ),
+                );
+            /// Hand damping `B_h` [N·s/m], ≥ 0.
+            damping: "damping", "N*s/m", Bound::NonNegative, None,
+                Param::new(
+                    5.0,
+                    Source::Assumption("5 N·s/m, same range (Speich et al. 2005, paper ref. [13])"),
+                );
+            /// Hand stiffness `k_h` [N/m], > 0.
+            stiffness: "stiffness", "N/m", Bound::Positive, None,
+                Param::new(
+                    500.0,
+                    Source::Assumption(
+                        "500 N/m, a relaxed grip in the same range (Speich et al. 2005, ref. [13])",
+                    ),
+                );
+        }
+    }
 }
 
 impl HandParams {
-    /// Visits `hand.{mass,damping,stiffness}`.
+    /// Visits `hand.{mass,damping,stiffness}` (the hand is not part of the rig file: it is the
+    /// scenario's operator).
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
-        v.visit("hand.mass", "kg", Bound::Positive, &mut self.mass);
-        v.visit(
-            "hand.damping",
-            "N*s/m",
-            Bound::NonNegative,
-            &mut self.damping,
-        );
-        v.visit(
-            "hand.stiffness",
-            "N/m",
-            Bound::Positive,
-            &mut self.stiffness,
-        );
+        visit_table("hand", Self::PARAMS, self, v);
     }
 
     /// Force \[N\] the hand at `(x_h, v_h)` exerts on the master rod at `(x_m, v_m)`.

@@ -43,26 +43,33 @@
 //! pressure-driven seal deformation).
 
 use super::dual::Scalar;
-use super::params::{Bound, Param, ParamVisitor, Source};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 use super::valve::{self, FlowLaw};
 
-/// A valve's departures from the ideal zero-lap, zero-offset valve.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ValveImperfections {
-    /// Null offset `x_0` \[-\] (fraction of full opening), in `(−1, 1)`; 0 = none.
-    pub null_offset: Param,
-    /// Underlap `ε` \[-\] (fraction of full opening open at centre), in `[0, 1]`; 0 = zero-lap.
-    pub underlap: Param,
+/// The source of an ideal valve's zero offset and underlap.
+const IDEAL_VALVE: Source =
+    Source::Assumption("ideal valve (paper eq. 8): no null offset, zero-lap");
+
+param_table! {
+    /// A valve's departures from the ideal zero-lap, zero-offset valve.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct ValveImperfections {
+        params {
+            /// Null offset `x_0` \[-\] (fraction of full opening), in `(−1, 1)`; 0 = none.
+            null_offset: "null_offset", "1", Bound::Open(-1.0, 1.0), Some("null_offset"),
+                Param::new(0.0, IDEAL_VALVE);
+            /// Underlap `ε` \[-\] (fraction of full opening open at centre), in `[0, 1]`;
+            /// 0 = zero-lap.
+            underlap: "underlap", "1", Bound::Closed(0.0, 1.0), Some("underlap"),
+                Param::new(0.0, IDEAL_VALVE);
+        }
+    }
 }
 
 impl ValveImperfections {
     /// The ideal valve: no offset, zero-lap (the paper's model).
     pub fn none() -> Self {
-        let s = || Source::Assumption("ideal valve (paper eq. 8): no null offset, zero-lap");
-        Self {
-            null_offset: Param::new(0.0, s()),
-            underlap: Param::new(0.0, s()),
-        }
+        Self::with_defaults()
     }
 
     /// Whether the valve is the ideal one (the network then uses paper eq. 8 unchanged).
@@ -72,54 +79,37 @@ impl ValveImperfections {
 
     /// Visits `prefix.{null_offset,underlap}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        v.visit(
-            &format!("{prefix}.null_offset"),
-            "1",
-            Bound::Open(-1.0, 1.0),
-            &mut self.null_offset,
-        );
-        v.visit(
-            &format!("{prefix}.underlap"),
-            "1",
-            Bound::Closed(0.0, 1.0),
-            &mut self.underlap,
-        );
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 }
 
-/// A cylinder's seal leakage coefficients.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CylinderLeakage {
-    /// Gap coefficient across the piston `C_p` \[m³\], ≥ 0 (chamber 1 ↔ chamber 2).
-    pub piston: Param,
-    /// Gap coefficient of each chamber to ambient `C_a` \[m³\], ≥ 0 (rod and end seals).
-    pub ambient: Param,
+/// The source of tight cylinder seals.
+const TIGHT_SEALS: Source = Source::Assumption("no seal leakage (paper §3.2)");
+
+param_table! {
+    /// A cylinder's seal leakage coefficients (attributes of `<cylinder>`).
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct CylinderLeakage {
+        params {
+            /// Gap coefficient across the piston `C_p` \[m³\], ≥ 0 (chamber 1 ↔ chamber 2).
+            piston: "piston_leakage", "m^3", Bound::NonNegative, Some("piston_leakage"),
+                Param::new(0.0, TIGHT_SEALS);
+            /// Gap coefficient of each chamber to ambient `C_a` \[m³\], ≥ 0 (rod and end seals).
+            ambient: "ambient_leakage", "m^3", Bound::NonNegative, Some("ambient_leakage"),
+                Param::new(0.0, TIGHT_SEALS);
+        }
+    }
 }
 
 impl CylinderLeakage {
     /// Tight seals (the paper's model).
     pub fn none() -> Self {
-        let s = || Source::Assumption("no seal leakage (paper §3.2)");
-        Self {
-            piston: Param::new(0.0, s()),
-            ambient: Param::new(0.0, s()),
-        }
+        Self::with_defaults()
     }
 
     /// Visits `prefix.{piston_leakage,ambient_leakage}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        v.visit(
-            &format!("{prefix}.piston_leakage"),
-            "m^3",
-            Bound::NonNegative,
-            &mut self.piston,
-        );
-        v.visit(
-            &format!("{prefix}.ambient_leakage"),
-            "m^3",
-            Bound::NonNegative,
-            &mut self.ambient,
-        );
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 }
 

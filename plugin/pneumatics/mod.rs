@@ -35,6 +35,7 @@ pub use circuit::{
 pub use gas::Gas;
 pub use hand::HandParams;
 pub use network::{CylinderMotion, Network, NetworkState};
-pub use params::{fpmc2013, Source};
+pub use params::Source;
+pub use presets::fpmc2013;
 pub use spool::{SpoolParams, SpoolState};
 pub use valve::ValveParams;

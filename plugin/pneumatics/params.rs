@@ -1,4 +1,5 @@
-//! Named, bounded SI parameters with provenance, and the `fpmc2013` parameter set.
+//! Named, bounded SI parameters with provenance, the components' parameter tables, and the
+//! summary of the `fpmc2013` parameter set.
 //!
 //! Every numeric model parameter is reachable by a dotted name (`valve.v1.sonic_conductance`,
 //! `line.l2.length`, …) through a [`ParamVisitor`]. The same walk lists parameters with their
@@ -6,9 +7,14 @@
 //! three can never disagree. Overrides accept `*` as a whole-segment wildcard
 //! (`line.*.length = 15`).
 //!
+//! Each component declares its parameters once, in a table beside its model ([`ParamDef`],
+//! `param_table!`): dotted name, unit, bound, XML attribute, default with its source. The walk
+//! ([`visit_table`]), the rig loader, the builder setters and the presets read that table.
+//!
 //! # The `fpmc2013` set
 //! Values the paper (Elmasry & Liermann, FPMC2013) states are taken from it; everything it leaves
-//! open is an assumption, stated with its reason in [`fpmc2013`]'s table. Units are SI.
+//! open is an assumption, stated with its reason in the components' tables (gathered by
+//! [`super::presets::fpmc2013`]). Units are SI.
 //!
 //! | quantity | value | source |
 //! |---|---|---|
@@ -143,7 +149,7 @@ pub struct Param {
 
 impl Param {
     /// A value with its source.
-    pub fn new(value: f64, source: Source) -> Self {
+    pub const fn new(value: f64, source: Source) -> Self {
         Self { value, source }
     }
 
@@ -253,145 +259,152 @@ impl ParamVisitor for ParamSetter<'_> {
     }
 }
 
-/// The `fpmc2013` parameter set: defaults for every element kind, each with its source.
+/// One row of a component's parameter table: everything about one parameter except its value.
 ///
-/// Element defaults are used by the rig loader wherever the URDF extension element does not give
-/// a value. See the module table for the summary and [`Fpmc2013`]'s fields for the reasons.
-pub fn fpmc2013() -> Fpmc2013 {
-    Fpmc2013::default()
+/// Each pneumatic component declares its table with `param_table!` beside its model (its
+/// struct's fields and the table come from one declaration); the rig loader reads the XML
+/// attributes from it, [`visit_table`] walks it for listings, bound checks and overrides, the
+/// presets take its defaults, and the builder setters are generated from it.
+pub struct ParamDef<T> {
+    /// Last segment of the dotted name (`dead_volume` in `cylinder.<name>.dead_volume`).
+    pub name: &'static str,
+    /// SI unit as listed (`m^3`, `N*s/m`, `1` for a ratio).
+    pub unit: &'static str,
+    /// Physical bounds.
+    pub bound: Bound,
+    /// The attribute of the component's element in `<pneumatic_circuit>`; `None` = not read
+    /// from the rig file.
+    pub attr: Option<&'static str>,
+    /// The default with its source; `None` = none (the parameter is given or derived).
+    pub default: Option<Param>,
+    /// The parameter in a component; `None` when the component's configuration has no such
+    /// parameter (a lumped line's band, an isothermal chamber's heat transfer, a `P_eq` left
+    /// to be solved).
+    pub field: fn(&mut T) -> Option<&mut Param>,
 }
 
-/// The `fpmc2013` defaults. All SI.
-#[derive(Clone, Debug)]
-pub struct Fpmc2013 {
-    /// Piston area \[m²\].
-    pub area: Param,
-    /// Stroke \[m\].
-    pub stroke: Param,
-    /// Dead volume per chamber \[m³\].
-    pub dead_volume: Param,
-    /// Viscous friction [N·s/m].
-    pub friction: Param,
-    /// Piston assembly mass \[kg\] (goes into the URDF rod link's inertial).
-    pub piston_mass: Param,
-    /// Line length \[m\].
-    pub line_length: Param,
-    /// Line inner diameter \[m\].
-    pub line_diameter: Param,
-    /// Supply pressure, absolute \[Pa\].
-    pub supply_pressure: Param,
-    /// Exhaust / ambient pressure, absolute \[Pa\].
-    pub ambient_pressure: Param,
-    /// Sonic conductance [m³/(Pa·s)].
-    pub sonic_conductance: Param,
-    /// Critical pressure ratio [-].
-    pub critical_ratio: Param,
-    /// Laminar-region pressure-ratio width of the regularised valve flow [-].
-    pub laminar_ratio: Param,
-    /// Spool natural frequency [rad/s].
-    pub spool_natural_frequency: Param,
-    /// Spool damping ratio [-].
-    pub spool_damping_ratio: Param,
-    /// Valve gain [1/V].
-    pub spool_gain: Param,
-    /// Valve input voltage limit \[V\].
-    pub max_voltage: Param,
-    /// Inner gain `K_p` [V/Pa].
-    pub kp: Param,
-    /// Outer gain `K_s` [N/m].
-    pub ks: Param,
-    /// Control period \[s\].
-    pub control_period: Param,
-    /// Hand mass \[kg\].
-    pub hand_mass: Param,
-    /// Hand damping [N·s/m].
-    pub hand_damping: Param,
-    /// Hand stiffness [N/m].
-    pub hand_stiffness: Param,
-}
-
-impl Default for Fpmc2013 {
-    // The table of fpmc2013 values, each with its source.
-    fn default() -> Self {
-        use Source::*;
-        Self {
-            area: Param::new(420e-6, Paper("§6: piston surface 420 mm²")),
-            stroke: Param::new(0.275, Paper("§6: stroke 275 mm")),
-            dead_volume: Param::new(
-                5e-6,
-                Assumption(
-                    "5 cm³ per chamber: end cap, port and the short valve fitting of a 23 mm-bore \
-                     low-friction cylinder (≈ 12 mm of equivalent stroke); the paper gives none",
-                ),
-            ),
-            friction: Param::new(0.33, Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment")),
-            piston_mass: Param::new(
-                0.2,
-                Assumption(
-                    "0.2 kg piston, rod and end effector of a 23 mm-bore low-friction glass cylinder \
-                     (Airpot class, paper ref. [12]); the paper gives none",
-                ),
-            ),
-            line_length: Param::new(5.0, Paper("§6: 5 m tubing (range 5–15 m, §3.4)")),
-            line_diameter: Param::new(0.004, Paper("§3.4: 4 mm line")),
-            supply_pressure: Param::new(
-                701_325.0,
-                Assumption(
-                    "6 bar gauge = 7.013 bar absolute, the nominal working pressure of industrial \
-                     compressed air and of proportional valves of this size (e.g. Festo MPYE); the \
-                     paper gives none",
-                ),
-            ),
-            ambient_pressure: Param::new(101_325.0, Standard("ISO 2533 standard atmosphere, 101 325 Pa")),
-            sonic_conductance: Param::new(4.5e-9, Paper("§6: 0.45 l/(bar·s) at full opening")),
-            critical_ratio: Param::new(
-                0.3,
-                Assumption(
-                    "the value is lost in the extracted text; 0.3 is mid-range of the 0.2–0.4 that \
-                     ISO 6358 catalogue data give for spool valves (Beater 2007, paper ref. [15])",
-                ),
-            ),
-            laminar_ratio: Param::new(
-                0.999,
-                Assumption(
-                    "numerical: laminar region for P_d/P_u > 0.999 keeps the flow slope finite \
-                     (ISO 6358-3 treats low Δp as laminar); error bound in valve.rs",
-                ),
-            ),
-            spool_natural_frequency: Param::new(
-                2.0 * std::f64::consts::PI * 100.0,
-                Assumption(
-                    "100 Hz spool bandwidth, the order of the cut-off frequency of M5-size \
-                     proportional spool valves (Festo MPYE datasheet); the paper gives none",
-                ),
-            ),
-            spool_damping_ratio: Param::new(0.7, Assumption("0.7, a well-damped second-order spool; the paper gives none")),
-            spool_gain: Param::new(
-                0.2,
-                Assumption(
-                    "0.2 1/V: ±5 V about the 5 V mid-point of a 0–10 V proportional valve gives \
-                     full spool travel ±1",
-                ),
-            ),
-            max_voltage: Param::new(5.0, Assumption("±5 V about mid-point: the 0–10 V input range")),
-            kp: Param::new(2.9e-5, Paper("§5/§6: K_p = 2.9 V/bar")),
-            ks: Param::new(2400.0, Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)")),
-            control_period: Param::new(1e-3, Paper("§6: control cycle 1 kHz")),
-            hand_mass: Param::new(
-                0.5,
-                Assumption(
-                    "0.5 kg, within the range of second-order hand/arm models reviewed by Speich, \
-                     Shao & Goldfarb 2005 (paper ref. [13]); the paper gives none",
-                ),
-            ),
-            hand_damping: Param::new(
-                5.0,
-                Assumption("5 N·s/m, same range (Speich et al. 2005, paper ref. [13])"),
-            ),
-            hand_stiffness: Param::new(
-                500.0,
-                Assumption("500 N/m, a relaxed grip in the same range (Speich et al. 2005, ref. [13])"),
-            ),
+/// Visits every present parameter of `table` in `spec` as `prefix.<name>`, in table order.
+pub fn visit_table<T>(prefix: &str, table: &[ParamDef<T>], spec: &mut T, v: &mut dyn ParamVisitor) {
+    for d in table {
+        if let Some(p) = (d.field)(spec) {
+            v.visit(&format!("{prefix}.{}", d.name), d.unit, d.bound, p);
         }
     }
 }
+
+/// The XML attributes of `table`, in table order.
+pub fn xml_attributes<T>(table: &'static [ParamDef<T>]) -> impl Iterator<Item = &'static str> {
+    table.iter().filter_map(|d| d.attr)
+}
+
+/// The default of row `name` of `table`.
+///
+/// # Panics
+/// When `table` has no row `name` or the row has no default: a bug of the caller (every use
+/// is reached by the unit tests).
+pub fn table_default<T>(table: &[ParamDef<T>], name: &str) -> Param {
+    table
+        .iter()
+        .find(|d| d.name == name)
+        .and_then(|d| d.default.clone())
+        .unwrap_or_else(|| panic!("parameter table has no default for `{name}`"))
+}
+
+/// Declares a component's struct and its parameter table ([`ParamDef`]) from one list.
+///
+/// ```text
+/// param_table! {
+///     /// Struct docs.
+///     #[derive(Clone, Debug, PartialEq)]
+///     pub struct CylinderSpec {
+///         /// Other fields first …
+///         pub name: String,
+///         params {
+///             /// Piston area `A_p` [m²], > 0.  (the field's doc: symbol, unit, bound)
+///             area: "area", "m^2", Bound::Positive, Some("area"), Param::new(420e-6, …);
+///         }
+///         /// … and after.
+///         pub leakage: CylinderLeakage,
+///     }
+///     // optional: rows of parameters that are not plain fields (an `Option`, an enum variant)
+///     extra [ ParamDef { … } ]
+/// }
+/// ```
+///
+/// Each `params` row is `field: "dotted segment", "unit", bound, XML attribute, default;`; the
+/// field becomes `pub field: Param`. Generated: the struct (other fields, then the parameters,
+/// then the rest, in the order written), `PARAMS` (the rows, then the extra rows), a builder
+/// setter per parameter row (`CylinderSpec::fpmc2013(..).area(3e-4)`, recording
+/// [`Source::Code`]) and `with_defaults(other fields…)`, the component with every parameter
+/// row at its default.
+macro_rules! param_table {
+    (
+        $(#[$meta:meta])*
+        pub struct $ty:ident {
+            $( $(#[$bm:meta])* pub $bf:ident : $bty:ty, )*
+            params {
+                $(
+                    $(#[$pm:meta])*
+                    $pf:ident : $seg:literal, $unit:literal, $bound:expr, $attr:expr, $default:expr;
+                )*
+            }
+            $( $(#[$am:meta])* pub $af:ident : $aty:ty, )*
+        }
+        $( extra [ $($extra:expr),* $(,)? ] )?
+    ) => {
+        $(#[$meta])*
+        pub struct $ty {
+            $( $(#[$bm])* pub $bf: $bty, )*
+            $( $(#[$pm])* pub $pf: $crate::pneumatics::params::Param, )*
+            $( $(#[$am])* pub $af: $aty, )*
+        }
+
+        impl $ty {
+            #[doc = concat!(
+                "The parameter table of [`", stringify!($ty), "`]: dotted name segment, unit, \
+                 bound, XML attribute, default with its source, and the field (the fields' docs \
+                 give symbol, unit and bound)."
+            )]
+            pub const PARAMS: &'static [$crate::pneumatics::params::ParamDef<$ty>] = &[
+                $(
+                    $crate::pneumatics::params::ParamDef {
+                        name: $seg,
+                        unit: $unit,
+                        bound: $bound,
+                        attr: $attr,
+                        default: Some($default),
+                        field: |s| Some(&mut s.$pf),
+                    },
+                )*
+                $( $($extra,)* )?
+            ];
+
+            /// The component with every parameter of its table at the table's default and the
+            /// other fields as given (in declaration order).
+            #[allow(clippy::too_many_arguments)]
+            pub(crate) fn with_defaults($($bf: $bty,)* $($af: $aty,)*) -> Self {
+                Self {
+                    $($bf,)*
+                    $( $pf: $default, )*
+                    $($af,)*
+                }
+            }
+
+            $(
+                #[doc = concat!(
+                    "Sets `", stringify!($pf), "` (SI, the unit documented on the field) and \
+                     records it as set in code ([`Source::Code`](crate::pneumatics::Source::Code))."
+                )]
+                #[must_use]
+                pub fn $pf(mut self, value: f64) -> Self {
+                    self.$pf = $crate::pneumatics::params::Param::new(
+                        value,
+                        $crate::pneumatics::params::Source::Code,
+                    );
+                    self
+                }
+            )*
+        }
+    };
+}
+pub(crate) use param_table;

@@ -1,8 +1,9 @@
 //! Component specs with the `fpmc2013` values, and the paper's one-channel circuit, built in code.
 //!
-//! Every value and its source come from [`super::params::fpmc2013`] (docs/model.md §5 gives the
-//! paper's numbers, `params.rs` the reason for each assumption), so a rig built here in code is
-//! the rig the shipped URDF describes. Use them to attach the pneumatics to a Rapier world of
+//! Every value and its source come from the components' parameter tables (`PARAMS`, declared
+//! beside each model; docs/model.md §5 gives the paper's numbers, each row's source the reason
+//! for an assumption), gathered as the paper's set by [`fpmc2013`], so a rig built here in code
+//! is the rig the shipped URDF describes. Use them to attach the pneumatics to a Rapier world of
 //! your own (`examples/own_rapier_world.rs`) or as a start to change single values:
 //!
 //! ```
@@ -17,45 +18,159 @@ use super::circuit::{
     SensorSpec, StiffnessControllerSpec, ValveSpec,
 };
 use super::leakage::{CylinderLeakage, ValveImperfections};
-use super::params::{fpmc2013, Param, Source};
+use super::params::{Param, Source};
 use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, HandParams, SpoolParams, ValveParams};
 
-impl ValveParams {
-    /// The `fpmc2013` valve orifice: sonic conductance, critical and laminar ratios.
-    pub fn fpmc2013() -> Self {
-        let d = fpmc2013();
+/// The `fpmc2013` parameter set: defaults for every element kind, each with its source.
+///
+/// The defaults are the rows of the components' parameter tables (`PARAMS` of each spec: the
+/// rig loader uses them wherever the URDF extension element does not give a value); this
+/// gathers them by the names of the paper's set (module table in [`super::params`]).
+pub fn fpmc2013() -> Fpmc2013 {
+    Fpmc2013::default()
+}
+
+/// The `fpmc2013` defaults. All SI.
+#[derive(Clone, Debug)]
+pub struct Fpmc2013 {
+    /// Piston area \[m²\].
+    pub area: Param,
+    /// Stroke \[m\].
+    pub stroke: Param,
+    /// Dead volume per chamber \[m³\].
+    pub dead_volume: Param,
+    /// Viscous friction [N·s/m].
+    pub friction: Param,
+    /// Piston assembly mass \[kg\] (goes into the URDF rod link's inertial).
+    pub piston_mass: Param,
+    /// Line length \[m\].
+    pub line_length: Param,
+    /// Line inner diameter \[m\].
+    pub line_diameter: Param,
+    /// Supply pressure, absolute \[Pa\].
+    pub supply_pressure: Param,
+    /// Exhaust / ambient pressure, absolute \[Pa\].
+    pub ambient_pressure: Param,
+    /// Sonic conductance [m³/(Pa·s)].
+    pub sonic_conductance: Param,
+    /// Critical pressure ratio [-].
+    pub critical_ratio: Param,
+    /// Laminar-region pressure-ratio width of the regularised valve flow [-].
+    pub laminar_ratio: Param,
+    /// Spool natural frequency [rad/s].
+    pub spool_natural_frequency: Param,
+    /// Spool damping ratio [-].
+    pub spool_damping_ratio: Param,
+    /// Valve gain [1/V].
+    pub spool_gain: Param,
+    /// Valve input voltage limit \[V\].
+    pub max_voltage: Param,
+    /// Inner gain `K_p` [V/Pa].
+    pub kp: Param,
+    /// Outer gain `K_s` [N/m].
+    pub ks: Param,
+    /// Control period \[s\].
+    pub control_period: Param,
+    /// Hand mass \[kg\].
+    pub hand_mass: Param,
+    /// Hand damping [N·s/m].
+    pub hand_damping: Param,
+    /// Hand stiffness [N/m].
+    pub hand_stiffness: Param,
+}
+
+impl Default for Fpmc2013 {
+    fn default() -> Self {
+        let cylinder = CylinderSpec::fpmc2013("", "", "", "");
+        let line = LineSpec::fpmc2013("", "", "");
+        let (flow, spool, hand) = (
+            ValveParams::fpmc2013(),
+            SpoolParams::fpmc2013(),
+            HandParams::fpmc2013(),
+        );
+        let controller = fpmc2013_controller();
         Self {
-            sonic_conductance: d.sonic_conductance,
-            critical_ratio: d.critical_ratio,
-            laminar_ratio: d.laminar_ratio,
+            area: cylinder.area,
+            stroke: cylinder.stroke,
+            dead_volume: cylinder.dead_volume,
+            friction: cylinder.friction,
+            piston_mass: Param::new(
+                0.2,
+                Source::Assumption(
+                    "0.2 kg piston, rod and end effector of a 23 mm-bore low-friction glass cylinder \
+                     (Airpot class, paper ref. [12]); the paper gives none",
+                ),
+            ),
+            line_length: line.length,
+            line_diameter: line.diameter,
+            supply_pressure: supply_pressure(),
+            ambient_pressure: ReservoirSpec::with_defaults(String::new()).pressure,
+            sonic_conductance: flow.sonic_conductance,
+            critical_ratio: flow.critical_ratio,
+            laminar_ratio: flow.laminar_ratio,
+            spool_natural_frequency: spool.natural_frequency,
+            spool_damping_ratio: spool.damping_ratio,
+            spool_gain: spool.gain,
+            max_voltage: spool.max_voltage,
+            kp: controller.kp,
+            ks: controller.ks,
+            control_period: controller.period,
+            hand_mass: hand.mass,
+            hand_damping: hand.damping,
+            hand_stiffness: hand.stiffness,
         }
+    }
+}
+
+/// The `fpmc2013` supply pressure \[Pa\] absolute (a reservoir's table default is ambient).
+fn supply_pressure() -> Param {
+    Param::new(
+        701_325.0,
+        Source::Assumption(
+            "6 bar gauge = 7.013 bar absolute, the nominal working pressure of industrial \
+             compressed air and of proportional valves of this size (e.g. Festo MPYE); the \
+             paper gives none",
+        ),
+    )
+}
+
+/// The paper's controller `stiffness` on the sensors and valves of
+/// [`CircuitSpec::fpmc2013_channel`], its gains and period the table defaults, `P_eq` solved.
+fn fpmc2013_controller() -> StiffnessControllerSpec {
+    StiffnessControllerSpec::with_defaults(
+        "stiffness".into(),
+        "xm".into(),
+        "xs".into(),
+        ["pm1".into(), "pm2".into()],
+        ["v1".into(), "v2".into()],
+        // Solved from valve 1's parameters (paper eq. 17) when the network compiles.
+        None,
+        None,
+        true,
+    )
+}
+
+impl ValveParams {
+    /// The `fpmc2013` valve orifice: sonic conductance, critical and laminar ratios (the
+    /// table's defaults).
+    pub fn fpmc2013() -> Self {
+        Self::with_defaults()
     }
 }
 
 impl SpoolParams {
-    /// The `fpmc2013` spool: `ω`, `ζ`, `K_v`, `u_max`.
+    /// The `fpmc2013` spool: `ω`, `ζ`, `K_v`, `u_max` (the table's defaults).
     pub fn fpmc2013() -> Self {
-        let d = fpmc2013();
-        Self {
-            natural_frequency: d.spool_natural_frequency,
-            damping_ratio: d.spool_damping_ratio,
-            gain: d.spool_gain,
-            max_voltage: d.max_voltage,
-        }
+        Self::with_defaults()
     }
 }
 
 impl HandParams {
-    /// The `fpmc2013` hand: `m_h`, `B_h`, `k_h`.
+    /// The `fpmc2013` hand: `m_h`, `B_h`, `k_h` (the table's defaults).
     pub fn fpmc2013() -> Self {
-        let d = fpmc2013();
-        Self {
-            mass: d.hand_mass,
-            damping: d.hand_damping,
-            stiffness: d.hand_stiffness,
-        }
+        Self::with_defaults()
     }
 }
 
@@ -79,37 +194,29 @@ impl CylinderSpec {
     /// An `fpmc2013` cylinder named `name` on the prismatic joint `joint`, chamber 1 at node
     /// `chamber1`, chamber 2 at node `chamber2`.
     pub fn fpmc2013(name: &str, joint: &str, chamber1: &str, chamber2: &str) -> Self {
-        let d = fpmc2013();
-        Self {
-            name: name.into(),
-            joint: joint.into(),
-            chamber1: chamber1.into(),
-            chamber2: chamber2.into(),
-            area: d.area,
-            dead_volume: d.dead_volume,
-            friction: d.friction,
-            stroke: d.stroke,
-            leakage: CylinderLeakage::none(),
-            seal_friction: SealFriction::none(),
-            thermal: ChamberThermal::Isothermal,
-        }
+        Self::with_defaults(
+            name.into(),
+            joint.into(),
+            chamber1.into(),
+            chamber2.into(),
+            CylinderLeakage::none(),
+            SealFriction::none(),
+            ChamberThermal::Isothermal,
+        )
     }
 }
 
 impl LineSpec {
     /// An `fpmc2013` line (5 m, 4 mm) from node `from` to node `to`, its volume lumped at `to`.
     pub fn fpmc2013(name: &str, from: &str, to: &str) -> Self {
-        let d = fpmc2013();
-        Self {
-            name: name.into(),
-            from: from.into(),
-            to: to.into(),
-            length: d.line_length,
-            diameter: d.line_diameter,
-            lump: LineLump::To,
-            segments: 1,
-            model: LineModel::Lumped,
-        }
+        Self::with_defaults(
+            name.into(),
+            from.into(),
+            to.into(),
+            LineLump::To,
+            1,
+            LineModel::Lumped,
+        )
     }
 }
 
@@ -121,9 +228,9 @@ impl CircuitSpec {
     /// and pressure sensors; one cascaded stiffness controller `stiffness` with the paper's gains and
     /// `P_eq` solved from eq. 17 when the network is compiled.
     pub fn fpmc2013_channel(master_joint: &str, slave_joint: &str) -> Self {
-        let d = fpmc2013();
         let node = |name: &str| NodeSpec {
             name: name.into(),
+            // Not the table's default source (that one says "given", for rig files).
             extra_volume: Param::new(
                 0.0,
                 Source::Derived(
@@ -142,13 +249,10 @@ impl CircuitSpec {
             gas: Gas::default(),
             reservoirs: vec![
                 ReservoirSpec {
-                    name: "supply".into(),
-                    pressure: d.supply_pressure.clone(),
+                    pressure: supply_pressure(),
+                    ..ReservoirSpec::with_defaults("supply".into())
                 },
-                ReservoirSpec {
-                    name: "exhaust".into(),
-                    pressure: d.ambient_pressure.clone(),
-                },
+                ReservoirSpec::with_defaults("exhaust".into()),
             ],
             nodes: vec![node("m1"), node("m2"), node("s1"), node("s2")],
             cylinders: vec![
@@ -166,69 +270,11 @@ impl CircuitSpec {
                 sensor("pm1", pressure("m1")),
                 sensor("pm2", pressure("m2")),
             ],
-            controllers: vec![StiffnessControllerSpec {
-                name: "stiffness".into(),
-                master_position: "xm".into(),
-                slave_position: "xs".into(),
-                pressures: ["pm1".into(), "pm2".into()],
-                valves: ["v1".into(), "v2".into()],
-                kp: d.kp.clone(),
-                ks: d.ks.clone(),
-                period: d.control_period.clone(),
-                // Solved from valve 1's parameters (paper eq. 17) when the network compiles.
-                p_eq: None,
-                area: None,
-                enabled: true,
-            }],
+            controllers: vec![fpmc2013_controller()],
             initial_pressure: None,
         }
     }
 }
-
-/// Rapier-style setters: `CylinderSpec::fpmc2013(..).area(3e-4).friction(1.0)`. Each sets the
-/// value (SI, the unit of the field of the same name) and records [`Source::Code`].
-macro_rules! param_setters {
-    ($ty:ty { $($field:ident),* $(,)? }) => {
-        impl $ty {
-            $(
-                #[doc = concat!(
-                    "Sets `", stringify!($field), "` (SI, the unit documented on the field) and \
-                     records it as set in code ([`Source::Code`])."
-                )]
-                #[must_use]
-                pub fn $field(mut self, value: f64) -> Self {
-                    self.$field = Param::new(value, Source::Code);
-                    self
-                }
-            )*
-        }
-    };
-}
-
-param_setters!(CylinderSpec {
-    area,
-    dead_volume,
-    friction,
-    stroke
-});
-param_setters!(LineSpec { length, diameter });
-param_setters!(ValveParams {
-    sonic_conductance,
-    critical_ratio,
-    laminar_ratio
-});
-param_setters!(SpoolParams {
-    natural_frequency,
-    damping_ratio,
-    gain,
-    max_voltage
-});
-param_setters!(HandParams {
-    mass,
-    damping,
-    stiffness
-});
-param_setters!(StiffnessControllerSpec { kp, ks, period });
 
 impl LineSpec {
     /// Sets the number of lumped segments (1 = the paper's single element).

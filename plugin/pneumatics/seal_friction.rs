@@ -35,32 +35,42 @@
 //! (LuGre's bristle state is not modelled); friction independent of chamber pressure (real
 //! seals press harder at higher pressure); the Stribeck bound lags the velocity by one step.
 
-use super::params::{Bound, Param, ParamVisitor, Source};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
-/// Seal friction of one cylinder (the Coulomb/Stribeck part; the viscous part is the
-/// cylinder's `friction`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SealFriction {
-    /// Coulomb (sliding) friction `F_c` \[N\], ≥ 0.
-    pub coulomb: Param,
-    /// Break-away (static) friction `F_b` \[N\], ≥ `F_c`.
-    pub breakaway: Param,
-    /// Stribeck velocity `v_s` [m/s], > 0.
-    pub stribeck_velocity: Param,
+/// The source of no seal friction.
+const NO_SEAL_FRICTION: Source =
+    Source::Assumption("no seal friction (paper §3.2: viscous friction only)");
+
+param_table! {
+    /// Seal friction of one cylinder (the Coulomb/Stribeck part; the viscous part is the
+    /// cylinder's `friction`). Attributes of `<cylinder>`.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct SealFriction {
+        params {
+            /// Coulomb (sliding) friction `F_c` \[N\], ≥ 0.
+            coulomb: "coulomb_friction", "N", Bound::NonNegative, Some("coulomb_friction"),
+                Param::new(0.0, NO_SEAL_FRICTION);
+            /// Break-away (static) friction `F_b` \[N\], ≥ `F_c` (a rig file that gives only
+            /// `F_c` gets `F_b = F_c`, no Stribeck peak).
+            breakaway: "breakaway_friction", "N", Bound::NonNegative, Some("breakaway_friction"),
+                Param::new(0.0, NO_SEAL_FRICTION);
+            /// Stribeck velocity `v_s` [m/s], > 0.
+            stribeck_velocity: "stribeck_velocity", "m/s", Bound::Positive,
+                Some("stribeck_velocity"),
+                Param::new(
+                    0.01,
+                    Source::Assumption(
+                        "10 mm/s, typical of pneumatic seals (Armstrong-Hélouvry 1994)",
+                    ),
+                );
+        }
+    }
 }
 
 impl SealFriction {
     /// No seal friction (the paper's simulation).
     pub fn none() -> Self {
-        let s = || Source::Assumption("no seal friction (paper §3.2: viscous friction only)");
-        Self {
-            coulomb: Param::new(0.0, s()),
-            breakaway: Param::new(0.0, s()),
-            stribeck_velocity: Param::new(
-                0.01,
-                Source::Assumption("10 mm/s, typical of pneumatic seals (Armstrong-Hélouvry 1994)"),
-            ),
-        }
+        Self::with_defaults()
     }
 
     /// Whether there is any seal friction.
@@ -82,24 +92,7 @@ impl SealFriction {
 
     /// Visits `prefix.{coulomb_friction,breakaway_friction,stribeck_velocity}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        v.visit(
-            &format!("{prefix}.coulomb_friction"),
-            "N",
-            Bound::NonNegative,
-            &mut self.coulomb,
-        );
-        v.visit(
-            &format!("{prefix}.breakaway_friction"),
-            "N",
-            Bound::NonNegative,
-            &mut self.breakaway,
-        );
-        v.visit(
-            &format!("{prefix}.stribeck_velocity"),
-            "m/s",
-            Bound::Positive,
-            &mut self.stribeck_velocity,
-        );
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 }
 

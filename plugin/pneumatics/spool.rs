@@ -17,48 +17,49 @@
 //! Linear between the stops; no hysteresis, dead band, or flow forces on the spool.
 
 use super::dual::Scalar;
-use super::params::{Bound, Param, ParamVisitor};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
-/// Spool parameters.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SpoolParams {
-    /// Natural frequency `ω` [rad/s], > 0.
-    pub natural_frequency: Param,
-    /// Damping ratio `ζ` [-], > 0.
-    pub damping_ratio: Param,
-    /// Gain `K_v` [1/V], > 0.
-    pub gain: Param,
-    /// Input voltage limit `u_max` \[V\], > 0.
-    pub max_voltage: Param,
+param_table! {
+    /// Spool parameters.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct SpoolParams {
+        params {
+            /// Natural frequency `ω` [rad/s], > 0.
+            natural_frequency: "natural_frequency", "rad/s", Bound::Positive,
+                Some("natural_frequency"),
+                Param::new(
+                    2.0 * std::f64::consts::PI * 100.0,
+                    Source::Assumption(
+                        "100 Hz spool bandwidth, the order of the cut-off frequency of M5-size \
+                         proportional spool valves (Festo MPYE datasheet); the paper gives none",
+                    ),
+                );
+            /// Damping ratio `ζ` [-], > 0.
+            damping_ratio: "damping_ratio", "1", Bound::Positive, Some("damping_ratio"),
+                Param::new(
+                    0.7,
+                    Source::Assumption("0.7, a well-damped second-order spool; the paper gives none"),
+                );
+            /// Gain `K_v` [1/V], > 0.
+            gain: "gain", "1/V", Bound::Positive, Some("gain"),
+                Param::new(
+                    0.2,
+                    Source::Assumption(
+                        "0.2 1/V: ±5 V about the 5 V mid-point of a 0–10 V proportional valve gives \
+                         full spool travel ±1",
+                    ),
+                );
+            /// Input voltage limit `u_max` \[V\], > 0.
+            max_voltage: "max_voltage", "V", Bound::Positive, Some("max_voltage"),
+                Param::new(5.0, Source::Assumption("±5 V about mid-point: the 0–10 V input range"));
+        }
+    }
 }
 
 impl SpoolParams {
     /// Visits `prefix.{natural_frequency,damping_ratio,gain,max_voltage}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        v.visit(
-            &format!("{prefix}.natural_frequency"),
-            "rad/s",
-            Bound::Positive,
-            &mut self.natural_frequency,
-        );
-        v.visit(
-            &format!("{prefix}.damping_ratio"),
-            "1",
-            Bound::Positive,
-            &mut self.damping_ratio,
-        );
-        v.visit(
-            &format!("{prefix}.gain"),
-            "1/V",
-            Bound::Positive,
-            &mut self.gain,
-        );
-        v.visit(
-            &format!("{prefix}.max_voltage"),
-            "V",
-            Bound::Positive,
-            &mut self.max_voltage,
-        );
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 
     /// Clamps a voltage command to `[−u_max, u_max]` \[V\]; NaN becomes 0 V (spool centres).

@@ -46,7 +46,7 @@
 //! colder chamber (≈ 3 % of the flow per 20 K). A node may hold at most one thermal chamber.
 
 use super::dual::Scalar;
-use super::params::{Bound, Param, ParamVisitor, Source};
+use super::params::{visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
 
 /// Most heat-transfer coefficient accepted \[W/(m²·K)\]: 1e5, beyond forced convection of a gas
 /// (a larger value is a unit error; the isothermal limit is reached far below it).
@@ -80,16 +80,24 @@ impl ChamberThermal {
             Self::Energy { heat_transfer } => Some(heat_transfer.value),
         }
     }
+    /// The parameter table of the thermal model: `heat_transfer` \[W/(m²·K)\], in
+    /// `[0, 1e5]`, present with the energy equation only. The rig file's `<cylinder
+    /// heat_transfer>` is required with `thermal="energy"` (no default).
+    pub const PARAMS: &'static [ParamDef<Self>] = &[ParamDef {
+        name: "heat_transfer",
+        unit: "W/(m^2*K)",
+        bound: Bound::Closed(0.0, MAX_HEAT_TRANSFER),
+        attr: Some("heat_transfer"),
+        default: None,
+        field: |t| match t {
+            Self::Isothermal => None,
+            Self::Energy { heat_transfer } => Some(heat_transfer),
+        },
+    }];
+
     /// Visits `<prefix>.heat_transfer` when the chambers are thermal.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        if let Self::Energy { heat_transfer } = self {
-            v.visit(
-                &format!("{prefix}.heat_transfer"),
-                "W/(m^2*K)",
-                Bound::Closed(0.0, MAX_HEAT_TRANSFER),
-                heat_transfer,
-            );
-        }
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 }
 

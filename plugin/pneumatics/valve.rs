@@ -42,40 +42,43 @@
 //! temperature.
 
 use super::dual::Scalar;
-use super::params::{Bound, Param, ParamVisitor};
+use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
-/// ISO 6358 flow parameters of one valve path (same for supply and exhaust paths).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ValveParams {
-    /// Sonic conductance `C` at full opening [m³/(Pa·s)], > 0.
-    pub sonic_conductance: Param,
-    /// Critical pressure ratio `b` [-], in (0, 1).
-    pub critical_ratio: Param,
-    /// Pressure ratio `r_l` above which the laminar cubic is used [-], in (b, 1).
-    pub laminar_ratio: Param,
+param_table! {
+    /// ISO 6358 flow parameters of one valve path (same for supply and exhaust paths).
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct ValveParams {
+        params {
+            /// Sonic conductance `C` at full opening [m³/(Pa·s)], > 0.
+            sonic_conductance: "sonic_conductance", "m^3/(Pa*s)", Bound::Positive,
+                Some("sonic_conductance"),
+                Param::new(4.5e-9, Source::Paper("§6: 0.45 l/(bar·s) at full opening"));
+            /// Critical pressure ratio `b` [-], in (0, 1).
+            critical_ratio: "critical_ratio", "1", Bound::Open(0.0, 1.0), Some("critical_ratio"),
+                Param::new(
+                    0.3,
+                    Source::Assumption(
+                        "the value is lost in the extracted text; 0.3 is mid-range of the 0.2–0.4 that \
+                         ISO 6358 catalogue data give for spool valves (Beater 2007, paper ref. [15])",
+                    ),
+                );
+            /// Pressure ratio `r_l` above which the laminar cubic is used [-], in (b, 1).
+            laminar_ratio: "laminar_ratio", "1", Bound::Open(0.0, 1.0), Some("laminar_ratio"),
+                Param::new(
+                    0.999,
+                    Source::Assumption(
+                        "numerical: laminar region for P_d/P_u > 0.999 keeps the flow slope finite \
+                         (ISO 6358-3 treats low Δp as laminar); error bound in valve.rs",
+                    ),
+                );
+        }
+    }
 }
 
 impl ValveParams {
     /// Visits `prefix.{sonic_conductance,critical_ratio,laminar_ratio}`.
     pub fn visit_params(&mut self, prefix: &str, v: &mut dyn ParamVisitor) {
-        v.visit(
-            &format!("{prefix}.sonic_conductance"),
-            "m^3/(Pa*s)",
-            Bound::Positive,
-            &mut self.sonic_conductance,
-        );
-        v.visit(
-            &format!("{prefix}.critical_ratio"),
-            "1",
-            Bound::Open(0.0, 1.0),
-            &mut self.critical_ratio,
-        );
-        v.visit(
-            &format!("{prefix}.laminar_ratio"),
-            "1",
-            Bound::Open(0.0, 1.0),
-            &mut self.laminar_ratio,
-        );
+        visit_table(prefix, Self::PARAMS, self, v);
     }
 
     /// Precomputes the laminar-region coefficients. Requires `b < r_l < 1` (else the laminar

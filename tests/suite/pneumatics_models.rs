@@ -9,7 +9,8 @@ use crate::common;
 use pneumatic_teleop::pneumatics::chamber::{self, ChamberSide};
 use pneumatic_teleop::pneumatics::controller::{bias_pressure, stiffness_law};
 use pneumatic_teleop::pneumatics::leakage::{self, ValveImperfections};
-use pneumatic_teleop::pneumatics::params::{fpmc2013, Param};
+use pneumatic_teleop::pneumatics::params::Param;
+use pneumatic_teleop::pneumatics::presets::fpmc2013;
 use pneumatic_teleop::pneumatics::valve::{port_mass_flow, FlowLaw};
 use pneumatic_teleop::pneumatics::{
     CircuitSpec, CylinderMotion, CylinderSpec, Gas, HandParams, LineLump, LineSpec, Network,

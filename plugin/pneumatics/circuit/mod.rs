@@ -19,62 +19,100 @@
 //! and one cascaded stiffness controller; a multi-axis rig is the same vocabulary, repeated.
 
 use super::leakage::{CylinderLeakage, ValveImperfections};
-use super::params::{Param, ParamVisitor};
+use super::params::{param_table, visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
+use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_PRESSURE, MAX_STROKE, MIN_STROKE};
 use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
 
 mod validate;
 
-/// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReservoirSpec {
-    /// Unique name, referenced by valves.
-    pub name: String,
-    /// Absolute pressure \[Pa\], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`], 1000 bar).
-    pub pressure: Param,
+param_table! {
+    /// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct ReservoirSpec {
+        /// Unique name, referenced by valves.
+        pub name: String,
+        params {
+            /// Absolute pressure \[Pa\], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`],
+            /// 1000 bar). Required in the rig file; the default (ambient) is the exhaust of the
+            /// circuits built in code.
+            pressure: "pressure", "Pa", Bound::PositiveAtMost(MAX_PRESSURE), Some("pressure"),
+                Param::new(101_325.0, Source::Standard("ISO 2533 standard atmosphere, 101 325 Pa"));
+        }
+    }
 }
 
-/// A lumped gas volume with one pressure. Chambers and lumped line volumes attach to nodes.
-#[derive(Clone, Debug, PartialEq)]
-pub struct NodeSpec {
-    /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
-    pub name: String,
-    /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
-    pub extra_volume: Param,
+param_table! {
+    /// A lumped gas volume with one pressure. Chambers and lumped line volumes attach to nodes.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct NodeSpec {
+        /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
+        pub name: String,
+        params {
+            /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
+            extra_volume: "extra_volume", "m^3", Bound::NonNegative, Some("extra_volume"),
+                Param::new(
+                    0.0,
+                    Source::Derived(
+                        "no extra volume given: 0 m³ (valve-to-chamber tubes neglected, \
+                         docs/model.md)",
+                    ),
+                );
+        }
+    }
 }
 
-/// A double-acting cylinder bound to a prismatic joint of the rig.
-///
-/// The cylinder coordinate is `x = q − q_min` where `q` is the joint coordinate and `q_min` the
-/// joint's lower limit; the stroke is `q_max − q_min`. Chamber 1 is at the `x = 0` end, so
-/// chamber-1 pressure pushes towards +x.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CylinderSpec {
-    /// Unique name.
-    pub name: String,
-    /// Name of the prismatic joint the cylinder drives (rod = joint child, barrel = joint parent).
-    pub joint: String,
-    /// Node of chamber 1 (the `x = 0` end).
-    pub chamber1: String,
-    /// Node of chamber 2 (the `x = stroke` end).
-    pub chamber2: String,
-    /// Piston area `A_p` \[m²\], > 0.
-    pub area: Param,
-    /// Dead volume per chamber `V_d` \[m³\], > 0.
-    pub dead_volume: Param,
-    /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
-    pub friction: Param,
-    /// Stroke `l_cyl` \[m\], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
-    /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader.
-    pub stroke: Param,
-    /// Seal leakage across the piston and to ambient ([`super::leakage`]; none by default).
-    pub leakage: CylinderLeakage,
-    /// Coulomb/Stribeck seal friction ([`super::seal_friction`]; none by default). Solved by
-    /// the Rapier coupling, not by the network.
-    pub seal_friction: SealFriction,
-    /// Thermal model of both chambers ([`super::thermal`]; isothermal by default).
-    pub thermal: ChamberThermal,
+param_table! {
+    /// A double-acting cylinder bound to a prismatic joint of the rig.
+    ///
+    /// The cylinder coordinate is `x = q − q_min` where `q` is the joint coordinate and `q_min`
+    /// the joint's lower limit; the stroke is `q_max − q_min`. Chamber 1 is at the `x = 0` end,
+    /// so chamber-1 pressure pushes towards +x.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct CylinderSpec {
+        /// Unique name.
+        pub name: String,
+        /// Name of the prismatic joint the cylinder drives (rod = joint child, barrel = joint
+        /// parent).
+        pub joint: String,
+        /// Node of chamber 1 (the `x = 0` end).
+        pub chamber1: String,
+        /// Node of chamber 2 (the `x = stroke` end).
+        pub chamber2: String,
+        params {
+            /// Piston area `A_p` \[m²\], > 0.
+            area: "area", "m^2", Bound::Positive, Some("area"),
+                Param::new(420e-6, Source::Paper("§6: piston surface 420 mm²"));
+            /// Dead volume per chamber `V_d` \[m³\], > 0.
+            dead_volume: "dead_volume", "m^3", Bound::Positive, Some("dead_volume"),
+                Param::new(
+                    5e-6,
+                    Source::Assumption(
+                        "5 cm³ per chamber: end cap, port and the short valve fitting of a 23 mm-bore \
+                         low-friction cylinder (≈ 12 mm of equivalent stroke); the paper gives none",
+                    ),
+                );
+            /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
+            friction: "friction", "N*s/m", Bound::NonNegative, Some("friction"),
+                Param::new(
+                    0.33,
+                    Source::Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment"),
+                );
+            /// Stroke `l_cyl` \[m\], in `[1e-3, 10]` ([`super::params::MIN_STROKE`],
+            /// [`super::params::MAX_STROKE`]). Taken from the joint limits by the rig loader (a
+            /// given `stroke` attribute must agree with them).
+            stroke: "stroke", "m", Bound::Closed(MIN_STROKE, MAX_STROKE), Some("stroke"),
+                Param::new(0.275, Source::Paper("§6: stroke 275 mm"));
+        }
+        /// Seal leakage across the piston and to ambient ([`super::leakage`]; none by default).
+        pub leakage: CylinderLeakage,
+        /// Coulomb/Stribeck seal friction ([`super::seal_friction`]; none by default). Solved by
+        /// the Rapier coupling, not by the network.
+        pub seal_friction: SealFriction,
+        /// Thermal model of both chambers ([`super::thermal`]; isothermal by default).
+        pub thermal: ChamberThermal,
+    }
 }
 
 /// A 3/2-way proportional valve: spool `x_v > 0` connects supply to the port node,
@@ -141,31 +179,56 @@ pub enum LineModel {
     },
 }
 
-/// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14), or a
-/// ladder of `segments` of them.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LineSpec {
-    /// Unique name.
-    pub name: String,
-    /// Inlet node (positive mass flow runs from `from` to `to`).
-    pub from: String,
-    /// Outlet node.
-    pub to: String,
-    /// Length `L` \[m\], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
-    pub length: Param,
-    /// Inner diameter `D` \[m\], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
-    pub diameter: Param,
-    /// Where the line volume is lumped (single element only).
-    pub lump: LineLump,
-    /// Number of lumped segments `N` (1 = the paper's single element, the default; at most
-    /// [`MAX_LINE_SEGMENTS`]). With `N > 1` the line is a ladder of `N` elements of length
-    /// `L/N`, each followed by its capacitance `A·(L/N)/(R·T)` at an internal node (the last at
-    /// the `to` node); accuracy against the exact line: `docs/lines.md`. For a
-    /// [`LineModel::Distributed`] line, `0` means "from `max_frequency`"
-    /// ([`super::line_distributed::Design::new`]), else at most [`MAX_DISTRIBUTED_SEGMENTS`].
-    pub segments: usize,
-    /// The line model (default [`LineModel::Lumped`]).
-    pub model: LineModel,
+impl LineModel {
+    /// The parameter table of the line model: `max_frequency` \[Hz\], in `(0, 1000]`, present
+    /// for a distributed line only; default 0–30 Hz ([`DISTRIBUTED_DEFAULT_BAND`]).
+    pub const PARAMS: &'static [ParamDef<Self>] = &[ParamDef {
+        name: "max_frequency",
+        unit: "Hz",
+        bound: Bound::PositiveAtMost(1000.0),
+        attr: Some("max_frequency"),
+        default: Some(Param::new(
+            30.0,
+            Source::Assumption(DISTRIBUTED_DEFAULT_BAND),
+        )),
+        field: |m| match m {
+            Self::Lumped => None,
+            Self::Distributed { max_frequency } => Some(max_frequency),
+        },
+    }];
+}
+
+param_table! {
+    /// A pneumatic line: one resistance–capacitance–inertance element (paper eq. 10–14), or a
+    /// ladder of `segments` of them.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct LineSpec {
+        /// Unique name.
+        pub name: String,
+        /// Inlet node (positive mass flow runs from `from` to `to`).
+        pub from: String,
+        /// Outlet node.
+        pub to: String,
+        params {
+            /// Length `L` \[m\], in `(0, 1000]` ([`super::params::MAX_LINE_LENGTH`]).
+            length: "length", "m", Bound::PositiveAtMost(MAX_LINE_LENGTH), Some("length"),
+                Param::new(5.0, Source::Paper("§6: 5 m tubing (range 5–15 m, §3.4)"));
+            /// Inner diameter `D` \[m\], in `(0, 0.1]` ([`super::params::MAX_LINE_DIAMETER`]).
+            diameter: "diameter", "m", Bound::PositiveAtMost(MAX_LINE_DIAMETER), Some("diameter"),
+                Param::new(0.004, Source::Paper("§3.4: 4 mm line"));
+        }
+        /// Where the line volume is lumped (single element only).
+        pub lump: LineLump,
+        /// Number of lumped segments `N` (1 = the paper's single element, the default; at most
+        /// [`MAX_LINE_SEGMENTS`]). With `N > 1` the line is a ladder of `N` elements of length
+        /// `L/N`, each followed by its capacitance `A·(L/N)/(R·T)` at an internal node (the last
+        /// at the `to` node); accuracy against the exact line: `docs/lines.md`. For a
+        /// [`LineModel::Distributed`] line, `0` means "from `max_frequency`"
+        /// ([`super::line_distributed::Design::new`]), else at most [`MAX_DISTRIBUTED_SEGMENTS`].
+        pub segments: usize,
+        /// The line model (default [`LineModel::Lumped`]).
+        pub model: LineModel,
+    }
 }
 
 /// What a sensor measures.
@@ -192,32 +255,48 @@ pub struct SensorSpec {
     pub kind: SensorKind,
 }
 
-/// The cascaded position→pressure stiffness controller of the paper (section 4–5, Fig. 5/6).
-#[derive(Clone, Debug, PartialEq)]
-pub struct StiffnessControllerSpec {
-    /// Unique name.
-    pub name: String,
-    /// Position sensor on the master cylinder.
-    pub master_position: String,
-    /// Position sensor on the slave cylinder.
-    pub slave_position: String,
-    /// Pressure sensors of line 1 and line 2 at the master (`P_m1`, `P_m2`).
-    pub pressures: [String; 2],
-    /// Valves of line 1 and line 2.
-    pub valves: [String; 2],
-    /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
-    pub kp: Param,
-    /// Outer stiffness gain `K_s` [N/m], ≥ 0.
-    pub ks: Param,
-    /// Sampling period of the zero-order-hold controller \[s\], > 0.
-    pub period: Param,
-    /// Bias pressure `P_eq` \[Pa\], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve 1's
-    /// parameters.
-    pub p_eq: Option<Param>,
-    /// Area used to turn force into pressure difference \[m²\]; `None` = the master cylinder's.
-    pub area: Option<f64>,
-    /// `false` = spools commanded to centre (the passive, safety-fallback mode).
-    pub enabled: bool,
+param_table! {
+    /// The cascaded position→pressure stiffness controller of the paper (section 4–5, Fig. 5/6).
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct StiffnessControllerSpec {
+        /// Unique name.
+        pub name: String,
+        /// Position sensor on the master cylinder.
+        pub master_position: String,
+        /// Position sensor on the slave cylinder.
+        pub slave_position: String,
+        /// Pressure sensors of line 1 and line 2 at the master (`P_m1`, `P_m2`).
+        pub pressures: [String; 2],
+        /// Valves of line 1 and line 2.
+        pub valves: [String; 2],
+        params {
+            /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
+            kp: "kp", "V/Pa", Bound::Positive, Some("kp"),
+                Param::new(2.9e-5, Source::Paper("§5/§6: K_p = 2.9 V/bar"));
+            /// Outer stiffness gain `K_s` [N/m], ≥ 0.
+            ks: "ks", "N/m", Bound::NonNegative, Some("ks"),
+                Param::new(2400.0, Source::Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)"));
+            /// Sampling period of the zero-order-hold controller \[s\], > 0.
+            period: "period", "s", Bound::Positive, Some("period"),
+                Param::new(1e-3, Source::Paper("§6: control cycle 1 kHz"));
+        }
+        /// Bias pressure `P_eq` \[Pa\], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve
+        /// 1's parameters (its row is the table's last, without a default).
+        pub p_eq: Option<Param>,
+        /// Area used to turn force into pressure difference \[m²\]; `None` = the master
+        /// cylinder's.
+        pub area: Option<f64>,
+        /// `false` = spools commanded to centre (the passive, safety-fallback mode).
+        pub enabled: bool,
+    }
+    extra [ParamDef {
+        name: "p_eq",
+        unit: "Pa",
+        bound: Bound::PositiveAtMost(MAX_PRESSURE),
+        attr: Some("p_eq"),
+        default: None,
+        field: |c| c.p_eq.as_mut(),
+    }]
 }
 
 /// A complete pneumatic circuit.
@@ -339,123 +418,52 @@ impl CircuitSpec {
         self.cylinders.iter().position(|c| c.joint == joint)
     }
 
-    /// Visits every numeric parameter with its dotted name, unit, bounds and source.
+    /// Visits every numeric parameter with its dotted name, unit, bounds and source: each
+    /// element's parameter tables (`PARAMS` of its spec and of its parts) in element order.
     ///
     /// Names: `gas.temperature.value`, `reservoir.<name>.pressure`, `node.<name>.extra_volume.value`,
     /// `cylinder.<name>.{area,dead_volume,friction,stroke}`,
     /// `valve.<name>.{sonic_conductance,critical_ratio,laminar_ratio,natural_frequency,damping_ratio,gain,max_voltage}`,
     /// `line.<name>.{length,diameter}`, `controller.<name>.{kp,ks,period,p_eq}`, and the
     /// `gas.*` constants.
-    #[expect(
-        clippy::too_many_lines,
-        reason = "the table of every circuit parameter with its unit and bound"
-    )]
     pub fn visit_params(&mut self, v: &mut dyn ParamVisitor) {
         self.gas.visit_params(v);
         for r in &mut self.reservoirs {
-            v.visit(
-                &format!("reservoir.{}.pressure", r.name),
-                "Pa",
-                super::params::Bound::PositiveAtMost(super::params::MAX_PRESSURE),
-                &mut r.pressure,
+            visit_table(
+                &format!("reservoir.{}", r.name),
+                ReservoirSpec::PARAMS,
+                r,
+                v,
             );
         }
         for n in &mut self.nodes {
-            v.visit(
-                &format!("node.{}.extra_volume", n.name),
-                "m^3",
-                super::params::Bound::NonNegative,
-                &mut n.extra_volume,
-            );
+            visit_table(&format!("node.{}", n.name), NodeSpec::PARAMS, n, v);
         }
         for c in &mut self.cylinders {
-            use super::params::Bound::*;
-            v.visit(
-                &format!("cylinder.{}.area", c.name),
-                "m^2",
-                Positive,
-                &mut c.area,
-            );
-            v.visit(
-                &format!("cylinder.{}.dead_volume", c.name),
-                "m^3",
-                Positive,
-                &mut c.dead_volume,
-            );
-            v.visit(
-                &format!("cylinder.{}.friction", c.name),
-                "N*s/m",
-                NonNegative,
-                &mut c.friction,
-            );
-            v.visit(
-                &format!("cylinder.{}.stroke", c.name),
-                "m",
-                Closed(super::params::MIN_STROKE, super::params::MAX_STROKE),
-                &mut c.stroke,
-            );
-            c.leakage.visit_params(&format!("cylinder.{}", c.name), v);
-            c.seal_friction
-                .visit_params(&format!("cylinder.{}", c.name), v);
-            c.thermal.visit_params(&format!("cylinder.{}", c.name), v);
+            let prefix = format!("cylinder.{}", c.name);
+            visit_table(&prefix, CylinderSpec::PARAMS, c, v);
+            c.leakage.visit_params(&prefix, v);
+            c.seal_friction.visit_params(&prefix, v);
+            c.thermal.visit_params(&prefix, v);
         }
         for va in &mut self.valves {
-            va.flow.visit_params(&format!("valve.{}", va.name), v);
-            va.spool.visit_params(&format!("valve.{}", va.name), v);
-            va.imperfections
-                .visit_params(&format!("valve.{}", va.name), v);
+            let prefix = format!("valve.{}", va.name);
+            va.flow.visit_params(&prefix, v);
+            va.spool.visit_params(&prefix, v);
+            va.imperfections.visit_params(&prefix, v);
         }
         for l in &mut self.lines {
-            use super::params::Bound::*;
-            v.visit(
-                &format!("line.{}.length", l.name),
-                "m",
-                PositiveAtMost(super::params::MAX_LINE_LENGTH),
-                &mut l.length,
-            );
-            v.visit(
-                &format!("line.{}.diameter", l.name),
-                "m",
-                PositiveAtMost(super::params::MAX_LINE_DIAMETER),
-                &mut l.diameter,
-            );
-            if let LineModel::Distributed { max_frequency } = &mut l.model {
-                v.visit(
-                    &format!("line.{}.max_frequency", l.name),
-                    "Hz",
-                    PositiveAtMost(1000.0),
-                    max_frequency,
-                );
-            }
+            let prefix = format!("line.{}", l.name);
+            visit_table(&prefix, LineSpec::PARAMS, l, v);
+            visit_table(&prefix, LineModel::PARAMS, &mut l.model, v);
         }
         for c in &mut self.controllers {
-            use super::params::Bound::*;
-            v.visit(
-                &format!("controller.{}.kp", c.name),
-                "V/Pa",
-                Positive,
-                &mut c.kp,
+            visit_table(
+                &format!("controller.{}", c.name),
+                StiffnessControllerSpec::PARAMS,
+                c,
+                v,
             );
-            v.visit(
-                &format!("controller.{}.ks", c.name),
-                "N/m",
-                NonNegative,
-                &mut c.ks,
-            );
-            v.visit(
-                &format!("controller.{}.period", c.name),
-                "s",
-                Positive,
-                &mut c.period,
-            );
-            if let Some(p) = c.p_eq.as_mut() {
-                v.visit(
-                    &format!("controller.{}.p_eq", c.name),
-                    "Pa",
-                    PositiveAtMost(super::params::MAX_PRESSURE),
-                    p,
-                );
-            }
         }
     }
 }

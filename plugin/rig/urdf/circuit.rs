@@ -3,12 +3,13 @@
 use super::channel::{check_channels, infer_channel};
 use super::xml::{line_of, El};
 use super::{
-    elements, fpmc2013, ChamberThermal, ChannelSpec, CircuitError, CircuitSpec, CylinderLeakage,
-    CylinderSpec, Fpmc2013, Gas, JointInfo, JointKind, LineLump, LineModel, LineSpec, LinkInfo,
-    Node, NodeSpec, Param, ReservoirSpec, RigError, SealFriction, SensorKind, SensorSpec, Source,
+    elements, ChamberThermal, ChannelSpec, CircuitError, CircuitSpec, CylinderLeakage,
+    CylinderSpec, Gas, JointInfo, JointKind, LineLump, LineModel, LineSpec, LinkInfo, Node,
+    NodeSpec, Param, ReservoirSpec, RigError, SealFriction, SensorKind, SensorSpec, Source,
     SpoolParams, StiffnessControllerSpec, ValveImperfections, ValveParams, ValveSpec,
     MAX_DISTRIBUTED_SEGMENTS, MAX_LINE_SEGMENTS, STROKE_TOLERANCE,
 };
+use crate::pneumatics::params::{table_default, xml_attributes};
 
 pub(super) fn empty_circuit() -> CircuitSpec {
     CircuitSpec {
@@ -45,7 +46,6 @@ pub(super) fn parse_circuit(
             ));
         }
     }
-    let fp = fpmc2013();
     let mut circuit = empty_circuit();
     let mut channels = Vec::new();
     let mut channel_nodes = Vec::new();
@@ -67,13 +67,11 @@ pub(super) fn parse_circuit(
             }
             "reservoir" => circuit.reservoirs.push(parse_reservoir(file, c)?),
             "node" => circuit.nodes.push(parse_node(file, c)?),
-            "cylinder" => circuit
-                .cylinders
-                .push(parse_cylinder(file, c, joints, &fp)?),
-            "valve" => circuit.valves.push(parse_valve(file, c, &fp)?),
-            "line" => circuit.lines.push(parse_line(file, c, &fp)?),
+            "cylinder" => circuit.cylinders.push(parse_cylinder(file, c, joints)?),
+            "valve" => circuit.valves.push(parse_valve(file, c)?),
+            "line" => circuit.lines.push(parse_line(file, c)?),
             "sensor" => circuit.sensors.push(parse_sensor(file, c)?),
-            "controller" => circuit.controllers.push(parse_controller(file, c, &fp)?),
+            "controller" => circuit.controllers.push(parse_controller(file, c)?),
             "channel" => {
                 channels.push(parse_channel(file, c)?);
                 channel_nodes.push(c);
@@ -135,94 +133,49 @@ fn validate_circuit(file: &str, node: Node, circuit: &CircuitSpec) -> Result<(),
     })
 }
 
-/// `<gas r temperature viscosity rho0 t0>`: overrides of [`Gas::default`].
+/// `<gas r temperature viscosity rho0 t0>`: overrides of [`Gas::default`] (the attributes of
+/// [`Gas::PARAMS`]).
 fn parse_gas(file: &str, c: Node, gas: &mut Gas) -> Result<(), RigError> {
-    let e = El::new(
-        file,
-        c,
-        "gas",
-        false,
-        &["r", "temperature", "viscosity", "rho0", "t0"],
-    )?;
-    for (attr, p) in [
-        ("r", &mut gas.r),
-        ("temperature", &mut gas.temperature),
-        ("viscosity", &mut gas.viscosity),
-        ("rho0", &mut gas.rho0),
-        ("t0", &mut gas.t0),
-    ] {
-        if let Some(x) = e.num(attr)? {
-            p.set(x, e.source(attr));
-        }
-    }
-    Ok(())
+    let attrs: Vec<&str> = xml_attributes(Gas::PARAMS).collect();
+    let e = El::new(file, c, "gas", false, &attrs)?;
+    e.read_params(Gas::PARAMS, gas)
 }
 
 /// `<reservoir name pressure>` (absolute pressure, required).
 fn parse_reservoir(file: &str, c: Node) -> Result<ReservoirSpec, RigError> {
-    let e = El::new(file, c, "reservoir", true, &["pressure"])?;
+    let attrs: Vec<&str> = xml_attributes(ReservoirSpec::PARAMS).collect();
+    let e = El::new(file, c, "reservoir", true, &attrs)?;
+    let mut r = ReservoirSpec::with_defaults(e.name.clone());
+    e.read_params(ReservoirSpec::PARAMS, &mut r)?;
     let pressure = e.req_num("pressure")?;
     if pressure <= 0.0 {
         return Err(e.err("pressure", format!("{pressure} Pa must be > 0 (absolute)")));
     }
-    Ok(ReservoirSpec {
-        name: e.name.clone(),
-        pressure: Param::new(pressure, e.source("pressure")),
-    })
+    Ok(r)
 }
 
 /// `<node name extra_volume>` (extra volume 0 m³ when not given).
 fn parse_node(file: &str, c: Node) -> Result<NodeSpec, RigError> {
-    let e = El::new(file, c, "node", true, &["extra_volume"])?;
-    let extra_volume = e.sourced(
-        "extra_volume",
-        &Param::new(
-            0.0,
-            Source::Derived(
-                "no extra volume given: 0 m³ (valve-to-chamber tubes neglected, docs/model.md)",
-            ),
-        ),
-    )?;
-    Ok(NodeSpec {
-        name: e.name.clone(),
-        extra_volume,
-    })
+    let attrs: Vec<&str> = xml_attributes(NodeSpec::PARAMS).collect();
+    let e = El::new(file, c, "node", true, &attrs)?;
+    let mut n = NodeSpec::with_defaults(e.name.clone());
+    e.read_params(NodeSpec::PARAMS, &mut n)?;
+    Ok(n)
 }
 
-/// `<cylinder name joint chamber1 chamber2 area dead_volume friction stroke>`: the stroke is the
-/// prismatic joint's limit range (a given `stroke` must agree with it).
-#[expect(
-    clippy::too_many_lines,
-    reason = "one <cylinder> element: its attributes in document order, each parsed and bounded where it is read"
-)]
-fn parse_cylinder(
-    file: &str,
-    c: Node,
-    joints: &[JointInfo],
-    fp: &Fpmc2013,
-) -> Result<CylinderSpec, RigError> {
-    let e = El::new(
-        file,
-        c,
-        "cylinder",
-        true,
-        &[
-            "joint",
-            "chamber1",
-            "chamber2",
-            "area",
-            "dead_volume",
-            "friction",
-            "stroke",
-            "piston_leakage",
-            "ambient_leakage",
-            "coulomb_friction",
-            "breakaway_friction",
-            "stribeck_velocity",
-            "thermal",
-            "heat_transfer",
-        ],
-    )?;
+/// `<cylinder name joint chamber1 chamber2 …>` with the attributes of the cylinder's, its seal
+/// leakage's and seal friction's tables and its thermal model: the stroke is the prismatic
+/// joint's limit range (a given `stroke` must agree with it).
+fn parse_cylinder(file: &str, c: Node, joints: &[JointInfo]) -> Result<CylinderSpec, RigError> {
+    let attrs: Vec<&str> = ["joint", "chamber1", "chamber2"]
+        .into_iter()
+        .chain(xml_attributes(CylinderSpec::PARAMS))
+        .chain(xml_attributes(CylinderLeakage::PARAMS))
+        .chain(xml_attributes(SealFriction::PARAMS))
+        .chain(["thermal"])
+        .chain(xml_attributes(ChamberThermal::PARAMS))
+        .collect();
+    let e = El::new(file, c, "cylinder", true, &attrs)?;
     let joint_name = e.req("joint")?;
     let joint = joints
         .iter()
@@ -249,7 +202,34 @@ fn parse_cylinder(
             ));
         }
     }
-    let thermal = match e.opt("thermal") {
+    let thermal = parse_thermal(&e)?;
+    let mut cyl = CylinderSpec::with_defaults(
+        e.name.clone(),
+        joint_name.clone(),
+        e.req("chamber1")?,
+        e.req("chamber2")?,
+        CylinderLeakage::none(),
+        SealFriction::none(),
+        thermal,
+    );
+    e.read_params(CylinderSpec::PARAMS, &mut cyl)?;
+    cyl.stroke = Param::new(
+        stroke,
+        Source::Rig(format!("{file}: joint `{joint_name}` limits")),
+    );
+    e.read_params(CylinderLeakage::PARAMS, &mut cyl.leakage)?;
+    e.read_params(SealFriction::PARAMS, &mut cyl.seal_friction)?;
+    if e.opt("breakaway_friction").is_none() {
+        // Break-away defaults to the Coulomb level (no Stribeck peak) when only F_c is given.
+        cyl.seal_friction.breakaway = cyl.seal_friction.coulomb.clone();
+    }
+    Ok(cyl)
+}
+
+/// A `<cylinder>`'s `thermal` model and, with `thermal="energy"`, its required
+/// `heat_transfer` (the row of [`ChamberThermal::PARAMS`]).
+fn parse_thermal(e: &El) -> Result<ChamberThermal, RigError> {
+    match e.opt("thermal") {
         None | Some("isothermal") => {
             if e.opt("heat_transfer").is_some() {
                 return Err(e.err(
@@ -257,7 +237,7 @@ fn parse_cylinder(
                     "is only read with thermal=\"energy\" (the chambers are isothermal)".into(),
                 ));
             }
-            ChamberThermal::Isothermal
+            Ok(ChamberThermal::Isothermal)
         }
         Some("energy") => {
             let Some(h) = e.num("heat_transfer")? else {
@@ -268,119 +248,56 @@ fn parse_cylinder(
                         .into(),
                 ));
             };
-            ChamberThermal::Energy {
-                heat_transfer: Param::new(h, Source::Rig(format!("{file}: cylinder `{}`", e.name))),
-            }
+            Ok(ChamberThermal::Energy {
+                heat_transfer: Param::new(
+                    h,
+                    Source::Rig(format!("{}: cylinder `{}`", e.file, e.name)),
+                ),
+            })
         }
-        Some(other) => {
-            return Err(e.err(
-                "thermal",
-                format!("unknown thermal model `{other}` (expected `isothermal` or `energy`)"),
-            ))
-        }
-    };
-    Ok(CylinderSpec {
-        name: e.name.clone(),
-        joint: joint_name.clone(),
-        chamber1: e.req("chamber1")?,
-        chamber2: e.req("chamber2")?,
-        area: e.sourced("area", &fp.area)?,
-        dead_volume: e.sourced("dead_volume", &fp.dead_volume)?,
-        friction: e.sourced("friction", &fp.friction)?,
-        stroke: Param::new(
-            stroke,
-            Source::Rig(format!("{file}: joint `{joint_name}` limits")),
-        ),
-        leakage: {
-            let none = CylinderLeakage::none();
-            CylinderLeakage {
-                piston: e.sourced("piston_leakage", &none.piston)?,
-                ambient: e.sourced("ambient_leakage", &none.ambient)?,
-            }
-        },
-        seal_friction: {
-            let none = SealFriction::none();
-            let coulomb = e.sourced("coulomb_friction", &none.coulomb)?;
-            // Break-away defaults to the Coulomb level (no Stribeck peak) when only F_c is given.
-            let breakaway = e.sourced("breakaway_friction", &coulomb)?;
-            SealFriction {
-                coulomb,
-                breakaway,
-                stribeck_velocity: e.sourced("stribeck_velocity", &none.stribeck_velocity)?,
-            }
-        },
-        thermal,
-    })
+        Some(other) => Err(e.err(
+            "thermal",
+            format!("unknown thermal model `{other}` (expected `isothermal` or `energy`)"),
+        )),
+    }
 }
 
-/// `<valve name port supply exhaust …>`: ISO 6358 flow and spool parameters.
-fn parse_valve(file: &str, c: Node, fp: &Fpmc2013) -> Result<ValveSpec, RigError> {
-    let e = El::new(
-        file,
-        c,
-        "valve",
-        true,
-        &[
-            "port",
-            "supply",
-            "exhaust",
-            "sonic_conductance",
-            "critical_ratio",
-            "laminar_ratio",
-            "natural_frequency",
-            "damping_ratio",
-            "gain",
-            "max_voltage",
-            "null_offset",
-            "underlap",
-        ],
-    )?;
-    let flow = ValveParams {
-        sonic_conductance: e.sourced("sonic_conductance", &fp.sonic_conductance)?,
-        critical_ratio: e.sourced("critical_ratio", &fp.critical_ratio)?,
-        laminar_ratio: e.sourced("laminar_ratio", &fp.laminar_ratio)?,
-    };
+/// `<valve name port supply exhaust …>`: the attributes of the ISO 6358 flow, spool and
+/// imperfection tables.
+fn parse_valve(file: &str, c: Node) -> Result<ValveSpec, RigError> {
+    let attrs: Vec<&str> = ["port", "supply", "exhaust"]
+        .into_iter()
+        .chain(xml_attributes(ValveParams::PARAMS))
+        .chain(xml_attributes(SpoolParams::PARAMS))
+        .chain(xml_attributes(ValveImperfections::PARAMS))
+        .collect();
+    let e = El::new(file, c, "valve", true, &attrs)?;
+    let mut flow = ValveParams::fpmc2013();
+    e.read_params(ValveParams::PARAMS, &mut flow)?;
     // `laminar_ratio > critical_ratio` is checked with the circuit (`CircuitSpec::validate`).
-    Ok(ValveSpec {
+    let mut valve = ValveSpec {
         name: e.name.clone(),
         port: e.req("port")?,
         supply: e.req("supply")?,
         exhaust: e.req("exhaust")?,
         flow,
-        spool: SpoolParams {
-            natural_frequency: e.sourced("natural_frequency", &fp.spool_natural_frequency)?,
-            damping_ratio: e.sourced("damping_ratio", &fp.spool_damping_ratio)?,
-            gain: e.sourced("gain", &fp.spool_gain)?,
-            max_voltage: e.sourced("max_voltage", &fp.max_voltage)?,
-        },
-        imperfections: {
-            let none = ValveImperfections::none();
-            ValveImperfections {
-                null_offset: e.sourced("null_offset", &none.null_offset)?,
-                underlap: e.sourced("underlap", &none.underlap)?,
-            }
-        },
-    })
+        spool: SpoolParams::fpmc2013(),
+        imperfections: ValveImperfections::none(),
+    };
+    e.read_params(SpoolParams::PARAMS, &mut valve.spool)?;
+    e.read_params(ValveImperfections::PARAMS, &mut valve.imperfections)?;
+    Ok(valve)
 }
 
 /// `<line name from to length diameter lump segments model max_frequency>`.
-fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> {
-    let e = El::new(
-        file,
-        c,
-        "line",
-        true,
-        &[
-            "from",
-            "to",
-            "length",
-            "diameter",
-            "lump",
-            "segments",
-            "model",
-            "max_frequency",
-        ],
-    )?;
+fn parse_line(file: &str, c: Node) -> Result<LineSpec, RigError> {
+    let attrs: Vec<&str> = ["from", "to"]
+        .into_iter()
+        .chain(xml_attributes(LineSpec::PARAMS))
+        .chain(["lump", "segments", "model"])
+        .chain(xml_attributes(LineModel::PARAMS))
+        .collect();
+    let e = El::new(file, c, "line", true, &attrs)?;
     let model = match e.opt("model") {
         None | Some("lumped") => {
             if e.opt("max_frequency").is_some() {
@@ -392,18 +309,17 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
             LineModel::Lumped
         }
         Some("distributed") => {
-            let max_frequency = e.sourced(
-                "max_frequency",
-                &Param::new(
-                    30.0,
-                    Source::Assumption(crate::pneumatics::circuit::DISTRIBUTED_DEFAULT_BAND),
-                ),
-            )?;
-            let f = max_frequency.value;
-            if !(f > 0.0 && f <= 1000.0) {
-                return Err(e.err("max_frequency", format!("{f} Hz is not in (0, 1000]")));
+            let mut model = LineModel::Distributed {
+                max_frequency: table_default(LineModel::PARAMS, "max_frequency"),
+            };
+            e.read_params(LineModel::PARAMS, &mut model)?;
+            if let LineModel::Distributed { max_frequency } = &model {
+                let f = max_frequency.value;
+                if !(f > 0.0 && f <= 1000.0) {
+                    return Err(e.err("max_frequency", format!("{f} Hz is not in (0, 1000]")));
+                }
             }
-            LineModel::Distributed { max_frequency }
+            model
         }
         Some(other) => {
             return Err(e.err(
@@ -437,16 +353,16 @@ fn parse_line(file: &str, c: Node, fp: &Fpmc2013) -> Result<LineSpec, RigError> 
             ))
         }
     };
-    Ok(LineSpec {
-        name: e.name.clone(),
-        from: e.req("from")?,
-        to: e.req("to")?,
-        length: e.sourced("length", &fp.line_length)?,
-        diameter: e.sourced("diameter", &fp.line_diameter)?,
+    let mut line = LineSpec::with_defaults(
+        e.name.clone(),
+        e.req("from")?,
+        e.req("to")?,
         lump,
         segments,
         model,
-    })
+    );
+    e.read_params(LineSpec::PARAMS, &mut line)?;
+    Ok(line)
 }
 
 /// `<sensor name type="position" cylinder>` or `<sensor name type="pressure" node>`.
@@ -490,32 +406,21 @@ fn parse_sensor(file: &str, c: Node) -> Result<SensorSpec, RigError> {
 }
 
 /// `<controller name type="cascaded_stiffness" …>`: sensors, valves, gains, period, `P_eq`.
-fn parse_controller(
-    file: &str,
-    c: Node,
-    fp: &Fpmc2013,
-) -> Result<StiffnessControllerSpec, RigError> {
-    let e = El::new(
-        file,
-        c,
-        "controller",
-        true,
-        &[
-            "type",
-            "master_position",
-            "slave_position",
-            "pressure1",
-            "pressure2",
-            "valve1",
-            "valve2",
-            "kp",
-            "ks",
-            "period",
-            "p_eq",
-            "area",
-            "enabled",
-        ],
-    )?;
+fn parse_controller(file: &str, c: Node) -> Result<StiffnessControllerSpec, RigError> {
+    let attrs: Vec<&str> = [
+        "type",
+        "master_position",
+        "slave_position",
+        "pressure1",
+        "pressure2",
+        "valve1",
+        "valve2",
+    ]
+    .into_iter()
+    .chain(xml_attributes(StiffnessControllerSpec::PARAMS))
+    .chain(["area", "enabled"])
+    .collect();
+    let e = El::new(file, c, "controller", true, &attrs)?;
     let ty = e.req("type")?;
     if ty != "cascaded_stiffness" {
         return Err(e.err(
@@ -528,20 +433,21 @@ fn parse_controller(
         Some("false") => false,
         Some(other) => return Err(e.err("enabled", format!("`{other}` is not true or false"))),
     };
-    Ok(StiffnessControllerSpec {
-        name: e.name.clone(),
-        master_position: e.req("master_position")?,
-        slave_position: e.req("slave_position")?,
-        pressures: [e.req("pressure1")?, e.req("pressure2")?],
-        valves: [e.req("valve1")?, e.req("valve2")?],
-        kp: e.sourced("kp", &fp.kp)?,
-        ks: e.sourced("ks", &fp.ks)?,
-        period: e.sourced("period", &fp.control_period)?,
-        // Not given: solved from valve 1's parameters (paper eq. 17) when the network compiles.
-        p_eq: e.num("p_eq")?.map(|v| Param::new(v, e.source("p_eq"))),
-        area: e.num("area")?,
+    let mut controller = StiffnessControllerSpec::with_defaults(
+        e.name.clone(),
+        e.req("master_position")?,
+        e.req("slave_position")?,
+        [e.req("pressure1")?, e.req("pressure2")?],
+        [e.req("valve1")?, e.req("valve2")?],
+        None,
+        None,
         enabled,
-    })
+    );
+    e.read_params(StiffnessControllerSpec::PARAMS, &mut controller)?;
+    // Not given: solved from valve 1's parameters (paper eq. 17) when the network compiles.
+    controller.p_eq = e.num("p_eq")?.map(|v| Param::new(v, e.source("p_eq")));
+    controller.area = e.num("area")?;
+    Ok(controller)
 }
 
 /// `<channel name master slave end_effector controller>`.

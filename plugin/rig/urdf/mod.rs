@@ -35,7 +35,7 @@
 //! At most one, as a child of `<robot>`. Children: `gas`, `reservoir`, `node`, `cylinder`,
 //! `valve`, `line`, `sensor`, `controller`, `channel`, `initial_pressure`; unknown children and
 //! unknown attributes are errors (typo protection). Attributes not given take the `fpmc2013`
-//! value ([`crate::pneumatics::params::fpmc2013`]) with its [`Source`]; attributes given get
+//! value ([`crate::pneumatics::presets::fpmc2013`]) with its [`Source`]; attributes given get
 //! `Source::Rig("<file>: <element name=\"name\"> attribute")`. A cylinder's stroke is taken from
 //! its prismatic joint's limits (`upper − lower`); a `stroke` attribute, if given, must agree
 //! within 1e-9 m. After building, [`CircuitSpec::validate`] runs and its [`CircuitError`] is
@@ -54,7 +54,7 @@ use roxmltree::{Document, Node, ParsingOptions};
 use super::error::RigError;
 use crate::pneumatics::circuit::{LineModel, MAX_DISTRIBUTED_SEGMENTS, MAX_LINE_SEGMENTS};
 use crate::pneumatics::leakage::{CylinderLeakage, ValveImperfections};
-use crate::pneumatics::params::{fpmc2013, Fpmc2013, Param};
+use crate::pneumatics::params::Param;
 use crate::pneumatics::seal_friction::SealFriction;
 use crate::pneumatics::thermal::ChamberThermal;
 use crate::pneumatics::{

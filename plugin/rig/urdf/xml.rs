@@ -1,6 +1,7 @@
 //! XML reading: nesting depth, elements, line numbers, numbers and vectors, attribute access with typed errors.
 
-use super::{Node, Param, RigError, Source, MAX_DEPTH};
+use super::{Node, RigError, Source, MAX_DEPTH};
+use crate::pneumatics::params::ParamDef;
 
 /// Rejects nesting deeper than [`MAX_DEPTH`] with a linear scan of the raw text (comments,
 /// CDATA, processing instructions, declarations and quoted attribute values are skipped).
@@ -368,11 +369,23 @@ impl<'a, 'i, 'f> El<'a, 'i, 'f> {
             .ok_or_else(|| self.err(attr, "missing required attribute".into()))
     }
 
-    /// The attribute's value with a `Rig` source, or the default with its source.
-    pub(super) fn sourced(&self, attr: &str, default: &Param) -> Result<Param, RigError> {
-        Ok(match self.num(attr)? {
-            Some(v) => Param::new(v, self.source(attr)),
-            None => default.clone(),
-        })
+    /// Reads the attribute of every row of a component's parameter `table` that the element
+    /// gives into `spec`, with a `Rig` source, in table order; the others keep `spec`'s value.
+    /// A row absent from `spec`'s configuration (`P_eq` left to be solved) is parsed, a bad
+    /// number being an error, but not stored.
+    pub(super) fn read_params<T>(
+        &self,
+        table: &[ParamDef<T>],
+        spec: &mut T,
+    ) -> Result<(), RigError> {
+        for d in table {
+            let Some(attr) = d.attr else { continue };
+            if let Some(x) = self.num(attr)? {
+                if let Some(p) = (d.field)(spec) {
+                    p.set(x, self.source(attr));
+                }
+            }
+        }
+        Ok(())
     }
 }
