@@ -148,7 +148,12 @@ impl BandedEvaluator {
                 continue;
             }
             let lo = j.saturating_sub(ku);
-            for (i, yi) in y.iter_mut().enumerate().take((j + kl).min(n - 1) + 1).skip(lo) {
+            for (i, yi) in y
+                .iter_mut()
+                .enumerate()
+                .take((j + kl).min(n - 1) + 1)
+                .skip(lo)
+            {
                 *yi -= self.neg_band[j * ld + kv + i - j].re * xj;
             }
         }

@@ -237,6 +237,7 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
     let (grid, full) = resolved_grid(&band, coarse.clone())?;
     let mut checks = Checks {
         chosen: vec![false; grid.len()],
+        err: vec![f64::INFINITY; grid.len()],
         grid,
         full,
     };
@@ -283,13 +284,21 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
         let stalled = !new.is_empty() && basis.v.len() == last_order;
         last_order = basis.v.len();
         let red = basis.project(&band, &lti.d);
-        let err = errors(&red, &checks, &lti.d);
-        let worst = err.iter().copied().fold(0.0, f64::max);
+        // Where the error was far below the tolerance it is not evaluated again until the
+        // grid looks under the tolerance; then the whole grid is evaluated once more (a
+        // projection on a larger space can move the error anywhere).
+        checks.update_errors(&red, &lti.d, false, tol);
+        let mut worst = checks.worst();
+        if worst <= tol {
+            checks.update_errors(&red, &lti.d, true, tol);
+            worst = checks.worst();
+        }
+        let err = &checks.err;
         if !worst.is_finite() || (stalled && worst > tol) {
             return None;
         }
         if worst > tol {
-            new = worst_unchosen(&err, &checks.chosen, tol);
+            new = worst_unchosen(err, &checks.chosen, tol);
             if new.is_empty() {
                 return None;
             }
@@ -298,21 +307,7 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
         // Under the tolerance on the grid. A Ritz value near the axis between two check points
         // would put a narrow resonance there that the grid does not see: check each lightly
         // damped reduced pole's own frequency too, and go on if any was new.
-        let poles = red.poles();
-        let rho = poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
-        if poles
-            .iter()
-            .any(|p| p.re > super::loops::STABILITY_TOL * rho.max(1.0))
-        {
-            return None;
-        }
-        let at_poles: Vec<f64> = poles
-            .iter()
-            .filter(|p| p.im > 0.0 && -p.re < MAX_CHECKED_DAMPING * p.norm())
-            .map(|p| p.im / (2.0 * std::f64::consts::PI))
-            .filter(|&f| (CHECK_F_LO_HZ..=f_hi).contains(&f))
-            .filter(|&f| !checks.has_near(f))
-            .collect();
+        let at_poles = unchecked_pole_frequencies(&red, &checks, f_hi)?;
         if at_poles.is_empty() {
             let info = ReductionInfo {
                 full_order: n,
@@ -331,11 +326,35 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
     }
 }
 
-/// The check frequencies, the full model's `G` at each and which are interpolated.
+/// The frequencies `Im λ/2π` of the lightly damped poles `λ` of `red` that are not check
+/// frequencies yet, or `None` if `red` has a pole in the right half-plane.
+fn unchecked_pole_frequencies(red: &Lti, checks: &Checks, f_hi: f64) -> Option<Vec<f64>> {
+    let poles = red.poles();
+    let rho = poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    if poles
+        .iter()
+        .any(|p| p.re > super::loops::STABILITY_TOL * rho.max(1.0))
+    {
+        return None;
+    }
+    Some(
+        poles
+            .iter()
+            .filter(|p| p.im > 0.0 && -p.re < MAX_CHECKED_DAMPING * p.norm())
+            .map(|p| p.im / (2.0 * std::f64::consts::PI))
+            .filter(|&f| (CHECK_F_LO_HZ..=f_hi).contains(&f))
+            .filter(|&f| !checks.has_near(f))
+            .collect(),
+    )
+}
+
+/// The check frequencies, the full model's `G` at each, which are interpolated and the
+/// reduced model's last error `ε` there.
 struct Checks {
     grid: Vec<f64>,
     full: Vec<DMatrix<Complex<f64>>>,
     chosen: Vec<bool>,
+    err: Vec<f64>,
 }
 
 impl Checks {
@@ -353,15 +372,42 @@ impl Checks {
         let old = std::mem::take(&mut self.grid)
             .into_iter()
             .zip(std::mem::take(&mut self.full))
-            .zip(std::mem::take(&mut self.chosen));
+            .zip(
+                std::mem::take(&mut self.chosen)
+                    .into_iter()
+                    .zip(std::mem::take(&mut self.err)),
+            );
         let mut all: Vec<_> = old
-            .chain(freqs.into_iter().zip(g).map(|p| (p, false)))
+            .chain(
+                freqs
+                    .into_iter()
+                    .zip(g)
+                    .map(|p| (p, (false, f64::INFINITY))),
+            )
             .collect();
         all.sort_by(|a, b| a.0 .0.total_cmp(&b.0 .0));
-        for ((f, g), c) in all {
+        for ((f, g), (c, e)) in all {
             self.grid.push(f);
             self.full.push(g);
             self.chosen.push(c);
+            self.err.push(e);
+        }
+    }
+
+    /// The largest error on the grid.
+    fn worst(&self) -> f64 {
+        self.err.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// The error `ε` (module doc) of `red` at every check frequency (`all`) or where the last
+    /// one was above a hundredth of `tol`.
+    fn update_errors(&mut self, red: &Lti, d: &DMatrix<f64>, all: bool, tol: f64) {
+        let idx: Vec<usize> = (0..self.grid.len())
+            .filter(|&k| all || self.err[k] > 1e-2 * tol)
+            .collect();
+        let e = errors(red, self, d, &idx);
+        for (k, e) in idx.into_iter().zip(e) {
+            self.err[k] = e;
         }
     }
 }
@@ -411,16 +457,17 @@ fn resolved_grid(
     Some((grid, full))
 }
 
-/// The error `ε` at each check frequency (module doc).
-fn errors(red: &Lti, checks: &Checks, d: &DMatrix<f64>) -> Vec<f64> {
+/// The error `ε` at the check frequencies `idx` (module doc).
+fn errors(red: &Lti, checks: &Checks, d: &DMatrix<f64>, idx: &[usize]) -> Vec<f64> {
     let ev = red.evaluator();
     let full = &checks.full;
     let (p, m) = (d.nrows(), d.ncols());
     let peaks = DMatrix::from_fn(p, m, |o, i| {
         full.iter().map(|g| g[(o, i)].norm()).fold(0.0, f64::max)
     });
-    let one = |(f, g): (&f64, &DMatrix<Complex<f64>>)| -> f64 {
-        let gr = ev.eval_matrix_at(jw(*f));
+    let one = |&k: &usize| -> f64 {
+        let g = &full[k];
+        let gr = ev.eval_matrix_at(jw(checks.grid[k]));
         let mut e = 0.0f64;
         for o in 0..p {
             for i in 0..m {
@@ -433,14 +480,13 @@ fn errors(red: &Lti, checks: &Checks, d: &DMatrix<f64>) -> Vec<f64> {
         }
         e
     };
-    let grid = &checks.grid;
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
-        grid.par_iter().zip(full.par_iter()).map(one).collect()
+        idx.par_iter().map(one).collect()
     }
     #[cfg(not(feature = "parallel"))]
-    grid.iter().zip(full).map(one).collect()
+    idx.iter().map(one).collect()
 }
 
 /// Up to [`SHIFTS_PER_ROUND`] grid indices at the largest local maxima of `err` above `tol`
