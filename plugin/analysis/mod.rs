@@ -185,81 +185,63 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
 /// one controller; element order is kept, so a one-channel circuit comes back unchanged. Two
 /// channels share nothing but fixed-pressure reservoirs, so the channel's linear model is exact
 /// without the others (which, uncontrolled in a one-channel analysis, would only add their
-/// conserved gas masses as marginal modes).
+/// conserved gas masses as marginal modes). `resolved` is `spec`'s references
+/// ([`crate::pneumatics::CircuitSpec::resolve`]); the closure runs on its indices.
 pub fn channel_circuit(
     spec: &crate::pneumatics::CircuitSpec,
+    resolved: &crate::pneumatics::ResolvedCircuit,
     master: &str,
     slave: &str,
     controller: &str,
 ) -> crate::pneumatics::CircuitSpec {
-    use crate::pneumatics::SensorKind;
-    use std::collections::BTreeSet;
-    let cyls: Vec<_> = spec
+    use crate::pneumatics::SensorTarget;
+    let cyl_in: Vec<bool> = spec
         .cylinders
         .iter()
-        .filter(|c| c.name == master || c.name == slave)
-        .cloned()
+        .map(|c| c.name == master || c.name == slave)
         .collect();
-    let mut nodes: BTreeSet<String> = cyls
-        .iter()
-        .flat_map(|c| [c.chamber1.clone(), c.chamber2.clone()])
-        .collect();
-    // Close over lines (both ends).
-    loop {
-        let before = nodes.len();
-        for l in &spec.lines {
-            if nodes.contains(&l.from) || nodes.contains(&l.to) {
-                nodes.insert(l.from.clone());
-                nodes.insert(l.to.clone());
+    let mut node_in = vec![false; spec.nodes.len()];
+    for (c, ends) in resolved.chambers.iter().enumerate() {
+        if cyl_in[c] {
+            for &n in ends {
+                node_in[n] = true;
             }
         }
-        if nodes.len() == before {
+    }
+    // Close over lines (both ends).
+    loop {
+        let mut grew = false;
+        for &[from, to] in &resolved.line_ends {
+            if (node_in[from] || node_in[to]) && !(node_in[from] && node_in[to]) {
+                node_in[from] = true;
+                node_in[to] = true;
+                grew = true;
+            }
+        }
+        if !grew {
             break;
         }
     }
-    let valves: Vec<_> = spec
-        .valves
-        .iter()
-        .filter(|v| nodes.contains(&v.port))
-        .cloned()
-        .collect();
-    let reservoirs = spec
-        .reservoirs
-        .iter()
-        .filter(|r| {
-            valves
-                .iter()
-                .any(|v| v.supply == r.name || v.exhaust == r.name)
-        })
-        .cloned()
-        .collect();
-    let sensors = spec
-        .sensors
-        .iter()
-        .filter(|s| match &s.kind {
-            SensorKind::Position { cylinder } => cylinder == master || cylinder == slave,
-            SensorKind::Pressure { node } => nodes.contains(node),
-        })
-        .cloned()
-        .collect();
+    let valve_in: Vec<bool> = resolved.valves.iter().map(|v| node_in[v.port]).collect();
+    let reservoir_in = |r: usize| {
+        resolved
+            .valves
+            .iter()
+            .zip(&valve_in)
+            .any(|(v, &kept)| kept && (v.supply == r || v.exhaust == r))
+    };
+    let sensor_in = |s: usize| match resolved.sensors[s] {
+        SensorTarget::Cylinder(c) => cyl_in[c],
+        SensorTarget::Node(n) => node_in[n],
+    };
     crate::pneumatics::CircuitSpec {
         gas: spec.gas.clone(),
-        reservoirs,
-        nodes: spec
-            .nodes
-            .iter()
-            .filter(|n| nodes.contains(&n.name))
-            .cloned()
-            .collect(),
-        cylinders: cyls,
-        valves,
-        lines: spec
-            .lines
-            .iter()
-            .filter(|l| nodes.contains(&l.from))
-            .cloned()
-            .collect(),
-        sensors,
+        reservoirs: kept(&spec.reservoirs, reservoir_in),
+        nodes: kept(&spec.nodes, |n| node_in[n]),
+        cylinders: kept(&spec.cylinders, |c| cyl_in[c]),
+        valves: kept(&spec.valves, |v| valve_in[v]),
+        lines: kept(&spec.lines, |l| node_in[resolved.line_ends[l][0]]),
+        sensors: kept(&spec.sensors, sensor_in),
         controllers: spec
             .controllers
             .iter()
@@ -268,6 +250,16 @@ pub fn channel_circuit(
             .collect(),
         initial_pressure: spec.initial_pressure,
     }
+}
+
+/// The elements of `items` whose index `keep` admits, in order.
+fn kept<T: Clone>(items: &[T], keep: impl Fn(usize) -> bool) -> Vec<T> {
+    items
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| keep(i))
+        .map(|(_, x)| x.clone())
+        .collect()
 }
 
 /// The linear model of a scenario's channel about docs/model.md's equilibrium: cylinders at the
@@ -290,11 +282,19 @@ pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisErro
         .as_ref()
         .ok_or_else(|| unsupported("channel", "the channel has no controller to analyse"))?;
     // The channel alone (a multi-axis rig's other channels share only reservoirs with it).
-    let spec = &channel_circuit(&scenario.circuit, &ch.master, &ch.slave, ctrl_name);
-    let net = crate::pneumatics::Network::new(spec).map_err(|e| AnalysisError::Circuit {
+    let circuit_error = |e: crate::pneumatics::CircuitError| AnalysisError::Circuit {
         file: file.clone(),
         message: e.to_string(),
-    })?;
+    };
+    let resolved = scenario.circuit.resolve().map_err(circuit_error)?;
+    let spec = &channel_circuit(
+        &scenario.circuit,
+        &resolved,
+        &ch.master,
+        &ch.slave,
+        ctrl_name,
+    );
+    let net = crate::pneumatics::Network::new(spec).map_err(circuit_error)?;
     let ci = spec
         .controllers
         .iter()

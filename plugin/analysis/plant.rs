@@ -148,11 +148,8 @@ impl RigPlant {
             }
         }
         let mut outputs = Vec::new();
-        for s in &network.spec().sensors {
-            let unit = if network
-                .sensor_node(network.spec().sensor_index(&s.name).unwrap_or(0))
-                .is_some()
-            {
+        for (i, s) in network.spec().sensors.iter().enumerate() {
+            let unit = if network.sensor_node(i).is_some() {
                 "Pa"
             } else {
                 "m"

@@ -29,8 +29,9 @@ pub mod thermal;
 pub mod valve;
 
 pub use circuit::{
-    CircuitError, CircuitSpec, CylinderSpec, LineLump, LineModel, LineSpec, NodeSpec,
-    ReservoirSpec, SensorKind, SensorSpec, StiffnessControllerSpec, ValveSpec,
+    CircuitError, CircuitSpec, ControllerRefs, CylinderSpec, LineLump, LineModel, LineSpec,
+    NodeSpec, ReservoirSpec, ResolvedCircuit, SensorKind, SensorSpec, SensorTarget,
+    StiffnessControllerSpec, ValveEnds, ValveSpec,
 };
 pub use gas::Gas;
 pub use hand::HandParams;

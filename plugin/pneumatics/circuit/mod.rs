@@ -6,7 +6,8 @@
 //! overrides edit by parameter name (see [`CircuitSpec::visit_params`]), and what
 //! [`crate::pneumatics::network::Network::new`] compiles into an integrable model.
 //!
-//! Topology rules (checked by [`CircuitSpec::validate`]):
+//! Topology rules (checked by [`CircuitSpec::validate`], which [`CircuitSpec::resolve`] runs
+//! while resolving every name to an index, [`ResolvedCircuit`]):
 //! - every name is unique within its kind;
 //! - a cylinder's two chambers sit on two different [`NodeSpec`]s;
 //! - a valve's port is a node, its supply and exhaust are [`ReservoirSpec`]s, supply above exhaust;
@@ -25,7 +26,10 @@ use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
 
+mod resolved;
 mod validate;
+
+pub use resolved::{ControllerRefs, ResolvedCircuit, SensorTarget, ValveEnds};
 
 param_table! {
     /// A fixed-pressure boundary: supply manifold or exhaust to atmosphere.

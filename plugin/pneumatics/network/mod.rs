@@ -52,7 +52,7 @@
 //! model limits.
 
 use super::chamber::{self, ChamberSide};
-use super::circuit::{CircuitError, CircuitSpec, LineLump, LineModel, SensorKind};
+use super::circuit::{CircuitError, CircuitSpec, LineLump, LineModel};
 use super::controller;
 use super::dual::Scalar;
 use super::fault::NetworkFaults;
