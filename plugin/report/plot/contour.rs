@@ -1,15 +1,14 @@
 //! Contour maps over a parameter plane: marching-squares iso-lines, labels, the stability boundary.
 
 use super::iso::{cell_extent, components, iso_segments, validate_grid};
-use super::line::{draw_legend, draw_marker, legend_size, y_label_area, LegendEntry, Swatch};
-use super::style::{
-    viridis, Style, DESC_PX, EXTRA_PALETTE, GRID_BOLD, LABEL_PX, TICK_PX, TITLE_PX, UNDEFINED_FILL,
-};
+use super::legend::{draw_legend, draw_marker, legend_size, LegendEntry, Swatch};
+use super::line::y_label_area;
+use super::mesh::{build_chart, draw_mesh, Frame, Grid};
+use super::style::{viridis, Style, EXTRA_PALETTE, LABEL_PX, UNDEFINED_FILL};
 use super::{
-    check_size, clip_polyline, fmt_num, fmt_tick, render, Area, BitMapBackend, ChartBuilder,
-    ChartContext, ContourPlot, DashedLineSeries, Failure, HPos, Path, PathElement, PendingLabel,
-    PlotError, Pos, RGBColor, Rectangle, Segment, Text, VPos, BLACK, TRANSPARENT, UNSTABLE_FILL,
-    WHITE,
+    check_size, clip_polyline, fmt_num, fmt_tick, render, Area, BitMapBackend, ChartContext,
+    ContourPlot, DashedLineSeries, Failure, HPos, Path, PathElement, PendingLabel, PlotError, Pos,
+    RGBColor, Rectangle, Segment, Text, VPos, BLACK, UNSTABLE_FILL, WHITE,
 };
 use plotters::style::Color;
 
@@ -172,40 +171,21 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
     };
     let (map_area, legend_area) = root.split_horizontally(w as i32 - legend_w);
 
-    let mut builder = ChartBuilder::on(&map_area);
-    builder
-        .margin(st.px(8.0))
-        .margin_right(st.px(16.0))
-        .x_label_area_size(if plot.x_label.is_empty() {
-            st.px(32.0)
-        } else {
-            st.px(56.0)
-        })
-        .y_label_area_size(y_label_area(root, st, (gy0, gy1), false, &plot.y_label)?);
-    if !plot.title.is_empty() {
-        builder.caption(&plot.title, st.font(TITLE_PX));
-    }
-    let mut chart = builder.build_cartesian_2d(gx0..gx1, gy0..gy1)?;
+    let frame = Frame {
+        title: &plot.title,
+        x_label: &plot.x_label,
+        y_label: &plot.y_label,
+        margin_right_px: 16.0,
+        y_area: y_label_area(root, st, (gy0, gy1), false, &plot.y_label)?,
+    };
+    let mut chart = build_chart(&map_area, &frame, gx0..gx1, gy0..gy1, st)?;
 
     // Shading first, so that the grid lines stay visible on top of it.
     shade_cells(&mut chart, plot, &cells)?;
     let (x_span, y_span) = (gx1 - gx0, gy1 - gy0);
     let fx = |v: &f64| fmt_tick(*v, x_span);
     let fy = |v: &f64| fmt_tick(*v, y_span);
-    chart
-        .configure_mesh()
-        .x_desc(plot.x_label.as_str())
-        .y_desc(plot.y_label.as_str())
-        .label_style(st.font(TICK_PX))
-        .axis_desc_style(st.font(DESC_PX))
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .x_labels(10)
-        .y_labels(8)
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(GRID_BOLD.mix(0.6))
-        .axis_style(BLACK.stroke_width(1))
-        .draw()?;
+    draw_mesh(&mut chart, &frame, (&fx, &fy), Grid::Coarse, st)?;
 
     let lw = st.px(2.0).max(1) as u32;
     // Iso-lines.

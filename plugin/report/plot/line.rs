@@ -1,12 +1,13 @@
-//! Line plots and stacked panels sharing one x axis: series preparation, ranges, clipping, legends.
+//! Line plots and stacked panels sharing one x axis: series preparation, ranges, the legend's
+//! placement (clipping in `clip`, legend boxes in `legend`, the chart frame in `mesh`).
 
-use super::style::{
-    palette, Style, DESC_PX, GRID_BOLD, GRID_LIGHT, LEGEND_PX, MARKER_FILL, TICK_PX, TITLE_PX,
-};
+use super::clip::polyline_length_inside;
+use super::legend::{draw_legend, legend_size, LegendEntry, Swatch};
+use super::mesh::{build_chart, draw_mesh, Frame, Grid};
+use super::style::{palette, Style, DESC_PX, TICK_PX};
 use super::{
-    check_size, fmt_num, fmt_tick, render, Area, AsRangedCoord, ChartBuilder, Circle,
-    DashedLineSeries, DashedPathElement, Failure, HPos, LinePlot, LineSeries, Path, PathElement,
-    PlotError, Pos, RGBColor, Rectangle, Text, VPos, ValueFormatter, BLACK, WHITE,
+    check_size, fmt_num, fmt_tick, render, Area, AsRangedCoord, Circle, DashedLineSeries, Failure,
+    LinePlot, LineSeries, Path, PlotError, ValueFormatter,
 };
 use plotters::prelude::IntoLogRange;
 use plotters::style::Color;
@@ -245,20 +246,14 @@ where
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let plot = p.plot;
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .margin(st.px(8.0))
-        .margin_right(st.px(24.0))
-        .x_label_area_size(if plot.x_label.is_empty() {
-            st.px(32.0)
-        } else {
-            st.px(56.0)
-        })
-        .y_label_area_size(y_area);
-    if !plot.title.is_empty() {
-        builder.caption(&plot.title, st.font(TITLE_PX));
-    }
-    let mut chart = builder.build_cartesian_2d(x_spec, y_spec)?;
+    let frame = Frame {
+        title: &plot.title,
+        x_label: &plot.x_label,
+        y_label: &plot.y_label,
+        margin_right_px: 24.0,
+        y_area,
+    };
+    let mut chart = build_chart(area, &frame, x_spec, y_spec, st)?;
 
     let (x_span, y_span) = (x.1 - x.0, y.1 - y.0);
     // On a log axis spanning more than a decade, label only the 1-2-3-5 ticks of each decade:
@@ -286,21 +281,7 @@ where
             fmt_tick(*v, y_span)
         }
     };
-    chart
-        .configure_mesh()
-        .x_desc(plot.x_label.as_str())
-        .y_desc(plot.y_label.as_str())
-        .label_style(st.font(TICK_PX))
-        .axis_desc_style(st.font(DESC_PX))
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .x_labels(10)
-        .y_labels(8)
-        .max_light_lines(4)
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .axis_style(BLACK.stroke_width(1))
-        .draw()?;
+    draw_mesh(&mut chart, &frame, (&fx, &fy), Grid::Fine, st)?;
 
     let lw = st.px(2.0).max(1) as u32;
     let mut entries = Vec::new();
@@ -394,209 +375,3 @@ where
     let (ax, ay) = area.get_base_pixel();
     draw_legend(area, (best.0 - ax, best.1 - ay), &entries, st, true)
 }
-
-/// Length (pixels) of the part of a pixel polyline inside rectangle `r = (x0, y0, x1, y1)`;
-/// a single point inside counts as 10 px.
-pub(super) fn polyline_length_inside(run: &[(i32, i32)], r: (f64, f64, f64, f64)) -> f64 {
-    let to_f = |p: (i32, i32)| (f64::from(p.0), f64::from(p.1));
-    if let [p] = run {
-        let (x, y) = to_f(*p);
-        return if x >= r.0 && x <= r.2 && y >= r.1 && y <= r.3 {
-            10.0
-        } else {
-            0.0
-        };
-    }
-    run.windows(2)
-        .filter_map(|w| clip_segment(to_f(w[0]), to_f(w[1]), r))
-        .map(|(a, b)| (b.0 - a.0).hypot(b.1 - a.1))
-        .sum()
-}
-
-/// Liang–Barsky clipping of segment `a`–`b` to the rectangle `(x0, y0, x1, y1)`.
-pub(super) fn clip_segment(
-    a: (f64, f64),
-    b: (f64, f64),
-    (x0, y0, x1, y1): (f64, f64, f64, f64),
-) -> Option<((f64, f64), (f64, f64))> {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-dx, a.0 - x0),
-        (dx, x1 - a.0),
-        (-dy, a.1 - y0),
-        (dy, y1 - a.1),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else {
-            let t = q / p;
-            if p < 0.0 {
-                t0 = t0.max(t);
-            } else {
-                t1 = t1.min(t);
-            }
-        }
-    }
-    (t0 <= t1).then_some((
-        (a.0 + t0 * dx, a.1 + t0 * dy),
-        (a.0 + t1 * dx, a.1 + t1 * dy),
-    ))
-}
-
-/// Clips a data polyline to a rectangle, also breaking it at non-finite points; returns the
-/// visible runs.
-pub(super) fn clip_polyline(
-    points: &[(f64, f64)],
-    r: (f64, f64, f64, f64),
-) -> Vec<Vec<(f64, f64)>> {
-    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut current: Vec<(f64, f64)> = Vec::new();
-    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    for w in points.windows(2) {
-        let clipped = if finite(&w[0]) && finite(&w[1]) {
-            clip_segment(w[0], w[1], r)
-        } else {
-            None
-        };
-        match clipped {
-            Some((a, b)) => {
-                if current.last() != Some(&a) {
-                    if current.len() > 1 {
-                        runs.push(std::mem::take(&mut current));
-                    }
-                    current.clear();
-                    current.push(a);
-                }
-                current.push(b);
-            }
-            None => {
-                if current.len() > 1 {
-                    runs.push(std::mem::take(&mut current));
-                }
-                current.clear();
-            }
-        }
-    }
-    if current.len() > 1 {
-        runs.push(current);
-    }
-    runs
-}
-
-// ---------------------------------------------------------------------------------------------
-// Legends
-// ---------------------------------------------------------------------------------------------
-
-/// How a legend entry is illustrated.
-pub(super) enum Swatch {
-    Line {
-        color: RGBColor,
-        width: u32,
-        dashed: bool,
-    },
-    Fill(RGBColor),
-    Marker,
-}
-
-pub(super) struct LegendEntry {
-    pub(super) label: String,
-    pub(super) swatch: Swatch,
-}
-
-/// Geometry of a legend: padding, swatch width, row height.
-pub(super) fn legend_metrics(st: &Style) -> (i32, i32, i32) {
-    (st.px(8.0), st.px(34.0), st.px(LEGEND_PX * 1.55))
-}
-
-pub(super) fn legend_size(
-    area: &Area,
-    entries: &[LegendEntry],
-    st: &Style,
-) -> Result<(i32, i32), Failure> {
-    let font = st.font(LEGEND_PX);
-    let (pad, sw, row) = legend_metrics(st);
-    let mut tw = 0;
-    for e in entries {
-        tw = tw.max(area.estimate_text_size(&e.label, &font)?.0 as i32);
-    }
-    Ok((
-        pad + sw + pad + tw + pad,
-        pad + row * entries.len() as i32 + pad / 2,
-    ))
-}
-
-/// Draws a legend box with its top-left corner at `origin` (pixels, relative to `area`).
-pub(super) fn draw_legend(
-    area: &Area,
-    origin: (i32, i32),
-    entries: &[LegendEntry],
-    st: &Style,
-    boxed: bool,
-) -> Result<(), Failure> {
-    let (w, h) = legend_size(area, entries, st)?;
-    let (pad, sw, row) = legend_metrics(st);
-    let (ox, oy) = origin;
-    if boxed {
-        area.draw(&Rectangle::new(
-            [(ox, oy), (ox + w, oy + h)],
-            WHITE.mix(0.92).filled(),
-        ))?;
-        area.draw(&Rectangle::new(
-            [(ox, oy), (ox + w, oy + h)],
-            RGBColor(160, 160, 160).stroke_width(1),
-        ))?;
-    }
-    let font = st.font(LEGEND_PX).pos(Pos::new(HPos::Left, VPos::Center));
-    for (k, e) in entries.iter().enumerate() {
-        let yc = oy + pad + row * k as i32 + row / 2;
-        let (sx0, sx1) = (ox + pad, ox + pad + sw);
-        match e.swatch {
-            Swatch::Line {
-                color,
-                width,
-                dashed,
-            } => {
-                let style = color.stroke_width(width);
-                if dashed {
-                    area.draw(&DashedPathElement::new(
-                        vec![(sx0, yc), (sx1, yc)],
-                        st.px(10.0),
-                        st.px(6.0),
-                        style,
-                    ))?;
-                } else {
-                    area.draw(&PathElement::new(vec![(sx0, yc), (sx1, yc)], style))?;
-                }
-            }
-            Swatch::Fill(color) => {
-                let hh = row / 2 - st.px(2.0);
-                let r = [(sx0, yc - hh), (sx1, yc + hh)];
-                area.draw(&Rectangle::new(r, color.filled()))?;
-                area.draw(&Rectangle::new(r, RGBColor(120, 120, 120).stroke_width(1)))?;
-            }
-            Swatch::Marker => draw_marker(area, ((sx0 + sx1) / 2, yc), st)?,
-        }
-        // ab_glyph places text about a sixth of its size high; compensate.
-        let dy = st.px(LEGEND_PX * 0.15);
-        area.draw(&Text::new(
-            e.label.clone(),
-            (sx1 + pad, yc + dy),
-            font.clone(),
-        ))?;
-    }
-    Ok(())
-}
-
-/// The operating-point marker: a gold disc with a black rim.
-pub(super) fn draw_marker(area: &Area, p: (i32, i32), st: &Style) -> Result<(), Failure> {
-    area.draw(&Circle::new(p, st.px(8.0), BLACK.filled()))?;
-    area.draw(&Circle::new(p, st.px(5.5), MARKER_FILL.filled()))?;
-    Ok(())
-}
-
-// ---------------------------------------------------------------------------------------------
-// Contour plots
-// ---------------------------------------------------------------------------------------------

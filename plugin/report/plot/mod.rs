@@ -23,15 +23,18 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::{ensure_font, FONT_FAMILY};
 
 mod bode;
+mod clip;
 mod contour;
 mod iso;
+mod legend;
 mod line;
+mod mesh;
 mod style;
 
 pub use bode::{bode_plot, BodeCurve};
+use clip::clip_polyline;
 pub use contour::contour_plot;
 pub use iso::iso_segments;
-use line::clip_polyline;
 pub use line::{line_plot, panels};
 use style::{fmt_num, fmt_tick, UNSTABLE_FILL};
 

@@ -1,7 +1,7 @@
 //! Unit tests of the parent module.
 
+use super::clip::clip_segment;
 use super::iso::components;
-use super::line::clip_segment;
 use super::style::PALETTE;
 use super::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
