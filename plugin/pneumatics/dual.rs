@@ -15,6 +15,22 @@
 //! One direction per evaluation (a Jacobian of `n` columns needs `n` evaluations). At a branch
 //! point (e.g. a spool end stop, or flow reversal exactly at `Δp = 0`) the derivative is the
 //! one-sided derivative of the branch the code takes.
+//!
+//! # Why not the crate
+//! `num-dual` 0.16.0 was measured against this type on 2026-12-18 in a scratch crate
+//! (`Dual64` behind this module's [`Scalar`], on a kernel like the ones in `network/rhs.rs`:
+//! an ISO 6358 valve flow with a `sqrt` and a clamp, feeding a chamber pressure rate; 2·10⁷
+//! calls per run, three interleaved runs, `--release`, a counting global allocator). Both
+//! give the same derivative to the last bit. Neither allocates (0 allocations in 6·10⁷ calls
+//! each). Per call: this `Dual` 141 / 110 / 106 ns, `Dual64` 123 / 123 / 106 ns, `f64`
+//! 49 / 58 / 58 ns. The machine's 2 cores were also compiling this crate's tests at the
+//! time, so those times are noisy, and the two duals did not differ by more than that noise.
+//! Build cost: `num-dual` (without default features) compiles in 5.9 s wall
+//! (`cargo build --release -j1 --timings`, same load), and `num-traits` is already in the
+//! tree. Hot-path speed and allocations are therefore no reason either way. The type stays
+//! because it is about 100 lines with no dependency, and the model needs this module's
+//! [`Scalar`] trait anyway (the branch helpers `max_c`/`min_c`/`clamp_c` on the real part,
+//! and the `f64` impl). `num-dual` would only replace the operator impls.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

@@ -1,5 +1,22 @@
 //! The fit: parameter patterns resolved against the scenario, the least-squares problem in
 //! `ln θ` and the Levenberg–Marquardt iteration.
+//!
+//! # Why not the crate
+//! `levenberg-marquardt` 0.15.0 (MINPACK's `lmder` on nalgebra) was tried in a scratch crate
+//! on 2026-12-18 and not adopted. Measured: it resolves to the nalgebra 0.34.2 this crate
+//! already builds, so it adds one compilation unit, 2.9 s wall for `levenberg-marquardt`
+//! alone (`cargo build --release -j1 --timings`, clean target; the whole scratch crate with
+//! nalgebra was 164 s wall; the 2-core machine was also building this crate's tests, so both
+//! wall times are inflated); a two-parameter decay fit converged (`ResidualsZero`). Not
+//! measured: iteration counts or run time on our calibration problems, since the
+//! residuals here are whole simulations. The reasons are in the interface, not in speed:
+//! `LeastSquaresProblem::residuals`/`jacobian` take `&self` and return `Option`, while ours
+//! run simulations through `&mut self` (it counts evaluations) and fail with a typed
+//! [`CalibrationError`] naming the scenario and the parameter values, which an `Option` would
+//! drop; the crate is unconstrained, while this iteration keeps `ln θ` inside each parameter's
+//! bound, caps a step at `MAX_LOG_STEP` decades and reports its own [`StopReason`] (exact fit,
+//! step or cost tolerance) in the calibration report. `calibrate_with` (setup, loop and
+//! report) is about 190 lines.
 
 use super::{
     apply, eval_metrics, Bound, CalibrationError, CalibrationReport, DMatrix, DVector, FitParam,
