@@ -3,13 +3,14 @@
 use super::iso::{cell_extent, components, iso_segments, validate_grid};
 use super::legend::{draw_legend, draw_marker, legend_size, LegendEntry, Swatch};
 use super::line::y_label_area;
-use super::mesh::{build_chart, draw_mesh, Frame, Grid};
+use super::mesh::{build_chart, draw_mesh, Chart, Frame, Grid};
 use super::style::{viridis, Style, EXTRA_PALETTE, LABEL_PX, UNDEFINED_FILL};
 use super::{
-    check_size, clip_polyline, fmt_num, fmt_tick, render, Area, BitMapBackend, ChartContext,
-    ContourPlot, DashedLineSeries, Failure, HPos, Path, PathElement, PendingLabel, PlotError, Pos,
-    RGBColor, Rectangle, Segment, Text, VPos, BLACK, UNSTABLE_FILL, WHITE,
+    check_size, clip_polyline, fmt_num, fmt_tick, render, Area, ContourPlot, DashedLineSeries,
+    Failure, HPos, Path, PathElement, PendingLabel, PlotError, Pos, RGBColor, Rectangle, Segment,
+    Text, VPos, BLACK, UNSTABLE_FILL, WHITE,
 };
+use plotters::coord::types::RangedCoordf64;
 use plotters::style::Color;
 
 /// Writes a contour map as a PNG file of `size = (width, height)` pixels (at least 300×200).
@@ -80,14 +81,7 @@ pub(super) fn draw_boxed_text(
 }
 
 /// The map's chart: data coordinates `f64 × f64` on the bitmap.
-type MapChart<'a, 'b> = ChartContext<
-    'a,
-    BitMapBackend<'b>,
-    plotters::coord::cartesian::Cartesian2d<
-        plotters::coord::types::RangedCoordf64,
-        plotters::coord::types::RangedCoordf64,
-    >,
->;
+type MapChart<'a, 'b> = Chart<'a, 'b, RangedCoordf64, RangedCoordf64>;
 
 /// What each grid cell of a contour map is: unstable, value undefined, or plain.
 struct CellClasses<'p> {
