@@ -20,17 +20,22 @@
 //! `num-dual` 0.16.0 was measured against this type on 2026-12-18 in a scratch crate
 //! (`Dual64` behind this module's [`Scalar`], on a kernel like the ones in `network/rhs.rs`:
 //! an ISO 6358 valve flow with a `sqrt` and a clamp, feeding a chamber pressure rate; 2·10⁷
-//! calls per run, three interleaved runs, `--release`, a counting global allocator). Both
-//! give the same derivative to the last bit. Neither allocates (0 allocations in 6·10⁷ calls
-//! each). Per call: this `Dual` 141 / 110 / 106 ns, `Dual64` 123 / 123 / 106 ns, `f64`
-//! 49 / 58 / 58 ns. The machine's 2 cores were also compiling this crate's tests at the
-//! time, so those times are noisy, and the two duals did not differ by more than that noise.
-//! Build cost: `num-dual` (without default features) compiles in 5.9 s wall
-//! (`cargo build --release -j1 --timings`, same load), and `num-traits` is already in the
-//! tree. Hot-path speed and allocations are therefore no reason either way. The type stays
-//! because it is about 100 lines with no dependency, and the model needs this module's
-//! [`Scalar`] trait anyway (the branch helpers `max_c`/`min_c`/`clamp_c` on the real part,
-//! and the `f64` impl). `num-dual` would only replace the operator impls.
+//! calls per run, three interleaved runs, `--release`, a counting global allocator; the
+//! machine's load average was about 3 on 2 cores, from other work). Both give the same
+//! derivative to the last bit. Neither allocates (0 allocations in 6·10⁷ calls each). Per
+//! call: this `Dual` 26.0 / 24.4 / 26.1 ns, `Dual64` 21.9 / 22.2 / 22.3 ns, `f64`
+//! 13.2 / 12.6 / 12.7 ns. So `Dual64` was about 12 % faster on this kernel. Build cost:
+//! `num-dual` without default features compiled in 1.1 s (`cargo build --release -j1
+//! --timings`, clean target), and `num-traits` is already in the tree. Not measured: the
+//! linearisation end to end with `Dual64`.
+//!
+//! The type stays for now, for these reasons. Duals run only in the linearisation
+//! (`analysis::plant`: one `rhs` evaluation per Jacobian column); the simulation's hot path
+//! is `f64`, which does not change. The model needs this module's [`Scalar`] trait anyway
+//! (the branch helpers `max_c`/`min_c`/`clamp_c` on the real part, and the `f64` impl), so
+//! `num-dual` would only replace the roughly 100 lines of the type and its operator impls
+//! below. If the linearisation becomes the bottleneck, `impl Scalar for num_dual::Dual64` is
+//! the cheap switch, and the measured ~12 % is the gain to expect.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

@@ -4,10 +4,11 @@
 //! # Why not the crate
 //! `levenberg-marquardt` 0.15.0 (MINPACK's `lmder` on nalgebra) was tried in a scratch crate
 //! on 2026-12-18 and not adopted. Measured: it resolves to the nalgebra 0.34.2 this crate
-//! already builds, so it adds one compilation unit, 2.9 s wall for `levenberg-marquardt`
-//! alone (`cargo build --release -j1 --timings`, clean target; the whole scratch crate with
-//! nalgebra was 164 s wall; the 2-core machine was also building this crate's tests, so both
-//! wall times are inflated); a two-parameter decay fit converged (`ResidualsZero`). Not
+//! already builds, so it adds one compilation unit: 0.4 s for `levenberg-marquardt` itself
+//! plus 0.3 s for its build script (`cargo build --release -j1 --timings`, clean target,
+//! load average about 3 on 2 cores from other work; the whole scratch crate with nalgebra took
+//! 39.6 s). A two-parameter decay fit converged (`ResidualsZero`). So build time is no
+//! reason against it. Not
 //! measured: iteration counts or run time on our calibration problems, since the
 //! residuals here are whole simulations. The reasons are in the interface, not in speed:
 //! `LeastSquaresProblem::residuals`/`jacobian` take `&self` and return `Option`, while ours
