@@ -88,7 +88,7 @@ impl PneumaticSystem {
     }
 
     /// Seal friction \[N\] on cylinder `c`'s rod along +x in the last sub-step of the last
-    /// step (0 without seal friction; [`super::seal_friction`]).
+    /// step (0 without seal friction; [`crate::coupling::seal_friction`]).
     pub fn seal_friction_force(&self, c: usize, impulse_joints: &ImpulseJointSet) -> f64 {
         self.generators[c]
             .friction
