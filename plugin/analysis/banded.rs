@@ -159,6 +159,20 @@ impl BandedEvaluator {
         }
     }
 
+    /// The whole `C·(vI − A)⁻¹·B` (outputs × inputs, feed-through the caller's) from one
+    /// factorisation; `None` at a pole.
+    pub fn transfer_at(&self, v: Complex<f64>) -> Option<DMatrix<Complex<f64>>> {
+        let m = self.b.ncols();
+        let inps: Vec<usize> = (0..m).collect();
+        let x = self.solve_inputs_at(v, &inps)?;
+        Some(DMatrix::from_fn(self.c.nrows(), m, |o, i| {
+            x[i].iter()
+                .enumerate()
+                .map(|(k, xk)| xk * self.c[(o, k)])
+                .sum()
+        }))
+    }
+
     /// The states `(vI − A)⁻¹·B[·, inp]` for every `inp` of `inps` (band order) from one
     /// factorisation; `None` at a pole (a pivot vanishes).
     pub fn solve_inputs_at(

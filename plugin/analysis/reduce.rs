@@ -200,15 +200,7 @@ fn norm(a: &[f64]) -> f64 {
 /// `G(j2πf)` of the full model (all outputs × all inputs, without `D`) at each of `freqs`, or
 /// `None` if one of them is a pole.
 fn full_responses(band: &BandedEvaluator, freqs: &[f64]) -> Option<Vec<DMatrix<Complex<f64>>>> {
-    let m = band.b().ncols();
-    let inputs: Vec<usize> = (0..m).collect();
-    let one = |&f: &f64| -> Option<DMatrix<Complex<f64>>> {
-        let x = band.solve_inputs_at(jw(f), &inputs)?;
-        let c = band.c();
-        Some(DMatrix::from_fn(c.nrows(), m, |o, i| {
-            x[i].iter().enumerate().map(|(k, xk)| xk * c[(o, k)]).sum()
-        }))
-    };
+    let one = |&f: &f64| band.transfer_at(jw(f));
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;

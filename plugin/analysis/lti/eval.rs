@@ -91,21 +91,12 @@ impl FreqEvaluator {
             FreqEvaluator::Direct(g) => {
                 DMatrix::from_fn(g.c.nrows(), g.b.ncols(), |o, i| g.eval_at(v, o, i))
             }
-            FreqEvaluator::Banded { banded, d, .. } => {
-                let inps: Vec<usize> = (0..d.ncols()).collect();
-                let nan = Complex::new(f64::NAN, f64::NAN);
-                match banded.solve_inputs_at(v, &inps) {
-                    None => DMatrix::from_element(d.nrows(), d.ncols(), nan),
-                    Some(x) => DMatrix::from_fn(d.nrows(), d.ncols(), |o, i| {
-                        let c = banded.c();
-                        x[i].iter()
-                            .enumerate()
-                            .map(|(k, xk)| xk * c[(o, k)])
-                            .sum::<Complex<f64>>()
-                            + d[(o, i)]
-                    }),
+            FreqEvaluator::Banded { banded, d, .. } => match banded.transfer_at(v) {
+                None => {
+                    DMatrix::from_element(d.nrows(), d.ncols(), Complex::new(f64::NAN, f64::NAN))
                 }
-            }
+                Some(g) => g + d.map(|x| Complex::new(x, 0.0)),
+            },
             FreqEvaluator::Hessenberg {
                 h,
                 neg_h_rows,
