@@ -36,7 +36,7 @@ use super::lti::{
 /// marginal mode (a conserved gas mass) is never reported as stable.
 pub const STABILITY_TOL: f64 = 1e-9;
 use super::plant::{Load, RigPlant};
-use super::reduce::{reduce, Reduction, REDUCE_MIN_ORDER, REDUCTION_TOL};
+use super::reduce::{reduce_ports, Ports, Reduction, REDUCE_MIN_ORDER, REDUCTION_TOL};
 use nalgebra::{Complex, DMatrix};
 
 /// Continuous controller, or sampled at its period with zero-order hold.
@@ -105,6 +105,45 @@ impl LoopAnalysis {
     }
 }
 
+/// Where the loops' signals sit among a plant model's inputs and outputs: the two valves'
+/// voltages, the master's force and (prescribed master) motion `X`, `V` at `motion`,
+/// `motion + 1`; the two pressure sensors and both positions.
+#[derive(Clone, Copy, Debug)]
+struct LoopIo {
+    valves: [usize; 2],
+    force: usize,
+    motion: Option<usize>,
+    p: [usize; 2],
+    xm: usize,
+    xs: usize,
+}
+
+impl LoopIo {
+    /// These inputs and outputs, in the order [`Self::selected`] indexes them.
+    fn ports(&self) -> Ports {
+        let mut inputs = vec![self.valves[0], self.valves[1], self.force];
+        if let Some(m) = self.motion {
+            inputs.extend([m, m + 1]);
+        }
+        Ports {
+            inputs,
+            outputs: vec![self.p[0], self.p[1], self.xm, self.xs],
+        }
+    }
+
+    /// The same signals in the model that has only [`Self::ports`] (a reduction's).
+    fn selected(&self) -> Self {
+        Self {
+            valves: [0, 1],
+            force: 2,
+            motion: self.motion.map(|_| 3),
+            p: [0, 1],
+            xm: 2,
+            xs: 3,
+        }
+    }
+}
+
 impl StiffnessLoop {
     /// The loop of controller `controller` of the plant's network.
     pub fn new(plant: RigPlant, controller: usize) -> Option<Self> {
@@ -157,9 +196,36 @@ impl StiffnessLoop {
         self.reduced
             .get_or_init(|| {
                 let f_hi = (100.0 / self.period).max(1e4);
-                reduce(&self.plant.lti, f_hi, REDUCTION_TOL)
+                {
+                    // The pistons' states join the lines' ends: the band solve's border.
+                    let p = &self.plant;
+                    let border: Vec<usize> = (0..p.masses.len())
+                        .filter_map(|c| p.state_position(c))
+                        .flat_map(|x| [x, x + 1])
+                        .collect();
+                    reduce_ports(
+                        &p.lti,
+                        self.plant_io().ports(),
+                        &border,
+                        f_hi,
+                        REDUCTION_TOL,
+                    )
+                }
             })
             .as_ref()
+    }
+
+    /// Where the loops' signals sit among the full plant's inputs and outputs.
+    fn plant_io(&self) -> LoopIo {
+        let p = &self.plant;
+        LoopIo {
+            valves: [p.input_valve(self.valves[0]), p.input_valve(self.valves[1])],
+            force: p.input_force(self.master),
+            motion: p.input_motion(self.master),
+            p: self.p_out,
+            xm: p.output_position(self.master),
+            xs: p.output_position(self.slave),
+        }
     }
 
     fn base(&self, timing: Timing) -> &Lti {
@@ -174,54 +240,54 @@ impl StiffnessLoop {
     /// columns unless the master is prescribed); outputs
     /// `[x_m − x_s, x_m, x_s \[m\], P_m1, P_m2 \[Pa\]]`.
     pub fn inner(&self, kp: f64, timing: Timing) -> Lti {
-        self.inner_of(self.base(timing), kp)
+        let io = match self.reduction() {
+            Some(_) => self.plant_io().selected(),
+            None => self.plant_io(),
+        };
+        self.inner_of(self.base(timing), &io, kp)
     }
 
     /// Inner and outer loops closed at `kp` [V/Pa], `ks` [N/m] around the full continuous
     /// plant (never reduced): for evaluations at a few frequencies, which the band solve makes
     /// cheap and exact.
     pub fn closed_full(&self, kp: f64, ks: f64) -> Lti {
-        self.close_outer(&self.inner_of(&self.plant.lti, kp), ks)
+        self.close_outer(&self.inner_of(&self.plant.lti, &self.plant_io(), kp), ks)
     }
 
-    /// [`Self::inner`] around the plant model `g` (the plant, its reduction or their ZOH).
-    fn inner_of(&self, g: &Lti, kp: f64) -> Lti {
-        let p = &self.plant;
+    /// [`Self::inner`] around the plant model `g` (the plant, its reduction or their ZOH),
+    /// with the loops' signals at `io` among `g`'s inputs and outputs.
+    fn inner_of(&self, g: &Lti, io: &LoopIo, kp: f64) -> Lti {
         let n = g.order();
         // u = K_p·(s·ΔP_ref − C_p·z − D_p·w), s = [−1/2, +1/2].
         let mut a = g.a.clone();
         let mut b = DMatrix::zeros(n, 4);
         let signs = [-0.5, 0.5];
-        let motion = p.input_motion(self.master);
+        let motion = io.motion;
         // The plant's own input columns first; the controller's reaction to the prescribed
         // motion (through the pressure sensors' feed-through) is added to them below.
-        b.column_mut(1)
-            .copy_from(&g.b.column(p.input_force(self.master)));
+        b.column_mut(1).copy_from(&g.b.column(io.force));
         if let Some(m) = motion {
             b.column_mut(2).copy_from(&g.b.column(m));
             b.column_mut(3).copy_from(&g.b.column(m + 1));
         }
         for (k, &sign) in signs.iter().enumerate() {
-            let bu = g.b.column(p.input_valve(self.valves[k]));
-            let cp = g.c.row(self.p_out[k]);
+            let bu = g.b.column(io.valves[k]);
+            let cp = g.c.row(io.p[k]);
             a -= kp * bu * cp;
             for i in 0..n {
                 b[(i, 0)] += kp * sign * bu[i];
             }
             if let Some(m) = motion {
                 for j in 0..2 {
-                    let dp = g.d[(self.p_out[k], m + j)];
+                    let dp = g.d[(io.p[k], m + j)];
                     for i in 0..n {
                         b[(i, 2 + j)] -= kp * bu[i] * dp;
                     }
                 }
             }
         }
-        let (om, os) = (
-            p.output_position(self.master),
-            p.output_position(self.slave),
-        );
-        let rows = [om, os, self.p_out[0], self.p_out[1]];
+        let (om, os) = (io.xm, io.xs);
+        let rows = [om, os, io.p[0], io.p[1]];
         let mut c = DMatrix::zeros(5, n);
         let mut d = DMatrix::zeros(5, 4);
         for (r, &src) in rows.iter().enumerate() {

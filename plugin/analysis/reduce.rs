@@ -113,10 +113,48 @@ pub struct ReductionInfo {
 /// A reduced model and what the reduction did.
 #[derive(Clone, Debug)]
 pub struct Reduction {
-    /// The reduced continuous model: same inputs and outputs, `r` states (not physical ones).
+    /// The reduced continuous model: the inputs [`Self::ports`]`.inputs` and outputs
+    /// `.outputs` of the full model, in that order, and `r` states (not physical ones).
     pub lti: Lti,
+    /// Which of the full model's inputs and outputs the reduced model has.
+    pub ports: Ports,
     /// Orders, error and grid.
     pub info: ReductionInfo,
+}
+
+/// A selection of a model's inputs and outputs by index, in the order the selected model has
+/// them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ports {
+    /// Indices of the full model's inputs kept.
+    pub inputs: Vec<usize>,
+    /// Indices of the full model's outputs kept.
+    pub outputs: Vec<usize>,
+}
+
+impl Ports {
+    /// Every input and output of a model with `m` inputs and `p` outputs.
+    pub fn all(m: usize, p: usize) -> Self {
+        Self {
+            inputs: (0..m).collect(),
+            outputs: (0..p).collect(),
+        }
+    }
+
+    /// The model `lti` with only these inputs and outputs (`B`'s columns, `C`'s rows and
+    /// `D`'s entries selected; the states unchanged).
+    pub fn select(&self, lti: &Lti) -> Lti {
+        Lti {
+            a: lti.a.clone(),
+            b: lti.b.select_columns(&self.inputs),
+            c: lti.c.select_rows(&self.outputs),
+            d: lti
+                .d
+                .select_rows(&self.outputs)
+                .select_columns(&self.inputs),
+            domain: lti.domain,
+        }
+    }
 }
 
 /// An orthonormal basis with `A` applied to each vector (for the projection).
@@ -128,6 +166,23 @@ struct Basis {
 }
 
 impl Basis {
+    /// The basis of `B` and `A·B` (so that the Markov parameters `CB`, `CAB` are matched).
+    fn markov(band: &BandedEvaluator) -> Self {
+        let mut basis = Basis {
+            v: Vec::new(),
+            av: Vec::new(),
+            ar: Vec::new(),
+        };
+        for bi in band.b().column_iter() {
+            let bi: Vec<f64> = bi.iter().copied().collect();
+            let mut abi = vec![0.0; bi.len()];
+            band.mul_a(&bi, &mut abi);
+            basis.push(band, bi);
+            basis.push(band, abi);
+        }
+        basis
+    }
+
     /// Orthogonalises `x` against the basis (classical Gram–Schmidt twice) and adds it unless
     /// it is (numerically) in the span already.
     fn push(&mut self, band: &BandedEvaluator, mut x: Vec<f64>) {
@@ -189,8 +244,23 @@ impl Basis {
     }
 }
 
+/// `aᵀb`, summed in four interleaved partial sums (which the compiler vectorises; a single
+/// running sum is a serial chain of additions).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 fn norm(a: &[f64]) -> f64 {
@@ -218,11 +288,41 @@ fn jw(f: f64) -> Complex<f64> {
 /// relative error `tol` (module doc), or `None` (not sparse, a grid point on a pole, the error
 /// not reached with fewer than `n/2` states, or an unstable reduced model).
 pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
+    reduce_ports(
+        lti,
+        Ports::all(lti.b.ncols(), lti.c.nrows()),
+        &[],
+        f_hi,
+        tol,
+    )
+}
+
+/// [`reduce`] for the inputs and outputs `ports` of `lti` only: the Krylov space is spanned
+/// from those inputs' columns and the error checked on those entries, and the reduced model
+/// has only those ports (a loop that reads a few of a plant's ports gets a smaller model for
+/// the same accuracy on what it reads). The states `border` (the rig's pistons, which close
+/// its lines into a ring) are offered to the band solve as a border
+/// ([`BandedEvaluator::new_bordered`]).
+pub fn reduce_ports(
+    lti: &Lti,
+    ports: Ports,
+    border: &[usize],
+    f_hi: f64,
+    tol: f64,
+) -> Option<Reduction> {
     if lti.domain != Domain::Continuous || f_hi <= CHECK_F_LO_HZ {
         return None;
     }
+    let all = ports.inputs.len() == lti.b.ncols() && ports.outputs.len() == lti.c.nrows();
+    let selected;
+    let lti = if all {
+        lti
+    } else {
+        selected = ports.select(lti);
+        &selected
+    };
     let (a, b, c) = lti.balanced();
-    let band = BandedEvaluator::new(&a, &b, &c)?;
+    let band = BandedEvaluator::new_bordered(&a, &b, &c, border)?;
     let n = band.order();
     let m = b.ncols();
     let coarse = log_grid(CHECK_F_LO_HZ, f_hi, CHECK_PER_DECADE);
@@ -233,19 +333,7 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
         grid,
         full,
     };
-    let mut basis = Basis {
-        v: Vec::new(),
-        av: Vec::new(),
-        ar: Vec::new(),
-    };
-    // The Markov parameters CB and CAB: B and A·B in the span.
-    for i in 0..m {
-        let bi: Vec<f64> = band.b().column(i).iter().copied().collect();
-        let mut abi = vec![0.0; n];
-        band.mul_a(&bi, &mut abi);
-        basis.push(&band, bi);
-        basis.push(&band, abi);
-    }
+    let mut basis = Basis::markov(&band);
     // One shift per decade of the coarse grid to start (its points stay in the refined one).
     let mut new: Vec<usize> = coarse
         .iter()
@@ -310,7 +398,11 @@ pub fn reduce(lti: &Lti, f_hi: f64, tol: f64) -> Option<Reduction> {
                 f_lo_hz: CHECK_F_LO_HZ,
                 f_hi_hz: f_hi,
             };
-            return Some(Reduction { lti: red, info });
+            return Some(Reduction {
+                lti: red,
+                ports,
+                info,
+            });
         }
         let g = full_responses(&band, &at_poles)?;
         checks.insert(at_poles, g);

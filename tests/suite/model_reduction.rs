@@ -150,3 +150,65 @@ fn the_5m_distributed_rigs_loop_figures_on_the_reduced_plant_equal_the_full_plan
         );
     }
 }
+
+/// The bordered band solve (the pistons' states taken out of the band, module doc of
+/// `analysis::banded`) on the 5 m distributed rig's loaded plant, balanced as the reduction
+/// balances it, over the reduction's check range: G from the bordered solve against G from a
+/// dense LU with partial pivoting (an independent solve of the same system), and the plain
+/// band LU's for scale.
+#[test]
+fn the_bordered_band_solve_equals_a_dense_lu_on_the_5m_rig() {
+    use nalgebra::{Complex, DMatrix};
+    use pneumatic_teleop::analysis::banded::BandedEvaluator;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sc = pneumatic_teleop::scenario::Scenario::from_str(
+        "rig = \"teleop_5m_distributed.urdf\"\nduration = 1.0\n[operator]\n\
+         drive = \"hand_position\"\nprofile = { kind = \"hold\" }\n",
+        "border.toml",
+        &root.join("urdf"),
+    )
+    .expect("rig loads");
+    let l = analysis::stiffness_loop(&sc).unwrap();
+    let p = &l.plant;
+    let border: Vec<usize> = (0..p.masses.len())
+        .filter_map(|c| p.state_position(c))
+        .flat_map(|x| [x, x + 1])
+        .collect();
+    assert_eq!(border.len(), 4, "two free pistons, x and v each");
+    let (a, b, c) = p.lti.balanced();
+    let plain = BandedEvaluator::new(&a, &b, &c).expect("sparse");
+    let bordered = BandedEvaluator::new_bordered(&a, &b, &c, &border).expect("sparse");
+    assert_eq!(bordered.border(), 4, "the border pays on a ring of lines");
+    let ((pl, pu), (bl, bu)) = (plain.bandwidths(), bordered.bandwidths());
+    assert!(bl + bu < pl + pu, "{pl}+{pu} -> {bl}+{bu}");
+    let n = a.nrows();
+    let cc = c.map(|x| Complex::new(x, 0.0));
+    let bc = b.map(|x| Complex::new(x, 0.0));
+    let mut worst = [0.0f64; 2];
+    for k in 0..=18 {
+        // 1e-4 Hz to 1e5 Hz, 2 points per decade (the reduction's check range).
+        let f = 1e-4 * 10f64.powf(k as f64 / 2.0);
+        let v = Complex::new(0.0, 2.0 * std::f64::consts::PI * f);
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            let d = if i == j { v } else { Complex::new(0.0, 0.0) };
+            d - Complex::new(a[(i, j)], 0.0)
+        });
+        let dense = &cc * m.lu().solve(&bc).expect("not a pole");
+        let peak = dense.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        for (w, ev) in worst.iter_mut().zip([&plain, &bordered]) {
+            let g = ev.transfer_at(v).expect("not a pole");
+            for (x, y) in g.iter().zip(dense.iter()) {
+                // Each entry against its own size, floored at 1e-9 of the largest entry
+                // (entries through zero carry only absolute round-off).
+                *w = w.max((x - y).norm() / y.norm().max(1e-9 * peak));
+            }
+        }
+    }
+    // Backward-stable solves of one system differ by its condition number times ε; near
+    // 1e-4 Hz the trapped gas mass makes vI − A nearly singular (κ up to ~1e8). Measured
+    // (2026-12-18, 4 points per decade): plain band 1.6e-8, bordered 3.0e-10. The bordered
+    // solve is the reduction's reference for its 1e-5 tolerance: 1e-8 keeps it 1000× below;
+    // the plain band LU (the unreduced models' evaluator) is held to 1e-7.
+    assert!(worst[1] <= 1e-8, "bordered: {:.2e}", worst[1]);
+    assert!(worst[0] <= 1e-7, "plain: {:.2e}", worst[0]);
+}

@@ -211,7 +211,7 @@ impl Lti {
 
     /// The model balanced by a diagonal similarity `D⁻¹·A·D`, `D⁻¹·B`, `C·D` (powers of two;
     /// `G` unchanged): Parlett & Reinsch, as LAPACK's `gebal` without permutations.
-    pub(crate) fn balanced(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    pub fn balanced(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
         let n = self.order();
         // Balance first (Parlett & Reinsch: powers-of-two diagonal scaling until rows and
         // columns have comparable norms): the rig's states span masses of 1e-5 kg to positions
