@@ -391,7 +391,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
             })
             .collect(),
     );
-    let visuals = RigVisuals(link_visuals(&spec.rig.urdf_text, &link_entities));
+    let visuals = RigVisuals(link_visuals(spec.rig.urdf.robot(), &link_entities));
     if let RigStepping::Multirate { max_step, joints } = spec.stepping {
         let rw = rig_world(spec, joints, max_step, &link_entities, &ee_links)?;
         commands.entity(root).insert(rw);
@@ -473,9 +473,9 @@ fn rig_world(
         .collect();
     let ch = match &spec.channel {
         Some(n) => inst.channels.iter().position(|c| &c.name == n),
-        None => Some(0),
+        None => (!inst.channels.is_empty()).then_some(0),
     }
-    .unwrap_or(0);
+    .ok_or_else(|| invalid(spec, "channel", "", "rig has no such channel".into()))?;
     let sensor = inst.channels[ch].sensor.clone();
     let others = inst
         .channels
@@ -501,10 +501,8 @@ fn rig_world(
 }
 
 /// The URDF's `<visual>` elements of every link (boxes, cylinders, spheres).
-fn link_visuals(urdf_text: &str, links: &[(String, Entity)]) -> Vec<LinkVisual> {
-    let Ok(robot) = urdf_rs::read_from_string(urdf_text) else {
-        return Vec::new();
-    };
+/// `robot` is the one urdf-rs parse the loader kept (`RigDescription::urdf`).
+fn link_visuals(robot: &urdf_rs::Robot, links: &[(String, Entity)]) -> Vec<LinkVisual> {
     let colour = |m: &Option<urdf_rs::Material>| -> [f32; 4] {
         let m = match m {
             Some(m) => m,

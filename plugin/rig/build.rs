@@ -1,6 +1,7 @@
 //! Inserting a validated rig into a Rapier world and coupling its pneumatic circuit.
 //!
-//! The URDF bodies, colliders and joints are created by rapier3d-urdf (with
+//! The URDF bodies, colliders and joints are created by rapier3d-urdf's `UrdfRobot::from_robot`
+//! from the robot urdf-rs read while loading ([`super::urdf::UrdfDocument`]; with
 //! `squeeze_empty_fixed_links = false`, so link and joint indices keep matching their names),
 //! after [`super::urdf`] has validated everything rapier3d-urdf would silently get wrong or
 //! panic on. Each circuit cylinder becomes a [`PrismaticForceGenerator`] on its joint, and the
@@ -265,9 +266,8 @@ fn insert_robot(
             .friction_combine_rule(CoefficientCombineRule::Min),
         ..Default::default()
     };
-    let (mut robot, _) =
-        UrdfRobot::from_str(&desc.urdf_text, options, std::path::Path::new("."))
-            .map_err(|e| invalid(desc, "robot", &desc.robot_name, "", e.to_string()))?;
+    // The robot urdf-rs read while loading (`urdf::UrdfDocument`), not a second parse.
+    let mut robot = UrdfRobot::from_robot(desc.urdf.robot(), options, std::path::Path::new("."));
     robot.append_transform(&origin);
     if robot.links.len() != desc.links.len() || robot.joints.len() != desc.joints.len() {
         return Err(invalid(

@@ -3,9 +3,9 @@
 //! teleoperation channels.
 //!
 //! This module parses and validates only ([`urdf::load_rig_str`], [`urdf::load_rig_file`]); it
-//! does not touch Rapier. A [`RigDescription`] that loads here is safe to hand to
-//! `rapier3d_urdf::UrdfRobot::from_str` (its text has passed `urdf_rs::read_from_string`, and
-//! every joint references existing links), and its [`RigDescription::circuit`] passes
+//! does not touch Rapier. A [`RigDescription`] that loads here carries the one urdf-rs parse
+//! of its text ([`urdf::UrdfDocument`]), safe to hand to `rapier3d_urdf::UrdfRobot::from_robot`
+//! (every joint references existing links, every value is checked), and its [`RigDescription::circuit`] passes
 //! [`crate::pneumatics::CircuitSpec::validate`].
 //!
 //! Shipped rigs: `urdf/teleop_5m.urdf` (the paper's rig, embedded as
@@ -18,5 +18,5 @@ pub mod urdf;
 pub use error::RigError;
 pub use urdf::{
     load_rig_file, load_rig_str, ChannelSpec, JointInfo, JointKind, LinkInfo, RigDescription,
-    DEFAULT_RIG_LABEL, DEFAULT_RIG_URDF, MAX_DEPTH,
+    UrdfDocument, DEFAULT_RIG_LABEL, DEFAULT_RIG_URDF, MAX_DEPTH,
 };

@@ -197,7 +197,7 @@ fn shipped_5m_rig_loads() {
     let rig = load_rig_file(&path).unwrap();
     check_shipped(&rig, "teleop_5m", 5.0);
     assert_eq!(rig.file, path.display().to_string());
-    assert_eq!(rig.urdf_text, std::fs::read_to_string(&path).unwrap());
+    assert_eq!(rig.urdf.text(), std::fs::read_to_string(&path).unwrap());
 }
 
 #[test]
@@ -257,7 +257,7 @@ fn shipped_rigs_load_in_rapier3d_urdf() {
     for f in ["teleop_5m.urdf", "teleop_15m.urdf"] {
         let rig = load_rig_file(&shipped(f)).unwrap();
         let (robot, urdf) = rapier3d_urdf::UrdfRobot::from_str(
-            &rig.urdf_text,
+            rig.urdf.text(),
             rapier3d_urdf::UrdfLoaderOptions {
                 // Keep link and joint indices matching the description (the `world` link is
                 // an empty link on fixed joints, which the default would squeeze away).
@@ -1512,4 +1512,38 @@ fn a_multibody_rig_built_at_an_origin_is_placed_there() {
             );
         }
     }
+}
+
+#[test]
+fn the_kept_urdf_rs_robot_is_the_one_rapier3d_urdf_would_read() {
+    // The loader reads the text with urdf-rs once and the build hands that robot to
+    // `UrdfRobot::from_robot`; `from_str` would first rewrite empty `<geometry>` blocks. The
+    // two robots must agree in every field (compared through their `Debug` form, as
+    // `urdf_rs::Robot` has no `PartialEq`), for every shipped rig.
+    for f in [
+        "teleop_5m.urdf",
+        "teleop_15m.urdf",
+        "teleop_5m_distributed.urdf",
+        "teleop_15m_distributed.urdf",
+        "gantry_xy_5m.urdf",
+        "gantry_xyz_5m.urdf",
+    ] {
+        let rig = load_rig_file(&shipped(f)).unwrap();
+        let (_, read_again) = rapier3d_urdf::UrdfRobot::from_str(
+            rig.urdf.text(),
+            rapier3d_urdf::UrdfLoaderOptions::default(),
+            Path::new("."),
+        )
+        .unwrap();
+        assert_eq!(
+            format!("{:?}", rig.urdf.robot()),
+            format!("{read_again:?}"),
+            "{f}"
+        );
+        // Descriptions compare by text: the same text loads equal, another does not.
+        assert_eq!(load_rig_str(rig.urdf.text(), &rig.file).unwrap(), rig);
+    }
+    let a = load_rig_str(DEFAULT_RIG_URDF, LABEL).unwrap();
+    let b = load_rig_str(&format!("{DEFAULT_RIG_URDF}\n"), LABEL).unwrap();
+    assert_ne!(a.urdf, b.urdf);
 }

@@ -1,4 +1,5 @@
-//! The mechanism: links, geometry, materials, joints, the kinematic topology and the urdf-rs cross-check.
+//! The mechanism: links, geometry, materials, joints, the kinematic topology and the one urdf-rs
+//! read (cross-checked against ours).
 
 use super::xml::{required_name, At};
 use super::{
@@ -389,15 +390,25 @@ pub(super) fn check_topology(
     Ok(())
 }
 
-/// Runs urdf-rs on the text so that the later rapier3d-urdf load cannot fail, and checks it
-/// sees the same links and joints in the same order.
-pub(super) fn check_with_urdf_rs(
+/// Reads the text with urdf-rs, once: the robot the rig is built from (`rig::build`,
+/// `rapier3d_urdf::UrdfRobot::from_robot`), checked to hold the same links and joints in the
+/// same order as this loader read.
+///
+/// rapier3d-urdf's own `from_str` first rewrites empty `<geometry></geometry>` blocks into a
+/// zero box; the loader has already refused those ([`parse_geometry`] wants exactly one shape),
+/// so reading the text as is gives the robot `from_str` would have built from.
+///
+/// urdf-rs runs under `catch_unwind`: its XML layer (RustyXML, which it re-serialises the
+/// document through, and serde-xml-rs) holds `expect`s on internal invariants — a namespace
+/// prefix bound on every element it writes back, the parser's "Internal error" states — that
+/// no one has shown unreachable for hostile text, and a loader must return an error, not panic.
+pub(super) fn read_with_urdf_rs(
     file: &str,
     text: &str,
     robot_name: &str,
     links: &[LinkInfo],
     joints: &[JointInfo],
-) -> Result<(), RigError> {
+) -> Result<urdf_rs::Robot, RigError> {
     let err = |message: String| RigError::Invalid {
         file: file.to_string(),
         element: "robot".into(),
@@ -423,7 +434,7 @@ pub(super) fn check_with_urdf_rs(
             "urdf-rs reads different links or joints than this loader".into(),
         ));
     }
-    Ok(())
+    Ok(robot)
 }
 
 // ---------------------------------------------------------------------------------------------

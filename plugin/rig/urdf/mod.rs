@@ -2,10 +2,18 @@
 //!
 //! [`load_rig_str`] turns a rig file into a [`RigDescription`]: the URDF's links and joints as
 //! plain data, the [`CircuitSpec`] of the `<pneumatic_circuit>` extension element and the
-//! teleoperation [`ChannelSpec`]s. The XML is parsed here with `roxmltree` (urdf-rs silently
-//! drops unknown elements and bad vector tokens), every value is checked, and finally
-//! `urdf_rs::read_from_string` is run on the same text, so that a description that loads here
-//! also loads in `rapier3d_urdf::UrdfRobot::from_str`. No input makes the loader panic.
+//! teleoperation [`ChannelSpec`]s. The text is parsed twice, by two readers with different
+//! jobs, and never again after loading:
+//! - `roxmltree` reads the whole document: every value of the URDF part is checked here with
+//!   a typed error naming element and attribute (urdf-rs silently drops unknown elements and
+//!   bad vector tokens), and our `<pneumatic_circuit>` extension is read from it — urdf-rs
+//!   drops elements it does not know, so it cannot be the only parser;
+//! - `urdf_rs::read_from_string` then reads the same text once into the [`urdf_rs::Robot`]
+//!   kept in [`RigDescription::urdf`] ([`UrdfDocument`]), checked to hold the same links and
+//!   joints in the same order; `rig::build` hands that robot to
+//!   `rapier3d_urdf::UrdfRobot::from_robot` and the Bevy plugin reads its visuals from it.
+//!
+//! No input makes the loader panic.
 //!
 //! # Error convention
 //! Every [`RigError::Invalid`] names the file, the element kind (`robot`, `link`, `joint`, or a
@@ -184,8 +192,8 @@ pub struct RigDescription {
     pub file: String,
     /// `<robot name>`.
     pub robot_name: String,
-    /// The full original text (for `rapier3d_urdf::UrdfRobot::from_str`).
-    pub urdf_text: String,
+    /// The text and its one urdf-rs parse (handed to `rapier3d_urdf::UrdfRobot::from_robot`).
+    pub urdf: UrdfDocument,
     /// Links in document order (the order of `urdf_rs::Robot::links`).
     pub links: Vec<LinkInfo>,
     /// Joints in document order (the order of `urdf_rs::Robot::joints`).
@@ -195,6 +203,48 @@ pub struct RigDescription {
     pub circuit: CircuitSpec,
     /// Teleoperation channels.
     pub channels: Vec<ChannelSpec>,
+}
+
+/// A rig file's text and the [`urdf_rs::Robot`] urdf-rs read from it, once, while loading.
+///
+/// Building the rig (`rig::build`, through `rapier3d_urdf::UrdfRobot::from_robot`) and the
+/// Bevy plugin's link visuals read this robot instead of parsing the text again. Two documents
+/// are equal when their texts are: the robot is a function of the text (urdf-rs is
+/// deterministic), and `urdf_rs::Robot` has no `PartialEq` of its own.
+#[derive(Clone)]
+pub struct UrdfDocument {
+    text: String,
+    robot: urdf_rs::Robot,
+}
+
+impl UrdfDocument {
+    /// The full original text.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The robot urdf-rs read from [`Self::text`]: its links and joints are the description's,
+    /// in the same order (the loader checks it).
+    pub fn robot(&self) -> &urdf_rs::Robot {
+        &self.robot
+    }
+}
+
+impl PartialEq for UrdfDocument {
+    fn eq(&self, other: &Self) -> bool {
+        self.text == other.text
+    }
+}
+
+impl std::fmt::Debug for UrdfDocument {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UrdfDocument")
+            .field("text_bytes", &self.text.len())
+            .field("robot", &self.robot.name)
+            .field("links", &self.robot.links.len())
+            .field("joints", &self.robot.joints.len())
+            .finish()
+    }
 }
 
 impl RigDescription {
@@ -349,12 +399,15 @@ pub fn load_rig_str(text: &str, file_label: &str) -> Result<RigDescription, RigE
         None => (empty_circuit(), Vec::new()),
     };
 
-    check_with_urdf_rs(file, text, &robot_name, &links, &joints)?;
+    let robot = read_with_urdf_rs(file, text, &robot_name, &links, &joints)?;
 
     Ok(RigDescription {
         file: file.to_string(),
         robot_name,
-        urdf_text: text.to_string(),
+        urdf: UrdfDocument {
+            text: text.to_string(),
+            robot,
+        },
         links,
         joints,
         circuit,
@@ -368,7 +421,7 @@ mod mechanism;
 mod xml;
 
 use circuit::{empty_circuit, parse_circuit};
-use mechanism::{check_topology, check_with_urdf_rs, parse_joint, parse_link, parse_material};
+use mechanism::{check_topology, parse_joint, parse_link, parse_material, read_with_urdf_rs};
 pub use xml::MAX_NUMBER_MAGNITUDE;
 use xml::{bad, check_depth, elements, parse_vec};
 
