@@ -18,6 +18,7 @@
 
 pub mod banded;
 pub mod calibrate;
+mod channel;
 pub mod crossing;
 pub mod export;
 pub mod line_band;
@@ -28,6 +29,7 @@ pub mod margins;
 pub mod plant;
 pub mod reduce;
 
+pub use channel::{channel_circuit, ChannelCircuit};
 pub use loops::{StiffnessLoop, Timing};
 pub use plant::{Load, RigPlant};
 
@@ -179,89 +181,6 @@ pub fn rod_mass(rig: &RigDescription, joint: &str) -> Result<f64, AnalysisError>
     Ok(total)
 }
 
-/// The part of `spec` that belongs to the channel of cylinders `master` and `slave` and
-/// controller `controller`: their chamber nodes and every node, line and valve connected to
-/// them, the sensors reading those cylinders and nodes, the reservoirs of those valves, and the
-/// one controller; element order is kept, so a one-channel circuit comes back unchanged. Two
-/// channels share nothing but fixed-pressure reservoirs, so the channel's linear model is exact
-/// without the others (which, uncontrolled in a one-channel analysis, would only add their
-/// conserved gas masses as marginal modes). `resolved` is `spec`'s references
-/// ([`crate::pneumatics::CircuitSpec::resolve`]); the closure runs on its indices.
-pub fn channel_circuit(
-    spec: &crate::pneumatics::CircuitSpec,
-    resolved: &crate::pneumatics::ResolvedCircuit,
-    master: &str,
-    slave: &str,
-    controller: &str,
-) -> crate::pneumatics::CircuitSpec {
-    use crate::pneumatics::SensorTarget;
-    let cyl_in: Vec<bool> = spec
-        .cylinders
-        .iter()
-        .map(|c| c.name == master || c.name == slave)
-        .collect();
-    let mut node_in = vec![false; spec.nodes.len()];
-    for (c, ends) in resolved.chambers.iter().enumerate() {
-        if cyl_in[c] {
-            for &n in ends {
-                node_in[n] = true;
-            }
-        }
-    }
-    // Close over lines (both ends).
-    loop {
-        let mut grew = false;
-        for &[from, to] in &resolved.line_ends {
-            if (node_in[from] || node_in[to]) && !(node_in[from] && node_in[to]) {
-                node_in[from] = true;
-                node_in[to] = true;
-                grew = true;
-            }
-        }
-        if !grew {
-            break;
-        }
-    }
-    let valve_in: Vec<bool> = resolved.valves.iter().map(|v| node_in[v.port]).collect();
-    let reservoir_in = |r: usize| {
-        resolved
-            .valves
-            .iter()
-            .zip(&valve_in)
-            .any(|(v, &kept)| kept && (v.supply == r || v.exhaust == r))
-    };
-    let sensor_in = |s: usize| match resolved.sensors[s] {
-        SensorTarget::Cylinder(c) => cyl_in[c],
-        SensorTarget::Node(n) => node_in[n],
-    };
-    crate::pneumatics::CircuitSpec {
-        gas: spec.gas.clone(),
-        reservoirs: kept(&spec.reservoirs, reservoir_in),
-        nodes: kept(&spec.nodes, |n| node_in[n]),
-        cylinders: kept(&spec.cylinders, |c| cyl_in[c]),
-        valves: kept(&spec.valves, |v| valve_in[v]),
-        lines: kept(&spec.lines, |l| node_in[resolved.line_ends[l][0]]),
-        sensors: kept(&spec.sensors, sensor_in),
-        controllers: spec
-            .controllers
-            .iter()
-            .filter(|c| c.name == controller)
-            .cloned()
-            .collect(),
-        initial_pressure: spec.initial_pressure,
-    }
-}
-
-/// The elements of `items` whose index `keep` admits, in order.
-fn kept<T: Clone>(items: &[T], keep: impl Fn(usize) -> bool) -> Vec<T> {
-    items
-        .iter()
-        .enumerate()
-        .filter(|&(i, _)| keep(i))
-        .map(|(_, x)| x.clone())
-        .collect()
-}
-
 /// The linear model of a scenario's channel about docs/model.md's equilibrium: cylinders at the
 /// scenario's initial coordinates (default mid-stroke), every node at the controller's `P_eq`,
 /// master held by the hand (`k_h`, `B_h` to ground), slave free.
@@ -286,15 +205,24 @@ pub fn stiffness_loop(scenario: &Scenario) -> Result<StiffnessLoop, AnalysisErro
         file: file.clone(),
         message: e.to_string(),
     };
+    // Resolved once; the channel's part is renumbered from these indices, not resolved again.
     let resolved = scenario.circuit.resolve().map_err(circuit_error)?;
-    let spec = &channel_circuit(
+    let channel = channel_circuit(
         &scenario.circuit,
         &resolved,
         &ch.master,
         &ch.slave,
         ctrl_name,
-    );
-    let net = crate::pneumatics::Network::new(spec).map_err(circuit_error)?;
+    )
+    .ok_or_else(|| {
+        unsupported(
+            "controller",
+            "it reads a sensor or drives a valve outside its channel",
+        )
+    })?;
+    let spec = &channel.spec;
+    let net = crate::pneumatics::Network::from_resolved(spec, &channel.resolved)
+        .map_err(circuit_error)?;
     let ci = spec
         .controllers
         .iter()

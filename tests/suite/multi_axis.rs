@@ -921,3 +921,37 @@ fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances
         }
     }
 }
+
+#[test]
+fn a_channels_renumbered_references_are_what_resolving_it_gives() {
+    // The analysis resolves the whole circuit once and renumbers one channel's part from those
+    // indices (`channel_circuit`) instead of resolving the part by name again; the two must
+    // agree exactly, on every channel of the multi-channel gantries and on the one-channel
+    // rigs, where the part is the whole circuit.
+    use pneumatic_teleop::analysis::channel_circuit;
+    for f in [
+        "urdf/gantry_xy_5m.urdf",
+        "urdf/gantry_xyz_5m.urdf",
+        "urdf/teleop_5m.urdf",
+        "urdf/teleop_5m_distributed.urdf",
+    ] {
+        let rig = load_rig_file(&shipped(f)).unwrap();
+        let whole = rig.circuit.resolve().unwrap();
+        for ch in &rig.channels {
+            let ctrl = ch.controller.as_deref().unwrap();
+            let part = channel_circuit(&rig.circuit, &whole, &ch.master, &ch.slave, ctrl)
+                .unwrap_or_else(|| panic!("{f} {}", ch.name));
+            assert_eq!(
+                part.resolved,
+                part.spec.resolve().unwrap(),
+                "{f} {}",
+                ch.name
+            );
+            assert_eq!(part.spec.cylinders.len(), 2, "{f} {}", ch.name);
+            assert_eq!(part.spec.controllers.len(), 1, "{f} {}", ch.name);
+            if rig.channels.len() == 1 {
+                assert_eq!(part.spec, rig.circuit, "{f}");
+            }
+        }
+    }
+}

@@ -1,12 +1,12 @@
 //! Compiling a validated circuit into a [`Network`]: one step per element kind (cylinders,
-//! lines, valves, sensors, controllers, thermal chambers), each reading the indices of the
-//! [`ResolvedCircuit`] that validation produced; no name is looked up here.
+//! lines, valves, controllers, thermal chambers; the sensors are the resolved targets as they
+//! are), each reading the indices of the [`ResolvedCircuit`] that validation produced; no name is looked up here.
 
 use super::super::line_distributed::{self, Design, LineGas};
 use super::super::thermal::{self, ThermalGas};
 use super::{
     controller, line, ChamberSide, CircuitError, CircuitSpec, ControllerRes, CylRes, LineLump,
-    LineModel, LineRes, LinkRes, Network, NetworkFaults, SensorRes, ThermalRes, ValveRes,
+    LineModel, LineRes, LinkRes, Network, NetworkFaults, ThermalRes, ValveRes,
 };
 use crate::pneumatics::circuit::{LineSpec, ResolvedCircuit, SensorTarget};
 
@@ -111,11 +111,20 @@ impl LineAt<'_> {
 impl Network {
     /// Validates and compiles a circuit. `P_eq` is solved (eq. 17) for controllers without one.
     pub fn new(spec: &CircuitSpec) -> Result<Self, CircuitError> {
-        let resolved = spec.resolve()?;
+        Self::from_resolved(spec, &spec.resolve()?)
+    }
+
+    /// Compiles a circuit whose references are already resolved: `resolved` must be what
+    /// [`CircuitSpec::resolve`] gives for `spec` (as the per-channel analysis's renumbered
+    /// part, `analysis::channel_circuit`, is); [`Self::new`] resolves and calls this.
+    pub(crate) fn from_resolved(
+        spec: &CircuitSpec,
+        resolved: &ResolvedCircuit,
+    ) -> Result<Self, CircuitError> {
         let gas = spec.gas.clone();
         let rt = gas.rt();
         let mut nodes = Nodes::of(spec);
-        let cyl = compile_cylinders(spec, &resolved, &mut nodes);
+        let cyl = compile_cylinders(spec, resolved, &mut nodes);
         let line_gas = LineGas {
             rt,
             mu: gas.viscosity.value,
@@ -149,9 +158,9 @@ impl Network {
             };
             compile_line(&ctx, &at, &mut nodes, &mut lines);
         }
-        let valves = compile_valves(spec, &resolved);
-        let sensors = compile_sensors(&resolved);
-        let controllers = compile_controllers(spec, &resolved, &cyl, &valves)?;
+        let valves = compile_valves(spec, resolved);
+        let sensors = resolved.sensors.clone();
+        let controllers = compile_controllers(spec, resolved, &cyl, &valves)?;
         nodes.check_volumes()?;
         let tgas = ThermalGas {
             r: gas.r.value,
@@ -361,17 +370,6 @@ fn compile_valves(spec: &CircuitSpec, r: &ResolvedCircuit) -> Vec<ValveRes> {
             spool: v.spool.clone(),
             null_offset: v.imperfections.null_offset.value,
             underlap: v.imperfections.underlap.value,
-        })
-        .collect()
-}
-
-/// The sensors: a cylinder coordinate or a node pressure.
-fn compile_sensors(r: &ResolvedCircuit) -> Vec<SensorRes> {
-    r.sensors
-        .iter()
-        .map(|t| match *t {
-            SensorTarget::Cylinder(c) => SensorRes::Position(c),
-            SensorTarget::Node(n) => SensorRes::Pressure(n),
         })
         .collect()
 }

@@ -1,13 +1,14 @@
 //! Integration over a physics step: controller sampling (zero-order hold), RK4 sub-steps split at sample instants, clamps, state packing.
 
-use super::{controller, CylinderMotion, LineRes, Network, NetworkState, SensorRes, SpoolState};
+use super::{controller, CylinderMotion, LineRes, Network, NetworkState, SpoolState};
 use crate::numeric::Rk4;
+use crate::pneumatics::circuit::SensorTarget;
 
 impl Network {
     pub(super) fn sensor_value(&self, s: usize, state: &NetworkState, x: &[f64]) -> f64 {
         match self.sensors[s] {
-            SensorRes::Position(c) => x[c],
-            SensorRes::Pressure(n) => self.node_pressure(state, n, x),
+            SensorTarget::Cylinder(c) => x[c],
+            SensorTarget::Node(n) => self.node_pressure(state, n, x),
         }
     }
 

@@ -52,7 +52,7 @@
 //! model limits.
 
 use super::chamber::{self, ChamberSide};
-use super::circuit::{CircuitError, CircuitSpec, LineLump, LineModel};
+use super::circuit::{CircuitError, CircuitSpec, LineLump, LineModel, SensorTarget};
 use super::controller;
 use super::dual::Scalar;
 use super::fault::NetworkFaults;
@@ -127,12 +127,6 @@ struct ThermalRes {
     h: f64,
 }
 
-#[derive(Clone, Copy, Debug)]
-enum SensorRes {
-    Position(usize),
-    Pressure(usize),
-}
-
 /// A resolved controller.
 #[derive(Clone, Debug)]
 pub struct ControllerRes {
@@ -176,7 +170,8 @@ pub struct Network {
     /// Per node: its index in `thermal` (a thermal chamber's node), else `None`.
     node_thermal: Vec<Option<usize>>,
     tgas: super::thermal::ThermalGas,
-    sensors: Vec<SensorRes>,
+    /// The circuit's resolved sensor targets, as `CircuitSpec::resolve` gave them.
+    sensors: Vec<SensorTarget>,
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
     node_chambers: Vec<Vec<(usize, ChamberSide)>>,
@@ -579,16 +574,16 @@ impl Network {
     /// Node measured by pressure sensor `s` (`None` for a position sensor).
     pub fn sensor_node(&self, s: usize) -> Option<usize> {
         match self.sensors[s] {
-            SensorRes::Pressure(n) => Some(n),
-            SensorRes::Position(_) => None,
+            SensorTarget::Node(n) => Some(n),
+            SensorTarget::Cylinder(_) => None,
         }
     }
 
     /// Cylinder measured by position sensor `s` (`None` for a pressure sensor).
     pub fn sensor_cylinder(&self, s: usize) -> Option<usize> {
         match self.sensors[s] {
-            SensorRes::Position(c) => Some(c),
-            SensorRes::Pressure(_) => None,
+            SensorTarget::Cylinder(c) => Some(c),
+            SensorTarget::Node(_) => None,
         }
     }
 }
