@@ -3,8 +3,6 @@
 //! `a/b/c` forms use the vertex index; negative indices count from the end, as in OBJ). Other
 //! lines (normals, texture coordinates, groups, materials, comments) are ignored.
 
-use crate::scenario::config::Obstacle;
-use crate::scenario::error::ScenarioError;
 use std::path::Path;
 
 /// Most vertices or triangles a mesh obstacle may have (a larger file is refused).
@@ -85,40 +83,24 @@ pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
     })
 }
 
-/// Reads the mesh of every `mesh` obstacle of `obstacles` (paths relative to `base`), aligned
-/// with them (`None` for other kinds). Errors name the scenario file and the obstacle's key.
-pub(super) fn load_meshes(
-    obstacles: &[Obstacle],
-    file: &str,
-    base: &Path,
-) -> Result<Vec<Option<TriangleMesh>>, ScenarioError> {
-    obstacles
-        .iter()
-        .enumerate()
-        .map(|(i, o)| {
-            let Obstacle::Mesh(mesh) = o else {
-                return Ok(None);
-            };
-            let key = format!("slave.obstacles[{i}].file");
-            let path = base.join(&mesh.file);
-            let bad =
-                |m: String| ScenarioError::invalid(file, &key, format!("{}: {m}", path.display()));
-            let meta = std::fs::metadata(&path).map_err(|e| bad(e.to_string()))?;
-            if !meta.is_file() || meta.len() > super::MAX_SCENARIO_FILE_BYTES {
-                return Err(bad(format!(
-                    "not a regular file of at most {} bytes",
-                    super::MAX_SCENARIO_FILE_BYTES
-                )));
-            }
-            let text = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
-            parse_obj(&text).map(Some).map_err(bad)
-        })
-        .collect()
+/// Reads and parses the OBJ file at `path`: a regular file of at most
+/// [`super::MAX_SCENARIO_FILE_BYTES`]; errors start with the path.
+pub(super) fn read_obj(path: &Path) -> Result<TriangleMesh, String> {
+    let bad = |m: String| format!("{}: {m}", path.display());
+    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
+    if !meta.is_file() || meta.len() > super::MAX_SCENARIO_FILE_BYTES {
+        return Err(bad(format!(
+            "not a regular file of at most {} bytes",
+            super::MAX_SCENARIO_FILE_BYTES
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    parse_obj(&text).map_err(bad)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::parse_obj;
 
     #[test]
     fn quads_are_fanned_and_bad_lines_are_named() {

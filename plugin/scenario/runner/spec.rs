@@ -158,7 +158,7 @@ impl Scenario {
             p.check()
                 .map_err(|(k, m)| ScenarioError::invalid(file, &format!("hand_path.{k}"), m))?;
         }
-        let meshes = super::mesh::load_meshes(&config.slave.obstacles, file, base)?;
+        let meshes = super::obstacles::load_meshes(&config.slave.obstacles, file, base)?;
         let mut s = Self {
             file: file.to_string(),
             circuit: rig.circuit.clone(),

@@ -12,9 +12,10 @@
 
 use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
 use crate::scenario::error::ScenarioError;
-use crate::scenario::runner::mesh::TriangleMesh;
+use crate::scenario::runner::mesh::{read_obj, TriangleMesh};
 use rapier3d::prelude::{Pose, SharedShape};
 use serde::Deserialize;
+use std::path::Path;
 
 /// A fixed triangle mesh in world coordinates, read from a Wavefront OBJ file (`v` and `f`
 /// lines; `runner::mesh`), scaled by `scale` (default 1) and then moved by `offset` \[m\].
@@ -56,6 +57,16 @@ impl ObstacleKind for Mesh {
             at.positive("scale", k)?;
         }
         at.friction(self.friction)
+    }
+
+    fn load_mesh(
+        &self,
+        at: &FieldCheck<'_>,
+        base: &Path,
+    ) -> Result<Option<TriangleMesh>, ScenarioError> {
+        read_obj(&base.join(&self.file))
+            .map(Some)
+            .map_err(|m| at.invalid("file", m))
     }
 
     fn check_start(&self, site: &Site<'_>, mesh: Option<&TriangleMesh>) -> Result<(), String> {

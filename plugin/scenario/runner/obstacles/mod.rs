@@ -1,5 +1,5 @@
 //! What the slave touches, as Rapier bodies: one file per obstacle kind, each implementing
-//! [`ObstacleKind`] (its field checks, its start-overlap test, its Rapier bodies, colliders and
+//! [`ObstacleKind`] (its field checks, its triangles if it reads a file, its start-overlap test, its Rapier bodies, colliders and
 //! joints, and its reference load), and the held-slave vise. A new kind is a new file here
 //! with its TOML fields (a `Deserialize` struct) and an `ObstacleKind` impl, one variant of
 //! [`Obstacle`] wrapping it and one arm of [`Obstacle::kind`].
@@ -20,6 +20,7 @@ use rapier3d::prelude::{
     InteractionTestMode, PhysicsWorld, Pose, Real, RigidBodyBuilder, RigidBodyHandle, Rotation,
     Shape, SharedShape, Vector,
 };
+use std::path::Path;
 
 pub mod cuboid;
 pub mod mesh;
@@ -47,6 +48,16 @@ pub(crate) trait ObstacleKind {
     /// obstacle.
     fn check_start(&self, site: &Site<'_>, mesh: Option<&TriangleMesh>) -> Result<(), String>;
 
+    /// Reads the obstacle's triangles, if it has some (`mesh`; default: none), from a file
+    /// relative to the scenario's folder `base`; errors name the key through `at`.
+    fn load_mesh(
+        &self,
+        _at: &FieldCheck<'_>,
+        _base: &Path,
+    ) -> Result<Option<TriangleMesh>, ScenarioError> {
+        Ok(None)
+    }
+
     /// Inserts the obstacle's bodies, colliders and joints into `site.world` and records them in
     /// `site.built`.
     fn build(&self, site: &mut Site<'_>, mesh: Option<&TriangleMesh>) -> Result<(), String>;
@@ -71,6 +82,21 @@ impl Obstacle {
             Obstacle::SpringPlate(o) => o,
         }
     }
+}
+
+/// Reads the triangles of every obstacle that has some (the `mesh` kind,
+/// [`ObstacleKind::load_mesh`]; paths relative to `base`), aligned with `obstacles` (`None` for
+/// the other kinds). Errors name the scenario file and the obstacle's key.
+pub(super) fn load_meshes(
+    obstacles: &[Obstacle],
+    file: &str,
+    base: &Path,
+) -> Result<Vec<Option<TriangleMesh>>, ScenarioError> {
+    obstacles
+        .iter()
+        .enumerate()
+        .map(|(index, o)| o.kind().load_mesh(&FieldCheck { file, index }, base))
+        .collect()
 }
 
 /// The field checks of obstacle `index` of scenario `file`, each naming its key as
