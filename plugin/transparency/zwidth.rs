@@ -32,6 +32,7 @@
 pub use super::environment::{environment_loop, Environment};
 use crate::analysis::loops::{StiffnessLoop, Timing};
 use crate::analysis::plant::Load;
+use crate::numeric::{bisect, Stop};
 
 /// Whether the closed loop at `(kp [V/Pa], ks [N/m])` is stable with the master held by `hand`
 /// and the slave on `env`.
@@ -80,16 +81,13 @@ pub fn max_stable_ks(
     for i in 1..=n {
         let ks = lo0 * (ks_max / lo0).powf(i as f64 / n as f64);
         if !stable(ks) {
-            let (mut a, mut b) = (prev, ks);
-            while (b - a) > 1e-4 * b {
-                let m = 0.5 * (a + b);
-                if stable(m) {
-                    a = m;
-                } else {
-                    b = m;
-                }
-            }
-            return a;
+            // To 1e-4 relative width (about 10 halvings from the grid's 12 % step; the
+            // cap is never reached).
+            let stop = Stop::Relative {
+                rel: 1e-4,
+                max: 200,
+            };
+            return bisect(prev, ks, &stable, stop).0;
         }
         prev = ks;
     }

@@ -22,6 +22,28 @@ impl Scenario {
         self.check_fault_kind(i, &fault.kind)
     }
 
+    /// The index of the element `faults[i]` acts on (a leak's node, a stuck spool's valve, a
+    /// sensor fault's sensor; 0, unused, for the kinds without one). An unknown name, which
+    /// [`Self::check_fault`] refuses at load, is an error here too, not a silent index 0.
+    pub(super) fn fault_target(&self, i: usize, fault: &Fault) -> Result<usize, ScenarioError> {
+        let c = &self.circuit;
+        let (what, index) = match &fault.kind {
+            FaultKind::Leak { node, .. } => ("node", c.node_index(node)),
+            FaultKind::StuckSpool { valve, .. } => ("valve", c.valve_index(valve)),
+            FaultKind::SensorBias { sensor, .. }
+            | FaultKind::SensorNoise { sensor, .. }
+            | FaultKind::SensorDropout { sensor } => ("sensor", c.sensor_index(sensor)),
+            _ => return Ok(0),
+        };
+        index.ok_or_else(|| {
+            ScenarioError::invalid(
+                &self.file,
+                &format!("faults[{i}].{what}"),
+                format!("no such {what} in the circuit"),
+            )
+        })
+    }
+
     /// Checks the keys of `faults[i]`'s kind `kind`: one match arm per kind, names against the
     /// circuit, values against their ranges.
     fn check_fault_kind(&self, i: usize, kind: &FaultKind) -> Result<(), ScenarioError> {

@@ -2,9 +2,9 @@
 
 use super::obstacles::{build_obstacles, Built, G_OBSTACLE, G_RIG};
 use super::{
-    build_rig, ChannelInstance, Drive, FaultKind, Group, HashMap, InteractionGroups,
-    InteractionTestMode, OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem, ProxySet,
-    Real, RigInstance, RigidBodyHandle, Scenario, ScenarioError, TraceRow, Vector, WorldClock,
+    build_rig, ChannelInstance, Drive, Group, HashMap, InteractionGroups, InteractionTestMode,
+    OperatorConfig, OperatorState, PhysicsWorld, PneumaticSystem, ProxySet, Real, RigInstance,
+    RigidBodyHandle, Scenario, ScenarioError, TraceRow, Vector, WorldClock,
 };
 
 /// A running simulation.
@@ -183,7 +183,13 @@ impl Simulation {
             .channels
             .iter()
             .position(|c| c.name == ch.name)
-            .unwrap_or(0);
+            .ok_or_else(|| {
+                ScenarioError::invalid(
+                    f,
+                    "channel",
+                    format!("the rig has no channel `{}`", ch.name),
+                )
+            })?;
         let chi = rig.channels[channel].clone();
         set_rig_groups(&rig, &ch.end_effector, &mut world);
         let x_m0 = rig.system.positions()[chi.master];
@@ -286,6 +292,12 @@ impl Simulation {
             }
             None => None,
         };
+        let fault_target = cfg
+            .faults
+            .iter()
+            .enumerate()
+            .map(|(i, fault)| scenario.fault_target(i, fault))
+            .collect::<Result<Vec<_>, _>>()?;
         // Initial hand at the master.
         Ok(Self {
             world,
@@ -298,22 +310,7 @@ impl Simulation {
             controller_switched: false,
             _built: built,
             fault_active: vec![false; cfg.faults.len()],
-            fault_target: cfg
-                .faults
-                .iter()
-                .map(|fault| {
-                    let c = &scenario.circuit;
-                    match &fault.kind {
-                        FaultKind::Leak { node, .. } => c.node_index(node),
-                        FaultKind::StuckSpool { valve, .. } => c.valve_index(valve),
-                        FaultKind::SensorBias { sensor, .. }
-                        | FaultKind::SensorNoise { sensor, .. }
-                        | FaultKind::SensorDropout { sensor } => c.sensor_index(sensor),
-                        _ => Some(0),
-                    }
-                    .unwrap_or(0)
-                })
-                .collect(),
+            fault_target,
             faults_active: 0,
             drives,
             game,
