@@ -4,6 +4,7 @@
 use super::xml::{required_name, At};
 use super::{
     bad, elements, parse_vec, HashMap, HashSet, JointInfo, JointKind, LinkInfo, Node, RigError,
+    UrdfDocument,
 };
 
 pub(super) fn parse_link(file: &str, node: Node) -> Result<LinkInfo, RigError> {
@@ -390,7 +391,7 @@ pub(super) fn check_topology(
     Ok(())
 }
 
-/// Reads the text with urdf-rs, once: the robot the rig is built from (`rig::build`,
+/// Reads the text with urdf-rs, once: the document whose robot the rig is built from (`rig::build`,
 /// `rapier3d_urdf::UrdfRobot::from_robot`), checked to hold the same links and joints in the
 /// same order as this loader read.
 ///
@@ -408,7 +409,7 @@ pub(super) fn read_with_urdf_rs(
     robot_name: &str,
     links: &[LinkInfo],
     joints: &[JointInfo],
-) -> Result<urdf_rs::Robot, RigError> {
+) -> Result<UrdfDocument, RigError> {
     let err = |message: String| RigError::Invalid {
         file: file.to_string(),
         element: "robot".into(),
@@ -434,7 +435,10 @@ pub(super) fn read_with_urdf_rs(
             "urdf-rs reads different links or joints than this loader".into(),
         ));
     }
-    Ok(robot)
+    Ok(UrdfDocument {
+        text: text.to_string(),
+        robot,
+    })
 }
 
 // ---------------------------------------------------------------------------------------------

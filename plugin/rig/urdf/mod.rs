@@ -399,15 +399,12 @@ pub fn load_rig_str(text: &str, file_label: &str) -> Result<RigDescription, RigE
         None => (empty_circuit(), Vec::new()),
     };
 
-    let robot = read_with_urdf_rs(file, text, &robot_name, &links, &joints)?;
+    let urdf = read_with_urdf_rs(file, text, &robot_name, &links, &joints)?;
 
     Ok(RigDescription {
         file: file.to_string(),
         robot_name,
-        urdf: UrdfDocument {
-            text: text.to_string(),
-            robot,
-        },
+        urdf,
         links,
         joints,
         circuit,
