@@ -17,6 +17,13 @@
 
 use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
+/// Gas temperatures accepted \[K\], `[100, 1000]`, for `T` and `T_0`. Below 100 K air at the
+/// rig's pressures condenses (nitrogen saturates at ≈ 100 K at 7.5 bar, oxygen above that) and
+/// the ideal-gas law is off by ≈ 10 % before it does; at a few kelvin the model is
+/// meaningless. Above 1000 K the constant κ = 1.4 and the constant viscosity are wrong by 5 %
+/// and 2.5× (Sutherland), and no seal or line of a pneumatic rig survives (NBR ≤ 400 K).
+pub const GAS_TEMPERATURE: Bound = Bound::Closed(100.0, 1000.0);
+
 param_table! {
     /// Gas properties. All SI.
     #[derive(Clone, Debug, PartialEq)]
@@ -25,8 +32,8 @@ param_table! {
             /// Specific gas constant `R` [J/(kg·K)], > 0.
             r: "r", "J/(kg*K)", Bound::Positive, Some("r"),
                 Param::new(287.05, Source::Standard("dry air, R = 287.05 J/(kg·K)"));
-            /// Gas temperature `T` \[K\] (isothermal), > 0.
-            temperature: "temperature", "K", Bound::Positive, Some("temperature"),
+            /// Gas temperature `T` \[K\] (isothermal), in \[100, 1000\] ([`GAS_TEMPERATURE`]).
+            temperature: "temperature", "K", GAS_TEMPERATURE, Some("temperature"),
                 Param::new(
                     293.15,
                     Source::Assumption("isothermal at 20 °C (paper §3.2: isothermal operation)"),
@@ -37,8 +44,8 @@ param_table! {
             /// ISO 8778 reference density `ρ_0` [kg/m³], > 0.
             rho0: "rho0", "kg/m^3", Bound::Positive, Some("rho0"),
                 Param::new(1.185, Source::Standard("ISO 8778 reference density 1.185 kg/m³"));
-            /// ISO 8778 reference temperature `T_0` \[K\], > 0.
-            t0: "t0", "K", Bound::Positive, Some("t0"),
+            /// ISO 8778 reference temperature `T_0` \[K\], in \[100, 1000\] ([`GAS_TEMPERATURE`]).
+            t0: "t0", "K", GAS_TEMPERATURE, Some("t0"),
                 Param::new(293.15, Source::Standard("ISO 8778 reference temperature 293.15 K"));
             /// Ratio of specific heats `κ = c_p/c_v` \[-\], in `(1, 1.7)`; used where heat
             /// exchange is modelled (distributed lines, [`super::line_distributed`]). Not read

@@ -17,14 +17,24 @@
 
 use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
 
+/// Largest hand stiffness `k_h` accepted \[N/m\]: 5e4 N/m, ten times the stiffest human arm
+/// endpoint stiffness measured (a few kN/m, Mussa-Ivaldi, Hogan & Bizzi 1985). It also keeps
+/// the force Rapier is handed, `k_h` times a hand displacement within the world's reach
+/// (`rig::gate::REACH`, 1 km, both ways), at most `rig::gate::MAX_FORCE` = 1e8 N.
+pub const MAX_HAND_STIFFNESS: f64 = 5e4;
+
+/// Hand mass bounds \[kg\]: from 1 g (a fingertip on a haptic handle) to 100 kg (a whole arm and
+/// more); outside it is a unit error, not a hand.
+pub const HAND_MASS: Bound = Bound::Closed(1e-3, 100.0);
+
 param_table! {
     /// Hand parameters. All SI.
     #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
     #[derive(Clone, Debug, PartialEq)]
     pub struct HandParams {
         params {
-            /// Hand mass `m_h` \[kg\], > 0.
-            mass: "mass", "kg", Bound::Positive, None,
+            /// Hand mass `m_h` \[kg\], in \[1e-3, 100\] ([`HAND_MASS`]).
+            mass: "mass", "kg", HAND_MASS, None,
                 Param::new(
                     0.5,
                     Source::Assumption(
@@ -38,8 +48,8 @@ param_table! {
                     5.0,
                     Source::Assumption("5 N·s/m, same range (Speich et al. 2005, paper ref. [13])"),
                 );
-            /// Hand stiffness `k_h` [N/m], > 0.
-            stiffness: "stiffness", "N/m", Bound::Positive, None,
+            /// Hand stiffness `k_h` [N/m], in (0, 5e4] ([`MAX_HAND_STIFFNESS`]).
+            stiffness: "stiffness", "N/m", Bound::PositiveAtMost(MAX_HAND_STIFFNESS), None,
                 Param::new(
                     500.0,
                     Source::Assumption(

@@ -94,6 +94,15 @@ pub enum Bound {
 /// before that; the bound exists to refuse typos such as `1e12`.
 pub const MAX_PRESSURE: f64 = 1e8;
 
+/// Smallest absolute pressure accepted for reservoirs, initial pressures and `P_eq` \[Pa\]:
+/// 1 kPa (10 mbar). Absolute, so it must be above vacuum; below 1 kPa the mean free path of
+/// air (68 nm at 1 atm, inversely proportional to pressure: 7 µm at 1 kPa) approaches a valve
+/// orifice's size (0.1–1 mm) and the continuum flow law (ISO 6358) no longer holds.
+pub const MIN_PRESSURE: f64 = 1e3;
+
+/// The bound of every absolute pressure parameter: `[MIN_PRESSURE, MAX_PRESSURE]`.
+pub const PRESSURE: Bound = Bound::Closed(MIN_PRESSURE, MAX_PRESSURE);
+
 /// Shortest cylinder stroke accepted \[m\]: 1 mm. A shorter stroke makes the chamber volumes
 /// indistinguishable from the dead volume and the gas-spring stiffness `A_p²·P/V_d` the only
 /// effect; a micrometre stroke is a unit error (µm for mm).

@@ -13,6 +13,7 @@
 
 pub mod build;
 pub mod error;
+pub mod gate;
 pub mod urdf;
 
 pub use error::RigError;

@@ -21,7 +21,7 @@
 
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{param_table, visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
-use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_PRESSURE, MAX_STROKE, MIN_STROKE};
+use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MIN_STROKE, PRESSURE};
 use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
@@ -38,10 +38,10 @@ param_table! {
         /// Unique name, referenced by valves.
         pub name: String,
         params {
-            /// Absolute pressure \[Pa\], in `(0, 1e8]` ([`super::params::MAX_PRESSURE`],
+            /// Absolute pressure \[Pa\], in `[1e3, 1e8]` ([`super::params::PRESSURE`]: 10 mbar to
             /// 1000 bar). Required in the rig file; the default (ambient) is the exhaust of the
             /// circuits built in code.
-            pressure: "pressure", "Pa", Bound::PositiveAtMost(MAX_PRESSURE), Some("pressure"),
+            pressure: "pressure", "Pa", PRESSURE, Some("pressure"),
                 Param::new(101_325.0, Source::Standard("ISO 2533 standard atmosphere, 101 325 Pa"));
         }
     }
@@ -284,7 +284,7 @@ param_table! {
             period: "period", "s", Bound::Positive, Some("period"),
                 Param::new(1e-3, Source::Paper("§6: control cycle 1 kHz"));
         }
-        /// Bias pressure `P_eq` \[Pa\], in `(0, 1e8]`; `None` = solve paper eq. 17 from valve
+        /// Bias pressure `P_eq` \[Pa\], in `[1e3, 1e8]` ([`super::params::PRESSURE`]); `None` = solve paper eq. 17 from valve
         /// 1's parameters (its row is the table's last, without a default).
         pub p_eq: Option<Param>,
         /// Area used to turn force into pressure difference \[m²\]; `None` = the master
@@ -296,7 +296,7 @@ param_table! {
     extra [ParamDef {
         name: "p_eq",
         unit: "Pa",
-        bound: Bound::PositiveAtMost(MAX_PRESSURE),
+        bound: PRESSURE,
         attr: Some("p_eq"),
         default: None,
         field: |c| c.p_eq.as_mut(),

@@ -11,7 +11,7 @@ use super::{
     ResolvedCircuit, SensorKind, SensorTarget, ValveEnds, MAX_DISTRIBUTED_SEGMENTS,
     MAX_LINE_SEGMENTS,
 };
-use crate::pneumatics::params::{Bound, BoundChecker, BoundViolation, MAX_PRESSURE};
+use crate::pneumatics::params::{BoundChecker, BoundViolation, PRESSURE};
 
 /// The first name of `names` that repeats, as a [`CircuitError::Duplicate`] of `kind`.
 fn check_unique<'a>(
@@ -335,12 +335,28 @@ impl CircuitSpec {
         checker.first_error.map_or(Ok(()), |e| Err(e.into()))
     }
 
-    /// Every valve's supply above its exhaust.
+    /// The range `[exhaust, supply]` \[Pa\] of the pressures valve `valve`'s supply port may
+    /// hold: its exhaust reservoir's pressure (a vented supply) up to its supply reservoir's.
+    /// The one cross-parameter pressure rule: the circuit's check (rig files and overrides)
+    /// requires the range to be non-empty (supply above exhaust), and a supply-loss fault's
+    /// pressure must lie in it. `None`: no such valve, or a reservoir name that does not resolve.
+    pub fn supply_range(&self, valve: &str) -> Option<(f64, f64)> {
+        let va = self.valves.iter().find(|v| v.name == valve)?;
+        let p = |name: &str| {
+            self.reservoirs
+                .iter()
+                .find(|r| r.name == name)
+                .map(|r| r.pressure.value)
+        };
+        Some((p(&va.exhaust)?, p(&va.supply)?))
+    }
+
+    /// Every valve's supply above its exhaust ([`Self::supply_range`] not empty).
     fn check_reservoir_pressures(&self, valves: &[ValveEnds]) -> Result<(), CircuitError> {
         for (va, ends) in self.valves.iter().zip(valves) {
             let s = &self.reservoirs[ends.supply];
             let e = &self.reservoirs[ends.exhaust];
-            if s.pressure.value <= e.pressure.value {
+            if self.supply_range(&va.name).is_none_or(|(lo, hi)| hi <= lo) {
                 return Err(CircuitError::Inconsistent {
                     kind: "valve",
                     element: va.name.clone(),
@@ -354,12 +370,12 @@ impl CircuitSpec {
         Ok(())
     }
 
-    /// The initial pressure, if given, within `(0, MAX_PRESSURE]`.
+    /// The initial pressure, if given, within [`PRESSURE`].
     fn check_initial_pressure(&self) -> Result<(), CircuitError> {
         let Some(p) = self.initial_pressure else {
             return Ok(());
         };
-        let b = Bound::PositiveAtMost(MAX_PRESSURE);
+        let b = PRESSURE;
         if b.admits(p) {
             return Ok(());
         }

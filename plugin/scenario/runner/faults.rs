@@ -1,6 +1,7 @@
 //! Fault modes: the checks of a scenario's `[[faults]]` and their switching during a run.
 
 use super::{Fault, FaultKind, Scenario, ScenarioError, Simulation};
+use crate::pneumatics::params::PRESSURE;
 
 impl Scenario {
     /// Checks `faults[i]`: its start and duration, then its kind's own keys.
@@ -51,9 +52,7 @@ impl Scenario {
             }
             FaultKind::SupplyLoss { pressure } => {
                 if let Some(p) = pressure {
-                    if !(p.is_finite() && *p > 0.0) {
-                        return bad("pressure", format!("{p} Pa must be finite and > 0"));
-                    }
+                    self.check_supply_loss(i, *p)?;
                 }
             }
             FaultKind::Leak {
@@ -116,6 +115,39 @@ impl Scenario {
                     sensor,
                     c.sensors.iter().map(|s| s.name.as_str()).collect(),
                 )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// A supply-loss fault's remaining pressure `p` \[Pa abs\] (`faults[i].pressure`): an
+    /// absolute pressure within the parameters' bound, and for every valve of the circuit
+    /// within [`CircuitSpec::supply_range`](crate::pneumatics::CircuitSpec::supply_range):
+    /// not above the supply it replaces (a loss), not below the exhaust (a vented line
+    /// at the most; below it the "supply" would be a vacuum pump).
+    fn check_supply_loss(&self, i: usize, p: f64) -> Result<(), ScenarioError> {
+        let bad = |m: String| {
+            Err(ScenarioError::invalid(
+                &self.file,
+                &format!("faults[{i}].pressure"),
+                m,
+            ))
+        };
+        if !PRESSURE.admits(p) {
+            return bad(format!("{p} Pa must be {}", PRESSURE.describe()));
+        }
+        for va in &self.circuit.valves {
+            let Some((lo, hi)) = self.circuit.supply_range(&va.name) else {
+                continue;
+            };
+            if !(lo..=hi).contains(&p) {
+                return bad(format!(
+                    "{p} Pa is outside valve `{}`'s range [{lo}, {hi}] Pa: a supply loss \
+                     lowers the supply `{}` ({hi} Pa) at most to the exhaust `{}` ({lo} Pa)",
+                    va.name, va.supply, va.exhaust
+                ));
             }
         }
         Ok(())

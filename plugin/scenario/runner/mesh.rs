@@ -3,6 +3,8 @@
 //! `a/b/c` forms use the vertex index; negative indices count from the end, as in OBJ). Other
 //! lines (normals, texture coordinates, groups, materials, comments) are ignored.
 
+use super::obstacles::FieldCheck;
+use crate::rig::gate;
 use crate::scenario::config::Obstacle;
 use crate::scenario::error::ScenarioError;
 use std::path::Path;
@@ -36,6 +38,7 @@ pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
                         .ok()
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| at(format!("`{t}` is not a finite number")))?;
+                    gate::scalar(*c).map_err(&at)?;
                 }
                 vertices.push(p);
             }
@@ -111,7 +114,9 @@ pub(super) fn load_meshes(
                 )));
             }
             let text = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
-            parse_obj(&text).map(Some).map_err(bad)
+            let m = parse_obj(&text).map_err(bad)?;
+            mesh.check_geometry(&FieldCheck { file, index: i }, &m)?;
+            Ok(Some(m))
         })
         .collect()
 }

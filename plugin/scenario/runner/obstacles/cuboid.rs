@@ -11,8 +11,8 @@
 //! At t = 0 the box must not intersect the end effector. Limitations: the floor is a 10 m ×
 //! 10 m slab under the box's initial bottom face; only a rotation about z.
 
-use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
-use crate::pneumatics::params::Bound;
+use super::{vector, FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{
@@ -82,14 +82,14 @@ impl Cuboid {
 
 impl ObstacleKind for Cuboid {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.each("centre", &self.centre, FINITE)?;
-        at.each("half_extents", &self.half_extents, Bound::Positive)?;
+        at.each("centre", &self.centre, gate::position)?;
+        at.each("half_extents", &self.half_extents, gate::size)?;
         if let Some(y) = self.yaw_deg {
-            at.finite("yaw_deg", y)?;
+            at.gate("yaw_deg", y, gate::scalar)?;
         }
         at.friction(self.friction)?;
         if let Some(m) = self.mass {
-            at.positive("mass", m)?;
+            at.gate("mass", m, gate::mass)?;
         }
         match (self.mass, self.floor_friction) {
             (None, Some(_)) => Err(at.invalid(

@@ -10,7 +10,8 @@
 //! At t = 0 the mesh must not intersect the end effector. Limitations: fixed only; at most
 //! [`crate::scenario::runner::mesh::MAX_MESH_ELEMENTS`] vertices or triangles.
 
-use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
+use super::{vector, FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{Pose, SharedShape};
@@ -32,15 +33,44 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// The file's vertices scaled and moved \[m\], as handed to Rapier.
+    fn placed(&self, m: &TriangleMesh) -> Vec<[f64; 3]> {
+        let (k, d) = (self.scale.unwrap_or(1.0), self.offset.unwrap_or([0.0; 3]));
+        m.vertices
+            .iter()
+            .map(|p| [p[0] * k + d[0], p[1] * k + d[1], p[2] * k + d[2]])
+            .collect()
+    }
+
+    /// The loaded mesh `m` through the numeric gate: `scale` and `offset` first, then every
+    /// vertex as placed within the world's reach (`scale` named when the scaled vertex is
+    /// already beyond it, else `offset`), then at least one triangle of non-zero area in
+    /// Rapier's `f32` (else `file`: the mesh is no surface).
+    pub(crate) fn check_geometry(
+        &self,
+        at: &FieldCheck<'_>,
+        m: &TriangleMesh,
+    ) -> Result<(), ScenarioError> {
+        self.check(at)?;
+        let k = self.scale.unwrap_or(1.0);
+        let placed = self.placed(m);
+        if let Err(msg) = gate::vertices(&placed) {
+            let scaled = m.vertices.iter().flatten().map(|c| c * k);
+            let key = if scaled.map(gate::position).any(|r| r.is_err()) {
+                "scale"
+            } else {
+                "offset"
+            };
+            return Err(at.invalid(key, format!("{}: {msg}", self.file)));
+        }
+        gate::triangles(&placed, &m.triangles)
+            .map_err(|msg| at.invalid("file", format!("{}: {msg}", self.file)))
+    }
+
     /// Pose and shape of the loaded triangles `mesh`, scaled and moved.
     fn solid(&self, mesh: Option<&TriangleMesh>) -> Result<(Pose, SharedShape), String> {
         let m = mesh.ok_or("mesh not loaded")?;
-        let (k, d) = (self.scale.unwrap_or(1.0), self.offset.unwrap_or([0.0; 3]));
-        let verts = m
-            .vertices
-            .iter()
-            .map(|p| vector(&[p[0] * k + d[0], p[1] * k + d[1], p[2] * k + d[2]]))
-            .collect();
+        let verts = self.placed(m).iter().map(vector).collect();
         let shape = SharedShape::trimesh(verts, m.triangles.clone())
             .map_err(|e| format!("the mesh is not a valid triangle mesh: {e:?}"))?;
         Ok((Pose::IDENTITY, shape))
@@ -50,10 +80,10 @@ impl Mesh {
 impl ObstacleKind for Mesh {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
         if let Some(o) = &self.offset {
-            at.each("offset", o, FINITE)?;
+            at.each("offset", o, gate::position)?;
         }
         if let Some(k) = self.scale {
-            at.positive("scale", k)?;
+            at.gate("scale", k, gate::positive)?;
         }
         at.friction(self.friction)
     }

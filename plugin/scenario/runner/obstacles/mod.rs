@@ -98,14 +98,10 @@ impl FieldCheck<'_> {
         }
     }
 
-    /// `v` finite.
-    pub(crate) fn finite(&self, k: &str, v: f64) -> Result<(), ScenarioError> {
-        self.bound(k, v, FINITE)
-    }
-
-    /// `v` finite and > 0.
-    pub(crate) fn positive(&self, k: &str, v: f64) -> Result<(), ScenarioError> {
-        self.bound(k, v, Bound::Positive)
+    /// `v` (field `k`) through the numeric gate `g` ([`crate::rig::gate`]: what reaches
+    /// Rapier's `f32`).
+    pub(crate) fn gate(&self, k: &str, v: f64, g: Gate) -> Result<(), ScenarioError> {
+        g(v).map_err(|m| self.invalid(k, m))
     }
 
     /// `v` finite and ≥ 0.
@@ -113,11 +109,11 @@ impl FieldCheck<'_> {
         self.bound(k, v, Bound::NonNegative)
     }
 
-    /// Every component of the vector `a` within `b`, named `k[j]`.
-    pub(crate) fn each(&self, k: &str, a: &[f64; 3], b: Bound) -> Result<(), ScenarioError> {
+    /// Every component of the vector `a` through the numeric gate `g`, named `k[j]`.
+    pub(crate) fn each(&self, k: &str, a: &[f64; 3], g: Gate) -> Result<(), ScenarioError> {
         a.iter()
             .enumerate()
-            .try_for_each(|(j, v)| self.bound(&format!("{k}[{j}]"), *v, b))
+            .try_for_each(|(j, v)| self.gate(&format!("{k}[{j}]"), *v, g))
     }
 
     /// An optional `friction` coefficient, ≥ 0.
@@ -126,8 +122,8 @@ impl FieldCheck<'_> {
     }
 }
 
-/// Any finite value.
-pub(crate) const FINITE: Bound = Bound::Open(f64::NEG_INFINITY, f64::INFINITY);
+/// One function of the numeric gate ([`crate::rig::gate`]): the bound in words if violated.
+pub(crate) type Gate = fn(f64) -> Result<(), String>;
 
 /// What the slave end effector touches, as built.
 #[derive(Clone, Debug, Default)]

@@ -11,7 +11,8 @@
 //! effector can touch it. At t = 0 every corner of the end effector's bounding box must lie on
 //! the outer side (1 µm tolerance). Limitations: infinite in extent; fixed.
 
-use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
+use super::{vector, FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{Pose, SharedShape, Vector};
@@ -39,8 +40,8 @@ impl Plane {
 
 impl ObstacleKind for Plane {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.each("point", &self.point, FINITE)?;
-        at.each("normal", &self.normal, FINITE)?;
+        at.each("point", &self.point, gate::position)?;
+        at.each("normal", &self.normal, gate::scalar)?;
         let len = self.normal.iter().map(|v| v * v).sum::<f64>().sqrt();
         if len <= 1e-12 {
             return Err(at.invalid("normal", "the normal must not be zero".into()));

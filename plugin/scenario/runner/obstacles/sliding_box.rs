@@ -12,6 +12,7 @@
 //! axis); it must not lie behind the slave's start.
 
 use super::{FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{
@@ -35,11 +36,11 @@ pub struct SlidingBox {
 
 impl ObstacleKind for SlidingBox {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.finite("position", self.position)?;
-        at.positive("mass", self.mass)?;
+        at.gate("position", self.position, gate::position)?;
+        at.gate("mass", self.mass, gate::mass)?;
         at.non_negative("friction", self.friction)?;
         if let Some(s) = self.size {
-            at.positive("size", s)?;
+            at.gate("size", s, gate::size)?;
         }
         Ok(())
     }

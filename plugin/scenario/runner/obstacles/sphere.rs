@@ -6,7 +6,8 @@
 //!
 //! At t = 0 the sphere must not intersect the end effector. Limitations: fixed only.
 
-use super::{vector, FieldCheck, ObstacleKind, Site, FINITE};
+use super::{vector, FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{Pose, Real, SharedShape};
@@ -36,8 +37,8 @@ impl Sphere {
 
 impl ObstacleKind for Sphere {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.each("centre", &self.centre, FINITE)?;
-        at.positive("radius", self.radius)?;
+        at.each("centre", &self.centre, gate::position)?;
+        at.gate("radius", self.radius, gate::size)?;
         at.friction(self.friction)
     }
 

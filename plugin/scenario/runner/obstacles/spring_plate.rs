@@ -12,6 +12,7 @@
 //! the axis; it must not lie behind the slave's start.
 
 use super::{FieldCheck, ObstacleKind, Site};
+use crate::rig::gate;
 use crate::scenario::error::ScenarioError;
 use crate::scenario::runner::mesh::TriangleMesh;
 use rapier3d::prelude::{
@@ -36,11 +37,11 @@ pub struct SpringPlate {
 
 impl ObstacleKind for SpringPlate {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.finite("position", self.position)?;
-        at.positive("stiffness", self.stiffness)?;
+        at.gate("position", self.position, gate::position)?;
+        at.gate("stiffness", self.stiffness, gate::positive)?;
         at.non_negative("damping", self.damping)?;
         if let Some(m) = self.mass {
-            at.positive("mass", m)?;
+            at.gate("mass", m, gate::mass)?;
         }
         Ok(())
     }

@@ -26,7 +26,7 @@ pub struct Wall {
 
 impl ObstacleKind for Wall {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
-        at.finite("position", self.position)
+        at.gate("position", self.position, crate::rig::gate::position)
     }
 
     fn check_start(&self, site: &Site<'_>, _: Option<&TriangleMesh>) -> Result<(), String> {
