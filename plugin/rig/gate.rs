@@ -115,14 +115,14 @@ pub fn force(f: f64) -> Result<(), String> {
     within(f, Bound::Closed(-MAX_FORCE, MAX_FORCE), "N (a force)")
 }
 
-/// A moment of inertia \[kg·m²\] (a diagonal entry ≥ 0, a product of inertia any sign): finite
-/// within [`MAX_MAGNITUDE`].
-pub fn inertia(i: f64, diagonal: bool) -> Result<(), String> {
-    if diagonal {
-        within(i, Bound::Closed(0.0, MAX_MAGNITUDE), "kg*m^2")
-    } else {
-        scalar(i)
-    }
+/// A principal-axis entry of an inertia tensor \[kg·m²\] (`ixx`, `iyy`, `izz`): in
+/// `[0, MAX_MAGNITUDE]` (products of inertia, any sign, go through [`scalar`]).
+pub fn inertia(i: f64) -> Result<(), String> {
+    within(
+        i,
+        Bound::Closed(0.0, MAX_MAGNITUDE),
+        "kg*m^2 (a moment of inertia)",
+    )
 }
 
 /// Every vertex coordinate of a mesh, as Rapier will see it (after scale and offset),
@@ -136,10 +136,12 @@ pub fn vertices(points: &[[f64; 3]]) -> Result<(), String> {
     Ok(())
 }
 
-/// A triangle mesh is a surface: at least one triangle has a non-zero area once its vertices
-/// are rounded to `f32` (as Rapier stores them). `points` are world positions \[m\].
+/// A triangle mesh is a surface: at least one triangle has a non-zero area in `f32`, as
+/// Rapier stores and computes it (vertices rounded to `f32`, the cross product of two edges in
+/// `f32`: a triangle of 1e-30 m edges has an area that underflows to 0). `points` are world
+/// positions \[m\]; every index of `tris` must be in range.
 pub fn triangles(points: &[[f64; 3]], tris: &[[u32; 3]]) -> Result<(), String> {
-    let f = |i: u32| points[i as usize].map(|c| f64::from(c as f32));
+    let f = |i: u32| points[i as usize].map(|c| c as f32);
     let any_area = tris.iter().any(|t| {
         let (a, b, c) = (f(t[0]), f(t[1]), f(t[2]));
         let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];

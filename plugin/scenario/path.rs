@@ -22,6 +22,7 @@
 //! - `table`: `points = [[t, dx, dy, dz], …]` \[s, m\], piecewise linear, strictly increasing
 //!   `t`, constant outside.
 
+use crate::rig::gate;
 use serde::Deserialize;
 
 /// A world-space hand path (module docs). Displacements \[m\], times \[s\], frequency \[Hz\].
@@ -171,7 +172,8 @@ impl HandPath {
         (x0 + dot(axis, d), dot(axis, v))
     }
 
-    /// Checks finiteness, durations, frequency, normal and table ordering; returns the
+    /// Checks finiteness, positions within the world's reach ([`gate::position`]), durations,
+    /// frequency, normal and table ordering; returns the
     /// offending field and why.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
         let finite3 = |name: &'static str, v: &[f64]| {
@@ -180,6 +182,12 @@ impl HandPath {
             } else {
                 Err((name, format!("{v:?} is not finite")))
             }
+        };
+        // Displacements of the hand [m]: within the world's reach (the numeric gate).
+        let pos3 = |name: &'static str, v: &[f64]| {
+            v.iter()
+                .try_for_each(|x| gate::position(*x))
+                .map_err(|m| (name, m))
         };
         let positive = |name: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -194,7 +202,7 @@ impl HandPath {
                 start,
                 duration,
             } => {
-                finite3("to", to)?;
+                pos3("to", to)?;
                 finite3("start", &[*start])?;
                 positive("duration", *duration)
             }
@@ -205,7 +213,7 @@ impl HandPath {
                 start,
                 turns,
             } => {
-                finite3("centre", centre)?;
+                pos3("centre", centre)?;
                 finite3("start", &[*start])?;
                 positive("frequency", *frequency)?;
                 if let Some(k) = turns {
@@ -231,7 +239,8 @@ impl HandPath {
                     return Err(("points", "table has no points".into()));
                 }
                 for p in points {
-                    finite3("points", p)?;
+                    finite3("points", &p[..1])?;
+                    pos3("points", &p[1..])?;
                 }
                 for w in points.windows(2) {
                     if w[1][0] <= w[0][0] {

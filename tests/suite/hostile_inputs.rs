@@ -915,3 +915,241 @@ fn contradictory_slave_settings_are_refused() {
     let r = pneumatic_teleop::scenario::run(&sc, |_| {});
     assert!(r.is_ok(), "{:?}", r.err());
 }
+
+// ---- issue 27: the numeric gate (rig::gate) and the parameters' physical bounds ---------------
+
+/// The shipped mesh-wall scenario's folder (its `file` and `rig` are relative to it).
+fn mesh_scenario_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/multi_axis")
+}
+
+/// The shipped mesh-wall scenario with its obstacle line replaced by `obstacle`.
+fn mesh_scenario(obstacle: &str) -> String {
+    let dir = mesh_scenario_dir();
+    let text = std::fs::read_to_string(dir.join("gantry_mesh_wall_5m.toml")).unwrap();
+    let from = "obstacles = [{ kind = \"mesh\", file = \"../../meshes/wall45.obj\" }]";
+    assert!(text.contains(from), "test bug: obstacle line not found");
+    text.replace(from, &format!("obstacles = [{obstacle}]"))
+}
+
+/// The key of the error loading `text` from the mesh scenario's folder.
+fn mesh_scenario_key(text: &str) -> (String, String) {
+    match Scenario::from_str(text, SCENARIO_LABEL, &mesh_scenario_dir()) {
+        Err(e @ ScenarioError::Invalid { .. }) => {
+            let shown = e.to_string();
+            let ScenarioError::Invalid { key, .. } = e else {
+                unreachable!()
+            };
+            (key, shown)
+        }
+        other => panic!("expected ScenarioError::Invalid, got {other:?}"),
+    }
+}
+
+/// An OBJ file of `text` in a fresh temporary folder; its absolute path.
+fn temp_obj(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("pt-hostile-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("m.obj");
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().replace('\\', "/")
+}
+
+#[test]
+fn a_mesh_scale_offset_or_vertex_of_1e39_made_the_wall_vanish() {
+    // Regression: 1e39 is finite in f64 but infinite in f32: the wall vanished in Rapier and
+    // the slave passed through it (contact 0 N where 4.1 N was due). Now each is a typed error
+    // naming its key.
+    let mesh = "{ kind = \"mesh\", file = \"../../meshes/wall45.obj\"";
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!("{mesh}, scale = 1e39 }}")));
+    assert_eq!(key, "slave.obstacles[0].scale", "{shown}");
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{mesh}, offset = [1e39, 0.0, 0.0] }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].offset[0]", "{shown}");
+    // Representable but beyond the world's reach once scaled (the file's 0.47 m × 1e4), or
+    // once moved: the key that put it there.
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!("{mesh}, scale = 1e4 }}")));
+    assert_eq!(key, "slave.obstacles[0].scale", "{shown}");
+    assert!(shown.contains("reach"), "{shown}");
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{mesh}, offset = [999.9, 0.0, 0.0] }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].offset", "{shown}");
+    // An offset itself beyond reach names its component.
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{mesh}, offset = [0.0, 2e3, 0.0] }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].offset[1]", "{shown}");
+    // One vertex coordinate of 1e39 in the file: the file's key, with the line.
+    let wall = std::fs::read_to_string(mesh_scenario_dir().join("../../meshes/wall45.obj"))
+        .unwrap()
+        .replacen("v 0.173578644", "v 1e39", 1);
+    let obj = temp_obj("vertex", &wall);
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{{ kind = \"mesh\", file = \"{obj}\" }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].file", "{shown}");
+    assert!(shown.contains("line 4"), "{shown}");
+    // The controls: the shipped mesh, and the same with scale 1 and a 1 mm offset, load.
+    for extra in ["", ", scale = 1.0, offset = [0.0, 0.0, 0.001]"] {
+        let text = mesh_scenario(&format!("{mesh}{extra} }}"));
+        Scenario::from_str(&text, SCENARIO_LABEL, &mesh_scenario_dir()).expect(extra);
+    }
+}
+
+#[test]
+fn a_mesh_of_only_degenerate_faces_was_an_obstacle_that_is_not_there() {
+    // Regression: triangles of zero area (collinear or repeated vertices) loaded as an
+    // obstacle no contact could ever touch. Now refused, naming the file key.
+    let obj = temp_obj(
+        "degenerate",
+        "v 0.3 0.3 0.2\nv 0.4 0.4 0.2\nv 0.5 0.5 0.2\nv 0.3 0.3 0.3\nf 1 2 3\nf 4 4 4\nf 1 1 2\n",
+    );
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{{ kind = \"mesh\", file = \"{obj}\" }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].file", "{shown}");
+    assert!(shown.contains("degenerate"), "{shown}");
+    // Also degenerate after scaling: 1e-30 m triangles are zero in f32.
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(
+        "{ kind = \"mesh\", file = \"../../meshes/wall45.obj\", scale = 1e-30 }",
+    ));
+    assert_eq!(key, "slave.obstacles[0].file", "{shown}");
+}
+
+#[test]
+fn a_hand_ramp_to_1e30_m_ran_with_a_1e30_n_hand_force() {
+    // Regression: the ramp's target passed the finiteness check; the hand spring pulled with
+    // 1e30 N and the master never moved. Positions now stay within the world's reach, forces
+    // within rig::gate::MAX_FORCE, in every operator section.
+    let (key, shown) = scenario_key(&base_scenario().replacen("to = 0.2", "to = 1e30", 1));
+    assert_eq!(key, "operator.profile.to", "{shown}");
+    let force = base_scenario()
+        .replacen("drive = \"hand_position\"", "drive = \"rod_force\"", 1)
+        .replacen("to = 0.2", "to = 1e12", 1);
+    let (key, shown) = scenario_key(&force);
+    assert_eq!(key, "operator.profile.to", "{shown}");
+    // A world-space hand path 1e30 m long.
+    let text =
+        std::fs::read_to_string(mesh_scenario_dir().join("gantry_box_diagonal_5m.toml")).unwrap();
+    let bad = text.replacen("to = [0.03, 0.03, 0.0]", "to = [1e30, 0.03, 0.0]", 1);
+    assert_ne!(bad, text, "test bug: hand path not found");
+    let (key, shown) = mesh_scenario_key(&bad);
+    assert_eq!(key, "hand_path.to", "{shown}");
+    // A force of 10 N on the rod is fine.
+    let ok = base_scenario()
+        .replacen("drive = \"hand_position\"", "drive = \"rod_force\"", 1)
+        .replacen("to = 0.2", "to = 10.0", 1);
+    Scenario::from_str(&ok, SCENARIO_LABEL, Path::new(".")).expect("10 N rod force");
+}
+
+#[test]
+fn gas_at_a_few_millikelvin_was_accepted() {
+    // Regression: only "> 0" was checked; the ideal-gas air model is refused below 100 K,
+    // where air at the rig's pressures condenses (pneumatics::gas::GAS_TEMPERATURE).
+    let e = rig_error(&DEFAULT_RIG_URDF.replacen(
+        "<gas temperature=\"293.15\"/>",
+        "<gas temperature=\"0.005\"/>",
+        1,
+    ));
+    assert_eq!(
+        (e.element(), e.attribute()),
+        (Some("gas"), Some("temperature")),
+        "{e}"
+    );
+    let (key, shown) = scenario_key(&base_scenario().replacen(
+        "[operator]",
+        "[parameters]\n\"gas.temperature\" = 0.005\n[operator]",
+        1,
+    ));
+    assert_eq!(key, "parameters", "{shown}");
+    assert!(
+        shown.contains("gas.temperature") && shown.contains("1e2"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn a_supply_loss_to_above_the_supply_was_accepted() {
+    // Regression: a supply-loss fault "to" 8 bar on a 7.013 bar supply was accepted (a gain,
+    // not a loss). Its pressure must lie in [exhaust, supply] of the valves
+    // (CircuitSpec::supply_range, the rule the circuit check uses for supply > exhaust).
+    let fault = |p: &str| {
+        format!(
+            "{}\n[[faults]]\nkind = \"supply_loss\"\nat = 1.0\nduration = 0.5\npressure = {p}\n",
+            base_scenario()
+        )
+    };
+    for p in ["8e5", "5e4", "1e-3"] {
+        let (key, shown) = scenario_key(&fault(p));
+        assert_eq!(key, "faults[0].pressure", "{p}: {shown}");
+    }
+    // Within the range (3 bar abs), and at its ends (vented: the exhaust; no loss: the
+    // supply), it loads.
+    for p in ["3e5", "101325.0", "701325.0"] {
+        Scenario::from_str(&fault(p), SCENARIO_LABEL, Path::new(".")).expect(p);
+    }
+}
+
+#[test]
+fn params_of_a_rig_with_a_very_long_element_name_overflowed_a_format_width() {
+    // Regression: `params` padded names to the longest one; a name longer than u16::MAX
+    // characters overflowed the formatter's width (exit 101). Now the column is capped and the
+    // long name is printed whole.
+    let long = format!("l{}", "x".repeat(70_000));
+    let text = DEFAULT_RIG_URDF.replacen("<line name=\"l1\"", &format!("<line name=\"{long}\""), 1);
+    assert_ne!(text, DEFAULT_RIG_URDF, "test bug: line not found");
+    let dir = std::env::temp_dir().join(format!("pt-hostile-{}-longname", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig = dir.join("long.urdf");
+    std::fs::write(&rig, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pneumatic-teleop"))
+        .arg("params")
+        .arg(&rig)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "status {:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("line.{long}.length")),
+        "name not printed"
+    );
+}
+
+/// Every file under `dir` (recursively) whose extension is `ext`.
+fn files_under(dir: &Path, ext: &str, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            files_under(&p, ext, out);
+        } else if p.extension().is_some_and(|x| x == ext) {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_shipped_rig_and_scenario_passes_the_gate_and_the_bounds() {
+    // The gate and the tightened bounds refuse nonsense, not the shipped inputs: every rig in
+    // urdf/ and every scenario under assets/scenarios/ (sub-folders included) still loads.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (mut rigs, mut scenarios) = (Vec::new(), Vec::new());
+    files_under(&root.join("urdf"), "urdf", &mut rigs);
+    files_under(&root.join("assets/scenarios"), "toml", &mut scenarios);
+    assert!(
+        rigs.len() >= 5 && scenarios.len() >= 10,
+        "{rigs:?} {scenarios:?}"
+    );
+    for p in &rigs {
+        pneumatic_teleop::rig::load_rig_file(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    }
+    for p in &scenarios {
+        Scenario::from_file(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    }
+}

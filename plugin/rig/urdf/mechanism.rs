@@ -4,6 +4,7 @@ use super::xml::{required_name, At};
 use super::{
     bad, elements, parse_vec, HashMap, HashSet, JointInfo, JointKind, LinkInfo, Node, RigError,
 };
+use crate::rig::gate;
 
 pub(super) fn parse_link(file: &str, node: Node) -> Result<LinkInfo, RigError> {
     let name = required_name(file, node, "link")?;
@@ -17,20 +18,21 @@ pub(super) fn parse_link(file: &str, node: Node) -> Result<LinkInfo, RigError> {
         at.origin(inertial)?;
         let m = at.required(inertial, "mass")?;
         let value = at.req_num(m, "value")?;
-        if value <= 0.0 {
-            return Err(at.err(
-                m,
-                "value",
-                format!("<inertial><mass value=\"{value}\"> must be > 0"),
-            ));
-        }
-        mass = Some(value);
+        mass = Some(at.gated(m, "value", value, gate::mass)?);
         let i = at.required(inertial, "inertia")?;
         for attr in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"] {
             let v = at.req_num(i, attr)?;
-            if matches!(attr, "ixx" | "iyy" | "izz") && v < 0.0 {
-                return Err(at.err(i, attr, format!("<inertia {attr}=\"{v}\"> must be >= 0")));
-            }
+            let diagonal = matches!(attr, "ixx" | "iyy" | "izz");
+            at.gated(
+                i,
+                attr,
+                v,
+                if diagonal {
+                    gate::inertia
+                } else {
+                    gate::scalar
+                },
+            )?;
         }
     }
     for v in elements(node).filter(|c| c.has_tag_name("visual")) {
@@ -68,26 +70,15 @@ pub(super) fn parse_geometry(at: &At, parent: Node) -> Result<bool, RigError> {
     };
     let positive = |attr: &str| -> Result<(), RigError> {
         let v = at.req_num(*shape, attr)?;
-        if v <= 0.0 {
-            return Err(at.err(
-                *shape,
-                attr,
-                format!("<{} {attr}=\"{v}\"> must be > 0", shape.tag_name().name()),
-            ));
-        }
-        Ok(())
+        at.gated(*shape, attr, v, gate::size).map(|_| ())
     };
     match shape.tag_name().name() {
         "box" => {
             let size = at
                 .vec3(*shape, "size")?
                 .ok_or_else(|| at.err(*shape, "size", "<box> has no `size` attribute".into()))?;
-            if size.iter().any(|&s| s <= 0.0) {
-                return Err(at.err(
-                    *shape,
-                    "size",
-                    format!("<box size> must be positive, got {size:?}"),
-                ));
+            for s in size {
+                at.gated(*shape, "size", s, gate::size)?;
             }
             Ok(true)
         }
@@ -107,7 +98,9 @@ pub(super) fn parse_geometry(at: &At, parent: Node) -> Result<bool, RigError> {
             {
                 return Err(at.err(*shape, "filename", "<mesh> has no `filename`".into()));
             }
-            at.vec3(*shape, "scale")?;
+            for k in at.vec3(*shape, "scale")?.unwrap_or([1.0; 3]) {
+                at.gated(*shape, "scale", k, gate::positive)?;
+            }
             Ok(false)
         }
         other => Err(at.err(
@@ -199,6 +192,9 @@ pub(super) fn parse_joint(file: &str, node: Node) -> Result<JointInfo, RigError>
     if let Some(l) = limit_node {
         let lower = at.num(l, "lower")?;
         let upper = at.num(l, "upper")?;
+        for (attr, v) in [("lower", lower), ("upper", upper)] {
+            v.map_or(Ok(0.0), |v| at.gated(l, attr, v, gate::position))?;
+        }
         at.num(l, "effort")?;
         at.req_num(l, "velocity")?;
         if kind.needs_limits() {

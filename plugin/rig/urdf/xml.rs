@@ -2,6 +2,7 @@
 
 use super::{Node, RigError, Source, MAX_DEPTH};
 use crate::pneumatics::params::ParamDef;
+use crate::rig::gate;
 
 /// Rejects nesting deeper than [`MAX_DEPTH`] with a linear scan of the raw text (comments,
 /// CDATA, processing instructions, declarations and quoted attribute values are skipped).
@@ -120,17 +121,17 @@ pub(super) fn bad(
     }
 }
 
-/// Largest magnitude of a number in a rig file: `f32::MAX` ≈ 3.4e38, because Rapier computes
-/// in `f32` and a larger value (e.g. a mass of 1e40 kg) would silently become infinite there.
-pub const MAX_NUMBER_MAGNITUDE: f64 = f32::MAX as f64;
+/// Largest magnitude of a number in a rig file: the numeric gate's
+/// [`MAX_MAGNITUDE`](crate::rig::gate::MAX_MAGNITUDE) (1e30), because Rapier computes in `f32`
+/// and a larger value (e.g. a mass of 1e40 kg) would silently become infinite there.
+pub const MAX_NUMBER_MAGNITUDE: f64 = gate::MAX_MAGNITUDE;
 
 pub(super) fn parse_number(s: &str) -> Result<f64, String> {
     let t = s.trim();
     match t.parse::<f64>() {
-        Ok(v) if v.is_finite() && v.abs() > MAX_NUMBER_MAGNITUDE => Err(format!(
-            "`{s}` is beyond the f32 range (±{MAX_NUMBER_MAGNITUDE:e}) that Rapier computes in"
-        )),
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.is_finite() => gate::scalar(v)
+            .map(|()| v)
+            .map_err(|m| format!("`{s}`: {m}")),
         Ok(_) => Err(format!("`{s}` is not a finite number")),
         Err(_) => Err(format!("`{s}` is not a number")),
     }
@@ -241,10 +242,28 @@ impl At<'_> {
                 "<origin quat_xyzw> is not supported by this loader; use `rpy`".into(),
             ));
         }
-        Ok((
-            self.vec3(o, "xyz")?.unwrap_or([0.0; 3]),
-            self.vec3(o, "rpy")?.unwrap_or([0.0; 3]),
-        ))
+        let xyz = self.vec3(o, "xyz")?.unwrap_or([0.0; 3]);
+        for c in xyz {
+            self.gated(o, "xyz", c, gate::position)?;
+        }
+        Ok((xyz, self.vec3(o, "rpy")?.unwrap_or([0.0; 3])))
+    }
+
+    /// `v`, attribute `attr` of `node`, through the numeric gate `g` ([`crate::rig::gate`]).
+    pub(super) fn gated(
+        &self,
+        node: Node,
+        attr: &str,
+        v: f64,
+        g: fn(f64) -> Result<(), String>,
+    ) -> Result<f64, RigError> {
+        g(v).map(|()| v).map_err(|m| {
+            self.err(
+                node,
+                attr,
+                format!("<{} {attr}>: {m}", node.tag_name().name()),
+            )
+        })
     }
 }
 

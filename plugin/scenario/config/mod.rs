@@ -31,6 +31,7 @@
 //! obstacles = [ { kind = "wall", position = 0.2 } ]
 //! ```
 
+use crate::rig::gate;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -221,9 +222,20 @@ impl Profile {
         }
     }
 
-    /// Checks durations, frequencies and table ordering; returns the offending field.
-    // The config's value checks one after another, each naming its key.
+    /// Checks durations, frequencies and table ordering, and every value representable in
+    /// Rapier's `f32` ([`gate::scalar`]); returns the offending field.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
+        self.check_as(gate::scalar)
+    }
+
+    /// [`Self::check`] with the profile's values (not its times) through the numeric gate
+    /// `value` ([`crate::rig::gate`]): [`gate::position`] for a hand position drive,
+    /// [`gate::force`] for a force.
+    // The config's value checks one after another, each naming its key.
+    pub fn check_as(
+        &self,
+        value: fn(f64) -> Result<(), String>,
+    ) -> Result<(), (&'static str, String)> {
         let finite = |name: &'static str, v: f64| {
             if v.is_finite() {
                 Ok(())
@@ -231,16 +243,17 @@ impl Profile {
                 Err((name, format!("{v} is not finite")))
             }
         };
+        let val = |name: &'static str, v: f64| value(v).map_err(|m| (name, m));
         match self {
-            Profile::Hold { value } => value.map_or(Ok(()), |v| finite("value", v)),
+            Profile::Hold { value: v } => v.map_or(Ok(()), |v| val("value", v)),
             Profile::Ramp {
                 from,
                 to,
                 start,
                 duration,
             } => {
-                from.map_or(Ok(()), |v| finite("from", v))?;
-                finite("to", *to)?;
+                from.map_or(Ok(()), |v| val("from", v))?;
+                val("to", *to)?;
                 finite("start", *start)?;
                 if !(duration.is_finite() && *duration > 0.0) {
                     return Err(("duration", format!("{duration} must be finite and > 0")));
@@ -253,8 +266,8 @@ impl Profile {
                 offset,
                 start,
             } => {
-                finite("amplitude", *amplitude)?;
-                offset.map_or(Ok(()), |v| finite("offset", v))?;
+                val("amplitude", *amplitude)?;
+                offset.map_or(Ok(()), |v| val("offset", v))?;
                 finite("start", *start)?;
                 if !(frequency.is_finite() && *frequency >= 0.0) {
                     return Err(("frequency", format!("{frequency} must be finite and >= 0")));
@@ -267,7 +280,7 @@ impl Profile {
                 start,
                 fade,
             } => {
-                offset.map_or(Ok(()), |v| finite("offset", v))?;
+                offset.map_or(Ok(()), |v| val("offset", v))?;
                 finite("start", *start)?;
                 if !(fade.is_finite() && *fade >= 0.0) {
                     return Err(("fade", format!("{fade} must be finite and >= 0")));
@@ -279,13 +292,13 @@ impl Profile {
                     if !(c[0].is_finite() && c[0] > 0.0) {
                         return Err(("components", format!("frequency {} must be > 0", c[0])));
                     }
-                    finite("components", c[1])?;
+                    val("components", c[1])?;
                 }
                 Ok(())
             }
             Profile::Step { from, to, at } => {
-                from.map_or(Ok(()), |v| finite("from", v))?;
-                finite("to", *to)?;
+                from.map_or(Ok(()), |v| val("from", v))?;
+                val("to", *to)?;
                 finite("at", *at)
             }
             Profile::Table { points } => {
@@ -294,7 +307,7 @@ impl Profile {
                 }
                 for p in points {
                     finite("points", p[0])?;
-                    finite("points", p[1])?;
+                    val("points", p[1])?;
                 }
                 for w in points.windows(2) {
                     if w[1][0] <= w[0][0] {
@@ -304,8 +317,12 @@ impl Profile {
                 Ok(())
             }
             Profile::Path { path, .. } => path.check(),
-            Profile::Live { value, rate, since } => {
-                finite("value", *value)?;
+            Profile::Live {
+                value: v,
+                rate,
+                since,
+            } => {
+                val("value", *v)?;
                 finite("rate", *rate)?;
                 finite("since", *since)
             }
@@ -323,6 +340,17 @@ pub enum Drive {
     HandForce,
     /// Prescribed force \[N\] directly on the master rod (paper Fig. 11).
     RodForce,
+}
+
+impl Drive {
+    /// The numeric gate of the driven quantity ([`crate::rig::gate`]): a position within the
+    /// world's reach, or a force.
+    pub fn gate(self) -> fn(f64) -> Result<(), String> {
+        match self {
+            Drive::HandPosition => gate::position,
+            Drive::HandForce | Drive::RodForce => gate::force,
+        }
+    }
 }
 
 /// Scenario choice of [`crate::coupling::CouplingScheme`].

@@ -6,6 +6,7 @@ use super::{
     ParamVisitor, Path, PathBuf, RigDescription, ScenarioConfig, ScenarioError, SlaveMode, Source,
     DEFAULT_RIG_URDF, DEFAULT_SCENARIO_TOML, MAX_SCENARIO_FILE_BYTES, MIN_PNEUMATIC_SUBSTEP,
 };
+use crate::rig::gate;
 
 /// A loaded scenario: configuration, rig and resolved parameters.
 #[derive(Clone, Debug)]
@@ -339,15 +340,21 @@ impl Scenario {
                 "must be >= 1".into(),
             ));
         }
-        let profiles = [
-            ("profile", Some(&c.operator.profile)),
-            ("disturbance", c.operator.disturbance.as_ref()),
-        ];
-        for (name, p) in profiles {
-            if let Some(p) = p {
-                p.check().map_err(|(k, m)| {
-                    ScenarioError::invalid(f, &format!("operator.{name}.{k}"), m)
-                })?;
+        // Every operator's profile (values through its drive's numeric gate) and disturbance
+        // (a force).
+        let operators = std::iter::once(("operator".to_string(), &c.operator))
+            .chain(c.drives.iter().map(|(n, o)| (format!("drives.{n}"), o)));
+        for (section, o) in operators {
+            let profiles = [
+                ("profile", Some(&o.profile), o.drive.gate()),
+                ("disturbance", o.disturbance.as_ref(), gate::force),
+            ];
+            for (name, p, g) in profiles {
+                if let Some(p) = p {
+                    p.check_as(g).map_err(|(k, m)| {
+                        ScenarioError::invalid(f, &format!("{section}.{name}.{k}"), m)
+                    })?;
+                }
             }
         }
         for (index, o) in c.slave.obstacles.iter().enumerate() {
