@@ -30,7 +30,7 @@
 //!   a drive force (or a spring's `k·x`) above that is a typo, and `F·dt/m` stays far inside
 //!   `f32` (1e8 N · 1 ms / 1 mg = 1e11 m/s, still finite).
 //! - **Products Rapier forms**: a hand of stiffness `k_h` ≤
-//!   [`MAX_HAND_STIFFNESS`](crate::pneumatics::hand::MAX_HAND_STIFFNESS) pulling over twice the
+//!   [`MAX_HAND_STIFFNESS`] pulling over twice the
 //!   reach gives at most `k_h·2·REACH` = 5e4 N/m · 2 km = 1e8 N = [`MAX_FORCE`]; the heaviest
 //!   body weighs `m·g` ≤ 1e6 kg · 9.81 m/s² ≈ 1e7 N. Both are asserted at compile time.
 //!

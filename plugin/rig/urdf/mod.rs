@@ -22,14 +22,16 @@
 //! - joint `type` one of `fixed`, `prismatic`, `revolute`, `continuous`, `floating`,
 //!   `planar`; `<parent link>` / `<child link>` present and naming existing links; no link is
 //!   the child of two joints; no cycles;
-//! - every number finite and within the `f32` range ([`MAX_NUMBER_MAGNITUDE`]);
+//! - every number finite and representable in Rapier's `f32` with margin
+//!   ([`MAX_NUMBER_MAGNITUDE`], the numeric gate's, [`crate::rig::gate`]);
 //! - `<origin xyz rpy>`, `<axis xyz>`: exactly three finite numbers; the axis is not zero;
+//!   origins and `<limit lower upper>` within the world's reach ([`crate::rig::gate::position`]);
 //!   `quat_xyzw` is refused (use `rpy`);
 //! - prismatic and revolute joints have `<limit lower upper velocity>` with `lower < upper`
 //!   (rapier3d-urdf would silently lock a prismatic joint without limits);
-//! - `<inertial>`: `<mass value>` finite and > 0, `<inertia>` six finite numbers with a
-//!   non-negative diagonal;
-//! - geometry: one shape, positive finite sizes.
+//! - `<inertial>`: `<mass value>` within [`crate::rig::gate::mass`], `<inertia>` six finite
+//!   numbers with a non-negative diagonal;
+//! - geometry: one shape, sizes within [`crate::rig::gate::size`], mesh scales positive.
 //!
 //! # The `<pneumatic_circuit>` element
 //! At most one, as a child of `<robot>`. Children: `gas`, `reservoir`, `node`, `cylinder`,

@@ -3,11 +3,13 @@
 //!
 //! Parameters: `file`, the OBJ file relative to the scenario file; `scale` \[-\], the scale of
 //! the file's coordinates to metres (default 1, > 0); `offset` \[m\], a translation added to
-//! every scaled vertex (world frame, default 0, finite); `friction` \[-\], the Coulomb
+//! every scaled vertex (world frame, default 0, within the world's reach); `friction` \[-\], the Coulomb
 //! coefficient of the contact (default 0, ≥ 0; the contact's, not averaged with the end
 //! effector's).
 //!
-//! At t = 0 the mesh must not intersect the end effector. Limitations: fixed only; at most
+//! Every placed vertex must lie within the world's reach and at least one triangle must have
+//! a non-zero area in `f32` ([`crate::rig::gate`]). At t = 0 the mesh must not intersect the
+//! end effector. Limitations: fixed only; at most
 //! [`crate::scenario::runner::mesh::MAX_MESH_ELEMENTS`] vertices or triangles.
 
 use super::{vector, FieldCheck, ObstacleKind, Site};
