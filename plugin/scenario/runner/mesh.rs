@@ -3,6 +3,7 @@
 //! `a/b/c` forms use the vertex index; negative indices count from the end, as in OBJ). Other
 //! lines (normals, texture coordinates, groups, materials, comments) are ignored.
 
+use crate::rig::gate;
 use std::path::Path;
 
 /// Most vertices or triangles a mesh obstacle may have (a larger file is refused).
@@ -34,6 +35,7 @@ pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
                         .ok()
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| at(format!("`{t}` is not a finite number")))?;
+                    gate::scalar(*c).map_err(&at)?;
                 }
                 vertices.push(p);
             }
