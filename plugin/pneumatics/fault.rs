@@ -18,6 +18,22 @@
 //!   bit for bit).
 //! - **Sensor dropout**: the controller reads the last value it read before the dropout (hold).
 //!
+//! # Overlapping faults
+//! Instances of one kind on one target that overlap in time stack by their meaning, and each
+//! instance's end removes only its own share (the runner recomposes the state from the active
+//! instances, `scenario::runner::faults`):
+//! - a controller failure, a stuck spool and a sensor dropout act while any instance is
+//!   active (a spool already stuck is not moved by a second instance's `position`);
+//! - leaks on one node with one critical ratio are one orifice of the summed conductance
+//!   `C_l = Σ C_l,i` (parallel orifices of one law add their conductances); with different
+//!   critical ratios they act side by side, their flows adding;
+//! - supply losses: the lowest remaining supply pressure of the active instances (the valve
+//!   sees the most depleted line);
+//! - sensor biases add; sensor noises, independent, add in quadrature
+//!   (`σ = sqrt(Σ σ_i²)`).
+//!
+//! The trace's `faults_active` counts active instances, not kinds.
+//!
 //! # Source
 //! Leak and supply flows: ISO 6358-1:2013, paper eq. 8. Fault list: the paper's safety argument
 //! (§1, §6: the passive pneumatic connection remains when the controller or valves fail).

@@ -1,7 +1,7 @@
 //! Fault modes (issue 7): each fault is a scenario option; each test states what must hold and
 //! takes its expected value from physics or from the same scenario without the fault.
 
-use pneumatic_teleop::scenario::config::FaultKind;
+use pneumatic_teleop::scenario::config::{Fault, FaultKind};
 use pneumatic_teleop::scenario::{self, RunResult, Scenario, TraceRow};
 use pneumatic_teleop::transparency::steady::{tracking_error, window_mean};
 use std::path::Path;
@@ -274,4 +274,110 @@ fn fault_names_and_values_are_checked_with_the_key() {
             .to_string();
         assert!(e.contains("faulty.toml") && e.contains(key), "{to}: {e}");
     }
+}
+
+/// `sc` with `faults` (kind, start [s], duration [s]) in place of its own.
+fn with_faults(sc: &Scenario, faults: &[(FaultKind, f64, f64)]) -> Scenario {
+    let mut s = sc.clone();
+    s.config.faults = faults
+        .iter()
+        .map(|(kind, at, d)| Fault {
+            at: *at,
+            duration: Some(*d),
+            kind: kind.clone(),
+        })
+        .collect();
+    s
+}
+
+/// The bits of every trace column but the last (`faults_active`, which counts instances) of the
+/// rows with `t` in `[a, b)`.
+fn bits(rows: &[TraceRow], a: f64, b: f64) -> Vec<Vec<u64>> {
+    rows.iter()
+        .filter(|r| r.t_s >= a && r.t_s < b)
+        .map(|r| r.values()[..18].iter().map(|v| v.to_bits()).collect())
+        .collect()
+}
+
+#[test]
+fn overlapping_controller_failures_act_as_one_failure_over_their_union() {
+    // Free tracking (the controller matters at every instant). Failures [1, 3] and [2, 4]: the
+    // controller is off while either is, so the run is the run of one failure [1, 4] bit for
+    // bit (the same calls in the same order; only the instance count differs), and not the run
+    // of [1, 3] alone (the first end must not switch the controller back on).
+    let sc = scenario("tracking_5m.toml");
+    let mut sc = with_faults(&sc, &[]);
+    sc.config.duration = 5.0;
+    let cf = || FaultKind::ControllerFailure;
+    let two = run(&with_faults(&sc, &[(cf(), 1.0, 2.0), (cf(), 2.0, 2.0)]));
+    let one = run(&with_faults(&sc, &[(cf(), 1.0, 3.0)]));
+    let first = run(&with_faults(&sc, &[(cf(), 1.0, 2.0)]));
+    assert_eq!(bits(&two.trace, 0.0, 5.0), bits(&one.trace, 0.0, 5.0));
+    assert_ne!(bits(&two.trace, 3.0, 5.0), bits(&first.trace, 3.0, 5.0));
+    assert_eq!(faults_at(&two.trace, 1.5), 1.0);
+    assert_eq!(faults_at(&two.trace, 2.5), 2.0);
+    assert_eq!(faults_at(&two.trace, 3.5), 1.0);
+    assert_eq!(faults_at(&two.trace, 4.5), 0.0);
+}
+
+#[test]
+fn overlapping_leaks_add_their_conductances() {
+    // Leaks of C on s1 over [3, 5) and [4, 6). Before the second starts the run is the single
+    // leak's, bit for bit. Over the overlap the node sees one orifice of 2C, and after it one of
+    // C again: the run equals the one of three back-to-back single leaks C [3, 4), 2C [4, 5),
+    // C [5, 6) bit for bit (C + C = 2C exactly in binary floating point, and one orifice of the
+    // sum is what the composition builds). The second leak does something (the overlap differs
+    // from the single leak's run) and outlives the first (after 5 s the run differs from the
+    // run of the first leak alone). faults_active counts 2 in the overlap.
+    let sc = scenario("fault_leak_5m.toml");
+    let FaultKind::Leak { conductance: c, .. } = sc.config.faults[0].kind.clone() else {
+        panic!("leak")
+    };
+    let leak = |g: f64| FaultKind::Leak {
+        node: "s1".into(),
+        conductance: g,
+        critical_ratio: None,
+    };
+    let two = run(&with_faults(
+        &sc,
+        &[(leak(c), 3.0, 2.0), (leak(c), 4.0, 2.0)],
+    ));
+    let single = run(&with_faults(&sc, &[(leak(c), 3.0, 3.0)]));
+    let first = run(&with_faults(&sc, &[(leak(c), 3.0, 2.0)]));
+    let pieces = run(&with_faults(
+        &sc,
+        &[
+            (leak(c), 3.0, 1.0),
+            (leak(2.0 * c), 4.0, 1.0),
+            (leak(c), 5.0, 1.0),
+        ],
+    ));
+    assert_eq!(bits(&two.trace, 0.0, 4.0), bits(&single.trace, 0.0, 4.0));
+    assert_eq!(bits(&two.trace, 0.0, 6.0), bits(&pieces.trace, 0.0, 6.0));
+    assert_ne!(bits(&two.trace, 4.5, 5.0), bits(&single.trace, 4.5, 5.0));
+    assert_ne!(bits(&two.trace, 5.5, 6.0), bits(&first.trace, 5.5, 6.0));
+    assert_eq!(faults_at(&two.trace, 3.5), 1.0);
+    assert_eq!(faults_at(&two.trace, 4.5), 2.0);
+    assert_eq!(faults_at(&two.trace, 5.5), 1.0);
+}
+
+#[test]
+fn overlapping_supply_losses_take_the_lowest_pressure() {
+    // Supply losses to 3 bar over [3, 5) and 2 bar over [4, 6): while both act the valves see
+    // the lower, so the run equals the one of 3 bar over [3, 4) then 2 bar over [4, 6) bit for
+    // bit (the same supply pressure at every step), and not the run of the first alone.
+    let sc = scenario("fault_supply_loss_5m.toml");
+    let loss = |p: f64| FaultKind::SupplyLoss { pressure: Some(p) };
+    let two = run(&with_faults(
+        &sc,
+        &[(loss(3e5), 3.0, 2.0), (loss(2e5), 4.0, 2.0)],
+    ));
+    let pieces = run(&with_faults(
+        &sc,
+        &[(loss(3e5), 3.0, 1.0), (loss(2e5), 4.0, 2.0)],
+    ));
+    let first = run(&with_faults(&sc, &[(loss(3e5), 3.0, 2.0)]));
+    assert_eq!(bits(&two.trace, 0.0, 7.0), bits(&pieces.trace, 0.0, 7.0));
+    assert_ne!(bits(&two.trace, 4.0, 5.0), bits(&first.trace, 4.0, 5.0));
+    assert_eq!(faults_at(&two.trace, 4.5), 2.0);
 }

@@ -17,7 +17,9 @@ pub struct Fault {
     pub kind: FaultKind,
 }
 
-/// What a [`Fault`] does, with the keys of its kind.
+/// What a [`Fault`] does, with the keys of its kind. Overlapping instances of one kind stack
+/// (a failure acts while any instance does, leak conductances add, the lowest supply pressure
+/// wins, …): [`crate::pneumatics::fault`], "Overlapping faults".
 #[derive(Clone, Debug, PartialEq)]
 pub enum FaultKind {
     /// The channel's controller fails: voltages to zero, spools centre, gas trapped (passive).

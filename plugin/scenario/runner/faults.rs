@@ -123,81 +123,170 @@ impl Scenario {
 }
 
 impl Simulation {
-    /// Switches the scenario's faults on and off for the step starting at `t` \[s\].
+    /// Switches the scenario's faults on and off for the step starting at `t` \[s\]. An
+    /// instance that switches applies its one-off action (a stuck spool's position, a noise
+    /// seed), then the state of its kind and target is recomposed from every active instance
+    /// ([`Simulation::compose_faults`]), so overlapping instances stack instead of one's end
+    /// switching the others off.
     pub(super) fn update_faults(&mut self, t: f64) {
-        let faults = &self.scenario.config.faults;
-        if faults.is_empty() {
+        if self.scenario.config.faults.is_empty() {
             return;
         }
-        let ch = &self.rig.channels[self.channel];
-        let sys = &mut self.rig.system;
-        for (i, fault) in faults.iter().enumerate() {
+        for i in 0..self.scenario.config.faults.len() {
+            let fault = &self.scenario.config.faults[i];
             let on = t >= fault.at - 1e-12 && t < fault.end() - 1e-12;
             if on == self.fault_active[i] {
                 continue;
             }
             self.fault_active[i] = on;
-            let net = &mut sys.network;
-            match &fault.kind {
-                FaultKind::ControllerFailure => {
-                    if let Some(ci) = ch.controller {
-                        net.set_controller_enabled(ci, !on);
-                    }
-                }
-                FaultKind::SupplyLoss { pressure } => {
-                    for v in ch.valves.iter().flatten() {
-                        let p = pressure.unwrap_or(net.valve_exhaust(*v));
-                        net.set_valve_supply(*v, on.then_some(p));
-                    }
-                }
-                FaultKind::Leak {
-                    conductance,
-                    critical_ratio,
-                    ..
-                } => {
-                    let n = self.fault_target[i];
-                    if on {
-                        let b = critical_ratio.unwrap_or(0.3);
-                        let p_a = ch
-                            .valves
-                            .iter()
-                            .flatten()
-                            .next()
-                            .map_or(101_325.0, |v| net.valve_exhaust(*v));
-                        let law = crate::pneumatics::valve::FlowLaw::new(*conductance, b, 0.999);
-                        net.faults.leaks.push(crate::pneumatics::fault::Leak {
-                            node: n,
-                            law,
-                            p_ambient: p_a,
-                        });
-                    } else {
-                        net.faults.leaks.retain(|l| l.node != n);
-                    }
-                }
-                FaultKind::StuckSpool { position, .. } => {
-                    let v = self.fault_target[i];
-                    net.faults.stuck[v] = on;
-                    sys.state.spools[v].v = 0.0;
-                    if let (true, Some(x)) = (on, position) {
-                        sys.state.spools[v].x = *x;
-                    }
-                }
-                FaultKind::SensorBias { bias, .. } => {
-                    net.faults.sensor_bias[self.fault_target[i]] = if on { *bias } else { 0.0 };
-                }
-                FaultKind::SensorNoise { std, seed, .. } => {
-                    net.faults.sensor_noise[self.fault_target[i]] = if on { *std } else { 0.0 };
-                    if on {
-                        if let Some(s) = seed {
-                            sys.state.rng = (*s).max(1);
-                        }
-                    }
-                }
-                FaultKind::SensorDropout { .. } => {
-                    net.faults.sensor_dropout[self.fault_target[i]] = on;
-                }
-            }
+            self.fault_edge(i, on);
+            self.compose_faults(i);
         }
         self.faults_active = self.fault_active.iter().filter(|&&a| a).count();
     }
+
+    /// The one-off action of fault `i` switching `on` (or off), before its kind is recomposed:
+    /// a stuck spool stops (velocity 0) and, starting while the spool is not already stuck,
+    /// jumps to its `position`; a noise fault with a `seed` reseeds the generator at its start.
+    fn fault_edge(&mut self, i: usize, on: bool) {
+        let sys = &mut self.rig.system;
+        let target = self.fault_target[i];
+        match &self.scenario.config.faults[i].kind {
+            FaultKind::StuckSpool { position, .. } => {
+                let already = sys.network.faults.stuck[target];
+                sys.state.spools[target].v = 0.0;
+                if let (true, false, Some(x)) = (on, already, position) {
+                    sys.state.spools[target].x = *x;
+                }
+            }
+            FaultKind::SensorNoise { seed: Some(s), .. } if on => {
+                sys.state.rng = (*s).max(1);
+            }
+            _ => {}
+        }
+    }
+
+    /// Sets the network's state for fault `i`'s kind and target from every active instance of
+    /// that kind and target (`pneumatics::fault`, "Overlapping faults"): a controller failure,
+    /// stuck spool or sensor dropout acts while any instance is active; supply losses give the
+    /// lowest of their pressures; leaks on one node with one critical ratio add their
+    /// conductances (one orifice of the sum), other leaks act side by side; biases add; noise
+    /// standard deviations add in quadrature (independent noises).
+    fn compose_faults(&mut self, i: usize) {
+        let faults = &self.scenario.config.faults;
+        let target = self.fault_target[i];
+        let kind = &faults[i].kind;
+        // The active instances of fault i's kind on its target.
+        let active: Vec<&FaultKind> = faults
+            .iter()
+            .enumerate()
+            .filter(|&(j, f)| {
+                self.fault_active[j]
+                    && std::mem::discriminant(&f.kind) == std::mem::discriminant(kind)
+                    && (self.fault_target[j] == target || matches!(kind, FaultKind::Leak { .. }))
+            })
+            .map(|(_, f)| &f.kind)
+            .collect();
+        let ch = &self.rig.channels[self.channel];
+        let net = &mut self.rig.system.network;
+        match kind {
+            FaultKind::ControllerFailure => {
+                if let Some(ci) = ch.controller {
+                    net.set_controller_enabled(ci, active.is_empty());
+                }
+            }
+            FaultKind::SupplyLoss { .. } => {
+                for v in ch.valves.iter().flatten() {
+                    let exhaust = net.valve_exhaust(*v);
+                    let p = active
+                        .iter()
+                        .filter_map(|k| match k {
+                            FaultKind::SupplyLoss { pressure } => Some(pressure.unwrap_or(exhaust)),
+                            _ => None,
+                        })
+                        .reduce(f64::min);
+                    net.set_valve_supply(*v, p);
+                }
+            }
+            FaultKind::Leak { .. } => {
+                let p_a = ch
+                    .valves
+                    .iter()
+                    .flatten()
+                    .next()
+                    .map_or(101_325.0, |v| net.valve_exhaust(*v));
+                net.faults.leaks =
+                    composed_leaks(faults, &self.fault_active, &self.fault_target, p_a);
+            }
+            FaultKind::StuckSpool { .. } => net.faults.stuck[target] = !active.is_empty(),
+            FaultKind::SensorBias { .. } => {
+                net.faults.sensor_bias[target] = active
+                    .iter()
+                    .filter_map(|k| match k {
+                        FaultKind::SensorBias { bias, .. } => Some(*bias),
+                        _ => None,
+                    })
+                    .reduce(|a, b| a + b)
+                    .unwrap_or(0.0);
+            }
+            FaultKind::SensorNoise { .. } => {
+                let stds: Vec<f64> = active
+                    .iter()
+                    .filter_map(|k| match k {
+                        FaultKind::SensorNoise { std, .. } => Some(*std),
+                        _ => None,
+                    })
+                    .collect();
+                net.faults.sensor_noise[target] = match stds[..] {
+                    [] => 0.0,
+                    [s] => s,
+                    _ => stds.iter().map(|s| s * s).sum::<f64>().sqrt(),
+                };
+            }
+            FaultKind::SensorDropout { .. } => {
+                net.faults.sensor_dropout[target] = !active.is_empty();
+            }
+        }
+    }
+}
+
+/// The leak orifices of the active (`active[j]`) leak faults, on nodes `target[j]`, to ambient
+/// `p_a` \[Pa\]: one per node and critical ratio, of the summed conductance, in the order of
+/// their first fault.
+fn composed_leaks(
+    faults: &[Fault],
+    active: &[bool],
+    target: &[usize],
+    p_a: f64,
+) -> Vec<crate::pneumatics::fault::Leak> {
+    // (node, critical ratio, summed conductance)
+    let mut sums: Vec<(usize, f64, f64)> = Vec::new();
+    for (j, f) in faults.iter().enumerate() {
+        let FaultKind::Leak {
+            conductance,
+            critical_ratio,
+            ..
+        } = &f.kind
+        else {
+            continue;
+        };
+        if !active[j] {
+            continue;
+        }
+        let (node, b) = (target[j], critical_ratio.unwrap_or(0.3));
+        match sums
+            .iter_mut()
+            .find(|(n, c, _)| *n == node && c.to_bits() == b.to_bits())
+        {
+            Some(s) => s.2 += conductance,
+            None => sums.push((node, b, *conductance)),
+        }
+    }
+    sums.into_iter()
+        .map(|(node, b, c)| crate::pneumatics::fault::Leak {
+            node,
+            law: crate::pneumatics::valve::FlowLaw::new(c, b, 0.999),
+            p_ambient: p_a,
+        })
+        .collect()
 }
