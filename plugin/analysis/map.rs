@@ -138,6 +138,8 @@ pub struct MapPart {
     pub shard: usize,
     /// Number of shards.
     pub count: usize,
+    /// What the shard's job read and was asked (`merge` refuses parts that differ).
+    pub provenance: crate::scenario::provenance::Provenance,
     /// The whole `K_p` grid [V/Pa].
     pub kps: Vec<f64>,
     /// The whole `K_s` grid [N/m].

@@ -35,6 +35,7 @@ pub mod map_figure;
 pub mod performance;
 mod plot;
 pub mod reproduce;
+pub mod shard;
 pub mod suite;
 
 pub use plot::{
@@ -83,6 +84,9 @@ pub enum ReportError {
         /// What is wrong with it.
         message: String,
     },
+    /// Shards' parts that cannot be merged.
+    #[error(transparent)]
+    Shard(#[from] shard::ShardError),
 }
 
 impl ReportError {

@@ -169,6 +169,8 @@ pub struct AccuracyPart {
     pub shard: usize,
     /// Shards `N`.
     pub count: usize,
+    /// What the shard's job read and was asked (`merge` refuses parts that differ).
+    pub provenance: crate::scenario::provenance::Provenance,
     /// Candidates in the whole study.
     pub total: usize,
     /// Global candidate index `i` (`i mod N = K`) and its point.

@@ -6,6 +6,7 @@ pub mod energy;
 pub mod error;
 pub mod operator;
 pub mod path;
+pub mod provenance;
 pub mod reference_check;
 pub mod runner;
 pub mod summary;

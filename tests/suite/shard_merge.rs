@@ -212,6 +212,7 @@ fn accuracy_shards_merge_into_the_unsharded_study() {
             let part = AccuracyPart {
                 shard: k,
                 count: 3,
+                provenance: pneumatic_teleop::scenario::provenance::Provenance::new("test"),
                 total,
                 points: study(&|i| i % 3 == k),
             };
@@ -234,4 +235,193 @@ fn accuracy_shards_merge_into_the_unsharded_study() {
         .contains("missing"));
     let doubled = [parts[0].clone(), parts[0].clone(), parts[2].clone()];
     assert!(assemble_accuracy(&doubled).is_err());
+}
+
+/// A folder `name` under the temporary folder, empty.
+fn fresh(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pt_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs the CLI; `(success, stderr)`.
+fn cli(args: &[&str]) -> (bool, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_pneumatic-teleop"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A small stability map (5 K_p rows × 2 K_s) of `rig` as shard `k/n` into `out`.
+fn map_shard(rig: &Path, out: &Path, k: usize, n: usize) -> (bool, String) {
+    let s = format!("{k}/{n}");
+    cli(&[
+        "stability",
+        rig.to_str().unwrap(),
+        "--kp",
+        "1:5:5",
+        "--ks",
+        "1:2:2",
+        "--out",
+        out.to_str().unwrap(),
+        "--shard",
+        &s,
+    ])
+}
+
+#[test]
+fn edited_shard_fields_are_typed_errors_naming_file_and_field() {
+    // Two shards of a small map, then the index or count field of one edited (to an index past
+    // the count, a huge count, another shard's index, a missing field): merge must fail with an
+    // error naming the file and the field, never panic (exit 101).
+    let tmp = fresh("shard_edit");
+    let rig = tmp.join("rig.urdf");
+    std::fs::copy(root().join("urdf/teleop_5m.urdf"), &rig).unwrap();
+    let out = tmp.join("out");
+    for k in 0..2 {
+        let (ok, e) = map_shard(&rig, &out, k, 2);
+        assert!(ok, "{e}");
+    }
+    let part = out.join("stability-shard-1-of-2.toml");
+    let text = std::fs::read_to_string(&part).unwrap();
+    assert!(text.contains("shard = 1\n") && text.contains("count = 2\n"));
+    let cases = [
+        ("shard = 1\n", "shard = 7\n", "field `shard`"),
+        ("count = 2\n", "count = 99999999999\n", "field `count`"),
+        ("shard = 1\n", "shard = 0\n", "field `shard`"),
+        ("count = 2\n", "", "missing field `count`"),
+    ];
+    for (from, to, field) in cases {
+        std::fs::write(&part, text.replacen(from, to, 1)).unwrap();
+        let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
+        assert!(!ok && !e.contains("panicked"), "{to:?}: {e}");
+        assert!(
+            e.contains("stability-shard-1-of-2.toml") && e.contains(field),
+            "{to:?}: {e}"
+        );
+    }
+    // An edited provenance is caught by its digest.
+    let edited = text.replacen("command=stability", "command=stabilitx", 1);
+    assert_ne!(edited, text);
+    std::fs::write(&part, edited).unwrap();
+    let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
+    assert!(!ok && e.contains("provenance.digest"), "{e}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn a_map_whose_rig_was_edited_between_shards_is_refused() {
+    // Shard 0 of the rig as shipped, shard 1 after one line length was changed: the rows of two
+    // rigs must not be stitched; merge names both parts and the rig file's digest.
+    let tmp = fresh("shard_rig_edit");
+    let rig = tmp.join("rig.urdf");
+    let text = std::fs::read_to_string(root().join("urdf/teleop_5m.urdf")).unwrap();
+    std::fs::write(&rig, &text).unwrap();
+    let out = tmp.join("out");
+    assert!(map_shard(&rig, &out, 0, 2).0);
+    let edited = text.replacen("length=\"5", "length=\"6", 1);
+    assert_ne!(edited, text, "the rig has a 5 m line");
+    std::fs::write(&rig, edited).unwrap();
+    assert!(map_shard(&rig, &out, 1, 2).0);
+    let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
+    assert!(!ok, "merged two rigs");
+    assert!(
+        e.contains("stability-shard-0-of-2.toml")
+            && e.contains("stability-shard-1-of-2.toml")
+            && e.contains("provenance.files[`")
+            && e.contains("rig.urdf"),
+        "{e}"
+    );
+    assert!(!out.join("stability.csv").exists());
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn suites_with_the_same_scenario_names_but_other_contents_are_refused() {
+    // Two folders each holding `a.toml` and `b.toml` (tracking runs of 0.2 s), one with b's
+    // amplitude changed: shard 0 from the first, shard 1 from the second, into one folder.
+    // The file lists agree (same names), the contents do not: merge refuses, naming the file.
+    let tmp = fresh("shard_same_names");
+    let rig = root().join("urdf/teleop_5m.urdf").display().to_string();
+    let base = std::fs::read_to_string(root().join("assets/scenarios/tracking_5m.toml"))
+        .unwrap()
+        .replace("../../urdf/teleop_5m.urdf", &rig)
+        .replace("duration = 10.0", "duration = 0.2");
+    let out = tmp.join("out");
+    for (k, amplitude) in [(0, "0.0125"), (1, "0.0100")] {
+        let dir = tmp.join(format!("s{k}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("a.toml"), &base).unwrap();
+        let b = base.replace("amplitude = 0.0125", &format!("amplitude = {amplitude}"));
+        std::fs::write(dir.join("b.toml"), b).unwrap();
+        let opts = SuiteOptions {
+            dir,
+            out: out.clone(),
+            traces: false,
+            sweeps: false,
+            shard: Some(Shard { index: k, count: 2 }),
+        };
+        run_suite(&opts, &|_, _, _| {}).unwrap();
+    }
+    let e = merge_suite(&out).unwrap_err().to_string();
+    assert!(
+        e.contains("shard-0-of-2.toml")
+            && e.contains("shard-1-of-2.toml")
+            && e.contains("provenance.files[`b.toml`]"),
+        "{e}"
+    );
+    assert!(!out.join("suite.md").exists());
+    // Shards of one folder merge.
+    let _ = std::fs::remove_dir_all(&out);
+    for k in 0..2 {
+        let opts = SuiteOptions {
+            dir: tmp.join("s0"),
+            out: out.clone(),
+            traces: false,
+            sweeps: false,
+            shard: Some(Shard { index: k, count: 2 }),
+        };
+        run_suite(&opts, &|_, _, _| {}).unwrap();
+    }
+    assert_eq!(merge_suite(&out).unwrap().scenarios.len(), 2);
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn an_absurd_shard_count_is_refused_before_any_work() {
+    // 5 K_p rows cannot feed 6 shards; a suite of 2 scenarios without sweeps not 3; N = 0 and
+    // N above MAX_SHARDS are refused by the parser. Nothing is written.
+    let tmp = fresh("shard_absurd");
+    let out = tmp.join("out");
+    let (ok, e) = map_shard(&root().join("urdf/teleop_5m.urdf"), &out, 0, 6);
+    assert!(!ok && e.contains("at most 5"), "{e}");
+    assert!(!out.exists(), "wrote before refusing");
+    let dir = tmp.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    for n in ["a", "b"] {
+        std::fs::copy(
+            root().join("assets/scenarios/tracking_5m.toml"),
+            dir.join(format!("{n}.toml")),
+        )
+        .unwrap();
+    }
+    let opts = SuiteOptions {
+        dir,
+        out: out.clone(),
+        traces: false,
+        sweeps: false,
+        shard: Some(Shard { index: 0, count: 3 }),
+    };
+    let e = run_suite(&opts, &|_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("at most 2"), "{e}");
+    assert!(!out.exists(), "wrote before refusing");
+    assert!(Shard::parse("0/0").is_err());
+    let e = Shard::parse("0/1000000").unwrap_err();
+    assert!(e.contains("100000"), "{e}");
+    let _ = std::fs::remove_dir_all(&tmp);
 }

@@ -1,6 +1,8 @@
 //! `accuracy`: accuracy per cost against a converged run.
 
 use crate::{parse_shard, write_shard_part, Res};
+use pneumatic_teleop::report::shard::check_count;
+use pneumatic_teleop::scenario::provenance::Provenance;
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
 
@@ -15,8 +17,13 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
     // multibody joints (Rapier's cheaper representation) at the default sub-step, each against
     // its own reference. Candidate i of the study goes to shard i mod N.
     let mut groups = Vec::new();
+    let mut provenance = Provenance::new(format!("command=accuracy steps={steps:?} subs={subs:?}"));
     for name in ["tracking_5m", "wall_5m"] {
-        let sc = Scenario::from_file(&dir.join(format!("{name}.toml")))?;
+        let file = dir.join(format!("{name}.toml"));
+        let sc = Scenario::from_file(&file)?;
+        if shard.is_some() {
+            provenance.add_scenario(&format!("{name}.toml"), &file, &sc)?;
+        }
         let mut mb = sc.clone();
         mb.config.joints = pneumatic_teleop::rig::build::JointMode::Multibody;
         groups.push((sc, name.to_string(), candidates(&steps, &subs)));
@@ -27,6 +34,9 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
         ));
     }
     let total: usize = groups.iter().map(|g| g.2.len()).sum();
+    if let Some(s) = shard {
+        check_count(s.count, total, "candidates")?;
+    }
     let mut points = Vec::new();
     let mut offset = 0;
     for (sc, label, cands) in &groups {
@@ -49,6 +59,7 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
         let part = AccuracyPart {
             shard: s.index,
             count: s.count,
+            provenance,
             total,
             points,
         };

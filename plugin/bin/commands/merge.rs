@@ -6,29 +6,26 @@ use crate::Res;
 use pneumatic_teleop::analysis::{self, Timing};
 use std::path::Path;
 
-/// A shard's part file (TOML), its path named in the error.
-pub(crate) fn read_part<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-    toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
-}
-
 pub(crate) fn merge(out: &Path) -> Res {
+    use pneumatic_teleop::report::performance::AccuracyPart;
+    use pneumatic_teleop::report::shard::{parse_file_name, read_parts};
     let names: Vec<String> = std::fs::read_dir(out)
         .map_err(|e| format!("{}: {e}", out.display()))?
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
         .collect();
-    let (mut suite, mut map, mut acc) = (false, Vec::new(), Vec::new());
-    for n in &names {
-        if n.starts_with("accuracy-shard-") && n.ends_with(".toml") {
-            acc.push(read_part::<
-                pneumatic_teleop::report::performance::AccuracyPart,
-            >(&out.join(n))?);
-        } else if n.starts_with("stability-shard-") && n.ends_with(".toml") {
-            map.push(read_part::<analysis::map::MapPart>(&out.join(n))?);
-        } else if n.starts_with("shard-") && n.ends_with(".toml") {
-            suite = true;
-        }
-    }
+    let has = |prefix: &str| names.iter().any(|n| parse_file_name(n, prefix).is_some());
+    // Every part is read and checked (its fields, one job, every shard once) before any output.
+    let acc: Vec<AccuracyPart> = if has("accuracy-") {
+        read_parts(out)?
+    } else {
+        Vec::new()
+    };
+    let map: Vec<analysis::map::MapPart> = if has("stability-") {
+        read_parts(out)?
+    } else {
+        Vec::new()
+    };
+    let suite = has("");
     if !suite && map.is_empty() && acc.is_empty() {
         return Err(format!("{}: no shard parts to merge", out.display()).into());
     }

@@ -3,6 +3,8 @@
 use super::linearize::print_band;
 use crate::{parse_shard, progress_bar, scenario_or_rig, write_shard_part, Res};
 use pneumatic_teleop::analysis::{self, Timing};
+use pneumatic_teleop::report::shard::check_count;
+use pneumatic_teleop::scenario::provenance::Provenance;
 use std::path::Path;
 
 /// Parses `MIN:MAX:N`.
@@ -33,6 +35,18 @@ pub(crate) fn stability(
     let sc = scenario_or_rig(path)?;
     let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
     let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
+    // Before any work: the shard count against the rows, and what the shard reads.
+    let provenance = match shard {
+        Some(s) => {
+            check_count(s.count, kp_n, "K_p rows")?;
+            let mut p = Provenance::new(format!(
+                "command=stability kp={kp} ks={ks} timing={timing:?}"
+            ));
+            p.add_scenario(&path.display().to_string(), path, &sc)?;
+            Some(p)
+        }
+        None => None,
+    };
     let (sc, band) = analysis::line_band::resolve(&sc, timing)?;
     if let Some(b) = &band {
         print_band(b);
@@ -66,6 +80,7 @@ pub(crate) fn stability(
         let part = analysis::map::MapPart {
             shard: s.index,
             count: s.count,
+            provenance: provenance.unwrap_or_else(|| Provenance::new("")),
             kps: kps.clone(),
             kss: kss.clone(),
             operating_point: (ctrl.kp, ctrl.ks),

@@ -23,6 +23,7 @@ use crate::analysis::plant::Load;
 use crate::analysis::stiffness_loop;
 use crate::pneumatics::params::Source;
 use crate::scenario::config::{Drive, Obstacle, Profile};
+use crate::scenario::provenance::Provenance;
 use crate::scenario::{self, Scenario, Summary, TraceRow};
 use crate::transparency::impedance::{predicted_zt, ImpedanceEstimate};
 use crate::transparency::steady::{felt_stiffness, series, tracking_error, TrackingError};
@@ -83,6 +84,12 @@ impl Shard {
         if count == 0 || index >= count {
             return Err(bad());
         }
+        if count > super::shard::MAX_SHARDS {
+            return Err(format!(
+                "`{text}`: {count} shards is more than the {} accepted",
+                super::shard::MAX_SHARDS
+            ));
+        }
         Ok(Self { index, count })
     }
     /// Whether work item `i` is this shard's.
@@ -100,6 +107,8 @@ impl Shard {
 pub struct SuitePart {
     /// The shard.
     pub shard: Shard,
+    /// What the shard's job read and was asked (`merge` refuses parts that differ).
+    pub provenance: crate::scenario::provenance::Provenance,
     /// File stems of the whole suite, in order (the work items' meaning).
     pub files: Vec<String>,
     /// Whether the suite includes the sweeps (work items `files.len()` and `files.len() + 1`).
@@ -212,6 +221,16 @@ pub fn run_suite(
     progress: &(dyn Fn(usize, usize, &str) + Sync),
 ) -> Result<SuiteReport, SuiteError> {
     let files = scenario_files(&opts.dir)?;
+    // A shard's provenance is taken before any work, and its count checked against the work.
+    let provenance = match opts.shard {
+        Some(s) => {
+            let units = files.len() + if opts.sweeps { 2 } else { 0 };
+            super::shard::check_count(s.count, units, "work items (scenario files and sweeps)")
+                .map_err(|m| ReportError::input(opts.dir.display().to_string(), m))?;
+            Some(suite_provenance(&files, opts.sweeps)?)
+        }
+        None => None,
+    };
     let fig_dir = opts.out.join("figures");
     std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
     let n_files = files.len();
@@ -264,6 +283,7 @@ pub fn run_suite(
     if let Some(shard) = opts.shard {
         let part = SuitePart {
             shard,
+            provenance: provenance.unwrap_or_else(|| Provenance::new("")),
             files: files.iter().map(|p| stem(p)).collect(),
             sweeps: opts.sweeps,
             scenarios: mine
@@ -299,6 +319,21 @@ pub fn run_suite(
     Ok(report)
 }
 
+/// The provenance of a suite's shard: every scenario file (by file name) with its rig and meshes,
+/// and whether the sweeps run.
+fn suite_provenance(files: &[PathBuf], sweeps: bool) -> Result<Provenance, SuiteError> {
+    let mut p = Provenance::new(format!("command=suite sweeps={sweeps}"));
+    for f in files {
+        let sc = Scenario::from_file(f)?;
+        let name = f
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        p.add_scenario(&name, f, &sc)?;
+    }
+    Ok(p)
+}
+
 /// Writes the figures, `summary.json` and `suite.md` of `report` into `out`.
 fn write_report(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
     let fig_dir = out.join("figures");
@@ -319,36 +354,9 @@ fn write_report(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
 /// must be there exactly once, all from the same suite.
 pub fn merge_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
     let bad = |m: String| ReportError::input(out.display().to_string(), m);
-    let mut parts: Vec<SuitePart> = Vec::new();
-    for e in std::fs::read_dir(out).map_err(ReportError::at(out))? {
-        let p = e.map_err(ReportError::at(out))?.path();
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if name.starts_with("shard-") && name.ends_with(".toml") {
-            let text = std::fs::read_to_string(&p).map_err(ReportError::at(&p))?;
-            let part: SuitePart = toml::from_str(&text)
-                .map_err(|e| ReportError::input(p.display().to_string(), e.to_string()))?;
-            parts.push(part);
-        }
-    }
-    let Some(first) = parts.first().cloned() else {
-        return Err(bad("no shard-K-of-N.toml parts to merge".into()));
-    };
-    let n = first.shard.count;
-    let mut seen = vec![false; n];
-    for p in &parts {
-        if p.shard.count != n || p.files != first.files || p.sweeps != first.sweeps {
-            return Err(bad(format!(
-                "shard {}/{} is from another suite (shard count, scenario files or sweeps differ)",
-                p.shard.index, p.shard.count
-            )));
-        }
-        if std::mem::replace(&mut seen[p.shard.index], true) {
-            return Err(bad(format!("shard {}/{n} is there twice", p.shard.index)));
-        }
-    }
-    if let Some(k) = seen.iter().position(|s| !s) {
-        return Err(bad(format!("shard {k}/{n} is missing")));
-    }
+    // Each part's fields, then the parts as one job, every shard once (report::shard).
+    let parts: Vec<SuitePart> = super::shard::read_parts(out)?;
+    let first = parts[0].clone();
     let mut slots: Vec<Option<ScenarioResult>> = vec![None; first.files.len()];
     let (mut felt, mut zwidth, mut rendered) = (Vec::new(), Vec::new(), Vec::new());
     for p in parts {
