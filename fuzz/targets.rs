@@ -1,10 +1,12 @@
-//! The fuzz targets, shared by the cargo-fuzz binaries (`fuzz/fuzz_targets/*.rs`) and the
+//! The fuzz targets (rig, scenario, OBJ mesh, hand path, shard part), shared by the cargo-fuzz binaries (`fuzz/fuzz_targets/*.rs`) and the
 //! stable-toolchain driver (`tests/suite/fuzz_driver.rs`), so that both exercise the same code.
 //!
 //! A target returns normally for every input, accepted or refused; a panic, abort or hang is a
 //! finding.
 
 use pneumatic_teleop::rig::load_rig_str;
+use pneumatic_teleop::scenario::path::HandPath;
+use pneumatic_teleop::scenario::runner::mesh::parse_obj;
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
 
@@ -23,6 +25,31 @@ pub fn parse_scenario_str(text: &str) -> bool {
     Scenario::from_str(text, "fuzz.toml", Path::new(NO_DIR)).is_ok()
 }
 
+/// Parses `text` as an OBJ mesh (a `mesh` obstacle's file).
+pub fn parse_obj_str(text: &str) -> bool {
+    parse_obj(text).is_ok()
+}
+
+/// Parses `text` as a scenario's `[hand_path]` table and, if it passes its checks, evaluates it
+/// at a few times (before, during and long after the motion).
+pub fn parse_hand_path_str(text: &str) -> bool {
+    let Ok(path) = toml::from_str::<HandPath>(text) else {
+        return false;
+    };
+    if path.check().is_err() {
+        return false;
+    }
+    for t in [0.0, 0.5, 3.0, 1e6] {
+        let _ = path.eval(t);
+    }
+    true
+}
+
+/// Parses `text` as a shard's part file of each kind (suite, stability map, accuracy study).
+pub fn parse_shard_part_str(text: &str) -> bool {
+    pneumatic_teleop::report::shard::parse_any_part(text)
+}
+
 /// libFuzzer entry for the rig parser: arbitrary bytes, UTF-8 only.
 pub fn parse_rig(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
@@ -34,5 +61,26 @@ pub fn parse_rig(data: &[u8]) {
 pub fn parse_scenario(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
         parse_scenario_str(text);
+    }
+}
+
+/// libFuzzer entry for the OBJ parser: arbitrary bytes, UTF-8 only.
+pub fn parse_obj_bytes(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        parse_obj_str(text);
+    }
+}
+
+/// libFuzzer entry for the hand-path parser: arbitrary bytes, UTF-8 only.
+pub fn parse_hand_path(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        parse_hand_path_str(text);
+    }
+}
+
+/// libFuzzer entry for the shard-part parser: arbitrary bytes, UTF-8 only.
+pub fn parse_shard_part(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        parse_shard_part_str(text);
     }
 }

@@ -1,4 +1,4 @@
-//! Stable-toolchain fuzz driver for the rig and scenario parsers.
+//! Stable-toolchain fuzz driver for the rig, scenario, OBJ mesh, hand-path and shard-part parsers.
 //!
 //! It calls the same target functions as the cargo-fuzz binaries (`fuzz/targets.rs`) on seeded
 //! mutations of the shipped rigs (`urdf/*.urdf`) and scenarios (`assets/scenarios/*.toml`, rig
@@ -186,6 +186,54 @@ fn corpus() -> (Vec<String>, Vec<String>) {
     (rigs, scenarios)
 }
 
+/// The seeds of the OBJ, hand-path and shard-part targets (`fuzz/seeds/parse_obj`, from
+/// `assets/meshes`; `parse_hand_path`, the shipped scenarios' `[hand_path]` tables and a table
+/// path; `parse_shard_part`, a suite's and a map's part written by the CLI), each of which must
+/// parse.
+fn seeds(target: &str, parses: fn(&str) -> bool) -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fuzz/seeds")
+        .join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let texts: Vec<String> = files
+        .iter()
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect();
+    assert!(!texts.is_empty(), "no seeds in {}", dir.display());
+    for (f, t) in files.iter().zip(&texts) {
+        assert!(parses(t), "seed {} does not parse", f.display());
+    }
+    texts
+}
+
+/// The five targets by name, each with its seeds.
+fn all_targets() -> Vec<(&'static str, fn(&str) -> bool, Vec<String>)> {
+    let (rigs, scenarios) = corpus();
+    vec![
+        ("rig", targets::parse_rig_str as fn(&str) -> bool, rigs),
+        ("scenario", targets::parse_scenario_str, scenarios),
+        (
+            "obj",
+            targets::parse_obj_str,
+            seeds("parse_obj", targets::parse_obj_str),
+        ),
+        (
+            "hand_path",
+            targets::parse_hand_path_str,
+            seeds("parse_hand_path", targets::parse_hand_path_str),
+        ),
+        (
+            "shard_part",
+            targets::parse_shard_part_str,
+            seeds("parse_shard_part", targets::parse_shard_part_str),
+        ),
+    ]
+}
+
 /// Byte ranges of the numeric tokens in `s`.
 fn numbers(s: &[u8]) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
@@ -298,6 +346,8 @@ struct Stats {
     accepted: u64,
     slowest: Duration,
     findings: Vec<String>,
+    /// Accepted inputs per target.
+    accepted_per_target: Vec<(&'static str, u64)>,
 }
 
 /// Where findings are written.
@@ -316,8 +366,9 @@ fn save(name: &str, input: &[u8]) -> PathBuf {
 /// Runs `iters` mutated inputs per target. `per_input` bounds the time of one input; a
 /// watchdog aborts the process (after saving the input) if one takes 30 times longer.
 fn fuzz(iters: u64, seed: u64, per_input: Duration) -> Stats {
-    let (rigs, scenarios) = corpus();
-    let all: Vec<String> = rigs.iter().chain(&scenarios).cloned().collect();
+    let targets = all_targets();
+    let all: Vec<String> = targets.iter().flat_map(|t| t.2.iter()).cloned().collect();
+    let mut accepted = vec![0u64; targets.len()];
     let mut rng = Rng(seed);
     let mut stats = Stats::default();
     // Watchdog: `started` holds the start of the current input in µs since `epoch` (0 = idle).
@@ -345,7 +396,7 @@ fn fuzz(iters: u64, seed: u64, per_input: Duration) -> Stats {
         })
     };
     for k in 0..iters {
-        for (target, seeds) in [("rig", &rigs), ("scenario", &scenarios)] {
+        for (ti, (target, parse, seeds)) in targets.iter().enumerate() {
             let seed_text = &seeds[rng.below(seeds.len())];
             let input = mutate(&mut rng, seed_text, &all);
             let text = String::from_utf8_lossy(&input).into_owned();
@@ -355,16 +406,16 @@ fn fuzz(iters: u64, seed: u64, per_input: Duration) -> Stats {
             }
             let t0 = Instant::now();
             started.store(epoch.elapsed().as_micros().max(1) as u64, Ordering::Relaxed);
-            let r = std::panic::catch_unwind(|| match target {
-                "rig" => targets::parse_rig_str(&text),
-                _ => targets::parse_scenario_str(&text),
-            });
+            let r = std::panic::catch_unwind(|| parse(&text));
             started.store(0, Ordering::Relaxed);
             let dt = t0.elapsed();
             stats.inputs += 1;
             stats.slowest = stats.slowest.max(dt);
             match r {
-                Ok(true) => stats.accepted += 1,
+                Ok(true) => {
+                    stats.accepted += 1;
+                    accepted[ti] += 1;
+                }
                 Ok(false) => {}
                 Err(_) => {
                     let p = save(&format!("panic-{target}-{seed}-{k}.txt"), text.as_bytes());
@@ -388,6 +439,7 @@ fn fuzz(iters: u64, seed: u64, per_input: Duration) -> Stats {
     }
     done.store(1, Ordering::Relaxed);
     let _ = watchdog.join();
+    stats.accepted_per_target = targets.iter().map(|t| t.0).zip(accepted).collect();
     stats
 }
 
@@ -409,6 +461,14 @@ fn fuzz_parsers_quickly() {
     // first error path would be exercised): some mutants (e.g. a changed comment or a value
     // within bounds) still load.
     assert!(stats.accepted > 0, "{stats:?}");
+    // Per target too, except the shard parts: their digest makes almost every mutant a typed
+    // error, which is what the target checks (no panic on any of them).
+    for (t, n) in &stats.accepted_per_target {
+        assert!(
+            *n > 0 || *t == "shard_part",
+            "{t}: no mutant accepted ({stats:?})"
+        );
+    }
 }
 
 #[test]
@@ -445,6 +505,39 @@ fn the_targets_refuse_invalid_utf8_and_accept_the_seeds() {
     }
     for (i, sc) in scenarios.iter().enumerate() {
         assert!(targets::parse_scenario_str(sc), "scenario seed {i} refused");
+    }
+    // The other three: every seed parses (checked in `seeds`), and garbage does not.
+    assert_eq!(all_targets().len(), 5);
+    assert!(!targets::parse_obj_str("v 0 0 0\nf 1 2 3\n"));
+    assert!(!targets::parse_hand_path_str(
+        "kind = \"line\"\nto = [0, 0, 0]\nduration = -1\n"
+    ));
+    assert!(!targets::parse_shard_part_str("shard = 0\ncount = 0\n"));
+    targets::parse_obj_bytes(&[0xff]);
+    targets::parse_hand_path(&[0xff]);
+    targets::parse_shard_part(&[0xff]);
+}
+
+#[test]
+fn edited_shard_parts_are_typed_errors() {
+    // Regression (issue 27): an index or count edited in a part indexed past a vector (a panic).
+    // Each edit of the shipped seed gives an error naming the field, never a panic.
+    use pneumatic_teleop::analysis::map::MapPart;
+    use pneumatic_teleop::report::shard::{parse_part, ShardError};
+    let text = &seeds("parse_shard_part", targets::parse_shard_part_str)
+        .into_iter()
+        .find(|t| t.contains("kps"))
+        .unwrap();
+    let f = "stability-shard-0-of-2.toml";
+    for (from, to, field) in [
+        ("shard = 0\n", "shard = 9\n", "shard"),
+        ("count = 2\n", "count = 9223372036854775807\n", "count"),
+        ("count = 2\n", "count = 0\n", "count"),
+    ] {
+        match parse_part::<MapPart>(&text.replacen(from, to, 1), f) {
+            Err(ShardError::Field { field: got, .. }) => assert_eq!(got, field, "{to}"),
+            other => panic!("{to}: {other:?}"),
+        }
     }
 }
 
