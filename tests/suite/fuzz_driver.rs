@@ -210,8 +210,11 @@ fn seeds(target: &str, parses: fn(&str) -> bool) -> Vec<String> {
     texts
 }
 
+/// A target: its name, the function (whether the input was accepted) and its seeds.
+type Target = (&'static str, fn(&str) -> bool, Vec<String>);
+
 /// The five targets by name, each with its seeds.
-fn all_targets() -> Vec<(&'static str, fn(&str) -> bool, Vec<String>)> {
+fn all_targets() -> Vec<Target> {
     let (rigs, scenarios) = corpus();
     vec![
         ("rig", targets::parse_rig_str as fn(&str) -> bool, rigs),
