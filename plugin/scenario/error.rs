@@ -53,6 +53,15 @@ pub enum ScenarioError {
         #[source]
         source: Box<crate::reference::ReferenceError>,
     },
+    /// The run's trace could not be written (the sink's error names the output).
+    #[error("{file}: writing the trace: {source}")]
+    Trace {
+        /// Scenario file.
+        file: String,
+        /// The sink's error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 impl ScenarioError {

@@ -1,4 +1,4 @@
-//! The trace: one row per output period, SI, positions in the docs/model.md convention.
+//! The trace: one row per output period (the state at t = 0, then every `output_period`), SI, positions in the docs/model.md convention.
 //!
 //! `f_hand_n` is the force the hand exerts on the master rod and `f_contact_n` the force the
 //! slave's end effector exerts on the environment, both positive along +x, so in steady contact
@@ -103,18 +103,42 @@ impl TraceRow {
     }
 }
 
-/// Writes rows as CSV with the [`TRACE_COLUMNS`] header (formatted straight into the writer: no
-/// per-value string).
-pub fn write_csv<W: Write>(mut w: W, rows: &[TraceRow]) -> std::io::Result<()> {
-    writeln!(w, "{}", TRACE_COLUMNS.join(","))?;
-    for r in rows {
+/// A trace written as CSV row by row as the run goes, with the [`TRACE_COLUMNS`] header
+/// (formatted straight into the writer: no per-value string).
+pub struct TraceCsv<W: Write> {
+    w: W,
+}
+
+impl<W: Write> TraceCsv<W> {
+    /// Writes the header.
+    pub fn new(mut w: W) -> std::io::Result<Self> {
+        writeln!(w, "{}", TRACE_COLUMNS.join(","))?;
+        Ok(Self { w })
+    }
+
+    /// Writes one row.
+    pub fn row(&mut self, r: &TraceRow) -> std::io::Result<()> {
         for (i, x) in r.values().iter().enumerate() {
             if i > 0 {
-                w.write_all(b",")?;
+                self.w.write_all(b",")?;
             }
-            write!(w, "{x:.9e}")?;
+            write!(self.w, "{x:.9e}")?;
         }
-        w.write_all(b"\n")?;
+        self.w.write_all(b"\n")
     }
-    w.flush()
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        self.w.flush()?;
+        Ok(self.w)
+    }
+}
+
+/// Writes rows as CSV with the [`TRACE_COLUMNS`] header ([`TraceCsv`]).
+pub fn write_csv<W: Write>(w: W, rows: &[TraceRow]) -> std::io::Result<()> {
+    let mut out = TraceCsv::new(w)?;
+    for r in rows {
+        out.row(r)?;
+    }
+    out.finish().map(drop)
 }

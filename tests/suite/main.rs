@@ -28,6 +28,7 @@ mod rig_loading;
 mod scenario_loading;
 mod seal_friction;
 mod shard_merge;
+mod streamed_run;
 mod thermal_chambers;
 #[cfg(feature = "report")]
 mod transparency;

@@ -85,25 +85,29 @@ pub(crate) fn run_default() -> Res {
     Ok(())
 }
 
+/// Runs `path` and streams its traces into `out` as the run goes (memory flat whatever the
+/// run's length); the summaries are written at the end.
 pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
     let sc = Scenario::from_file(path)?;
-    let r = scenario::run(&sc, progress_bar())?;
     std::fs::create_dir_all(out)?;
     let trace_path = out.join("trace.csv");
-    scenario::trace::write_csv(
-        std::io::BufWriter::new(std::fs::File::create(&trace_path)?),
-        &r.trace,
-    )?;
+    let mut sink = scenario::CsvSink::new(|f: scenario::TraceFile| {
+        let p = match f {
+            scenario::TraceFile::Scenario => trace_path.clone(),
+            scenario::TraceFile::Channel(name) => out.join(format!("trace_{name}.csv")),
+            scenario::TraceFile::Combined => out.join("trace_all.csv"),
+        };
+        let file = std::fs::File::create(&p)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
+        Ok(std::io::BufWriter::new(file))
+    });
+    let r = scenario::run_to(&sc, &mut sink, progress_bar())?;
     let sum_path = out.join("summary.json");
     std::fs::write(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
     print_summary(&r.summary);
     // A multi-axis rig's other channels: the same files, suffixed with the channel name.
     for c in &r.channels {
         let t = out.join(format!("trace_{}.csv", c.name));
-        scenario::trace::write_csv(
-            std::io::BufWriter::new(std::fs::File::create(&t)?),
-            &c.trace,
-        )?;
         let s = out.join(format!("summary_{}.json", c.name));
         std::fs::write(&s, serde_json::to_string_pretty(&c.summary)?)?;
         println!();
@@ -113,10 +117,6 @@ pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
     }
     if let Some(v) = &r.summary.vector {
         let all = out.join("trace_all.csv");
-        scenario::vector::write_csv(
-            std::io::BufWriter::new(std::fs::File::create(&all)?),
-            &r.channel_traces(),
-        )?;
         let f = |a: [f64; 3]| format!("({:.4}, {:.4}, {:.4}) N", a[0], a[1], a[2]);
         println!();
         println!("world vectors         channels {}", v.channels.join(", "));
