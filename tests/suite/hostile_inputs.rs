@@ -396,6 +396,8 @@ fn load(kind: Kind, text: &str) -> Outcome {
             Err(e @ ScenarioError::Io { .. }) => {
                 err_outcome(Variant::Xml, e.to_string(), None, None)
             }
+            // Only a run writes a trace; loading never gives this one.
+            Err(e @ ScenarioError::Trace { .. }) => unreachable!("loading wrote a trace: {e}"),
         },
     }
 }

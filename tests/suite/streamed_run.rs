@@ -236,10 +236,11 @@ fn a_streamed_minute_keeps_memory_flat() {
             "{name}: {text}\n{}",
             String::from_utf8_lossy(&out.stderr)
         );
+        // libtest prints the test's name on the same line before its output.
         let line = text
             .lines()
-            .find_map(|l| l.strip_prefix("RSS_KB "))
-            .unwrap();
+            .find_map(|l| l.split_once("RSS_KB ").map(|(_, v)| v))
+            .unwrap_or_else(|| panic!("{name} printed no RSS: {text}"));
         let kb: Vec<u64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
         println!("{name}: RSS {} kB at 10 s, {} kB at 60 s", kb[0], kb[1]);
         kb[1] as f64 - kb[0] as f64
