@@ -26,7 +26,7 @@ pub use trace::{TraceRow, TRACE_COLUMNS};
 /// Result of a complete run.
 #[derive(Clone, Debug)]
 pub struct RunResult {
-    /// Rows at the output period ([`run`]; empty from [`run_to`], whose sink had them).
+    /// Rows at the output period ([`run()`]; empty from [`run_to()`], whose sink had them).
     pub trace: Vec<TraceRow>,
     /// Metrics, from every physics step.
     pub summary: Summary,
@@ -66,7 +66,7 @@ impl RunResult {
 pub struct ChannelRun {
     /// Channel name.
     pub name: String,
-    /// Rows at the output period ([`run`]; empty from [`run_to`]).
+    /// Rows at the output period ([`run()`]; empty from [`run_to()`]).
     pub trace: Vec<TraceRow>,
     /// Metrics, from every physics step.
     pub summary: Summary,

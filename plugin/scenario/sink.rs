@@ -1,5 +1,5 @@
 //! Where a run's output rows go as they are produced ([`TraceSink`]): kept in memory
-//! ([`TraceMemory`], what [`super::run`] returns) or written as CSV as the run goes
+//! ([`TraceMemory`], what [`super::run()`] returns) or written as CSV as the run goes
 //! ([`CsvSink`], the CLI's `run`: memory flat whatever the run's length).
 //!
 //! An output instant is one [`TraceRow`] per channel, the scenario's channel first, then the
@@ -9,7 +9,7 @@ use super::trace::{TraceCsv, TraceRow};
 use super::vector::{Axes, VectorCsv};
 use std::io::{self, Write};
 
-/// Receives a run's output rows as the runner produces them ([`super::run_to`]).
+/// Receives a run's output rows as the runner produces them ([`super::run_to()`]).
 pub trait TraceSink {
     /// Called once before the first row with every channel's name and joint axes, the
     /// scenario's channel first.
