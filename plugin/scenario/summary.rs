@@ -80,7 +80,8 @@ pub struct Summary {
     pub tracking_error_max_m: f64,
     /// Peak |contact force| over every physics step \[N\].
     pub peak_contact_n: f64,
-    /// End of the first physics step with |contact force| > 0.01 N \[s\] (null if none).
+    /// Time of the first row (t = 0 or a physics step's end) with |contact force| > 0.01 N \[s\]
+    /// (null if none).
     pub first_contact_s: Option<f64>,
     /// Energy into the master port \[J\] (trapezoidal `∫F_hand·dx_m` over every physics step).
     pub operator_energy_j: f64,
