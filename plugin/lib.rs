@@ -28,6 +28,7 @@ pub mod analysis;
 pub mod bevy_plugin;
 pub mod coupling;
 pub mod numeric;
+pub mod output;
 pub mod pneumatics;
 pub mod prelude;
 pub mod reference;

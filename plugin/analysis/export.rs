@@ -5,6 +5,7 @@ use super::lti::Margins;
 use super::map::MapPoint;
 use super::plant::Named;
 use super::AnalysisError;
+use crate::output::{self, OutputError};
 use crate::scenario::Scenario;
 use std::io::Write;
 use std::path::Path;
@@ -178,13 +179,25 @@ pub fn linearization_with(
 
 /// Writes the map as CSV with columns `kp_v_per_bar, ks_n_per_mm, phase_margin_deg,
 /// gain_margin_db, crossover_hz, closed_loop_stable` (empty cell: undefined; `inf`: no phase
-/// crossover).
-pub fn write_map_csv(path: &Path, map: &[Vec<MapPoint>]) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(
-        w,
-        "kp_v_per_bar,ks_n_per_mm,phase_margin_deg,gain_margin_db,crossover_hz,closed_loop_stable"
-    )?;
+/// crossover), atomically ([`crate::output`]).
+///
+/// # Errors
+/// [`OutputError`] naming `path`.
+pub fn write_map_csv(path: &Path, map: &[Vec<MapPoint>]) -> Result<(), OutputError> {
+    output::write_file(path, |w| write_map_csv_to(w, map))
+}
+
+/// [`write_map_csv`] into any writer.
+pub fn write_map_csv_to<W: Write>(w: W, map: &[Vec<MapPoint>]) -> std::io::Result<()> {
+    let mut w = crate::output::csv_writer(w);
+    w.write_record([
+        "kp_v_per_bar",
+        "ks_n_per_mm",
+        "phase_margin_deg",
+        "gain_margin_db",
+        "crossover_hz",
+        "closed_loop_stable",
+    ])?;
     let f = |v: f64| {
         if v.is_nan() {
             String::new()
@@ -195,16 +208,14 @@ pub fn write_map_csv(path: &Path, map: &[Vec<MapPoint>]) -> std::io::Result<()> 
         }
     };
     for p in map.iter().flatten() {
-        writeln!(
-            w,
-            "{:.6},{:.6},{},{},{},{}",
-            p.kp * 1e5,
-            p.ks * 1e-3,
+        w.write_record([
+            format!("{:.6}", p.kp * 1e5),
+            format!("{:.6}", p.ks * 1e-3),
             f(p.phase_margin_deg),
             f(p.gain_margin_db),
             f(p.crossover_hz),
-            p.closed_loop_stable
-        )?;
+            p.closed_loop_stable.to_string(),
+        ])?;
     }
     w.flush()
 }

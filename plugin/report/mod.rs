@@ -62,6 +62,9 @@ pub enum ReportError {
     /// A file or folder could not be written.
     #[error(transparent)]
     Io(#[from] std::io::Error),
+    /// An output file or folder could not be written (its path named).
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// JSON could not be written.
     #[error(transparent)]
     Json(#[from] serde_json::Error),

@@ -17,7 +17,7 @@
 //! One machine, one run per point: wall times carry the machine's noise (a few percent). The
 //! sub-step is capped at the physics step.
 
-use super::{line_plot, LinePlot, ReportError, Series};
+use super::{line_plot, LinePlot, Series};
 use crate::scenario::{self, Scenario, TraceRow};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -218,26 +218,11 @@ pub fn assemble_accuracy(parts: &[AccuracyPart]) -> Result<Vec<CostPoint>, Strin
 /// Writes `accuracy.csv`, one `accuracy_LABEL.png` per scenario (force error against wall time,
 /// one curve per sub-step) into `dir`, and returns a markdown table.
 pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfError> {
-    std::fs::create_dir_all(dir).map_err(ReportError::at(dir))?;
-    let mut csv = String::from(
-        "scenario,physics_step_s,substep_s,wall_s,real_time_factor,position_error,force_error,bounded\n",
-    );
+    crate::output::create_dir(dir)?;
     let mut md = String::from(
         "| scenario | physics step [ms] | sub-step [ms] | wall [s] | real-time factor | position error | force error | bounded |\n|---|---|---|---|---|---|---|---|\n",
     );
     for p in points {
-        let _ = writeln!(
-            csv,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{}",
-            p.scenario,
-            p.physics_step_s,
-            p.substep_s,
-            p.wall_s,
-            p.real_time_factor,
-            p.position_error,
-            p.force_error,
-            p.bounded
-        );
         let _ = writeln!(
             md,
             "| {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2e} | {:.2e} | {} |",
@@ -251,7 +236,7 @@ pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfEr
             p.bounded
         );
     }
-    std::fs::write(dir.join("accuracy.csv"), csv)?;
+    crate::output::write_file(&dir.join("accuracy.csv"), |w| accuracy_csv(w, points))?;
     let mut labels: Vec<&str> = points.iter().map(|p| p.scenario.as_str()).collect();
     labels.dedup();
     for label in labels {
@@ -291,4 +276,33 @@ pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfEr
         )?;
     }
     Ok(md)
+}
+
+/// `accuracy.csv` of `points` (the `csv` crate; floats as `{:e}`).
+fn accuracy_csv<W: std::io::Write>(w: W, points: &[CostPoint]) -> std::io::Result<()> {
+    let mut w = crate::output::csv_writer(w);
+    w.write_record([
+        "scenario",
+        "physics_step_s",
+        "substep_s",
+        "wall_s",
+        "real_time_factor",
+        "position_error",
+        "force_error",
+        "bounded",
+    ])?;
+    for p in points {
+        let e = |x: f64| format!("{x:e}");
+        w.write_record([
+            p.scenario.clone(),
+            e(p.physics_step_s),
+            e(p.substep_s),
+            e(p.wall_s),
+            e(p.real_time_factor),
+            e(p.position_error),
+            e(p.force_error),
+            p.bounded.to_string(),
+        ])?;
+    }
+    w.flush()
 }

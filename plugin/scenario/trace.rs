@@ -103,18 +103,26 @@ impl TraceRow {
     }
 }
 
-/// Writes rows as CSV with the [`TRACE_COLUMNS`] header (formatted straight into the writer: no
-/// per-value string).
-pub fn write_csv<W: Write>(mut w: W, rows: &[TraceRow]) -> std::io::Result<()> {
-    writeln!(w, "{}", TRACE_COLUMNS.join(","))?;
+/// Writes `x` as `{x:.9e}` (the traces' float format) into the reused buffer `buf` and returns
+/// it as one field.
+pub(crate) fn float_field(buf: &mut String, x: f64) -> &[u8] {
+    use std::fmt::Write as _;
+    buf.clear();
+    let _ = write!(buf, "{x:.9e}");
+    buf.as_bytes()
+}
+
+/// Writes rows as CSV with the [`TRACE_COLUMNS`] header (the `csv` crate; each float formatted
+/// into one reused buffer: no per-value allocation).
+pub fn write_csv<W: Write>(w: W, rows: &[TraceRow]) -> std::io::Result<()> {
+    let mut w = crate::output::csv_writer(w);
+    w.write_record(TRACE_COLUMNS)?;
+    let mut buf = String::new();
     for r in rows {
-        for (i, x) in r.values().iter().enumerate() {
-            if i > 0 {
-                w.write_all(b",")?;
-            }
-            write!(w, "{x:.9e}")?;
+        for x in r.values() {
+            w.write_field(float_field(&mut buf, x))?;
         }
-        w.write_all(b"\n")?;
+        w.write_record(None::<&[u8]>)?;
     }
     w.flush()
 }

@@ -15,7 +15,8 @@
 //! Limitations: exact for Cartesian rigs whose joint axes do not turn during the run (the
 //! shipped gantries); the axes are those at the start.
 
-use super::trace::{TraceRow, TRACE_COLUMNS};
+use super::trace::{float_field, TraceRow, TRACE_COLUMNS};
+use crate::output::csv_writer;
 use std::io::Write;
 
 /// Smallest contact-force magnitude \[N\] for which `e_vector` is reported (as the per-channel
@@ -112,7 +113,7 @@ pub fn summarize(ch: &[ChannelTrace]) -> VectorSummary {
 }
 
 /// Writes the combined trace (module docs).
-pub fn write_csv<W: Write>(mut w: W, ch: &[ChannelTrace]) -> std::io::Result<()> {
+pub fn write_csv<W: Write>(w: W, ch: &[ChannelTrace]) -> std::io::Result<()> {
     let mut head = vec!["t_s".to_string()];
     for c in ch {
         for col in &TRACE_COLUMNS[1..] {
@@ -125,20 +126,22 @@ pub fn write_csv<W: Write>(mut w: W, ch: &[ChannelTrace]) -> std::io::Result<()>
         }
     }
     head.push("e_vector".into());
-    writeln!(w, "{}", head.join(","))?;
+    let mut w = csv_writer(w);
+    w.write_record(&head)?;
     let n = ch.iter().map(|c| c.rows.len()).min().unwrap_or(0);
+    let mut buf = String::new();
     for k in 0..n {
-        write!(w, "{:.9e}", ch[0].rows[k].t_s)?;
+        w.write_field(float_field(&mut buf, ch[0].rows[k].t_s))?;
         for c in ch {
-            for x in &c.rows[k].values()[1..] {
-                write!(w, ",{x:.9e}")?;
+            for &x in &c.rows[k].values()[1..] {
+                w.write_field(float_field(&mut buf, x))?;
             }
         }
         let (f, c, e) = vectors_at(ch, k);
-        for x in f.iter().chain(c.iter()).chain(std::iter::once(&e)) {
-            write!(w, ",{x:.9e}")?;
+        for &x in f.iter().chain(c.iter()).chain(std::iter::once(&e)) {
+            w.write_field(float_field(&mut buf, x))?;
         }
-        w.write_all(b"\n")?;
+        w.write_record(None::<&[u8]>)?;
     }
     w.flush()
 }

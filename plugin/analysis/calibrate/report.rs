@@ -260,12 +260,13 @@ impl CalibrationReport {
 
 /// Writes the fitted values as a TOML `[parameters]` table (`"name" = value`, SI), the syntax
 /// of a scenario's `[parameters]`, headed by comments naming `base_file`, the targets and
-/// their residuals. Values are printed to round-trip exactly.
+/// their residuals. Values are printed to round-trip exactly. Written atomically
+/// ([`crate::output`]); an error names `path`.
 pub fn write_parameter_file(
     path: &Path,
     report: &CalibrationReport,
     base_file: &str,
-) -> std::io::Result<()> {
+) -> Result<(), crate::output::OutputError> {
     let mut s = String::new();
     let line = |t: &str| format!("# {}\n", t.replace('\n', " "));
     s += &line(&format!(
@@ -306,5 +307,5 @@ pub fn write_parameter_file(
         let unit = p.unit.replace('\n', " ");
         s += &format!("{:?} = {:e}  # {unit}\n", p.name, p.value);
     }
-    std::fs::write(path, s)
+    crate::output::write_bytes(path, s)
 }

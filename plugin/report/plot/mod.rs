@@ -181,6 +181,9 @@ pub enum PlotError {
         #[source]
         source: image::ImageError,
     },
+    /// The complete PNG could not be renamed over its file.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -247,8 +250,10 @@ where
             message,
         })?;
     }
+    // Encoded to a temporary beside `path`, renamed when complete (`crate::output`).
+    let staged = crate::output::Staged::new(path);
     image::save_buffer_with_format(
-        path,
+        staged.temp_path(),
         &buf,
         w,
         h,
@@ -258,7 +263,8 @@ where
     .map_err(|source| PlotError::Write {
         path: path.to_owned(),
         source,
-    })
+    })?;
+    Ok(staged.commit()?)
 }
 
 #[cfg(test)]

@@ -131,7 +131,7 @@ pub fn compute(
         params: params.clone(),
         ..Default::default()
     };
-    std::fs::create_dir_all(fig_dir)?;
+    crate::output::create_dir(fig_dir)?;
     let out = Out {
         name,
         params,

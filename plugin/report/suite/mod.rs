@@ -21,6 +21,7 @@ use crate::analysis::loops::{held_stiffness, Timing};
 use crate::analysis::lti::log_grid;
 use crate::analysis::plant::Load;
 use crate::analysis::stiffness_loop;
+use crate::output::{self, Batch};
 use crate::pneumatics::params::Source;
 use crate::scenario::config::{Drive, Obstacle, Profile};
 use crate::scenario::{self, Scenario, Summary, TraceRow};
@@ -212,10 +213,28 @@ pub fn run_suite(
     progress: &(dyn Fn(usize, usize, &str) + Sync),
 ) -> Result<SuiteReport, SuiteError> {
     let files = scenario_files(&opts.dir)?;
-    let fig_dir = opts.out.join("figures");
-    std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
+    for p in &files {
+        output::check_name(&stem(p))
+            .map_err(|m| ReportError::input(p.display().to_string(), format!("file name: {m}")))?;
+    }
     let n_files = files.len();
     let takes = |i: usize| opts.shard.is_none_or(|s| s.takes(i));
+    // Every input loaded and checked before anything is run or written.
+    let mine: Vec<(usize, &PathBuf, Scenario)> = files
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| takes(*i))
+        .map(|(i, p)| Ok((i, p, Scenario::from_file(p)?)))
+        .collect::<Result<_, SuiteError>>()?;
+    let plate_file = opts.dir.join("soft_plate_5m.toml");
+    let plate = (opts.sweeps && takes(n_files) && plate_file.exists())
+        .then(|| Scenario::from_file(&plate_file))
+        .transpose()?;
+    let wall = (opts.sweeps && takes(n_files + 1))
+        .then(|| Scenario::from_file(&opts.dir.join("wall_5m.toml")))
+        .transpose()?;
+    let fig_dir = opts.out.join("figures");
+    output::create_dir(&fig_dir)?;
     let total = (0..n_files + if opts.sweeps { 2 } else { 0 })
         .filter(|&i| takes(i))
         .count();
@@ -224,33 +243,32 @@ pub fn run_suite(
         let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         progress(n, total, what);
     };
-    let mine: Vec<(usize, &PathBuf)> = files
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| takes(*i))
-        .collect();
-    let scenarios: Vec<ScenarioResult> = mine
+    let (scenarios, batches): (Vec<ScenarioResult>, Vec<Batch>) = mine
         .par_iter()
-        .map(|(_, p)| {
+        .map(|(_, p, sc)| {
             // Its errors name the file they concern (scenario, figure or folder).
-            let r = run_one(p, opts, &fig_dir);
+            let mut batch = Batch::new();
+            let r = run_one(p, sc, opts, &fig_dir, &mut batch);
             tick(&stem(p));
-            r
+            r.map(|r| (r, batch))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .unzip();
+    let mut batch = Batch::new();
+    for b in batches {
+        batch.extend(b);
+    }
     let (mut felt, mut zwidth, mut rendered) = (Vec::new(), Vec::new(), Vec::new());
     if opts.sweeps && takes(n_files) {
-        let plate_file = opts.dir.join("soft_plate_5m.toml");
-        if plate_file.exists() {
-            let base = Scenario::from_file(&plate_file)?;
-            felt = felt_stiffness_sweep(&base, &[200.0, 500.0, 1000.0, 2000.0, 5000.0, 2e4])?;
+        if let Some(base) = &plate {
+            felt = felt_stiffness_sweep(base, &[200.0, 500.0, 1000.0, 2000.0, 5000.0, 2e4])?;
         }
         tick("felt-stiffness sweep");
     }
-    if opts.sweeps && takes(n_files + 1) {
-        let wall = Scenario::from_file(&opts.dir.join("wall_5m.toml"))?;
-        zwidth = zwidth_rows(&wall, &[5.0, 10.0, 15.0])?;
-        let l = stiffness_loop(&wall)?;
+    if let Some(wall) = &wall {
+        zwidth = zwidth_rows(wall, &[5.0, 10.0, 15.0])?;
+        let l = stiffness_loop(wall)?;
         let c = &wall.circuit.controllers[l.controller];
         rendered = rendered_range(
             &l,
@@ -269,7 +287,7 @@ pub fn run_suite(
             scenarios: mine
                 .iter()
                 .zip(&scenarios)
-                .map(|((index, _), r)| IndexedResult {
+                .map(|((index, _, _), r)| IndexedResult {
                     index: *index,
                     result: r.clone(),
                 })
@@ -281,7 +299,8 @@ pub fn run_suite(
         let path = opts.out.join(shard.file_name());
         let text = toml::to_string(&part)
             .map_err(|e| ReportError::input(path.display().to_string(), e.to_string()))?;
-        std::fs::write(&path, text).map_err(ReportError::at(&path))?;
+        batch.write_bytes(&path, text)?;
+        batch.commit()?;
         return Ok(SuiteReport {
             scenarios,
             felt,
@@ -295,20 +314,22 @@ pub fn run_suite(
         zwidth,
         rendered,
     };
-    write_report(&report, &opts.out)?;
+    write_report(&report, &opts.out, batch)?;
     Ok(report)
 }
 
-/// Writes the figures, `summary.json` and `suite.md` of `report` into `out`.
-fn write_report(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
+/// Writes the figures, `summary.json` and `suite.md` of `report` into `out`, then commits
+/// `batch` (the files staged before) with them.
+fn write_report(report: &SuiteReport, out: &Path, mut batch: Batch) -> Result<(), SuiteError> {
     let fig_dir = out.join("figures");
-    std::fs::create_dir_all(&fig_dir).map_err(ReportError::at(&fig_dir))?;
+    output::create_dir(&fig_dir)?;
     write_figures(report, &fig_dir)?;
-    std::fs::write(
-        out.join("summary.json"),
+    batch.write_bytes(
+        &out.join("summary.json"),
         serde_json::to_string_pretty(report)?,
     )?;
-    std::fs::write(out.join("suite.md"), markdown(report))?;
+    batch.write_bytes(&out.join("suite.md"), markdown(report))?;
+    batch.commit()?;
     Ok(())
 }
 
@@ -318,6 +339,14 @@ fn write_report(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
 /// (`wall_time_s`, `real_time_factor`), which measure each run's machine. Every shard `0..N`
 /// must be there exactly once, all from the same suite.
 pub fn merge_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
+    let report = assemble_suite(out)?;
+    write_report(&report, out, Batch::new())?;
+    Ok(report)
+}
+
+/// The report [`merge_suite`] writes, assembled and checked from the parts in `out`, nothing
+/// written (for a merge that checks every kind of part before writing any).
+pub fn assemble_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
     let bad = |m: String| ReportError::input(out.display().to_string(), m);
     let mut parts: Vec<SuitePart> = Vec::new();
     for e in std::fs::read_dir(out).map_err(ReportError::at(out))? {
@@ -369,12 +398,10 @@ pub fn merge_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
         .enumerate()
         .map(|(i, s)| s.ok_or_else(|| bad(format!("no shard holds scenario {}", first.files[i]))))
         .collect::<Result<Vec<_>, _>>()?;
-    let report = SuiteReport {
+    Ok(SuiteReport {
         scenarios,
         felt,
         zwidth,
         rendered,
-    };
-    write_report(&report, out)?;
-    Ok(report)
+    })
 }

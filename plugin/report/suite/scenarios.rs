@@ -2,9 +2,10 @@
 
 use super::{
     panels, predicted_zt, scenario, stiffness_loop, tracking_error, Environment, ImpedanceEstimate,
-    LinePlot, Obstacle, PassivityObserver, Path, Profile, ReportError, Scenario, ScenarioResult,
-    Series, SuiteError, SuiteOptions, Timing, TraceRow,
+    LinePlot, Obstacle, PassivityObserver, Path, Profile, Scenario, ScenarioResult, Series,
+    SuiteError, SuiteOptions, Timing, TraceRow,
 };
+use crate::output::{self, Batch};
 
 pub(super) fn stem(p: &Path) -> String {
     p.file_stem()
@@ -93,22 +94,26 @@ pub(super) fn plate(sc: &Scenario) -> Option<Environment> {
     })
 }
 
+/// Runs the loaded scenario of `path`; its trace and summary (with [`SuiteOptions::traces`])
+/// are staged in `batch`, renamed into place once the whole suite succeeded.
 pub(super) fn run_one(
     path: &Path,
+    sc: &Scenario,
     opts: &SuiteOptions,
     fig_dir: &Path,
+    batch: &mut Batch,
 ) -> Result<ScenarioResult, SuiteError> {
-    let sc = Scenario::from_file(path)?;
     let name = stem(path);
-    let r = scenario::run(&sc, |_| {})?;
+    let r = scenario::run(sc, |_| {})?;
     let dt = sc.config.physics_step * (r.summary.steps as f64 / (r.trace.len() - 1) as f64);
     if opts.traces {
         let d = opts.out.join(&name);
-        std::fs::create_dir_all(&d).map_err(ReportError::at(&d))?;
-        let f = std::fs::File::create(d.join("trace.csv"))?;
-        scenario::trace::write_csv(std::io::BufWriter::new(f), &r.trace)?;
-        std::fs::write(
-            d.join("summary.json"),
+        output::create_dir(&d)?;
+        batch.write(&d.join("trace.csv"), |w| {
+            scenario::trace::write_csv(w, &r.trace)
+        })?;
+        batch.write_bytes(
+            &d.join("summary.json"),
             serde_json::to_string_pretty(&r.summary)?,
         )?;
     }

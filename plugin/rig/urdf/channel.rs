@@ -86,6 +86,8 @@ pub(super) fn check_channels(
                 message,
             },
         };
+        // The name reaches file names (`trace_NAME.csv`) and CSV headers (`trace_all.csv`).
+        crate::output::check_name(&ch.name).map_err(|m| err("name", m))?;
         if !names.insert(ch.name.as_str()) {
             return Err(err("name", format!("duplicate channel name `{}`", ch.name)));
         }
