@@ -137,10 +137,10 @@ enum Command {
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
         file: PathBuf,
-        /// K_p grid in V/bar: MIN:MAX:N.
+        /// K_p grid in V/bar: MIN:MAX:N (2 ≤ N ≤ 10000, 0 < MIN < MAX).
         #[arg(long, default_value = "0.5:6:50")]
         kp: String,
-        /// K_s grid in N/mm: MIN:MAX:N.
+        /// K_s grid in N/mm: MIN:MAX:N (2 ≤ N ≤ 10000, 0 < MIN < MAX).
         #[arg(long, default_value = "0.2:6:50")]
         ks: String,
         /// Output folder (created if missing).
@@ -299,8 +299,15 @@ fn write_shard_part<T: serde::Serialize>(
     part: &T,
 ) -> Result<PathBuf, Box<dyn std::error::Error>> {
     let p = out.join(format!("{prefix}shard-{}-of-{}.toml", s.index, s.count));
-    std::fs::write(&p, toml::to_string(part)?)?;
+    let text = toml::to_string(part).map_err(|e| format!("{}: {e}", p.display()))?;
+    pneumatic_teleop::output::write_bytes(&p, text)?;
     Ok(p)
+}
+
+/// Checks (creating it if missing) the output folder of `flag` before any work is done, so
+/// that a bad one fails at once with its path (`--out: output folder /x/y: not a directory`).
+fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
+    pneumatic_teleop::output::check_dir(dir).map_err(|e| format!("{flag}: {e}"))
 }
 
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so

@@ -98,3 +98,246 @@ fn hostile_arguments_and_files_give_an_error_and_a_nonzero_status() {
         assert!(!err.trim().is_empty(), "{args:?}: no error message");
     }
 }
+
+// ---- output folders and files (issue 27, item 3) ------------------------------------------------
+
+/// A fresh, empty scratch folder for one test.
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("pt-out-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 0.2 s wall scenario (200 steps: well under a second) in `dir`, its rig by absolute path.
+fn short_scenario(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root("assets/scenarios/wall_5m.toml"))
+        .unwrap()
+        .replace("../../urdf/teleop_5m.urdf", &root("urdf/teleop_5m.urdf"))
+        .replace("duration = 5.0", "duration = 0.2");
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn cli(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(BIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap();
+    let (o, e) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert!(!e.contains("panicked"), "{args:?} panicked: {e}");
+    (out.status.success(), o, e)
+}
+
+/// Names of the files left in `dir` (recursively), sorted.
+fn files_in(dir: &std::path::Path) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                v.extend(files_in(&p));
+            } else {
+                v.push(p.display().to_string());
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn out_naming_an_existing_file_or_a_path_under_one_fails_before_the_run_naming_it() {
+    // Regression: "File exists (os error 17)", no path, after the simulation ran. Now the
+    // folder is checked first: the error names `--out` and the path, stdout has no summary
+    // (print_summary runs after the simulation), the file is untouched. A path *under* a
+    // regular file fails for root as well (no permission bits involved).
+    let d = scratch("outfile");
+    let sc = short_scenario(&d, "short.toml");
+    let file = d.join("a_file");
+    std::fs::write(&file, "keep\n").unwrap();
+    for out in [file.clone(), file.join("sub")] {
+        let o = out.display().to_string();
+        let (ok, stdout, err) = cli(&["run", &sc.display().to_string(), "--out", &o]);
+        assert!(!ok, "--out {o} succeeded");
+        assert!(err.contains("--out") && err.contains(&o), "{err}");
+        assert!(err.contains("not a directory"), "{err}");
+        assert!(!stdout.contains("simulated"), "the run happened: {stdout}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep\n");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+#[cfg(unix)]
+fn an_unwritable_out_folder_fails_before_the_run_naming_it() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = scratch("readonly");
+    let sc = short_scenario(&d, "short.toml");
+    let ro = d.join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+    // As root (CI containers) permission bits are not enforced: nothing to test then.
+    if std::fs::write(ro.join("probe"), "").is_ok() {
+        println!("skipped: this process can write into a 0o555 folder (running as root)");
+        let _ = std::fs::remove_dir_all(&d);
+        return;
+    }
+    let o = ro.display().to_string();
+    let (ok, stdout, err) = cli(&["run", &sc.display().to_string(), "--out", &o]);
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+    assert!(!ok);
+    assert!(err.contains("--out") && err.contains(&o), "{err}");
+    assert!(!stdout.contains("simulated"), "the run happened: {stdout}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_existing_trace_stays_untouched_when_a_later_file_cannot_be_written() {
+    // Regression: trace.csv was overwritten, then writing summary.json failed. Here
+    // summary.json is a (non-empty) folder, which no rename can replace, for root too: the
+    // run fails naming it, trace.csv keeps its old bytes and no temporary is left behind.
+    let d = scratch("later");
+    let sc = short_scenario(&d, "short.toml");
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("summary.json").join("x")).unwrap();
+    std::fs::write(out.join("trace.csv"), "old\n").unwrap();
+    let (ok, _, err) = cli(&[
+        "run",
+        &sc.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains(&out.join("summary.json").display().to_string()),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "old\n"
+    );
+    let left: Vec<String> = files_in(&out);
+    assert_eq!(
+        left,
+        vec![out.join("trace.csv").display().to_string()],
+        "temporaries left"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_suite_with_one_broken_scenario_writes_nothing() {
+    // Regression: the good scenarios' traces, summaries and figures were written, then the
+    // broken one failed. Every scenario is loaded first now: the error names the broken file
+    // and the output folder stays empty. A file stem with a comma (it becomes a folder and a
+    // figure name) is refused the same way.
+    let d = scratch("suite");
+    let dir = d.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    short_scenario(&dir, "a_good.toml");
+    let broken = dir.join("b_broken.toml");
+    std::fs::write(&broken, "duration = 1.0\nunknown_key = 3\n").unwrap();
+    let out = d.join("out");
+    let args = |out: &std::path::Path| {
+        vec![
+            "suite".to_string(),
+            "--dir".into(),
+            dir.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "--no-sweeps".into(),
+        ]
+    };
+    let a = args(&out);
+    let (ok, _, err) = cli(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!ok);
+    assert!(err.contains(&broken.display().to_string()), "{err}");
+    assert_eq!(files_in(&out), Vec::<String>::new());
+    assert!(!out.join("figures").exists());
+    std::fs::remove_file(&broken).unwrap();
+    let comma = dir.join("c,d.toml");
+    short_scenario(&dir, "c,d.toml");
+    let (ok, _, err) = cli(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!ok);
+    assert!(
+        err.contains(&comma.display().to_string()) && err.contains("file name"),
+        "{err}"
+    );
+    assert_eq!(files_in(&out), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_one_point_stability_axis_is_refused_before_any_work() {
+    // Regression: `--kp 1:1:1` was allowed by the flag's message, the CSV was written, then the
+    // contour plot (two points per axis needed) failed. Now N >= 2 and MIN < MAX, checked
+    // before the output folder is even created.
+    let d = scratch("grid");
+    let out = d.join("out");
+    for (kp, ks) in [("1:1:1", "1:2:3"), ("1:2:3", "2:3:1"), ("2:2:3", "1:2:3")] {
+        let (ok, _, err) = cli(&[
+            "stability",
+            "urdf/teleop_5m.urdf",
+            "--kp",
+            kp,
+            "--ks",
+            ks,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(!ok, "{kp} {ks} accepted");
+        assert!(err.contains("2 <= N"), "{err}");
+        assert!(!out.exists(), "{kp} {ks}: the output folder was created");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn merge_checks_every_part_before_writing_any_output() {
+    // Regression: merge wrote the suite's report, then found the map's shards incomplete. A
+    // complete one-shard suite beside a stability map with shard 1 of 2 missing: the merge
+    // fails on the map, and suite.md, summary.json and the figures are not written.
+    let d = scratch("merge");
+    let dir = d.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    short_scenario(&dir, "short.toml");
+    let out = d.join("out");
+    let o = out.display().to_string();
+    let (ok, _, err) = cli(&[
+        "suite",
+        "--dir",
+        &dir.display().to_string(),
+        "--out",
+        &o,
+        "--no-sweeps",
+        "--shard",
+        "0/1",
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = cli(&[
+        "stability",
+        "urdf/teleop_5m.urdf",
+        "--kp",
+        "1:2:2",
+        "--ks",
+        "1:2:2",
+        "--out",
+        &o,
+        "--shard",
+        "0/2",
+    ]);
+    assert!(ok, "{err}");
+    let before = files_in(&out);
+    let (ok, _, err) = cli(&["merge", "--out", &o]);
+    assert!(!ok, "merged with a map shard missing");
+    assert!(err.contains("missing"), "{err}");
+    assert_eq!(files_in(&out), before, "files written by a failing merge");
+    assert!(!out.join("suite.md").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -915,3 +915,70 @@ fn contradictory_slave_settings_are_refused() {
     let r = pneumatic_teleop::scenario::run(&sc, |_| {});
     assert!(r.is_ok(), "{:?}", r.err());
 }
+
+#[test]
+fn channel_names_with_a_comma_or_a_parent_folder_reached_csv_headers_and_file_names() {
+    // Regression: `name="x,y"` gave trace_all.csv a header with more fields than its rows, and
+    // `../x` was joined into `trace_../x.csv` unchecked. Both reach file names and CSV headers
+    // now only from the safe set A-Z a-z 0-9 _ . - (no leading `.`, no `..`).
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/gantry_xy_5m.urdf");
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "<channel name=\"x\"";
+    assert!(text.contains(from));
+    for bad in ["x,y", "../x", "x/y", ".x", "a..b", "x y", "x&quot;y"] {
+        let edited = text.replacen(from, &format!("<channel name=\"{bad}\""), 1);
+        match load_rig_str(&edited, RIG_LABEL) {
+            Err(e @ RigError::Invalid { .. }) => {
+                let shown = e.to_string();
+                let RigError::Invalid {
+                    file,
+                    element,
+                    attribute,
+                    ..
+                } = e
+                else {
+                    unreachable!()
+                };
+                assert_eq!(
+                    (file.as_str(), element.as_str(), attribute.as_str()),
+                    (RIG_LABEL, "channel", "name"),
+                    "{bad}: {shown}"
+                );
+            }
+            other => panic!("{bad:?}: expected RigError::Invalid, got {other:?}"),
+        }
+    }
+    // The rule is not stricter than it says: a name using every allowed class loads.
+    let edited = text.replacen(from, "<channel name=\"Ax.2-b_c\"", 1);
+    load_rig_str(&edited, RIG_LABEL).expect("a safe channel name");
+}
+
+#[test]
+fn a_failed_write_leaves_the_existing_file_and_no_temporary() {
+    // The atomic writer: a write that fails half-way (the closure's error after some bytes)
+    // leaves the old file's bytes, no `.NAME.tmp-*` beside it, and an error naming the file.
+    use pneumatic_teleop::output::{write_bytes, write_file, Op};
+    use std::io::Write;
+    let d = std::env::temp_dir().join(format!("pt-atomic-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let target = d.join("trace.csv");
+    write_bytes(&target, "old\n").unwrap();
+    let e = write_file(&target, |w| {
+        w.write_all(b"half a new file")?;
+        Err(std::io::Error::other("disk full"))
+    })
+    .expect_err("the closure failed");
+    assert_eq!((e.op, e.path.as_path()), (Op::Write, target.as_path()));
+    assert_eq!(
+        e.to_string(),
+        format!("writing {}: disk full", target.display())
+    );
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "old\n");
+    let names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("trace.csv")]);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -1,6 +1,6 @@
 //! `accuracy`: accuracy per cost against a converged run.
 
-use crate::{parse_shard, write_shard_part, Res};
+use crate::{check_out, parse_shard, write_shard_part, Res};
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
 
@@ -9,6 +9,7 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
         accuracy_per_cost_selected, candidates, write_accuracy, AccuracyPart,
     };
     let shard = parse_shard(shard)?;
+    check_out("--out", out)?;
     let steps = [2.5e-4, 5e-4, 1e-3, 2e-3, 4e-3, 1.0 / 120.0, 1.0 / 60.0];
     let subs = [5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3];
     // The groups in study order: each scenario on impulse joints with every sub-step, then on
@@ -45,7 +46,6 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
         offset += cands.len();
     }
     if let Some(s) = shard {
-        std::fs::create_dir_all(out)?;
         let part = AccuracyPart {
             shard: s.index,
             count: s.count,

@@ -1,6 +1,6 @@
 //! `calibrate`: parameters fitted to target figures.
 
-use crate::{scenario_or_rig, Res};
+use crate::{check_out, scenario_or_rig, Res};
 use pneumatic_teleop::analysis::{self, Timing};
 use std::path::Path;
 
@@ -13,6 +13,14 @@ pub(crate) fn calibrate(
     json: bool,
 ) -> Res {
     use analysis::calibrate as cal;
+    if let Some(w) = write {
+        // The file's folder checked before the fit runs.
+        let dir = w.parent().filter(|d| !d.as_os_str().is_empty());
+        check_out("--write", dir.unwrap_or(Path::new(".")))?;
+        if w.is_dir() {
+            return Err(format!("--write {}: is a directory", w.display()).into());
+        }
+    }
     let sc = scenario_or_rig(path)?;
     let fit: Vec<String> = if fit.is_empty() {
         cal::PAPER_FIT_PARAMS.map(String::from).to_vec()

@@ -32,21 +32,28 @@ pub(crate) fn merge(out: &Path) -> Res {
     if !suite && map.is_empty() && acc.is_empty() {
         return Err(format!("{}: no shard parts to merge", out.display()).into());
     }
-    if !acc.is_empty() {
-        use pneumatic_teleop::report::performance::{assemble_accuracy, write_accuracy};
-        let all = assemble_accuracy(&acc).map_err(|e| format!("{}: {e}", out.display()))?;
+    // Every kind of part assembled and checked before any file is written.
+    use pneumatic_teleop::report::performance::{assemble_accuracy, write_accuracy};
+    let acc = (!acc.is_empty())
+        .then(|| assemble_accuracy(&acc).map_err(|e| format!("{}: {e}", out.display())))
+        .transpose()?;
+    let suite = suite
+        .then(|| pneumatic_teleop::report::suite::assemble_suite(out).map_err(|e| e.to_string()))
+        .transpose()?;
+    let whole = (!map.is_empty())
+        .then(|| analysis::map::assemble_map(&map).map_err(|e| format!("{}: {e}", out.display())))
+        .transpose()?;
+    if let Some(all) = acc {
         let md = write_accuracy(&all, out).map_err(|e| e.to_string())?;
         println!("{md}");
         println!("wrote {}", out.join("accuracy.csv").display());
     }
-    if suite {
-        let r = pneumatic_teleop::report::suite::merge_suite(out).map_err(|e| e.to_string())?;
+    if let Some(r) = suite {
+        pneumatic_teleop::report::suite::write_suite(&r, out).map_err(|e| e.to_string())?;
         print_suite(&r);
         println!("report: {}", out.join("suite.md").display());
     }
-    if !map.is_empty() {
-        let whole =
-            analysis::map::assemble_map(&map).map_err(|e| format!("{}: {e}", out.display()))?;
+    if let Some(whole) = whole {
         let p = &map[0];
         let timing = if p.sampled {
             Timing::Sampled

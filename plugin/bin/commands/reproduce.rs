@@ -1,6 +1,6 @@
 //! `reproduce`: every claim of the paper recomputed into reproduction.md.
 
-use crate::Res;
+use crate::{check_out, Res};
 use pneumatic_teleop::analysis::Timing;
 use pneumatic_teleop::scenario::Scenario;
 use std::path::Path;
@@ -8,6 +8,7 @@ use std::path::Path;
 pub(crate) fn reproduce(out: &Path) -> Res {
     use pneumatic_teleop::analysis::calibrate;
     use pneumatic_teleop::report::reproduce;
+    check_out("--out", out)?;
     let figs = out.join("figures");
     let t0 = std::time::Instant::now();
     let mut say = |what: &str| eprintln!("[{:6.1} s] {what}", t0.elapsed().as_secs_f64());
@@ -56,9 +57,8 @@ pub(crate) fn reproduce(out: &Path) -> Res {
     };
     let exp = reproduce::identify(&mut say)?;
     let md = md + &reproduce::experiment_markdown(&exp);
-    std::fs::create_dir_all(out)?;
     let path = out.join("reproduction.md");
-    std::fs::write(&path, md)?;
+    pneumatic_teleop::output::write_bytes(&path, md)?;
     println!(
         "wrote                 {} and {}",
         path.display(),

@@ -1,6 +1,7 @@
 //! `run` and the default command: one scenario, its trace and summary.
 
-use crate::{progress_bar, Res};
+use crate::{check_out, progress_bar, Res};
+use pneumatic_teleop::output::Batch;
 use pneumatic_teleop::scenario::{self, Scenario, Summary};
 use std::path::Path;
 
@@ -86,37 +87,40 @@ pub(crate) fn run_default() -> Res {
 }
 
 pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
+    check_out("--out", out)?;
     let sc = Scenario::from_file(path)?;
     let r = scenario::run(&sc, progress_bar())?;
-    std::fs::create_dir_all(out)?;
+    // Every file staged under a temporary name, renamed together once all are complete.
+    let mut batch = Batch::new();
     let trace_path = out.join("trace.csv");
-    scenario::trace::write_csv(
-        std::io::BufWriter::new(std::fs::File::create(&trace_path)?),
-        &r.trace,
-    )?;
+    batch.write(&trace_path, |w| scenario::trace::write_csv(w, &r.trace))?;
     let sum_path = out.join("summary.json");
-    std::fs::write(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
-    print_summary(&r.summary);
-    // A multi-axis rig's other channels: the same files, suffixed with the channel name.
+    batch.write_bytes(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
+    // A multi-axis rig's other channels: the same files, suffixed with the channel name (a
+    // safe name, checked when the rig was loaded).
+    let mut channel_files = Vec::new();
     for c in &r.channels {
         let t = out.join(format!("trace_{}.csv", c.name));
-        scenario::trace::write_csv(
-            std::io::BufWriter::new(std::fs::File::create(&t)?),
-            &c.trace,
-        )?;
+        batch.write(&t, |w| scenario::trace::write_csv(w, &c.trace))?;
         let s = out.join(format!("summary_{}.json", c.name));
-        std::fs::write(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        batch.write_bytes(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        channel_files.push((t, s));
+    }
+    let all = out.join("trace_all.csv");
+    if r.summary.vector.is_some() {
+        batch.write(&all, |w| {
+            scenario::vector::write_csv(w, &r.channel_traces())
+        })?;
+    }
+    batch.commit()?;
+    print_summary(&r.summary);
+    for (c, (t, s)) in r.channels.iter().zip(&channel_files) {
         println!();
         println!("channel `{}`", c.name);
         print_summary(&c.summary);
         println!("wrote                 {} and {}", t.display(), s.display());
     }
     if let Some(v) = &r.summary.vector {
-        let all = out.join("trace_all.csv");
-        scenario::vector::write_csv(
-            std::io::BufWriter::new(std::fs::File::create(&all)?),
-            &r.channel_traces(),
-        )?;
         let f = |a: [f64; 3]| format!("({:.4}, {:.4}, {:.4}) N", a[0], a[1], a[2]);
         println!();
         println!("world vectors         channels {}", v.channels.join(", "));

@@ -1,21 +1,22 @@
 //! `stability`: the phase-margin map over `(K_p, K_s)`.
 
 use super::linearize::print_band;
-use crate::{parse_shard, progress_bar, scenario_or_rig, write_shard_part, Res};
+use crate::{check_out, parse_shard, progress_bar, scenario_or_rig, write_shard_part, Res};
 use pneumatic_teleop::analysis::{self, Timing};
 use std::path::Path;
 
-/// Parses `MIN:MAX:N`.
+/// Parses `MIN:MAX:N` (N ≥ 2: the map's contour plot needs two points per axis).
 pub(crate) fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), String> {
     let parts: Vec<&str> = s.split(':').collect();
-    let bad = || format!("--{what} {s:?}: expected MIN:MAX:N (N >= 1, MIN <= MAX, finite, > 0)");
+    let bad =
+        || format!("--{what} {s:?}: expected MIN:MAX:N (2 <= N <= 10000, MIN < MAX, finite, > 0)");
     if parts.len() != 3 {
         return Err(bad());
     }
     let lo: f64 = parts[0].trim().parse().map_err(|_| bad())?;
     let hi: f64 = parts[1].trim().parse().map_err(|_| bad())?;
     let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
-    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo && (1..=10_000).contains(&n)) {
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo && (2..=10_000).contains(&n)) {
         return Err(bad());
     }
     Ok((lo, hi, n))
@@ -30,9 +31,10 @@ pub(crate) fn stability(
     shard: Option<&str>,
 ) -> Res {
     let shard = parse_shard(shard)?;
-    let sc = scenario_or_rig(path)?;
     let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
     let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
+    check_out("--out", out)?;
+    let sc = scenario_or_rig(path)?;
     let (sc, band) = analysis::line_band::resolve(&sc, timing)?;
     if let Some(b) = &band {
         print_band(b);
@@ -60,7 +62,6 @@ pub(crate) fn stability(
         }
     });
     let wall = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(out)?;
     let ctrl = &l.plant.network.controllers()[l.controller];
     if let Some(s) = shard {
         let part = analysis::map::MapPart {
@@ -100,10 +101,14 @@ pub(crate) fn write_map(
     source: &str,
     timing: Timing,
 ) -> Res {
+    // The CSV staged, the figure drawn (its errors before either file is in place), then the
+    // CSV renamed.
     let csv = out.join("stability.csv");
-    analysis::export::write_map_csv(&csv, map)?;
+    let mut batch = pneumatic_teleop::output::Batch::new();
+    batch.write(&csv, |w| analysis::export::write_map_csv_to(w, map))?;
     let png = out.join("stability.png");
     pneumatic_teleop::report::map_figure::plot_map(&png, map, op, source, timing)?;
+    batch.commit()?;
     println!(
         "wrote                 {} and {}",
         csv.display(),

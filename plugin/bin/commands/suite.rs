@@ -1,6 +1,6 @@
 //! `suite`: every contact scenario of a folder with the transparency report.
 
-use crate::{parse_shard, Res};
+use crate::{check_out, parse_shard, Res};
 use std::path::Path;
 
 pub(crate) fn suite(
@@ -12,6 +12,7 @@ pub(crate) fn suite(
 ) -> Res {
     use pneumatic_teleop::report::suite::{run_suite, SuiteOptions};
     let shard = parse_shard(shard)?;
+    check_out("--out", out)?;
     let opts = SuiteOptions {
         dir: dir.to_path_buf(),
         out: out.to_path_buf(),

@@ -340,8 +340,14 @@ fn write_report(report: &SuiteReport, out: &Path, mut batch: Batch) -> Result<()
 /// must be there exactly once, all from the same suite.
 pub fn merge_suite(out: &Path) -> Result<SuiteReport, SuiteError> {
     let report = assemble_suite(out)?;
-    write_report(&report, out, Batch::new())?;
+    write_suite(&report, out)?;
     Ok(report)
+}
+
+/// Writes the figures, `summary.json` and `suite.md` of an assembled `report` into `out`, as
+/// [`merge_suite`] does.
+pub fn write_suite(report: &SuiteReport, out: &Path) -> Result<(), SuiteError> {
+    write_report(report, out, Batch::new())
 }
 
 /// The report [`merge_suite`] writes, assembled and checked from the parts in `out`, nothing
