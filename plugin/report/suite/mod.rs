@@ -207,20 +207,29 @@ pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>, SuiteError> {
     Ok(v)
 }
 
-/// Runs the suite; `progress(done, total, name)` after each scenario and sweep.
-pub fn run_suite(
+/// Everything a suite (or its shard) runs, loaded and checked before anything is run or written.
+struct Inputs<'a> {
+    /// This shard's scenarios: work-item index, file, scenario.
+    mine: Vec<(usize, &'a PathBuf, Scenario)>,
+    /// The felt-stiffness sweep's base (`soft_plate_5m.toml`), if this shard runs it.
+    plate: Option<Scenario>,
+    /// The Z-width's base (`wall_5m.toml`), if this shard runs it.
+    wall: Option<Scenario>,
+}
+
+/// Loads every input of the suite's share given by `takes` (file stems checked as safe names:
+/// they become folder and figure names).
+fn load_inputs<'a>(
     opts: &SuiteOptions,
-    progress: &(dyn Fn(usize, usize, &str) + Sync),
-) -> Result<SuiteReport, SuiteError> {
-    let files = scenario_files(&opts.dir)?;
-    for p in &files {
+    files: &'a [PathBuf],
+    takes: &dyn Fn(usize) -> bool,
+) -> Result<Inputs<'a>, SuiteError> {
+    for p in files {
         output::check_name(&stem(p))
             .map_err(|m| ReportError::input(p.display().to_string(), format!("file name: {m}")))?;
     }
     let n_files = files.len();
-    let takes = |i: usize| opts.shard.is_none_or(|s| s.takes(i));
-    // Every input loaded and checked before anything is run or written.
-    let mine: Vec<(usize, &PathBuf, Scenario)> = files
+    let mine = files
         .iter()
         .enumerate()
         .filter(|(i, _)| takes(*i))
@@ -233,6 +242,18 @@ pub fn run_suite(
     let wall = (opts.sweeps && takes(n_files + 1))
         .then(|| Scenario::from_file(&opts.dir.join("wall_5m.toml")))
         .transpose()?;
+    Ok(Inputs { mine, plate, wall })
+}
+
+/// Runs the suite; `progress(done, total, name)` after each scenario and sweep.
+pub fn run_suite(
+    opts: &SuiteOptions,
+    progress: &(dyn Fn(usize, usize, &str) + Sync),
+) -> Result<SuiteReport, SuiteError> {
+    let files = scenario_files(&opts.dir)?;
+    let n_files = files.len();
+    let takes = |i: usize| opts.shard.is_none_or(|s| s.takes(i));
+    let Inputs { mine, plate, wall } = load_inputs(opts, &files, &takes)?;
     let fig_dir = opts.out.join("figures");
     output::create_dir(&fig_dir)?;
     let total = (0..n_files + if opts.sweeps { 2 } else { 0 })

@@ -121,12 +121,12 @@ pub(super) fn run_one(
     time_figure(&fig_dir.join(&figure), &name, &r.trace)?;
     let (mut impedance, mut impedance_predicted) = (None, Vec::new());
     if let (Some((freqs, t0, t1)), Some(env), Some(c)) = (
-        multisine_window(&sc),
-        plate(&sc),
+        multisine_window(sc),
+        plate(sc),
         sc.circuit.controllers.first(),
     ) {
         impedance = ImpedanceEstimate::from_trace(&r.trace, t0, t1, &freqs);
-        let l = stiffness_loop(&sc)?;
+        let l = stiffness_loop(sc)?;
         let kp = if c.enabled { c.kp.value } else { 0.0 };
         impedance_predicted = predicted_zt(&l, &env, kp, c.ks.value, Timing::Sampled, &freqs)
             .iter()
