@@ -236,7 +236,9 @@ pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfEr
             p.bounded
         );
     }
-    crate::output::write_file(&dir.join("accuracy.csv"), |w| accuracy_csv(w, points))?;
+    // The CSV staged, renamed once every figure is drawn.
+    let mut batch = crate::output::Batch::new();
+    batch.write(&dir.join("accuracy.csv"), |w| accuracy_csv(w, points))?;
     let mut labels: Vec<&str> = points.iter().map(|p| p.scenario.as_str()).collect();
     labels.dedup();
     for label in labels {
@@ -275,6 +277,7 @@ pub fn write_accuracy(points: &[CostPoint], dir: &Path) -> Result<String, PerfEr
             (1000, 600),
         )?;
     }
+    batch.commit()?;
     Ok(md)
 }
 
