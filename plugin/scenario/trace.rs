@@ -103,34 +103,45 @@ impl TraceRow {
     }
 }
 
-/// A trace written as CSV row by row as the run goes, with the [`TRACE_COLUMNS`] header
-/// (formatted straight into the writer: no per-value string).
+/// Writes `x` as `{x:.9e}` (the traces' float format) into the reused buffer `buf` and returns
+/// it as one field.
+pub(crate) fn float_field(buf: &mut String, x: f64) -> &[u8] {
+    use std::fmt::Write as _;
+    buf.clear();
+    let _ = write!(buf, "{x:.9e}");
+    buf.as_bytes()
+}
+
+/// A trace written as CSV row by row as the run goes, with the [`TRACE_COLUMNS`] header (the
+/// `csv` crate; each float formatted into one reused buffer: no per-value allocation).
 pub struct TraceCsv<W: Write> {
-    w: W,
+    w: csv::Writer<W>,
+    buf: String,
 }
 
 impl<W: Write> TraceCsv<W> {
     /// Writes the header.
-    pub fn new(mut w: W) -> std::io::Result<Self> {
-        writeln!(w, "{}", TRACE_COLUMNS.join(","))?;
-        Ok(Self { w })
+    pub fn new(w: W) -> std::io::Result<Self> {
+        let mut w = crate::output::csv_writer(w);
+        w.write_record(TRACE_COLUMNS)?;
+        Ok(Self {
+            w,
+            buf: String::new(),
+        })
     }
 
     /// Writes one row.
     pub fn row(&mut self, r: &TraceRow) -> std::io::Result<()> {
-        for (i, x) in r.values().iter().enumerate() {
-            if i > 0 {
-                self.w.write_all(b",")?;
-            }
-            write!(self.w, "{x:.9e}")?;
+        for x in r.values() {
+            self.w.write_field(float_field(&mut self.buf, x))?;
         }
-        self.w.write_all(b"\n")
+        self.w.write_record(None::<&[u8]>)?;
+        Ok(())
     }
 
     /// Flushes and returns the writer.
-    pub fn finish(mut self) -> std::io::Result<W> {
-        self.w.flush()?;
-        Ok(self.w)
+    pub fn finish(self) -> std::io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
     }
 }
 

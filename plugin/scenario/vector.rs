@@ -19,7 +19,8 @@
 //! shipped gantries); the axes are those at the start.
 
 use super::summary::steady_window;
-use super::trace::{TraceRow, TRACE_COLUMNS};
+use super::trace::{float_field, TraceRow, TRACE_COLUMNS};
+use crate::output::csv_writer;
 use std::io::Write;
 
 /// Smallest contact-force magnitude \[N\] for which `e_vector` is reported (as the per-channel
@@ -209,15 +210,17 @@ pub fn summarize(ch: &[ChannelTrace]) -> VectorSummary {
     acc.finish()
 }
 
-/// The combined trace (module docs) written row by row as the run goes.
+/// The combined trace (module docs) written row by row as the run goes (the `csv` crate; each
+/// float formatted into one reused buffer).
 pub struct VectorCsv<W: Write> {
-    w: W,
+    w: csv::Writer<W>,
     axes: Vec<Axes>,
+    buf: String,
 }
 
 impl<W: Write> VectorCsv<W> {
     /// Writes the header for `channels` (name and axes, the scenario's channel first).
-    pub fn new(mut w: W, channels: &[(String, Axes)]) -> std::io::Result<Self> {
+    pub fn new(w: W, channels: &[(String, Axes)]) -> std::io::Result<Self> {
         let mut head = vec!["t_s".to_string()];
         for (name, _) in channels {
             for col in &TRACE_COLUMNS[1..] {
@@ -230,31 +233,36 @@ impl<W: Write> VectorCsv<W> {
             }
         }
         head.push("e_vector".into());
-        writeln!(w, "{}", head.join(","))?;
+        let mut w = csv_writer(w);
+        w.write_record(&head)?;
         let axes = channels.iter().map(|c| c.1).collect();
-        Ok(Self { w, axes })
+        Ok(Self {
+            w,
+            axes,
+            buf: String::new(),
+        })
     }
 
     /// Writes one instant: one row per channel, in the order of [`Self::new`].
     pub fn row(&mut self, rows: &[TraceRow]) -> std::io::Result<()> {
-        let w = &mut self.w;
-        write!(w, "{:.9e}", rows[0].t_s)?;
+        let (w, buf) = (&mut self.w, &mut self.buf);
+        w.write_field(float_field(buf, rows[0].t_s))?;
         for r in rows {
-            for x in &r.values()[1..] {
-                write!(w, ",{x:.9e}")?;
+            for &x in &r.values()[1..] {
+                w.write_field(float_field(buf, x))?;
             }
         }
         let (f, c, e) = vectors(self.axes.iter().copied().zip(rows));
-        for x in f.iter().chain(c.iter()).chain(std::iter::once(&e)) {
-            write!(w, ",{x:.9e}")?;
+        for &x in f.iter().chain(c.iter()).chain(std::iter::once(&e)) {
+            w.write_field(float_field(buf, x))?;
         }
-        w.write_all(b"\n")
+        w.write_record(None::<&[u8]>)?;
+        Ok(())
     }
 
     /// Flushes and returns the writer.
-    pub fn finish(mut self) -> std::io::Result<W> {
-        self.w.flush()?;
-        Ok(self.w)
+    pub fn finish(self) -> std::io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
     }
 }
 

@@ -1,6 +1,6 @@
 //! `accuracy`: accuracy per cost against a converged run.
 
-use crate::{parse_shard, write_shard_part, Res};
+use crate::{check_out, parse_shard, write_shard_part, Res};
 use pneumatic_teleop::report::shard::check_count;
 use pneumatic_teleop::scenario::provenance::Provenance;
 use pneumatic_teleop::scenario::Scenario;
@@ -37,6 +37,9 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
     if let Some(s) = shard {
         check_count(s.count, total, "candidates")?;
     }
+    // The output folder before any work (after the shard count: a refused count writes
+    // nothing, not even the folder).
+    check_out("--out", out)?;
     let mut points = Vec::new();
     let mut offset = 0;
     for (sc, label, cands) in &groups {
@@ -55,7 +58,6 @@ pub(crate) fn accuracy(dir: &Path, out: &Path, shard: Option<&str>) -> Res {
         offset += cands.len();
     }
     if let Some(s) = shard {
-        std::fs::create_dir_all(out)?;
         let part = AccuracyPart {
             shard: s.index,
             count: s.count,

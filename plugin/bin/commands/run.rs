@@ -1,6 +1,7 @@
 //! `run` and the default command: one scenario, its trace and summary.
 
-use crate::{progress_bar, Res};
+use crate::{check_out, progress_bar, Res};
+use pneumatic_teleop::output::{Batch, Staged};
 use pneumatic_teleop::scenario::{self, Scenario, Summary};
 use std::path::Path;
 
@@ -88,35 +89,51 @@ pub(crate) fn run_default() -> Res {
 /// Runs `path` and streams its traces into `out` as the run goes (memory flat whatever the
 /// run's length); the summaries are written at the end.
 pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
+    check_out("--out", out)?;
     let sc = Scenario::from_file(path)?;
-    std::fs::create_dir_all(out)?;
+    // Every file staged under a temporary name (the traces streamed into theirs as the run
+    // goes), renamed together once all are complete.
     let trace_path = out.join("trace.csv");
+    let all = out.join("trace_all.csv");
+    let staged = std::cell::RefCell::new(Vec::new());
     let mut sink = scenario::CsvSink::new(|f: scenario::TraceFile| {
         let p = match f {
             scenario::TraceFile::Scenario => trace_path.clone(),
             scenario::TraceFile::Channel(name) => out.join(format!("trace_{name}.csv")),
-            scenario::TraceFile::Combined => out.join("trace_all.csv"),
+            scenario::TraceFile::Combined => all.clone(),
         };
-        let file = std::fs::File::create(&p)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
+        let s = Staged::new(&p);
+        let file = std::fs::File::create(s.temp_path())
+            .map_err(|e| std::io::Error::new(e.kind(), format!("writing {}: {e}", p.display())))?;
+        staged.borrow_mut().push(s);
         Ok(std::io::BufWriter::new(file))
     });
     let r = scenario::run_to(&sc, &mut sink, progress_bar())?;
+    drop(sink);
+    let mut batch = Batch::new();
+    for s in staged.into_inner() {
+        batch.push(s);
+    }
     let sum_path = out.join("summary.json");
-    std::fs::write(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
-    print_summary(&r.summary);
-    // A multi-axis rig's other channels: the same files, suffixed with the channel name.
+    batch.write_bytes(&sum_path, serde_json::to_string_pretty(&r.summary)?)?;
+    // A multi-axis rig's other channels: the same files, suffixed with the channel name (a
+    // safe name, checked when the rig was loaded).
+    let mut channel_files = Vec::new();
     for c in &r.channels {
         let t = out.join(format!("trace_{}.csv", c.name));
         let s = out.join(format!("summary_{}.json", c.name));
-        std::fs::write(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        batch.write_bytes(&s, serde_json::to_string_pretty(&c.summary)?)?;
+        channel_files.push((t, s));
+    }
+    batch.commit()?;
+    print_summary(&r.summary);
+    for (c, (t, s)) in r.channels.iter().zip(&channel_files) {
         println!();
         println!("channel `{}`", c.name);
         print_summary(&c.summary);
         println!("wrote                 {} and {}", t.display(), s.display());
     }
     if let Some(v) = &r.summary.vector {
-        let all = out.join("trace_all.csv");
         let f = |a: [f64; 3]| format!("({:.4}, {:.4}, {:.4}) N", a[0], a[1], a[2]);
         println!();
         println!("world vectors         channels {}", v.channels.join(", "));
