@@ -34,6 +34,8 @@ pub enum Op {
     Write,
     /// Renaming a complete temporary over its file.
     Rename,
+    /// Refusing to replace a file the job read (the error's message names that input).
+    OverwriteInput,
 }
 
 impl std::fmt::Display for Op {
@@ -43,6 +45,7 @@ impl std::fmt::Display for Op {
             Op::CreateDir => "creating folder",
             Op::Write => "writing",
             Op::Rename => "replacing",
+            Op::OverwriteInput => "refusing to write",
         })
     }
 }
@@ -123,13 +126,28 @@ impl Staged {
     /// A temporary name for `target` (`.NAME.tmp-PID-K` in the same folder); nothing is
     /// created yet.
     pub fn new(target: &Path) -> Self {
+        Self::make(target, None)
+    }
+
+    /// A temporary for `target` in `temp_dir` (an existing folder on the same file system), for
+    /// a target whose folder does not exist yet: [`Staged::commit`] creates that folder, so a
+    /// job that fails before committing leaves no empty folder.
+    pub fn in_dir(target: &Path, temp_dir: &Path) -> Self {
+        Self::make(target, Some(temp_dir))
+    }
+
+    fn make(target: &Path, temp_dir: Option<&Path>) -> Self {
         static NEXT: AtomicUsize = AtomicUsize::new(0);
         let k = NEXT.fetch_add(1, Ordering::Relaxed);
         let name = target
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let temp = target.with_file_name(format!(".{name}.tmp-{}-{k}", std::process::id()));
+        let temp_name = format!(".{name}.tmp-{}-{k}", std::process::id());
+        let temp = match temp_dir {
+            Some(d) => d.join(temp_name),
+            None => target.with_file_name(temp_name),
+        };
         Self {
             target: target.to_path_buf(),
             temp,
@@ -174,12 +192,18 @@ impl Staged {
         }
     }
 
-    /// Renames the temporary over the target.
+    /// Renames the temporary over the target (creating the target's folder if missing).
     ///
     /// # Errors
-    /// [`Op::Rename`] naming the target (the temporary is then removed).
+    /// [`Op::CreateDir`] naming the folder, [`Op::Rename`] naming the target (the temporary is
+    /// then removed).
     pub fn commit(mut self) -> Result<(), OutputError> {
         self.check_target()?;
+        if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                create_dir(dir)?;
+            }
+        }
         std::fs::rename(&self.temp, &self.target)
             .map_err(|e| OutputError::new(&self.target, Op::Rename, e))?;
         self.live = false;
@@ -216,6 +240,37 @@ pub fn write_bytes(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), OutputErr
     write_file(path, |w| w.write_all(bytes.as_ref()))
 }
 
+/// Refuses to write any of `outputs` that is the same file as one of `inputs` (compared as
+/// canonical paths; an output that does not exist yet is no input).
+///
+/// # Errors
+/// [`Op::OverwriteInput`] naming the output, its message the input it would replace.
+pub fn refuse_inputs<'a>(
+    outputs: impl IntoIterator<Item = &'a Path>,
+    inputs: &[PathBuf],
+) -> Result<(), OutputError> {
+    let inputs: Vec<(PathBuf, &PathBuf)> = inputs
+        .iter()
+        .filter_map(|p| Some((std::fs::canonicalize(p).ok()?, p)))
+        .collect();
+    for out in outputs {
+        let Ok(c) = std::fs::canonicalize(out) else {
+            continue;
+        };
+        if let Some((_, input)) = inputs.iter().find(|(i, _)| *i == c) {
+            return Err(OutputError::new(
+                out,
+                Op::OverwriteInput,
+                std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    format!("it is the input {} of this job", input.display()),
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Files staged under temporary names and renamed together by [`Batch::commit`]; dropping an
 /// uncommitted batch removes its temporaries.
 #[derive(Debug, Default)]
@@ -239,6 +294,23 @@ impl Batch {
         f: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
     ) -> Result<(), OutputError> {
         let s = Staged::new(path);
+        s.write_with(f)?;
+        self.files.push(s);
+        Ok(())
+    }
+
+    /// Stages `path` written by `f` with its temporary in `temp_dir` ([`Staged::in_dir`]: the
+    /// folder of `path` is created only at commit).
+    ///
+    /// # Errors
+    /// [`Op::Write`] naming `path`.
+    pub fn write_in(
+        &mut self,
+        path: &Path,
+        temp_dir: &Path,
+        f: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+    ) -> Result<(), OutputError> {
+        let s = Staged::in_dir(path, temp_dir);
         s.write_with(f)?;
         self.files.push(s);
         Ok(())
@@ -291,6 +363,14 @@ pub fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
         .terminator(csv::Terminator::Any(b'\n'))
         .from_writer(w)
 }
+
+/// Channel names that would make a per-channel output (`trace_NAME.csv`, `summary_NAME.json`)
+/// the name of another output (`trace_all.csv`, the multi-axis trace).
+pub const RESERVED_CHANNEL_NAMES: &[&str] = &["all"];
+
+/// Suite scenario file stems whose per-scenario outputs (`NAME/`, `figures/NAME.png`) would
+/// collide with the suite's own (`summary.json`, `suite.md`, `figures/`).
+pub const RESERVED_SUITE_STEMS: &[&str] = &["summary", "suite", "figures"];
 
 /// Longest name accepted by [`check_name`], in bytes.
 pub const MAX_NAME_LEN: usize = 128;

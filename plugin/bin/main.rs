@@ -299,7 +299,8 @@ fn write_shard_part<T: serde::Serialize>(
     part: &T,
 ) -> Result<PathBuf, Box<dyn std::error::Error>> {
     let p = out.join(format!("{prefix}shard-{}-of-{}.toml", s.index, s.count));
-    let text = toml::to_string(part).map_err(|e| format!("{}: {e}", p.display()))?;
+    let text = pneumatic_teleop::report::shard::part_text(part)
+        .map_err(|e| format!("{}: {e}", p.display()))?;
     pneumatic_teleop::output::write_bytes(&p, text)?;
     Ok(p)
 }

@@ -11,6 +11,29 @@ use std::path::Path;
 /// also refuses more shards than it has units of work.
 pub const MAX_SHARDS: usize = 100_000;
 
+/// The key of a part file's digest over its whole content (every field but this one: results
+/// included, so an edited result is refused at merge).
+pub const CONTENT_DIGEST: &str = "content_digest";
+
+/// BLAKE3 (hex) of `table` without [`CONTENT_DIGEST`], in its TOML form.
+fn content_digest(mut table: toml::Table) -> Result<String, String> {
+    table.remove(CONTENT_DIGEST);
+    let text = toml::to_string(&table).map_err(|e| e.to_string())?;
+    Ok(blake3::hash(text.as_bytes()).to_hex().to_string())
+}
+
+/// The TOML text of a shard's `part` with its [`CONTENT_DIGEST`] (what [`parse_part`]
+/// verifies).
+///
+/// # Errors
+/// The serializer's message.
+pub fn part_text<T: serde::Serialize>(part: &T) -> Result<String, String> {
+    let mut table = toml::Table::try_from(part).map_err(|e| e.to_string())?;
+    let digest = content_digest(table.clone())?;
+    table.insert(CONTENT_DIGEST.into(), toml::Value::String(digest));
+    toml::to_string(&table).map_err(|e| e.to_string())
+}
+
 /// Largest part file read [bytes].
 const MAX_PART_BYTES: u64 = 1 << 30;
 
@@ -91,15 +114,23 @@ pub fn parse_file_name(name: &str, prefix: &str) -> Option<(usize, usize)> {
 
 /// Parses `text` as a part of kind `T` from file `file` and checks its own fields.
 pub fn parse_part<T: ShardPart>(text: &str, file: &str) -> Result<T, ShardError> {
-    let part: T = toml::from_str(text).map_err(|e| ShardError::Read {
+    let read = |message: String| ShardError::Read {
         file: file.to_string(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let table: toml::Table = toml::from_str(text).map_err(|e| read(e.to_string()))?;
     let field = |f: &str, m: String| ShardError::Field {
         file: file.to_string(),
         field: f.to_string(),
         message: m,
     };
+    let stored = table
+        .get(CONTENT_DIGEST)
+        .and_then(toml::Value::as_str)
+        .map(str::to_string);
+    let part: T = toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| read(e.to_string()))?;
     let (index, count) = part.shard();
     if !(1..=MAX_SHARDS).contains(&count) {
         return Err(field(
@@ -133,6 +164,13 @@ pub fn parse_part<T: ShardPart>(text: &str, file: &str) -> Result<T, ShardError>
         ));
     }
     part.check().map_err(|(f, m)| field(&f, m))?;
+    // Last: the fields' own checks name the field an edit broke; this catches the rest.
+    if stored.as_deref() != Some(content_digest(table).map_err(read)?.as_str()) {
+        return Err(field(
+            CONTENT_DIGEST,
+            "missing or not the digest of the part's content (a field edited?)".into(),
+        ));
+    }
     Ok(part)
 }
 
@@ -229,9 +267,10 @@ pub fn check_count(count: usize, units: usize, what: &str) -> Result<(), String>
     Ok(())
 }
 
-/// The bits of `v`, for comparisons that NaN and −0 do not fool.
-fn bits(v: &[f64]) -> String {
-    format!("{:?}", v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+/// The values of `v` in Rust's shortest form that reads back to the same bits (−0 and NaN
+/// show), for comparisons and for messages a reader understands.
+fn values(v: &[f64]) -> String {
+    format!("{v:?}")
 }
 
 impl ShardPart for super::suite::SuitePart {
@@ -285,15 +324,28 @@ impl ShardPart for crate::analysis::map::MapPart {
                     format!("{} points for a K_s grid of {m}", points.len()),
                 ));
             }
+            // Every point at its grid coordinates (bit for bit: the grid computed them).
+            let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+            for (j, p) in points.iter().enumerate() {
+                if !same(p.kp, self.kps[*row]) || !same(p.ks, self.kss[j]) {
+                    return Err((
+                        format!("rows[{i}][{j}]"),
+                        format!(
+                            "point at (kp, ks) = ({:?}, {:?}), the grid's is ({:?}, {:?})",
+                            p.kp, p.ks, self.kps[*row], self.kss[j]
+                        ),
+                    ));
+                }
+            }
         }
         Ok(())
     }
     fn identity(&self) -> Vec<(&'static str, String)> {
         let (kp, ks) = self.operating_point;
         vec![
-            ("kps", bits(&self.kps)),
-            ("kss", bits(&self.kss)),
-            ("operating_point", bits(&[kp, ks])),
+            ("kps", values(&self.kps)),
+            ("kss", values(&self.kss)),
+            ("operating_point", values(&[kp, ks])),
             ("source", self.source.clone()),
             ("sampled", self.sampled.to_string()),
         ]

@@ -88,16 +88,7 @@ impl Provenance {
         }
         let base = path.parent().unwrap_or(Path::new(""));
         let named = Path::new(name).parent().unwrap_or(Path::new(""));
-        let mut refs: Vec<&str> = Vec::new();
-        if !sc.config.rig.starts_with("builtin:") {
-            refs.push(&sc.config.rig);
-        }
-        for o in &sc.config.slave.obstacles {
-            if let Obstacle::Mesh(m) = o {
-                refs.push(&m.file);
-            }
-        }
-        for r in refs {
+        for r in references(sc) {
             let shown = named.join(r).display().to_string();
             self.add_file(&shown, &base.join(r))?;
         }
@@ -164,4 +155,34 @@ impl Provenance {
 
 fn pair(a: &str, b: &str) -> String {
     format!("`{a}` against `{b}`")
+}
+
+/// The files scenario `sc` (loaded from `path`) reads as written in it: its rig (unless
+/// `builtin:`) and its mesh obstacles' OBJ files, relative to the scenario's folder.
+fn references(sc: &Scenario) -> Vec<&str> {
+    let mut refs: Vec<&str> = Vec::new();
+    if !sc.config.rig.starts_with("builtin:") {
+        refs.push(&sc.config.rig);
+    }
+    for o in &sc.config.slave.obstacles {
+        if let Obstacle::Mesh(m) = o {
+            refs.push(&m.file);
+        }
+    }
+    refs
+}
+
+/// Every file a job on scenario `sc`, loaded from `path`, reads: `path` itself, and unless it
+/// is a `.urdf` rig, the rig and mesh files it references (as [`Provenance::add_scenario`]
+/// lists them), for refusing outputs that would replace an input.
+pub fn input_paths(path: &Path, sc: &Scenario) -> Vec<std::path::PathBuf> {
+    let mut v = vec![path.to_path_buf()];
+    if !path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+    {
+        let base = path.parent().unwrap_or(Path::new(""));
+        v.extend(references(sc).into_iter().map(|r| base.join(r)));
+    }
+    v
 }

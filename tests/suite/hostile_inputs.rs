@@ -1222,3 +1222,38 @@ fn a_failed_write_leaves_the_existing_file_and_no_temporary() {
     assert_eq!(names, vec![std::ffi::OsString::from("trace.csv")]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_vertex_of_1e20_blamed_an_unset_scale_and_a_bom_hid_line_1() {
+    // Regression (issue 27, B12): a first vertex x = 1e20 (finite in f32, beyond the world's
+    // reach as written) was reported under `scale`, which was not set, with no line. Now the
+    // file's key with the OBJ line of that vertex.
+    let wall =
+        std::fs::read_to_string(mesh_scenario_dir().join("../../meshes/wall45.obj")).unwrap();
+    let line = wall
+        .lines()
+        .position(|l| l.starts_with("v "))
+        .expect("wall45.obj has vertices")
+        + 1;
+    let bad = wall.replacen("v 0.173578644", "v 1e20", 1);
+    assert_ne!(bad, wall, "the first vertex was replaced");
+    let obj = temp_obj("vertex1e20", &bad);
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{{ kind = \"mesh\", file = \"{obj}\" }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].file", "{shown}");
+    assert!(shown.contains(&format!("line {line}:")), "{shown}");
+    // A UTF-8 byte-order mark and CRLF line ends: line 1 is read (its bad vertex is named
+    // there, not skipped), and the same file without the fault loads.
+    let bom = "\u{feff}v 0 0 1e20\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n";
+    let obj = temp_obj("bom", bom);
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{{ kind = \"mesh\", file = \"{obj}\" }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].file", "{shown}");
+    assert!(shown.contains("line 1:"), "{shown}");
+    let crlf = format!("\u{feff}{}", wall.replace('\n', "\r\n"));
+    let obj = temp_obj("bomcrlf", &crlf);
+    let text = mesh_scenario(&format!("{{ kind = \"mesh\", file = \"{obj}\" }}"));
+    Scenario::from_str(&text, SCENARIO_LABEL, &mesh_scenario_dir()).expect("BOM + CRLF loads");
+}

@@ -425,3 +425,87 @@ fn an_absurd_shard_count_is_refused_before_any_work() {
     assert!(e.contains("100000"), "{e}");
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+#[test]
+fn edited_results_in_a_map_part_are_refused_and_nothing_is_written() {
+    // Regression (issue 27, B10): a row's `ks` (a grid coordinate) or its phase margin (a
+    // result) edited in a stability part merged silently. Now the point's coordinates are
+    // checked against the grid, and a digest over the whole part catches any other edit; the
+    // merge writes nothing.
+    let tmp = fresh("shard_results");
+    let rig = tmp.join("rig.urdf");
+    std::fs::copy(root().join("urdf/teleop_5m.urdf"), &rig).unwrap();
+    let out = tmp.join("out");
+    for k in 0..2 {
+        let (ok, e) = map_shard(&rig, &out, k, 2);
+        assert!(ok, "{e}");
+    }
+    let part = out.join("stability-shard-1-of-2.toml");
+    let text = std::fs::read_to_string(&part).unwrap();
+    // The control: the parts as written merge (then the merged files are removed again).
+    let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{e}");
+    for f in ["stability.csv", "stability.png"] {
+        std::fs::remove_file(out.join(f)).unwrap();
+    }
+    let margin = text.find("phase_margin_deg = ").expect("a phase margin") + 19;
+    let mut edited_margin = text.clone();
+    edited_margin.insert_str(margin, "1");
+    let cases = [
+        (
+            text.replacen("ks = 1000.0", "ks = 1500.0", 1),
+            "field `rows[0][0]`",
+        ),
+        (edited_margin, "field `content_digest`"),
+        (
+            text.replacen("content_digest = ", "content_digesx = ", 1),
+            "field `content_digest`",
+        ),
+    ];
+    for (edited, field) in cases {
+        assert_ne!(edited, text);
+        std::fs::write(&part, &edited).unwrap();
+        let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
+        assert!(!ok && !e.contains("panicked"), "{field}: {e}");
+        assert!(
+            e.contains("stability-shard-1-of-2.toml") && e.contains(field),
+            "{field}: {e}"
+        );
+        assert!(
+            !out.join("stability.csv").exists(),
+            "{field}: wrote the CSV"
+        );
+        assert!(
+            !out.join("stability.png").exists(),
+            "{field}: wrote the figure"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn a_grid_mismatch_prints_the_values_not_their_bits() {
+    // Regression (issue 27, B11): `field kps differs ([4536524183238306033, …])`. Two parts of
+    // one provenance whose K_p grids differ: the message shows the grids' values.
+    use pneumatic_teleop::analysis::map::MapPart;
+    use pneumatic_teleop::report::shard::check_one_job;
+    let part = |shard: usize, kps: Vec<f64>| MapPart {
+        shard,
+        count: 2,
+        provenance: pneumatic_teleop::scenario::provenance::Provenance::new("test"),
+        kps,
+        kss: vec![1000.0],
+        operating_point: (2.9e-5, 2400.0),
+        source: "rig.urdf".into(),
+        sampled: true,
+        rows: Vec::new(),
+    };
+    let parts = [part(0, vec![1e-5, 2e-5]), part(1, vec![1e-5, 3e-5])];
+    let names = ["a.toml".to_string(), "b.toml".to_string()];
+    let e = check_one_job(&parts, &names, "dir")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("field `kps`"), "{e}");
+    assert!(e.contains("1e-5, 2e-5") && e.contains("1e-5, 3e-5"), "{e}");
+    assert!(!e.contains(&1e-5f64.to_bits().to_string()), "{e}");
+}

@@ -22,6 +22,11 @@ pub(crate) fn calibrate(
         }
     }
     let sc = scenario_or_rig(path)?;
+    if let Some(w) = write {
+        // `--write` may not replace the rig or scenario it fits.
+        let inputs = pneumatic_teleop::scenario::provenance::input_paths(path, &sc);
+        pneumatic_teleop::output::refuse_inputs([w], &inputs)?;
+    }
     let fit: Vec<String> = if fit.is_empty() {
         cal::PAPER_FIT_PARAMS.map(String::from).to_vec()
     } else {

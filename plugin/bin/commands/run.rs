@@ -3,7 +3,7 @@
 use crate::{check_out, progress_bar, Res};
 use pneumatic_teleop::output::{Batch, Staged};
 use pneumatic_teleop::scenario::{self, Scenario, Summary};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub(crate) fn print_summary(s: &Summary) {
     let fmt_opt = |v: Option<f64>, scale: f64, unit: &str| {
@@ -89,8 +89,22 @@ pub(crate) fn run_default() -> Res {
 /// Runs `path` and streams its traces into `out` as the run goes (memory flat whatever the
 /// run's length); the summaries are written at the end.
 pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
+    let created = !out.exists();
+    let r = run_file_in(path, out);
+    if r.is_err() && created {
+        // Only if still empty: a failed run leaves no folder it made.
+        let _ = std::fs::remove_dir(out);
+    }
+    r
+}
+
+fn run_file_in(path: &Path, out: &Path) -> Res {
     check_out("--out", out)?;
     let sc = Scenario::from_file(path)?;
+    // No output may replace a file the run reads (the scenario in `--out` as `trace.csv`).
+    let inputs = pneumatic_teleop::scenario::provenance::input_paths(path, &sc);
+    let fixed = ["trace.csv", "summary.json", "trace_all.csv"].map(|f| out.join(f));
+    pneumatic_teleop::output::refuse_inputs(fixed.iter().map(PathBuf::as_path), &inputs)?;
     // Every file staged under a temporary name (the traces streamed into theirs as the run
     // goes), renamed together once all are complete.
     let trace_path = out.join("trace.csv");
@@ -125,6 +139,7 @@ pub(crate) fn run_file(path: &Path, out: &Path) -> Res {
         batch.write_bytes(&s, serde_json::to_string_pretty(&c.summary)?)?;
         channel_files.push((t, s));
     }
+    pneumatic_teleop::output::refuse_inputs(batch.targets(), &inputs)?;
     batch.commit()?;
     print_summary(&r.summary);
     for (c, (t, s)) in r.channels.iter().zip(&channel_files) {

@@ -260,6 +260,8 @@ pub fn run_suite(
     progress: &(dyn Fn(usize, usize, &str) + Sync),
 ) -> Result<SuiteReport, SuiteError> {
     let files = scenario_files(&opts.dir)?;
+    // Names that would make two outputs one path, before anything is created.
+    check_output_paths(&files)?;
     // A shard's provenance is taken before any work, and its count checked against the work.
     let provenance = match opts.shard {
         Some(s) => {
@@ -276,8 +278,8 @@ pub fn run_suite(
     let n_files = files.len();
     let takes = |i: usize| opts.shard.is_none_or(|s| s.takes(i));
     let Inputs { mine, plate, wall } = load_inputs(opts, &files, &takes)?;
+    // Created only by the batch's commit (`run_one` stages into `out`).
     let fig_dir = opts.out.join("figures");
-    output::create_dir(&fig_dir)?;
     let total = (0..n_files + if opts.sweeps { 2 } else { 0 })
         .filter(|&i| takes(i))
         .count();
@@ -341,8 +343,8 @@ pub fn run_suite(
                 .then(|| (zwidth.clone(), rendered.clone())),
         };
         let path = opts.out.join(shard.file_name());
-        let text = toml::to_string(&part)
-            .map_err(|e| ReportError::input(path.display().to_string(), e.to_string()))?;
+        let text = super::shard::part_text(&part)
+            .map_err(|e| ReportError::input(path.display().to_string(), e))?;
         batch.write_bytes(&path, text)?;
         batch.commit()?;
         return Ok(SuiteReport {

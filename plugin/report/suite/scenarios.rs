@@ -1,11 +1,15 @@
 //! One scenario of the suite: its run, figure and metrics.
 
+use super::super::ReportError;
 use super::{
     panels, predicted_zt, scenario, stiffness_loop, tracking_error, Environment, ImpedanceEstimate,
     LinePlot, Obstacle, PassivityObserver, Path, Profile, Scenario, ScenarioResult, Series,
     SuiteError, SuiteOptions, Timing, TraceRow,
 };
-use crate::output::{self, Batch};
+use crate::output::{self, Batch, Staged};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
 
 pub(super) fn stem(p: &Path) -> String {
     p.file_stem()
@@ -107,18 +111,21 @@ pub(super) fn run_one(
     let r = scenario::run(sc, |_| {})?;
     let dt = sc.config.physics_step * (r.summary.steps as f64 / (r.trace.len() - 1) as f64);
     if opts.traces {
+        // Temporaries in the output folder: `NAME/` is created only when the batch commits.
         let d = opts.out.join(&name);
-        output::create_dir(&d)?;
-        batch.write(&d.join("trace.csv"), |w| {
+        batch.write_in(&d.join("trace.csv"), &opts.out, |w| {
             scenario::trace::write_csv(w, &r.trace)
         })?;
-        batch.write_bytes(
-            &d.join("summary.json"),
-            serde_json::to_string_pretty(&r.summary)?,
-        )?;
+        let text = serde_json::to_string_pretty(&r.summary)?;
+        batch.write_in(&d.join("summary.json"), &opts.out, |w| {
+            w.write_all(text.as_bytes())
+        })?;
     }
     let figure = format!("{name}.png");
-    time_figure(&fig_dir.join(&figure), &name, &r.trace)?;
+    // Staged as well: a later failure of another scenario leaves the old figure in place.
+    let staged = Staged::in_dir(&fig_dir.join(&figure), &opts.out);
+    time_figure(staged.temp_path(), &name, &r.trace)?;
+    batch.push(staged);
     let (mut impedance, mut impedance_predicted) = (None, Vec::new());
     if let (Some((freqs, t0, t1)), Some(env), Some(c)) = (
         multisine_window(sc),
@@ -148,4 +155,73 @@ pub(super) fn run_one(
         impedance_predicted,
         name,
     })
+}
+
+/// Refuses scenario file stems that would make two outputs of the suite one path (or a file the
+/// folder of another): the reserved stems ([`output::RESERVED_SUITE_STEMS`]), and any whose
+/// per-scenario outputs (`NAME/trace.csv`, `NAME/summary.json`, `figures/NAME.png`,
+/// `figures/NAME_zt_over_ze.png`) meet the suite's own or another scenario's, checked on the
+/// whole list of output paths before any work.
+pub(super) fn check_output_paths(files: &[PathBuf]) -> Result<(), SuiteError> {
+    let suite = "the suite's own outputs".to_string();
+    let mut owner: BTreeMap<String, (String, bool)> = BTreeMap::new();
+    let mut paths: Vec<(String, String, bool)> = ["suite.md", "summary.json"]
+        .iter()
+        .chain(&[
+            "figures/felt_stiffness.png",
+            "figures/zwidth_max_ks.png",
+            "figures/zwidth_rendered_band.png",
+        ])
+        .map(|p| (p.to_string(), suite.clone(), true))
+        .collect();
+    paths.push(("figures".into(), suite.clone(), false));
+    for f in files {
+        let n = stem(f);
+        let who = f.display().to_string();
+        if output::RESERVED_SUITE_STEMS.contains(&n.as_str())
+            || super::super::shard::parse_file_name(&n, "").is_some()
+        {
+            return Err(ReportError::input(
+                who,
+                format!("file name: `{n}` is reserved for the suite's own outputs"),
+            ));
+        }
+        paths.push((n.clone(), who.clone(), false));
+        for p in [
+            format!("{n}/trace.csv"),
+            format!("{n}/summary.json"),
+            format!("figures/{n}.png"),
+            format!("figures/{n}_zt_over_ze.png"),
+        ] {
+            paths.push((p, who.clone(), true));
+        }
+    }
+    for (p, who, is_file) in paths {
+        if let Some((other, other_file)) = owner.get(&p) {
+            // One folder shared by two (`figures/`) is fine; a file twice, or file and folder, not.
+            if *other_file || is_file {
+                return Err(clash(&who, &p, other));
+            }
+            continue;
+        }
+        owner.insert(p, (who, is_file));
+    }
+    // A file that is a folder of another output (`summary.json` and `summary.json/trace.csv`).
+    for (p, (who, _)) in &owner {
+        let mut up = Path::new(p).parent();
+        while let Some(d) = up.filter(|d| !d.as_os_str().is_empty()) {
+            if let Some((other, true)) = owner.get(&d.to_string_lossy().into_owned()) {
+                return Err(clash(who, p, other));
+            }
+            up = d.parent();
+        }
+    }
+    Ok(())
+}
+
+fn clash(who: &str, path: &str, other: &str) -> SuiteError {
+    ReportError::input(
+        who.to_string(),
+        format!("file name: its output `{path}` collides with an output of {other}"),
+    )
 }

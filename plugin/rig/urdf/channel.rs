@@ -88,6 +88,15 @@ pub(super) fn check_channels(
         };
         // The name reaches file names (`trace_NAME.csv`) and CSV headers (`trace_all.csv`).
         crate::output::check_name(&ch.name).map_err(|m| err("name", m))?;
+        if crate::output::RESERVED_CHANNEL_NAMES.contains(&ch.name.as_str()) {
+            return Err(err(
+                "name",
+                format!(
+                    "`{}` is reserved: `trace_{}.csv` is the multi-axis trace of all channels",
+                    ch.name, ch.name
+                ),
+            ));
+        }
         if !names.insert(ch.name.as_str()) {
             return Err(err("name", format!("duplicate channel name `{}`", ch.name)));
         }

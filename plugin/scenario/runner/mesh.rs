@@ -16,11 +16,16 @@ pub struct TriangleMesh {
     pub vertices: Vec<[f64; 3]>,
     /// Triangles as vertex indices.
     pub triangles: Vec<[u32; 3]>,
+    /// The OBJ line (from 1) of each vertex, for errors found after parsing.
+    pub vertex_lines: Vec<usize>,
 }
 
-/// Parses OBJ `text`; errors name the line.
+/// Parses OBJ `text` (a leading UTF-8 byte-order mark skipped; `\n` or `\r\n` line ends);
+/// errors name the line.
 pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut vertices = Vec::new();
+    let mut vertex_lines = Vec::new();
     let mut triangles = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let at = |m: String| format!("line {}: {m}", n + 1);
@@ -38,6 +43,7 @@ pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
                     gate::scalar(*c).map_err(&at)?;
                 }
                 vertices.push(p);
+                vertex_lines.push(n + 1);
             }
             Some("f") => {
                 let mut idx = Vec::new();
@@ -82,6 +88,7 @@ pub fn parse_obj(text: &str) -> Result<TriangleMesh, String> {
     Ok(TriangleMesh {
         vertices,
         triangles,
+        vertex_lines,
     })
 }
 

@@ -46,8 +46,8 @@ impl Mesh {
     }
 
     /// The loaded mesh `m` through the numeric gate: `scale` and `offset` first, then every
-    /// vertex as placed within the world's reach (`scale` named when the scaled vertex is
-    /// already beyond it, else `offset`), then at least one triangle of non-zero area in
+    /// vertex as written within the world's reach (else `file`, with the OBJ line), then as
+    /// placed (`scale` named when the scaled vertex is already beyond it, else `offset`), then at least one triangle of non-zero area in
     /// Rapier's `f32` (else `file`: the mesh is no surface).
     pub(crate) fn check_geometry(
         &self,
@@ -55,6 +55,13 @@ impl Mesh {
         m: &TriangleMesh,
     ) -> Result<(), ScenarioError> {
         self.check(at)?;
+        // A vertex beyond reach as written in the file: the file is at fault, at its line.
+        for (i, v) in m.vertices.iter().enumerate() {
+            if let Some(Err(msg)) = v.iter().map(|&c| gate::position(c)).find(Result::is_err) {
+                let line = m.vertex_lines.get(i).copied().unwrap_or(0);
+                return Err(at.invalid("file", format!("{}: line {line}: {msg}", self.file)));
+            }
+        }
         let k = self.scale.unwrap_or(1.0);
         let placed = self.placed(m);
         if let Err(msg) = gate::vertices(&placed) {
