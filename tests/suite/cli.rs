@@ -341,3 +341,157 @@ fn merge_checks_every_part_before_writing_any_output() {
     assert!(!out.join("suite.md").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+// ---- names and paths that collide (issue 27, B6-B8) ---------------------------------------------
+
+/// The suite of `dir` into `out` without sweeps; `(success, stderr)`.
+fn suite_no_sweeps(dir: &std::path::Path, out: &std::path::Path) -> (bool, String) {
+    let (d, o) = (dir.display().to_string(), out.display().to_string());
+    let (ok, _, err) = cli(&["suite", "--dir", &d, "--out", &o, "--no-sweeps"]);
+    (ok, err)
+}
+
+#[test]
+fn a_scenario_failing_at_build_time_leaves_the_other_scenarios_outputs_as_they_were() {
+    // Regression (B6): a scenario that loads but fails when its world is built (an obstacle
+    // overlapping the end effector at t = 0) ran beside the good one, which replaced its
+    // figure and created its folder before the suite failed. Every per-scenario file is staged
+    // now: an earlier figure keeps its bytes, a fresh folder gets nothing.
+    let d = scratch("buildfail");
+    let dir = d.join("scenarios");
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = short_scenario(&dir, "a_good.toml");
+    let out = d.join("out");
+    let (ok, err) = suite_no_sweeps(&dir, &out);
+    assert!(ok, "{err}");
+    let figure = out.join("figures/a_good.png");
+    let before = std::fs::read(&figure).unwrap();
+    // Another run length: a replaced figure would differ.
+    let text = std::fs::read_to_string(&good).unwrap();
+    std::fs::write(&good, text.replace("duration = 0.2", "duration = 0.3")).unwrap();
+    let overlap = format!(
+        "rig = \"{}\"\nchannel = \"x\"\nduration = 0.2\njoints = \"multibody\"\n\
+         [operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n\
+         [slave]\nmode = \"obstacles\"\n\
+         obstacles = [{{ kind = \"sphere\", centre = [0.305, 0.3175, 0.3], radius = 0.05 }}]\n",
+        root("urdf/gantry_xy_5m.urdf")
+    );
+    let broken = dir.join("z_overlap.toml");
+    std::fs::write(&broken, overlap).unwrap();
+    let listed = files_in(&out);
+    let (ok, err) = suite_no_sweeps(&dir, &out);
+    assert!(!ok);
+    assert!(
+        err.contains(&broken.display().to_string()) && err.contains("overlaps"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&figure).unwrap(), before, "figure replaced");
+    assert_eq!(files_in(&out), listed, "no file added or left behind");
+    let fresh = d.join("fresh");
+    let (ok, _) = suite_no_sweeps(&dir, &fresh);
+    assert!(!ok);
+    assert_eq!(files_in(&fresh), Vec::<String>::new());
+    assert!(!fresh.join("a_good").exists() && !fresh.join("figures").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn suite_file_names_that_collide_with_its_own_outputs_are_refused_before_any_work() {
+    // Regression (B7): `figures.toml` and `summary.json.toml` ran everything, then failed
+    // "replacing …/summary.json: is a directory". Reserved stems, and any stem one of whose
+    // outputs is another output (`felt_stiffness` → figures/felt_stiffness.png, the sweep's;
+    // `x` and `x_zt_over_ze` → two figures/x_zt_over_ze.png), are refused first; nothing is
+    // created.
+    let d = scratch("collide");
+    for (names, want) in [
+        (&["figures.toml"][..], "reserved"),
+        (&["summary.toml"][..], "reserved"),
+        (&["suite.toml"][..], "reserved"),
+        (&["summary.json.toml"][..], "collides"),
+        (&["suite.md.toml"][..], "collides"),
+        (&["felt_stiffness.toml"][..], "collides"),
+        (&["x.toml", "x_zt_over_ze.toml"][..], "collides"),
+    ] {
+        let dir = d.join(names[0]).with_extension("dir");
+        std::fs::create_dir_all(&dir).unwrap();
+        short_scenario(&dir, "a_good.toml");
+        for n in names {
+            short_scenario(&dir, n);
+        }
+        let out = dir.join("out");
+        let (ok, err) = suite_no_sweeps(&dir, &out);
+        assert!(!ok, "{names:?}");
+        assert!(
+            err.contains(want) && err.contains("file name"),
+            "{names:?}: {err}"
+        );
+        assert!(!out.exists(), "{names:?}: created the output folder");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn outputs_that_are_the_jobs_own_inputs_are_refused_and_left_untouched() {
+    // Regression (B8): `run OUT/trace.csv --out OUT` overwrote the scenario with its trace, and
+    // `calibrate RIG --write RIG` replaced the rig. Each is refused now, naming both paths, the input byte for byte as it
+    // was.
+    let d = scratch("clobber");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let scenario = short_scenario(&out, "trace.csv");
+    let bytes = std::fs::read(&scenario).unwrap();
+    let (ok, o, err) = cli(&[
+        "run",
+        &scenario.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!ok && o.is_empty());
+    assert!(
+        err.contains("refusing to write") && err.contains("is the input"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&scenario).unwrap(), bytes);
+    assert_eq!(files_in(&out), vec![scenario.display().to_string()]);
+    // calibrate --write onto its own rig: refused before the fit.
+    let rig = out.join("rig.urdf");
+    std::fs::copy(root("urdf/teleop_5m.urdf"), &rig).unwrap();
+    let rig_bytes = std::fs::read(&rig).unwrap();
+    let r = rig.display().to_string();
+    let (ok, _, err) = cli(&["calibrate", &r, "--write", &r]);
+    assert!(!ok);
+    assert!(
+        err.contains("refusing to write") && err.contains("is the input"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&rig).unwrap(), rig_bytes);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_failing_run_leaves_no_output_folder_it_created() {
+    // Regression (B6, minor): a run that failed left the empty `--out` folder it had created.
+    let d = scratch("runfail");
+    let broken = d.join("broken.toml");
+    std::fs::write(&broken, "duration = 1.0\nunknown_key = 3\n").unwrap();
+    let out = d.join("new_out");
+    let (ok, _, err) = cli(&[
+        "run",
+        &broken.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!ok && err.contains("broken.toml"), "{err}");
+    assert!(!out.exists());
+    // A folder that existed before stays.
+    std::fs::create_dir_all(&out).unwrap();
+    let (ok, _, _) = cli(&[
+        "run",
+        &broken.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!ok);
+    assert!(out.is_dir());
+    let _ = std::fs::remove_dir_all(&d);
+}

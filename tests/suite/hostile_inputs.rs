@@ -1257,3 +1257,33 @@ fn a_vertex_of_1e20_blamed_an_unset_scale_and_a_bom_hid_line_1() {
     let text = mesh_scenario(&format!("{{ kind = \"mesh\", file = \"{obj}\" }}"));
     Scenario::from_str(&text, SCENARIO_LABEL, &mesh_scenario_dir()).expect("BOM + CRLF loads");
 }
+
+#[test]
+fn a_channel_named_all_collided_with_the_multi_axis_trace() {
+    // Regression (issue 27, B7): channel `all` wrote its `trace_all.csv` over the multi-axis
+    // `trace_all.csv`. Refused at load, naming the channel's `name`; `All` (another file name
+    // on a case-sensitive system, and the control) loads.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/gantry_xy_5m.urdf");
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "<channel name=\"y\"";
+    assert!(text.contains(from));
+    let edited = text.replacen(from, "<channel name=\"all\"", 1);
+    match load_rig_str(&edited, RIG_LABEL) {
+        Err(RigError::Invalid {
+            file,
+            element,
+            name,
+            attribute,
+            message,
+        }) => {
+            assert_eq!(
+                (file.as_str(), element.as_str(), name.as_str()),
+                (RIG_LABEL, "channel", "all")
+            );
+            assert_eq!(attribute, "name");
+            assert!(message.contains("reserved"), "{message}");
+        }
+        other => panic!("expected RigError::Invalid, got {other:?}"),
+    }
+    load_rig_str(&text.replacen(from, "<channel name=\"All\"", 1), RIG_LABEL).expect("All");
+}
