@@ -450,7 +450,7 @@ fn edited_results_in_a_map_part_are_refused_and_nothing_is_written() {
     }
     let margin = text.find("phase_margin_deg = ").expect("a phase margin") + 19;
     let mut edited_margin = text.clone();
-    edited_margin.insert_str(margin, "1");
+    edited_margin.insert(margin, '1');
     let cases = [
         (
             text.replacen("ks = 1000.0", "ks = 1500.0", 1),
