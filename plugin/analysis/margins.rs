@@ -49,24 +49,46 @@ pub fn unwrap_phase(g: &[Complex<f64>]) -> Vec<f64> {
     out
 }
 
+/// Most evaluations of `l` one [`phase_change`] makes. A pole or zero pair is followed down one
+/// half per level (about two evaluations per level, 80 at 40 levels); only a loop gain that
+/// is numerical noise (gains of 1e20 and more, issue 27) turns by ≥ 45° in *both* halves at
+/// every level, which without a cap is 2⁴⁰ evaluations — a hang. Past the cap the rest of
+/// the interval takes the principal difference.
+pub const MAX_PHASE_EVALUATIONS: u32 = 4096;
+
 /// Continuous phase change \[deg\] of `l` from `(f0, z0)` to `(f1, z1)`: the principal difference
 /// when it is small (< 45°), else the sum over the two halves of the interval (bisected on
-/// `log f`, at most 40 levels deep). A lightly damped pole or zero pair turns the phase by
-/// ±180° within a fraction of a grid cell; the plain nearest-branch unwrap cannot tell −180°
-/// from +180° there, the refined one follows the function.
+/// `log f`, at most `depth` levels deep and [`MAX_PHASE_EVALUATIONS`] evaluations). A lightly
+/// damped pole or zero pair turns the phase by ±180° within a fraction of a grid cell; the
+/// plain nearest-branch unwrap cannot tell −180° from +180° there, the refined one follows the
+/// function.
 pub fn phase_change<F: Fn(f64) -> Complex<f64> + ?Sized>(
+    l: &F,
+    a: (f64, Complex<f64>),
+    b: (f64, Complex<f64>),
+    depth: u32,
+) -> f64 {
+    let mut budget = MAX_PHASE_EVALUATIONS;
+    phase_change_within(l, a, b, depth, &mut budget)
+}
+
+/// [`phase_change`] spending at most `budget` evaluations of `l` (decremented).
+fn phase_change_within<F: Fn(f64) -> Complex<f64> + ?Sized>(
     l: &F,
     (f0, z0): (f64, Complex<f64>),
     (f1, z1): (f64, Complex<f64>),
     depth: u32,
+    budget: &mut u32,
 ) -> f64 {
     let d = (z1 / z0).arg().to_degrees();
-    if d.abs() < 45.0 || depth == 0 || !d.is_finite() {
+    if d.abs() < 45.0 || depth == 0 || !d.is_finite() || *budget == 0 {
         return d;
     }
+    *budget -= 1;
     let fm = (f0 * f1).sqrt();
     let zm = l(fm);
-    phase_change(l, (f0, z0), (fm, zm), depth - 1) + phase_change(l, (fm, zm), (f1, z1), depth - 1)
+    phase_change_within(l, (f0, z0), (fm, zm), depth - 1, budget)
+        + phase_change_within(l, (fm, zm), (f1, z1), depth - 1, budget)
 }
 
 /// [`unwrap_phase`] with every grid step resolved by [`phase_change`] (`vals[i] = l(freqs[i])`).

@@ -29,6 +29,23 @@
 use super::valve::FlowLaw;
 use crate::numeric::{bisect, Stop};
 
+/// Largest inner-loop gain `K_p` [V/Pa] (1e5 V/bar): a pressure error of 5 Pa (5e-5 bar, below
+/// the resolution of any pressure sensor for the rig's range) already drives the valve to its
+/// `u_max` = 5 V (`SpoolParams::max_voltage`), and the full supply span of at most
+/// [`MAX_PRESSURE`](super::params::MAX_PRESSURE) = 1e8 Pa asks 1e8 V, twenty million times
+/// the valve's input range. Above it the inner loop is a bang-bang switch, not the linear loop
+/// the analysis assumes (and at 1e20 its loop gain is numerical noise). The paper's 2.9 V/bar
+/// is 34 000 times smaller.
+pub const MAX_KP: f64 = 1.0;
+
+/// Largest outer stiffness gain `K_s` \[N/m\] (1e5 N/mm = 100 N/µm, the axial stiffness `E·A/L`
+/// of a steel bar of 1 cm² section 0.2 mm long): stiffer than any element of a pneumatic rig
+/// — its gas springs `2·A_p²·P/V_d` reach 7e6 N/m only on the shipped piston at 1000 bar —
+/// and 2000 times the stiffest hand
+/// ([`MAX_HAND_STIFFNESS`](super::hand::MAX_HAND_STIFFNESS)), which cannot feel the
+/// difference above it. The paper's 2.4 N/mm is 40 000 times smaller.
+pub const MAX_KS: f64 = 1e8;
+
 /// Solves paper eq. 17 for the bias pressure `P_eq` \[Pa\] between exhaust `p_t` and supply `p_s`
 /// (absolute Pa) with the valve's flow law. Returns `None` unless `0 < p_t < p_s` and finite.
 pub fn bias_pressure(law: &FlowLaw, p_s: f64, p_t: f64) -> Option<f64> {

@@ -34,6 +34,17 @@
 //!   reach gives at most `k_h·2·REACH` = 5e4 N/m · 2 km = 1e8 N = [`MAX_FORCE`]; the heaviest
 //!   body weighs `m·g` ≤ 1e6 kg · 9.81 m/s² ≈ 1e7 N. Both are asserted at compile time.
 //!
+//! - **Angles** ([`MAX_ANGLE`] = 4π rad = 720°, every URDF `rpy` and obstacle yaw): an `f32`
+//!   angle `θ` is resolved to `|θ|·2⁻²³`, 1.5e-6 rad at 4π — a lateral error of 1.5 µm at
+//!   1 m lever and 1.5 mm (the allowed penetration) at the world's full [`REACH`]. Two turns
+//!   either way admit both conventions (`[0, 2π)` and `(−π, π]`) and any unwrapped angle a
+//!   person writes; an angle of 1e30 rad has no digit of its fraction of a turn left (its
+//!   `f32` spacing is 1e23 rad), so the orientation Rapier sees is arbitrary.
+//! - **Friction coefficients** ([`MAX_FRICTION`] = 10, every obstacle's `friction`): no
+//!   engineering material pair exceeds μ ≈ 2–3 (clean metals in vacuum, rubber on rough
+//!   ground); 10 leaves a factor of three for special surfaces (adhesive, interlocking), and
+//!   `μ·F_n` ≤ 10·[`MAX_FORCE`] stays far inside `f32`.
+//!
 //! Gravity is not an input (−9.81 m/s² along z, fixed in code), so it needs no gate.
 //!
 //! Degenerate geometry ([`triangles`]): a mesh whose every triangle has zero area (in the
@@ -59,6 +70,12 @@ pub const MAX_MASS: f64 = 1e6;
 
 /// Largest force magnitude \[N\] of a drive, a disturbance or a product Rapier forms.
 pub const MAX_FORCE: f64 = 1e8;
+
+/// Largest angle magnitude \[rad\] (4π: two turns either way; see the module doc).
+pub const MAX_ANGLE: f64 = 4.0 * std::f64::consts::PI;
+
+/// Largest friction coefficient \[-\] (see the module doc: no engineering pair exceeds ~3).
+pub const MAX_FRICTION: f64 = 10.0;
 
 // The products: the hand's pull over twice the reach, and the heaviest body's weight.
 const _: () = assert!(MAX_HAND_STIFFNESS * 2.0 * REACH <= MAX_FORCE);
@@ -113,6 +130,33 @@ pub fn mass(m: f64) -> Result<(), String> {
 /// A force \[N\]: `|f|` ≤ [`MAX_FORCE`].
 pub fn force(f: f64) -> Result<(), String> {
     within(f, Bound::Closed(-MAX_FORCE, MAX_FORCE), "N (a force)")
+}
+
+/// An angle \[rad\]: `|θ|` ≤ [`MAX_ANGLE`] (the `f32` spacing at 4π is 1.5e-6 rad).
+pub fn angle(theta: f64) -> Result<(), String> {
+    within(
+        theta,
+        Bound::Closed(-MAX_ANGLE, MAX_ANGLE),
+        "rad (an angle: two turns either way keep it resolved in f32)",
+    )
+}
+
+/// An angle in degrees (an obstacle's `yaw_deg`): `|θ|` ≤ [`MAX_ANGLE`] = 720°.
+pub fn angle_deg(theta: f64) -> Result<(), String> {
+    within(
+        theta,
+        Bound::Closed(-MAX_ANGLE.to_degrees(), MAX_ANGLE.to_degrees()),
+        "deg (an angle: two turns either way keep it resolved in f32)",
+    )
+}
+
+/// A friction coefficient \[-\]: in `[0, MAX_FRICTION]`.
+pub fn friction(mu: f64) -> Result<(), String> {
+    within(
+        mu,
+        Bound::Closed(0.0, MAX_FRICTION),
+        "(a friction coefficient: no engineering pair exceeds ~3)",
+    )
 }
 
 /// A principal-axis entry of an inertia tensor \[kg·m²\] (`ixx`, `iyy`, `izz`): in

@@ -3,12 +3,26 @@
 use super::linearize::print_band;
 use crate::{check_out, parse_shard, progress_bar, scenario_or_rig, write_shard_part, Res};
 use pneumatic_teleop::analysis::{self, Timing};
+use pneumatic_teleop::pneumatics::controller::{MAX_KP, MAX_KS};
 use pneumatic_teleop::report::shard::check_count;
 use pneumatic_teleop::scenario::provenance::Provenance;
 use std::path::Path;
 
-/// Parses `MIN:MAX:N` (N ≥ 2: the map's contour plot needs two points per axis).
-pub(crate) fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), String> {
+/// The grid flags' upper bounds in their command-line units: the controller table's
+/// [`MAX_KP`] [V/Pa] in V/bar and [`MAX_KS`] [N/m] in N/mm (the same bounds as a rig file or an
+/// override).
+const KP_MAX_V_PER_BAR: f64 = MAX_KP * 1e5;
+/// See [`KP_MAX_V_PER_BAR`].
+const KS_MAX_N_PER_MM: f64 = MAX_KS * 1e-3;
+
+/// Parses `MIN:MAX:N` (N ≥ 2: the map's contour plot needs two points per axis), with MAX at
+/// most `max` (`unit`: the flag's unit, for the message).
+pub(crate) fn parse_range(
+    s: &str,
+    what: &str,
+    max: f64,
+    unit: &str,
+) -> Result<(f64, f64, usize), String> {
     let parts: Vec<&str> = s.split(':').collect();
     let bad =
         || format!("--{what} {s:?}: expected MIN:MAX:N (2 <= N <= 10000, MIN < MAX, finite, > 0)");
@@ -20,6 +34,13 @@ pub(crate) fn parse_range(s: &str, what: &str) -> Result<(f64, f64, usize), Stri
     let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
     if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo && (2..=10_000).contains(&n)) {
         return Err(bad());
+    }
+    if hi > max {
+        return Err(format!(
+            "--{what} {s:?}: MAX {hi:e} {unit} is above the controller's bound {max:e} {unit} \
+             (pneumatics::controller::MAX_{})",
+            what.to_uppercase()
+        ));
     }
     Ok((lo, hi, n))
 }
@@ -33,8 +54,8 @@ pub(crate) fn stability(
     shard: Option<&str>,
 ) -> Res {
     let shard = parse_shard(shard)?;
-    let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp")?;
-    let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks")?;
+    let (kp_lo, kp_hi, kp_n) = parse_range(kp, "kp", KP_MAX_V_PER_BAR, "V/bar")?;
+    let (ks_lo, ks_hi, ks_n) = parse_range(ks, "ks", KS_MAX_N_PER_MM, "N/mm")?;
     let sc = scenario_or_rig(path)?;
     // Before any work: the shard count against the rows, and what the shard reads.
     let provenance = match shard {

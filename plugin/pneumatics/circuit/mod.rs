@@ -19,6 +19,7 @@
 //! The paper's one-channel rig is two cylinders, four nodes, two valves, two cross-coupled lines
 //! and one cascaded stiffness controller; a multi-axis rig is the same vocabulary, repeated.
 
+use super::controller::{MAX_KP, MAX_KS};
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{param_table, visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
 use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MIN_STROKE, PRESSURE};
@@ -274,11 +275,13 @@ param_table! {
         /// Valves of line 1 and line 2.
         pub valves: [String; 2],
         params {
-            /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
-            kp: "kp", "V/Pa", Bound::Positive, Some("kp"),
+            /// Inner pressure-loop gain `K_p` [V/Pa], in `(0, 1]`
+            /// ([`super::controller::MAX_KP`]: 5 Pa of error already saturates the valve).
+            kp: "kp", "V/Pa", Bound::PositiveAtMost(MAX_KP), Some("kp"),
                 Param::new(2.9e-5, Source::Paper("§5/§6: K_p = 2.9 V/bar"));
-            /// Outer stiffness gain `K_s` [N/m], ≥ 0.
-            ks: "ks", "N/m", Bound::NonNegative, Some("ks"),
+            /// Outer stiffness gain `K_s` [N/m], in `[0, 1e8]`
+            /// ([`super::controller::MAX_KS`]: stiffer than any element of the rig).
+            ks: "ks", "N/m", Bound::Closed(0.0, MAX_KS), Some("ks"),
                 Param::new(2400.0, Source::Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)"));
             /// Sampling period of the zero-order-hold controller \[s\], > 0.
             period: "period", "s", Bound::Positive, Some("period"),

@@ -246,7 +246,11 @@ impl At<'_> {
         for c in xyz {
             self.gated(o, "xyz", c, gate::position)?;
         }
-        Ok((xyz, self.vec3(o, "rpy")?.unwrap_or([0.0; 3])))
+        let rpy = self.vec3(o, "rpy")?.unwrap_or([0.0; 3]);
+        for c in rpy {
+            self.gated(o, "rpy", c, gate::angle)?;
+        }
+        Ok((xyz, rpy))
     }
 
     /// `v`, attribute `attr` of `node`, through the numeric gate `g` ([`crate::rig::gate`]).

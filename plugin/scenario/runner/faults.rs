@@ -17,6 +17,17 @@ impl Scenario {
         if !at.is_finite() {
             return bad("at", format!("{at} is not finite"));
         }
+        // A fault starting before the run or at/after its end is not the fault written: it
+        // never acts, or acts from t = 0 cut short.
+        let run = self.config.duration;
+        if !(0.0..run).contains(&at) {
+            return bad(
+                "at",
+                format!(
+                    "{at} s is outside the run [0, {run}) s: the fault would never act as written"
+                ),
+            );
+        }
         if end.partial_cmp(&at) != Some(std::cmp::Ordering::Greater) {
             return bad("duration", "must be > 0".into());
         }

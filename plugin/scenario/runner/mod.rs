@@ -38,11 +38,13 @@ pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../assets/scenarios/
 pub const MIN_PNEUMATIC_SUBSTEP: f64 = 1e-6;
 
 mod faults;
+mod limits;
 pub mod mesh;
 pub(crate) mod obstacles;
 mod reference;
 mod simulation;
 mod spec;
 
+pub use limits::{MAX_CONTACT_DAMPING_RATIO, MAX_SOLVER_ITERATIONS};
 pub use simulation::{GameWorld, Simulation};
 pub use spec::Scenario;

@@ -318,12 +318,6 @@ impl Scenario {
                 ));
             }
         }
-        if let Some(v) = c.contact_frequency {
-            pos("contact_frequency", v)?;
-        }
-        if let Some(v) = c.contact_damping_ratio {
-            pos("contact_damping_ratio", v)?;
-        }
         if let Some(v) = c.controller.switch_off_at_s {
             if !v.is_finite() {
                 return Err(ScenarioError::invalid(
@@ -332,13 +326,6 @@ impl Scenario {
                     format!("{v} is not finite"),
                 ));
             }
-        }
-        if c.solver_iterations == Some(0) {
-            return Err(ScenarioError::invalid(
-                f,
-                "solver_iterations",
-                "must be >= 1".into(),
-            ));
         }
         // Every operator's profile (values through its drive's numeric gate) and disturbance
         // (a force).
@@ -357,6 +344,7 @@ impl Scenario {
                 }
             }
         }
+        self.check_limits()?;
         for (index, o) in c.slave.obstacles.iter().enumerate() {
             o.kind().check(&FieldCheck { file: f, index })?;
         }

@@ -85,7 +85,7 @@ impl ObstacleKind for Cuboid {
         at.each("centre", &self.centre, gate::position)?;
         at.each("half_extents", &self.half_extents, gate::size)?;
         if let Some(y) = self.yaw_deg {
-            at.gate("yaw_deg", y, gate::scalar)?;
+            at.gate("yaw_deg", y, gate::angle_deg)?;
         }
         at.friction(self.friction)?;
         if let Some(m) = self.mass {
@@ -98,7 +98,7 @@ impl ObstacleKind for Cuboid {
             )),
             (Some(_), mu) => {
                 let mu = mu.unwrap_or(0.5);
-                at.non_negative("floor_friction", mu)?;
+                at.gate("floor_friction", mu, gate::friction)?;
                 let tool = self.friction.unwrap_or(0.0);
                 if mu < tool {
                     return Err(at.invalid(

@@ -142,9 +142,11 @@ impl FieldCheck<'_> {
             .try_for_each(|(j, v)| self.gate(&format!("{k}[{j}]"), *v, g))
     }
 
-    /// An optional `friction` coefficient, ≥ 0.
+    /// An optional `friction` coefficient, in `[0, gate::MAX_FRICTION]` ([`crate::rig::gate::friction`]).
     pub(crate) fn friction(&self, mu: Option<f64>) -> Result<(), ScenarioError> {
-        mu.map_or(Ok(()), |m| self.non_negative("friction", m))
+        mu.map_or(Ok(()), |m| {
+            self.gate("friction", m, crate::rig::gate::friction)
+        })
     }
 }
 

@@ -38,7 +38,7 @@ impl ObstacleKind for SlidingBox {
     fn check(&self, at: &FieldCheck<'_>) -> Result<(), ScenarioError> {
         at.gate("position", self.position, gate::position)?;
         at.gate("mass", self.mass, gate::mass)?;
-        at.non_negative("friction", self.friction)?;
+        at.gate("friction", self.friction, gate::friction)?;
         if let Some(s) = self.size {
             at.gate("size", s, gate::size)?;
         }
