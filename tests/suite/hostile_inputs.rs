@@ -1222,3 +1222,330 @@ fn a_failed_write_leaves_the_existing_file_and_no_temporary() {
     assert_eq!(names, vec![std::ffi::OsString::from("trace.csv")]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The base scenario with `extra` lines added after `duration = 5.0`.
+fn with_top_keys(extra: &str) -> String {
+    let s = base_scenario();
+    assert!(
+        s.contains("duration = 5.0\n"),
+        "test bug: duration line not found"
+    );
+    s.replacen("duration = 5.0\n", &format!("duration = 5.0\n{extra}\n"), 1)
+}
+
+/// Asserts that `text` (a scenario from the working folder) is refused naming `key`.
+fn refused_at(text: &str, key: &str) {
+    let (k, shown) = scenario_key(text);
+    assert_eq!(k, key, "{shown}");
+    assert!(shown.contains(SCENARIO_LABEL), "{shown}");
+}
+
+/// Asserts that `text` loads.
+fn loads(text: &str, what: &str) {
+    Scenario::from_str(text, SCENARIO_LABEL, Path::new("."))
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+}
+
+#[test]
+fn a_contact_frequency_of_3e38_made_the_wall_force_read_0_n() {
+    // Regression: 3e38 Hz (finite in f32, 2π·f·h overflows) and 1e39 Hz (infinite in f32) were
+    // accepted: Rapier's contact force read 0 N while the wall held the slave. The soft contact
+    // spring is integrated once per physics step, so its frequency is bounded by the step's
+    // Nyquist frequency 1/(2·dt) = 500 Hz at the base scenario's 1 ms.
+    for v in ["3e38", "1e39", "500.001"] {
+        refused_at(
+            &with_top_keys(&format!("contact_frequency = {v}")),
+            "contact_frequency",
+        );
+    }
+    // The damping ratio: (0, 100] (Rapier's default is 10).
+    for v in ["1e39", "100.001", "0.0"] {
+        refused_at(
+            &with_top_keys(&format!("contact_damping_ratio = {v}")),
+            "contact_damping_ratio",
+        );
+    }
+    // Controls: the shipped 300 Hz, the Nyquist frequency itself, ζ = 100; and the bound
+    // scales with the step: 1 kHz is fine at a 0.25 ms step (Nyquist 2 kHz), not at 1 ms.
+    loads(&with_top_keys("contact_frequency = 300.0"), "300 Hz");
+    loads(
+        &with_top_keys("contact_frequency = 500.0"),
+        "500 Hz at 1 ms",
+    );
+    loads(&with_top_keys("contact_damping_ratio = 100.0"), "zeta 100");
+    let fine = base_scenario().replacen("physics_step = 0.001", "physics_step = 0.00025", 1);
+    loads(
+        &fine.replacen(
+            "duration = 5.0\n",
+            "duration = 5.0\ncontact_frequency = 1000.0\n",
+            1,
+        ),
+        "1 kHz at 0.25 ms",
+    );
+    refused_at(
+        &with_top_keys("contact_frequency = 1000.0"),
+        "contact_frequency",
+    );
+}
+
+#[test]
+fn solver_iterations_of_1e9_ran_for_ever() {
+    // Regression: 1e9 Rapier sub-steps per physics step were accepted (the run never ended).
+    // Bounded to 1..=64 (docs/coupling.md: nothing changes beyond 8).
+    assert_eq!(
+        pneumatic_teleop::scenario::runner::MAX_SOLVER_ITERATIONS,
+        64
+    );
+    for v in ["1000000000", "65"] {
+        refused_at(
+            &with_top_keys(&format!("solver_iterations = {v}")),
+            "solver_iterations",
+        );
+    }
+    for v in ["1", "64"] {
+        loads(&with_top_keys(&format!("solver_iterations = {v}")), v);
+    }
+}
+
+#[test]
+fn kp_of_1e295_and_ks_of_1e300_hung_the_analysis() {
+    // Regression: the controller's gains had only "> 0" / ">= 0": K_p = 1e295 V/Pa and
+    // K_s = 1e300 N/m loaded, `linearize` hung and `run` exited 0. Now K_p <= 1 V/Pa (5 Pa of
+    // error saturates the 5 V valve) and K_s <= 1e8 N/m (stiffer than any element of the
+    // rig), alike in overrides and in `[controller]`.
+    let over = |name: &str, v: &str| {
+        base_scenario().replacen(
+            "[operator]",
+            &format!("[parameters]\n\"controller.stiffness.{name}\" = {v}\n[operator]"),
+            1,
+        )
+    };
+    for (name, v) in [
+        ("kp", "1e295"),
+        ("kp", "1.001"),
+        ("ks", "1e300"),
+        ("ks", "1.001e8"),
+    ] {
+        let (key, shown) = scenario_key(&over(name, v));
+        assert_eq!(key, "parameters", "{shown}");
+        assert!(
+            shown.contains(&format!("controller.stiffness.{name}")),
+            "{shown}"
+        );
+    }
+    let section = |k: &str, v: &str| {
+        base_scenario().replacen(
+            "[operator]",
+            &format!("[controller]\n{k} = {v}\n[operator]"),
+            1,
+        )
+    };
+    for (k, v) in [("kp_v_per_pa", "1e295"), ("ks_n_per_m", "1e300")] {
+        let (key, shown) = scenario_key(&section(k, v));
+        assert!(
+            key.contains("controller") || key == "parameters",
+            "{key}: {shown}"
+        );
+        assert!(shown.contains(SCENARIO_LABEL), "{shown}");
+    }
+    // Controls: both at their bounds load.
+    loads(&over("kp", "1.0"), "kp 1 V/Pa");
+    loads(&over("ks", "1e8"), "ks 1e8 N/m");
+}
+
+#[test]
+fn a_stability_grid_of_1e20_hung_and_the_cli_bounds_match_the_table() {
+    // Regression: `stability --kp 1e20:2e20:2 --ks 1e20:2e20:2` hung (the refined phase unwrap
+    // bisected both halves of every interval of a noise-like loop gain: 2^40 evaluations).
+    // The flags now take the controller table's bounds in their units (1e5 V/bar, 1e5 N/mm),
+    // refused before any work, and the grid at the bounds finishes.
+    let dir = std::env::temp_dir().join(format!("pt-hostile-{}-grid27", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("out");
+    let rig = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/teleop_5m.urdf");
+    let run = |kp: &str, ks: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_pneumatic-teleop"))
+            .args(["stability", rig, "--kp", kp, "--ks", ks, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    for (kp, ks, flag) in [
+        ("1e20:2e20:2", "1:2:2", "--kp"),
+        ("1:2:2", "1e20:2e20:2", "--ks"),
+        ("1:100001:2", "1:2:2", "--kp"),
+    ] {
+        let o = run(kp, ks);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{kp} {ks} accepted");
+        assert!(err.contains(flag) && err.contains("bound"), "{err}");
+        assert!(!out.exists(), "{kp} {ks}: the output folder was created");
+    }
+    let o = run("5e4:1e5:2", "5e4:1e5:2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_refined_phase_unwrap_spends_a_bounded_number_of_evaluations() {
+    // The cause of the hang above: a loop gain that turns by >= 45 deg in both halves of
+    // every interval (here a phase hashed from the frequency's bits, as numerical noise is)
+    // was bisected 40 levels deep on both sides (about 1.5^40 = 1e7 evaluations here, 2^40 at
+    // worst). The count is now capped at MAX_PHASE_EVALUATIONS; a
+    // single resonance is still followed (a handful of evaluations per level).
+    use nalgebra::Complex;
+    use pneumatic_teleop::analysis::margins::{phase_change, MAX_PHASE_EVALUATIONS};
+    let calls = std::cell::Cell::new(0u64);
+    let noise = |f: f64| {
+        calls.set(calls.get() + 1);
+        // A phase from a hash of the frequency's bits: unrelated at any two frequencies.
+        let h = f.to_bits().wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        Complex::from_polar(1.0, h as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU)
+    };
+    let (a, b) = ((1.0, noise(1.0)), (2.0, noise(2.0)));
+    calls.set(0);
+    let d = phase_change(&noise, a, b, 40);
+    assert!(d.is_finite());
+    // Exactly the budget: the noise defeats the refinement at every level, so the cap (not
+    // the depth) is what ended it.
+    assert_eq!(calls.get(), u64::from(MAX_PHASE_EVALUATIONS));
+    // A lightly damped pole pair at 1.5 Hz (ζ = 1e-4) between 1 and 2 Hz: the phase falls by
+    // 180° (to 0.1°: the end points lie within 0.02° of the asymptotes), followed down one
+    // half per level, far below the cap.
+    let count = std::cell::Cell::new(0u64);
+    let pole = |f: f64| {
+        count.set(count.get() + 1);
+        let r = f / 1.5;
+        Complex::new(1.0, 0.0) / Complex::new(1.0 - r * r, 2e-4 * r)
+    };
+    let d = phase_change(&pole, (1.0, pole(1.0)), (2.0, pole(2.0)), 40);
+    assert!((d + 180.0).abs() < 0.1, "{d}");
+    assert!(count.get() < 200, "{}", count.get());
+}
+
+#[test]
+fn a_friction_coefficient_of_1e39_was_accepted() {
+    // Regression: box and plane friction 1e39 (infinite in f32) loaded. Every obstacle's
+    // friction is now in [0, 10] (rig::gate::MAX_FRICTION: no engineering pair exceeds ~3).
+    let boxed = |mu: &str| {
+        base_scenario().replacen(
+            "obstacles = [{ kind = \"wall\", position = 0.16 }]",
+            &format!(
+                "obstacles = [{{ kind = \"box\", position = 0.16, mass = 2.0, friction = {mu} }}]"
+            ),
+            1,
+        )
+    };
+    for mu in ["1e39", "10.001", "-0.1"] {
+        refused_at(&boxed(mu), "slave.obstacles[0].friction");
+    }
+    loads(&boxed("0.3"), "box friction 0.3");
+    loads(&boxed("10.0"), "box friction 10");
+    // The world-space kinds, each with its friction key.
+    let plane = "{ kind = \"plane\", point = [0.305, 0.3225, 0.3], normal = [0.0, -1.0, 0.0]";
+    let sphere = "{ kind = \"sphere\", centre = [0.275, 0.4775, 0.3], radius = 0.05";
+    let mesh = "{ kind = \"mesh\", file = \"../../meshes/wall45.obj\"";
+    let cuboid =
+        "{ kind = \"cuboid\", centre = [0.4, 0.3525, 0.3], half_extents = [0.05, 0.2, 0.1]";
+    for o in [plane, sphere, mesh, cuboid] {
+        let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!("{o}, friction = 1e39 }}")));
+        assert_eq!(key, "slave.obstacles[0].friction", "{o}: {shown}");
+        let ok = mesh_scenario(&format!("{o}, friction = 0.5 }}"));
+        Scenario::from_str(&ok, SCENARIO_LABEL, &mesh_scenario_dir()).expect(o);
+    }
+    // A movable cuboid's floor friction too.
+    let (key, shown) = mesh_scenario_key(&mesh_scenario(&format!(
+        "{cuboid}, mass = 0.3, floor_friction = 1e39 }}"
+    )));
+    assert_eq!(key, "slave.obstacles[0].floor_friction", "{shown}");
+}
+
+#[test]
+fn an_angle_of_1e30_was_accepted_with_no_precision_left_in_f32() {
+    // Regression: cuboid yaw_deg = 1e30 and URDF rpy="0 0 1e30" loaded; the f32 spacing at
+    // 1e30 rad is 1e23 rad, so the orientation Rapier saw was arbitrary. Angles are now
+    // within 4π rad (720°), where the spacing is 1.5e-6 rad.
+    let cuboid =
+        "{ kind = \"cuboid\", centre = [0.4, 0.3525, 0.3], half_extents = [0.05, 0.2, 0.1]";
+    for y in ["1e30", "720.1", "-721.0"] {
+        let (key, shown) =
+            mesh_scenario_key(&mesh_scenario(&format!("{cuboid}, yaw_deg = {y} }}")));
+        assert_eq!(key, "slave.obstacles[0].yaw_deg", "{y}: {shown}");
+    }
+    for y in ["30.0", "-720.0"] {
+        let ok = mesh_scenario(&format!("{cuboid}, yaw_deg = {y} }}"));
+        Scenario::from_str(&ok, SCENARIO_LABEL, &mesh_scenario_dir()).expect(y);
+    }
+    let from = "rpy=\"0 0 0\"";
+    assert!(
+        DEFAULT_RIG_URDF.contains(from),
+        "test bug: no rpy in the default rig"
+    );
+    for bad in ["0 0 1e30", "12.6 0 0", "0 -13 0"] {
+        let e = rig_error(&DEFAULT_RIG_URDF.replacen(from, &format!("rpy=\"{bad}\""), 1));
+        assert_eq!(e.attribute(), Some("rpy"), "{bad}: {e}");
+        assert!(e.to_string().contains("angle"), "{e}");
+    }
+    // Two turns and a bit under 4π load.
+    load_rig_str(
+        &DEFAULT_RIG_URDF.replacen(from, "rpy=\"0 0 12.56\"", 1),
+        RIG_LABEL,
+    )
+    .expect("rpy 12.56 rad");
+}
+
+#[test]
+fn drive_frequencies_above_nyquist_and_faults_outside_the_run_were_accepted() {
+    // Regression: sine frequency 1e30, a hand-path circle at 1e30 Hz or of 1e30 turns, and
+    // faults wholly outside the run (at = -1 with duration 0.3; at = 5 in a 1 s run) loaded
+    // (the faults never acted). Drives are sampled once per physics step: above the Nyquist
+    // frequency 1/(2·dt) = 500 Hz at 1 ms they are aliased, not simulated.
+    let sine = |f: &str| {
+        base_scenario().replacen(
+            "profile = { kind = \"ramp\", to = 0.2, start = 0.2, duration = 2.0 }",
+            &format!("profile = {{ kind = \"sine\", amplitude = 0.01, frequency = {f} }}"),
+            1,
+        )
+    };
+    assert_ne!(sine("1.0"), base_scenario(), "test bug: profile not found");
+    for f in ["1e30", "500.5"] {
+        refused_at(&sine(f), "operator.profile.frequency");
+    }
+    loads(&sine("0.4"), "0.4 Hz sine");
+    loads(&sine("500.0"), "the Nyquist frequency itself");
+    let multi = base_scenario().replacen(
+        "profile = { kind = \"ramp\", to = 0.2, start = 0.2, duration = 2.0 }",
+        "profile = { kind = \"multisine\", components = [[1.0, 0.01], [1e30, 0.01]] }",
+        1,
+    );
+    refused_at(&multi, "operator.profile.components");
+    // The circle: its frequency, and turns beyond those that fit in the run (11 s from 0.5 s at
+    // 0.1 Hz: at most 2, counting the last partial one).
+    let circle =
+        std::fs::read_to_string(mesh_scenario_dir().join("gantry_circle_wall_5m.toml")).unwrap();
+    for (from, to, key) in [
+        ("frequency = 0.1", "frequency = 1e30", "hand_path.frequency"),
+        ("turns = 1.0", "turns = 1e30", "hand_path.turns"),
+        ("turns = 1.0", "turns = 2.5", "hand_path.turns"),
+    ] {
+        let bad = circle.replacen(from, to, 1);
+        assert_ne!(bad, circle, "test bug: {from} not found");
+        let (k, shown) = mesh_scenario_key(&bad);
+        assert_eq!(k, key, "{to}: {shown}");
+    }
+    let ok = circle.replacen("turns = 1.0", "turns = 2.0", 1);
+    Scenario::from_str(&ok, SCENARIO_LABEL, &mesh_scenario_dir()).expect("2 turns");
+    // Faults: at < 0 or at >= duration (the base runs 5 s).
+    let fault = |at: &str| {
+        format!(
+            "{}\n[[faults]]\nkind = \"controller_failure\"\nat = {at}\nduration = 0.3\n",
+            base_scenario()
+        )
+    };
+    for at in ["-1.0", "5.0", "7.5"] {
+        refused_at(&fault(at), "faults[0].at");
+    }
+    for at in ["0.0", "4.9"] {
+        loads(&fault(at), at);
+    }
+}
