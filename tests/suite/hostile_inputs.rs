@@ -1249,10 +1249,10 @@ fn loads(text: &str, what: &str) {
 #[test]
 fn a_contact_frequency_of_3e38_made_the_wall_force_read_0_n() {
     // Regression: 3e38 Hz (finite in f32, 2π·f·h overflows) and 1e39 Hz (infinite in f32) were
-    // accepted: Rapier's contact force read 0 N while the wall held the slave. The soft contact
-    // spring is integrated once per physics step, so its frequency is bounded by the step's
-    // Nyquist frequency 1/(2·dt) = 500 Hz at the base scenario's 1 ms.
-    for v in ["3e38", "1e39", "500.001"] {
+    // accepted: Rapier's contact force read 0 N while the wall held the slave. The frequency
+    // is now at most 1 MHz, Rapier's own frequency for rigid joints (beyond it the contact's
+    // error reduction has saturated at any step).
+    for v in ["3e38", "1e39", "1.000001e6", "0.0"] {
         refused_at(
             &with_top_keys(&format!("contact_frequency = {v}")),
             "contact_frequency",
@@ -1265,27 +1265,10 @@ fn a_contact_frequency_of_3e38_made_the_wall_force_read_0_n() {
             "contact_damping_ratio",
         );
     }
-    // Controls: the shipped 300 Hz, the Nyquist frequency itself, ζ = 100; and the bound
-    // scales with the step: 1 kHz is fine at a 0.25 ms step (Nyquist 2 kHz), not at 1 ms.
+    // Controls: the shipped 300 Hz, the bound itself, ζ = 100.
     loads(&with_top_keys("contact_frequency = 300.0"), "300 Hz");
-    loads(
-        &with_top_keys("contact_frequency = 500.0"),
-        "500 Hz at 1 ms",
-    );
+    loads(&with_top_keys("contact_frequency = 1e6"), "1 MHz");
     loads(&with_top_keys("contact_damping_ratio = 100.0"), "zeta 100");
-    let fine = base_scenario().replacen("physics_step = 0.001", "physics_step = 0.00025", 1);
-    loads(
-        &fine.replacen(
-            "duration = 5.0\n",
-            "duration = 5.0\ncontact_frequency = 1000.0\n",
-            1,
-        ),
-        "1 kHz at 0.25 ms",
-    );
-    refused_at(
-        &with_top_keys("contact_frequency = 1000.0"),
-        "contact_frequency",
-    );
 }
 
 #[test]

@@ -3,14 +3,16 @@
 //! frequency (sine and multisine profiles, the hand path's circle and its `turns`).
 //!
 //! # Why these bounds
-//! - **Nyquist** (`1/(2·physics_step)`, 500 Hz at the shipped 1 ms): the drives are sampled and
-//!   Rapier's soft contact spring is integrated once per physics step. A drive above the
-//!   Nyquist frequency is aliased to a lower one (the run would simulate a different motion
-//!   than the one asked for); a contact spring above it is not resolved by the step (Rapier's
-//!   error reduction `erp = h·ω/(h·ω + 2ζ)` saturates at 1: the contact is as stiff as the step
-//!   allows, and a higher frequency changes nothing but, near `f32::MAX`, overflows `h·ω` to
-//!   infinity and the contact force to NaN/0 — the slave then passes through the wall). The
-//!   shipped scenarios use 300 Hz at 1 ms.
+//! - **Nyquist** (`1/(2·physics_step)`, 500 Hz at the shipped 1 ms): the drives are sampled
+//!   once per physics step; a drive above the Nyquist frequency is aliased to a lower one (the
+//!   run would simulate a different motion than the one asked for).
+//! - **Contact frequency** in `(0, MAX_CONTACT_FREQUENCY]` = 1 MHz, Rapier's own frequency for
+//!   rigid joints (`joint_defaults`). Rapier's error reduction `erp = h·ω/(h·ω + 2ζ)` tends to
+//!   1 as `ω` grows: past the step's resolution a stiffer contact changes nothing, but near
+//!   `f32::MAX` `h·ω` overflows to infinity and the contact force reads 0 N while the wall
+//!   holds the slave. Not bounded by the step's Nyquist frequency: a coarse step with a stiff
+//!   contact (300 Hz at a 60 Hz step, `tests/suite/energy_balance.rs`) is a saturated contact,
+//!   not an aliased one. The shipped scenarios use 300 Hz.
 //! - **Contact damping ratio** in `(0, MAX_CONTACT_DAMPING_RATIO]` = 100: Rapier's default is
 //!   10 (heavily over-damped, so that contacts do not bounce); at ζ = 100 the error reduction
 //!   `h·ω/(h·ω + 2ζ)` is already ten times smaller than at the default, so penetration is
@@ -28,6 +30,9 @@ use crate::scenario::path::HandPath;
 
 /// Largest `solver_iterations` (Rapier sub-steps per physics step; module doc).
 pub const MAX_SOLVER_ITERATIONS: usize = 64;
+
+/// Largest `contact_frequency` \[Hz\] (module doc): Rapier's `joint_defaults` frequency.
+pub const MAX_CONTACT_FREQUENCY: f64 = 1e6;
 
 /// Largest `contact_damping_ratio` \[-\] (module doc).
 pub const MAX_CONTACT_DAMPING_RATIO: f64 = 100.0;
@@ -77,11 +82,16 @@ impl Scenario {
             if !(v.is_finite() && v > 0.0) {
                 return Err(self.limit_error("contact_frequency", format!("{v} must be > 0")));
             }
-            self.below_nyquist(
-                "contact_frequency",
-                v,
-                "a contact spring above it is not resolved by the step",
-            )?;
+            if v > MAX_CONTACT_FREQUENCY {
+                return Err(self.limit_error(
+                    "contact_frequency",
+                    format!(
+                        "{v} Hz is above {MAX_CONTACT_FREQUENCY:e} Hz, Rapier's own frequency \
+                         for rigid joints: a stiffer contact changes nothing (h·ω/(h·ω + 2ζ) \
+                         has saturated) until h·ω overflows f32"
+                    ),
+                ));
+            }
         }
         if let Some(z) = c.contact_damping_ratio {
             if !(z.is_finite() && z > 0.0 && z <= MAX_CONTACT_DAMPING_RATIO) {

@@ -45,6 +45,6 @@ mod reference;
 mod simulation;
 mod spec;
 
-pub use limits::{MAX_CONTACT_DAMPING_RATIO, MAX_SOLVER_ITERATIONS};
+pub use limits::{MAX_CONTACT_DAMPING_RATIO, MAX_CONTACT_FREQUENCY, MAX_SOLVER_ITERATIONS};
 pub use simulation::{GameWorld, Simulation};
 pub use spec::Scenario;
