@@ -42,8 +42,9 @@ param_table! {
                          Shao & Goldfarb 2005 (paper ref. [13]); the paper gives none",
                     ),
                 );
-            /// Hand damping `B_h` [N·s/m], ≥ 0.
-            damping: "damping", "N*s/m", Bound::NonNegative, None,
+            /// Hand damping `B_h` [N·s/m], in `[0, 1e4]`: a hundred times the damping of a
+            /// stiffened human arm (tens of N·s/m, Speich et al. 2005).
+            damping: "damping", "N*s/m", Bound::Closed(0.0, 1e4), None,
                 Param::new(
                     5.0,
                     Source::Assumption("5 N·s/m, same range (Speich et al. 2005, paper ref. [13])"),

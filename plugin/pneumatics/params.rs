@@ -119,6 +119,23 @@ pub const MAX_LINE_LENGTH: f64 = 1000.0;
 /// Largest line inner diameter accepted \[m\]: 0.1 m (a 100 mm pipe; the paper's line is 4 mm).
 pub const MAX_LINE_DIAMETER: f64 = 0.1;
 
+/// Largest piston area accepted \[m²\]: 1 m² (a 1.13 m bore), beyond the largest catalogue
+/// pneumatic cylinders (320 mm bore, 0.08 m²). With [`MAX_PRESSURE`] it bounds every pneumatic
+/// force: [`MAX_PNEUMATIC_FORCE`].
+pub const MAX_AREA: f64 = 1.0;
+
+/// Largest force a cylinder can produce \[N\]: [`MAX_PRESSURE`] on [`MAX_AREA`], 1e8 N (the
+/// numeric gate's `rig::gate::MAX_FORCE`, the largest force handed to Rapier). Seal friction
+/// forces are bounded by it (a seal that holds more than any pressure can push is a seized
+/// cylinder, and the friction reaches Rapier as a force limit).
+pub const MAX_PNEUMATIC_FORCE: f64 = MAX_PRESSURE * MAX_AREA;
+
+/// Largest gas volume accepted \[m³\] (a node's extra volume, a chamber's dead volume): 1 m³,
+/// a 1000-litre air receiver, the size of a factory compressor's tank; a teleoperator's
+/// fittings and manifolds hold cubic centimetres. Above it the "volume" is a unit error
+/// (cm³ for m³) or a way to switch a node off, and it swamps every chamber it joins.
+pub const MAX_VOLUME: f64 = 1.0;
+
 impl Bound {
     /// Whether `v` satisfies the bound.
     pub fn admits(self, v: f64) -> bool {

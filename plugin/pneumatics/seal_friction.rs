@@ -35,7 +35,13 @@
 //! (LuGre's bristle state is not modelled); friction independent of chamber pressure (real
 //! seals press harder at higher pressure); the Stribeck bound lags the velocity by one step.
 
+use super::params::MAX_PNEUMATIC_FORCE;
 use super::params::{param_table, visit_table, Bound, Param, ParamVisitor, Source};
+
+/// The bound of both seal friction forces \[N\]: `[0, MAX_PNEUMATIC_FORCE]` (1e8 N, the largest
+/// force any cylinder can produce; the circuit check further caps the break-away at the
+/// force of its circuit's highest pressure on its piston).
+pub const SEAL_FORCE: Bound = Bound::Closed(0.0, MAX_PNEUMATIC_FORCE);
 
 /// The source of no seal friction.
 const NO_SEAL_FRICTION: Source =
@@ -47,15 +53,16 @@ param_table! {
     #[derive(Clone, Debug, PartialEq)]
     pub struct SealFriction {
         params {
-            /// Coulomb (sliding) friction `F_c` \[N\], ≥ 0.
-            coulomb: "coulomb_friction", "N", Bound::NonNegative, Some("coulomb_friction"),
+            /// Coulomb (sliding) friction `F_c` \[N\], in `[0, 1e8]` ([`SEAL_FORCE`]).
+            coulomb: "coulomb_friction", "N", SEAL_FORCE, Some("coulomb_friction"),
                 Param::new(0.0, NO_SEAL_FRICTION);
             /// Break-away (static) friction `F_b` \[N\], ≥ `F_c` (a rig file that gives only
-            /// `F_c` gets `F_b = F_c`, no Stribeck peak).
-            breakaway: "breakaway_friction", "N", Bound::NonNegative, Some("breakaway_friction"),
+            /// `F_c` gets `F_b = F_c`, no Stribeck peak), in `[0, 1e8]` ([`SEAL_FORCE`]).
+            breakaway: "breakaway_friction", "N", SEAL_FORCE, Some("breakaway_friction"),
                 Param::new(0.0, NO_SEAL_FRICTION);
-            /// Stribeck velocity `v_s` [m/s], > 0.
-            stribeck_velocity: "stribeck_velocity", "m/s", Bound::Positive,
+            /// Stribeck velocity `v_s` [m/s], in `(0, 1]`: measured on seals 1e-4–0.1 m/s
+            /// (Armstrong-Hélouvry 1994); above 1 m/s the "peak" covers every speed of a rod.
+            stribeck_velocity: "stribeck_velocity", "m/s", Bound::PositiveAtMost(1.0),
                 Some("stribeck_velocity"),
                 Param::new(
                     0.01,

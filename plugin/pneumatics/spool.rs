@@ -24,8 +24,10 @@ param_table! {
     #[derive(Clone, Debug, PartialEq)]
     pub struct SpoolParams {
         params {
-            /// Natural frequency `ω` [rad/s], > 0.
-            natural_frequency: "natural_frequency", "rad/s", Bound::Positive,
+            /// Natural frequency `ω` [rad/s], in `(0, 2π·1e4]`: 10 kHz, ten times the fastest
+            /// piezo servo valves (≈ 1 kHz); the default is 2π·100.
+            natural_frequency: "natural_frequency", "rad/s",
+                Bound::PositiveAtMost(2.0 * std::f64::consts::PI * 1e4),
                 Some("natural_frequency"),
                 Param::new(
                     2.0 * std::f64::consts::PI * 100.0,
@@ -34,14 +36,16 @@ param_table! {
                          proportional spool valves (Festo MPYE datasheet); the paper gives none",
                     ),
                 );
-            /// Damping ratio `ζ` [-], > 0.
-            damping_ratio: "damping_ratio", "1", Bound::Positive, Some("damping_ratio"),
+            /// Damping ratio `ζ` [-], in `(0, 100]`: at ζ = 100 the spool is already a
+            /// first-order lag of time constant 2ζ/ω (a 0.3 s lag at 100 Hz); more is a typo.
+            damping_ratio: "damping_ratio", "1", Bound::PositiveAtMost(100.0), Some("damping_ratio"),
                 Param::new(
                     0.7,
                     Source::Assumption("0.7, a well-damped second-order spool; the paper gives none"),
                 );
-            /// Gain `K_v` [1/V], > 0.
-            gain: "gain", "1/V", Bound::Positive, Some("gain"),
+            /// Gain `K_v` [1/V], in `(0, 100]`: 100 1/V opens the spool fully at 10 mV, the
+            /// order of an analogue input's noise; more is a unit error (1/mV).
+            gain: "gain", "1/V", Bound::PositiveAtMost(100.0), Some("gain"),
                 Param::new(
                     0.2,
                     Source::Assumption(
@@ -49,8 +53,9 @@ param_table! {
                          full spool travel ±1",
                     ),
                 );
-            /// Input voltage limit `u_max` \[V\], > 0.
-            max_voltage: "max_voltage", "V", Bound::Positive, Some("max_voltage"),
+            /// Input voltage limit `u_max` \[V\], in `(0, 100]`: valve command inputs are
+            /// ±10 V (or 24 V supplies); 100 V is no signal input.
+            max_voltage: "max_voltage", "V", Bound::PositiveAtMost(100.0), Some("max_voltage"),
                 Param::new(5.0, Source::Assumption("±5 V about mid-point: the 0–10 V input range"));
         }
     }

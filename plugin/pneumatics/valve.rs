@@ -49,8 +49,10 @@ param_table! {
     #[derive(Clone, Debug, PartialEq)]
     pub struct ValveParams {
         params {
-            /// Sonic conductance `C` at full opening [m³/(Pa·s)], > 0.
-            sonic_conductance: "sonic_conductance", "m^3/(Pa*s)", Bound::Positive,
+            /// Sonic conductance `C` at full opening [m³/(Pa·s)], in `(0, 1e-6]`: 1e-6 is
+            /// 100 l/(bar·s), beyond the largest 2-inch-port valves (≈ 50 l/(bar·s)); the leak
+            /// fault has the same ceiling. The paper's is 4.5e-9.
+            sonic_conductance: "sonic_conductance", "m^3/(Pa*s)", Bound::PositiveAtMost(1e-6),
                 Some("sonic_conductance"),
                 Param::new(4.5e-9, Source::Paper("§6: 0.45 l/(bar·s) at full opening"));
             /// Critical pressure ratio `b` [-], in (0, 1).

@@ -21,7 +21,8 @@
 
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{param_table, visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
-use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MIN_STROKE, PRESSURE};
+use super::params::{MAX_AREA, MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MAX_VOLUME};
+use super::params::{MIN_STROKE, PRESSURE};
 use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
@@ -54,8 +55,9 @@ param_table! {
         /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
         pub name: String,
         params {
-            /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
-            extra_volume: "extra_volume", "m^3", Bound::NonNegative, Some("extra_volume"),
+            /// Fixed extra volume at the node (fittings, manifold) \[m³\], in `[0, 1]`
+            /// ([`super::params::MAX_VOLUME`]: a 1000-litre receiver).
+            extra_volume: "extra_volume", "m^3", Bound::Closed(0.0, MAX_VOLUME), Some("extra_volume"),
                 Param::new(
                     0.0,
                     Source::Derived(
@@ -85,11 +87,13 @@ param_table! {
         /// Node of chamber 2 (the `x = stroke` end).
         pub chamber2: String,
         params {
-            /// Piston area `A_p` \[m²\], > 0.
-            area: "area", "m^2", Bound::Positive, Some("area"),
+            /// Piston area `A_p` \[m²\], in `[1e-6, 1]`: from 1 mm² (a 1.1 mm bore, below the
+            /// smallest catalogue cylinder's 2.5 mm) to [`super::params::MAX_AREA`].
+            area: "area", "m^2", Bound::Closed(1e-6, MAX_AREA), Some("area"),
                 Param::new(420e-6, Source::Paper("§6: piston surface 420 mm²"));
-            /// Dead volume per chamber `V_d` \[m³\], > 0.
-            dead_volume: "dead_volume", "m^3", Bound::Positive, Some("dead_volume"),
+            /// Dead volume per chamber `V_d` \[m³\], in `[1e-9, 1]`: from 1 mm³ (less than
+            /// the port bore of the smallest cylinder holds) to [`super::params::MAX_VOLUME`].
+            dead_volume: "dead_volume", "m^3", Bound::Closed(1e-9, MAX_VOLUME), Some("dead_volume"),
                 Param::new(
                     5e-6,
                     Source::Assumption(
@@ -97,8 +101,9 @@ param_table! {
                          low-friction cylinder (≈ 12 mm of equivalent stroke); the paper gives none",
                     ),
                 );
-            /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
-            friction: "friction", "N*s/m", Bound::NonNegative, Some("friction"),
+            /// Viscous friction coefficient `β` [N·s/m], in `[0, 1e6]`: a hundred times a car's
+            /// shock absorber (1e3–1e4 N·s/m); pneumatic cylinders have 0.1–100 (the paper 0.33).
+            friction: "friction", "N*s/m", Bound::Closed(0.0, 1e6), Some("friction"),
                 Param::new(
                     0.33,
                     Source::Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment"),
@@ -274,14 +279,20 @@ param_table! {
         /// Valves of line 1 and line 2.
         pub valves: [String; 2],
         params {
-            /// Inner pressure-loop gain `K_p` [V/Pa], > 0.
-            kp: "kp", "V/Pa", Bound::Positive, Some("kp"),
+            /// Inner pressure-loop gain `K_p` [V/Pa], in `(0, 1]`: 1 V/Pa saturates the
+            /// valve's volts at a few pascals of error, below any pressure sensor's resolution
+            /// (the paper's is 2.9e-5).
+            kp: "kp", "V/Pa", Bound::PositiveAtMost(1.0), Some("kp"),
                 Param::new(2.9e-5, Source::Paper("§5/§6: K_p = 2.9 V/bar"));
-            /// Outer stiffness gain `K_s` [N/m], ≥ 0.
-            ks: "ks", "N/m", Bound::NonNegative, Some("ks"),
+            /// Outer stiffness gain `K_s` [N/m], in `[0, 1e8]`: 1e8 N/m asks for
+            /// [`super::params::MAX_PNEUMATIC_FORCE`] per metre of position error, a thousand
+            /// times the stiffest rendered walls of haptic devices (the paper's is 2400).
+            ks: "ks", "N/m", Bound::Closed(0.0, 1e8), Some("ks"),
                 Param::new(2400.0, Source::Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)"));
-            /// Sampling period of the zero-order-hold controller \[s\], > 0.
-            period: "period", "s", Bound::Positive, Some("period"),
+            /// Sampling period of the zero-order-hold controller \[s\], in `[1e-6, 1]`: from
+            /// 1 MHz (beyond any data-acquisition loop) to 1 Hz (slower is no teleoperation
+            /// loop: the hand moves within a second); the paper's is 1 ms.
+            period: "period", "s", Bound::Closed(1e-6, 1.0), Some("period"),
                 Param::new(1e-3, Source::Paper("§6: control cycle 1 kHz"));
         }
         /// Bias pressure `P_eq` \[Pa\], in `[1e3, 1e8]` ([`super::params::PRESSURE`]); `None` = solve paper eq. 17 from valve

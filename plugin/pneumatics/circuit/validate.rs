@@ -167,6 +167,22 @@ impl CircuitSpec {
                     f.breakaway.value, f.coulomb.value
                 )));
             }
+            // The largest force the circuit's air can put on the piston: its highest reservoir
+            // pressure on the whole area against vacuum. A seal that holds more is seized.
+            let p_max = self
+                .reservoirs
+                .iter()
+                .map(|r| r.pressure.value)
+                .fold(0.0, f64::max);
+            let f_max = p_max * c.area.value;
+            if !self.reservoirs.is_empty() && f.breakaway.value > f_max {
+                return Err(me.inconsistent(format!(
+                    "`breakaway_friction` {} N exceeds {f_max} N, the highest reservoir \
+                     pressure ({p_max} Pa) on the piston area ({} m²): the air could never \
+                     move the rod",
+                    f.breakaway.value, c.area.value
+                )));
+            }
             chambers.push(ends);
         }
         Ok(chambers)

@@ -126,14 +126,26 @@ pub(super) fn bad(
 /// and a larger value (e.g. a mass of 1e40 kg) would silently become infinite there.
 pub const MAX_NUMBER_MAGNITUDE: f64 = gate::MAX_MAGNITUDE;
 
-pub(super) fn parse_number(s: &str) -> Result<f64, String> {
-    let t = s.trim();
-    match t.parse::<f64>() {
-        Ok(v) if v.is_finite() => gate::scalar(v)
-            .map(|()| v)
-            .map_err(|m| format!("`{s}`: {m}")),
+/// A finite number, any magnitude.
+fn parse_finite(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(format!("`{s}` is not a finite number")),
         Err(_) => Err(format!("`{s}` is not a number")),
+    }
+}
+
+/// A finite number within [`MAX_NUMBER_MAGNITUDE`], the ceiling of every number of a rig file
+/// (those that reach Rapier pass their own gate function as well, `gated`).
+pub(super) fn parse_number(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s)?;
+    if v.abs() <= MAX_NUMBER_MAGNITUDE {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{s}`: {v:e} exceeds {MAX_NUMBER_MAGNITUDE:e} in magnitude, the largest number a \
+             rig file may hold"
+        ))
     }
 }
 
@@ -399,7 +411,14 @@ impl<'a, 'i, 'f> El<'a, 'i, 'f> {
     ) -> Result<(), RigError> {
         for d in table {
             let Some(attr) = d.attr else { continue };
-            if let Some(x) = self.num(attr)? {
+            let x = self.opt(attr).map(parse_finite).transpose();
+            let x = x.map_err(|m| self.err(attr, m))?;
+            if let Some(x) = x {
+                // The row's own physical bound, named with its unit, before anything else.
+                if !d.bound.admits(x) {
+                    let bound = d.bound.describe();
+                    return Err(self.err(attr, format!("{x:e} {} must be {bound}", d.unit)));
+                }
                 if let Some(p) = (d.field)(spec) {
                     p.set(x, self.source(attr));
                 }

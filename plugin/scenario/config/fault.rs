@@ -50,14 +50,17 @@ pub enum FaultKind {
     SensorBias {
         /// Sensor name.
         sensor: String,
-        /// Bias [sensor unit].
+        /// Bias [sensor unit]: `|bias|` at most the stroke of a position sensor's cylinder
+        /// \[m\], [`MAX_PRESSURE`](crate::pneumatics::params::MAX_PRESSURE) for a pressure
+        /// sensor \[Pa\].
         bias: f64,
     },
     /// Sensor `sensor` gets white noise of standard deviation `std` [m or Pa] per sample.
     SensorNoise {
         /// Sensor name.
         sensor: String,
-        /// Standard deviation [sensor unit] (≥ 0).
+        /// Standard deviation [sensor unit], ≥ 0 and at most the bias's bound (a position
+        /// sensor's stroke, a pressure sensor's `MAX_PRESSURE`).
         std: f64,
         /// Seed of the noise generator (default: fixed).
         seed: Option<u64>,

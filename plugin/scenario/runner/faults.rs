@@ -1,7 +1,8 @@
 //! Fault modes: the checks of a scenario's `[[faults]]` and their switching during a run.
 
 use super::{Fault, FaultKind, Scenario, ScenarioError, Simulation};
-use crate::pneumatics::params::PRESSURE;
+use crate::pneumatics::circuit::SensorKind;
+use crate::pneumatics::params::{Bound, MAX_PRESSURE, MAX_STROKE, PRESSURE};
 
 impl Scenario {
     /// Checks `faults[i]`: its start and duration, then its kind's own keys.
@@ -117,8 +118,12 @@ impl Scenario {
                     sensor,
                     c.sensors.iter().map(|s| s.name.as_str()).collect(),
                 )?;
-                if !bias.is_finite() {
-                    return bad("bias", format!("{bias} is not finite"));
+                let (limit, what) = self.sensor_range(sensor);
+                if !Bound::Closed(-limit, limit).admits(*bias) {
+                    return bad(
+                        "bias",
+                        format!("{bias:e} must be in [-{limit:e}, {limit:e}] ({what})"),
+                    );
                 }
             }
             FaultKind::SensorNoise { sensor, std, .. } => {
@@ -127,8 +132,9 @@ impl Scenario {
                     sensor,
                     c.sensors.iter().map(|s| s.name.as_str()).collect(),
                 )?;
-                if !(std.is_finite() && *std >= 0.0) {
-                    return bad("std", format!("{std} must be finite and >= 0"));
+                let (limit, what) = self.sensor_range(sensor);
+                if !Bound::Closed(0.0, limit).admits(*std) {
+                    return bad("std", format!("{std:e} must be in [0, {limit:e}] ({what})"));
                 }
             }
             FaultKind::SensorDropout { sensor } => {
@@ -144,6 +150,26 @@ impl Scenario {
 }
 
 impl Scenario {
+    /// The largest bias or noise standard deviation of sensor `name` (known to exist), in its
+    /// unit, with the reason in words: a position sensor's stroke \[m\] (an error larger than
+    /// the range it measures puts every reading outside that range), a pressure sensor's
+    /// [`MAX_PRESSURE`] \[Pa\] (the largest absolute pressure any parameter may have).
+    fn sensor_range(&self, name: &str) -> (f64, String) {
+        let c = &self.circuit;
+        let kind = c.sensors.iter().find(|s| s.name == name).map(|s| &s.kind);
+        match kind {
+            Some(SensorKind::Position { cylinder }) => {
+                let stroke = c.cylinders.iter().find(|y| &y.name == cylinder);
+                let stroke = stroke.map_or(MAX_STROKE, |y| y.stroke.value);
+                (stroke, format!("m: the stroke of cylinder `{cylinder}`"))
+            }
+            _ => (
+                MAX_PRESSURE,
+                "Pa: the largest absolute pressure, MAX_PRESSURE".into(),
+            ),
+        }
+    }
+
     /// A supply-loss fault's remaining pressure `p` \[Pa abs\] (`faults[i].pressure`): an
     /// absolute pressure within the parameters' bound, and for every valve of the circuit
     /// within [`CircuitSpec::supply_range`](crate::pneumatics::CircuitSpec::supply_range):
