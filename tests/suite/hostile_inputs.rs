@@ -1222,3 +1222,232 @@ fn a_failed_write_leaves_the_existing_file_and_no_temporary() {
     assert_eq!(names, vec![std::ffi::OsString::from("trace.csv")]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+// ---- issue 27: bounds, second pass ------------------------------------------------------------
+// Every row of every parameter table has a physical bound (pneumatics::params and the tables),
+// checked alike for rig attributes, `[parameters]` overrides and faults.
+
+/// The default rig with `from` replaced by `to` once (the edit must hit).
+fn rig_with(from: &str, to: &str) -> String {
+    let text = DEFAULT_RIG_URDF.replacen(from, to, 1);
+    assert_ne!(text, DEFAULT_RIG_URDF, "test bug: `{from}` not found");
+    text
+}
+
+/// The base scenario with `[parameters]` `name = value`.
+fn with_override(name: &str, value: &str) -> String {
+    base_scenario().replacen(
+        "[operator]",
+        &format!("[parameters]\n\"{name}\" = {value}\n[operator]"),
+        1,
+    )
+}
+
+#[test]
+fn a_gas_constant_of_1e_6_was_accepted_and_nothing_moved() {
+    // Regression: `gas.r` was only "> 0". R = R_u/M runs from 57 J/(kg·K) (SF6) to 4124
+    // (hydrogen); 1e-6 would be a gas of 8e6 kg/mol. Bound [50, 5000] (gas::GAS_CONSTANT).
+    let (key, shown) = scenario_key(&with_override("gas.r", "1e-6"));
+    assert_eq!(key, "parameters", "{shown}");
+    assert!(shown.contains("gas.r") && shown.contains("5e3"), "{shown}");
+    let e = rig_error(&rig_with(
+        "<gas temperature=\"293.15\"/>",
+        "<gas temperature=\"293.15\" r=\"1e-6\"/>",
+    ));
+    assert_eq!(
+        (e.element(), e.attribute()),
+        (Some("gas"), Some("r")),
+        "{e}"
+    );
+    // Viscosity: gases lie in [1e-6, 1e-4] Pa·s (gas::GAS_VISCOSITY); 1e30 is no gas.
+    let (key, shown) = scenario_key(&with_override("gas.viscosity", "1e30"));
+    assert_eq!(key, "parameters", "{shown}");
+    assert!(
+        shown.contains("gas.viscosity") && shown.contains("1e-4"),
+        "{shown}"
+    );
+    // Controls: hydrogen (4124 J/(kg·K)), nitrogen (296.8), nitrogen's viscosity (1.76e-5).
+    for (name, v) in [
+        ("gas.r", "4124.0"),
+        ("gas.r", "296.8"),
+        ("gas.viscosity", "1.76e-5"),
+    ] {
+        Scenario::from_str(&with_override(name, v), SCENARIO_LABEL, Path::new("."))
+            .unwrap_or_else(|e| panic!("{name} = {v}: {e}"));
+    }
+    load_rig_str(
+        &rig_with(
+            "<gas temperature=\"293.15\"/>",
+            "<gas temperature=\"293.15\" r=\"4124\"/>",
+        ),
+        RIG_LABEL,
+    )
+    .expect("hydrogen");
+}
+
+#[test]
+fn seal_friction_of_1e20_n_held_the_slave_for_ever() {
+    // Regression: coulomb/breakaway friction were only ">= 0". Bound [0, 1e8] N
+    // (params::MAX_PNEUMATIC_FORCE = MAX_PRESSURE · MAX_AREA, the gate's MAX_FORCE).
+    let slave = "<cylinder name=\"slave\"";
+    let e = rig_error(&rig_with(
+        slave,
+        "<cylinder coulomb_friction=\"1e20\" breakaway_friction=\"1e20\" name=\"slave\"",
+    ));
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("cylinder"), Some("slave"), Some("coulomb_friction")),
+        "{e}"
+    );
+    assert!(e.to_string().contains("1e8"), "{e}");
+    // Within 1e8 N but above what the air can push: 500 N against the highest reservoir,
+    // 701 325 Pa on 4.2e-4 m², i.e. 294.5565 N (computed by hand): a seized cylinder.
+    let e = rig_error(&rig_with(
+        slave,
+        "<cylinder coulomb_friction=\"500\" breakaway_friction=\"500\" name=\"slave\"",
+    ));
+    let shown = e.to_string();
+    assert!(
+        shown.contains("slave") && shown.contains("breakaway_friction") && shown.contains("294.55"),
+        "{shown}"
+    );
+    // The same through an override.
+    let (key, shown) = scenario_key(&with_override("cylinder.slave.breakaway_friction", "1e9"));
+    assert_eq!(key, "parameters", "{shown}");
+    assert!(
+        shown.contains("cylinder.slave.breakaway_friction"),
+        "{shown}"
+    );
+    // Control: 20 N sliding, 25 N break-away (a 23 mm-bore cylinder's seals) load.
+    load_rig_str(
+        &rig_with(
+            slave,
+            "<cylinder coulomb_friction=\"20\" breakaway_friction=\"25\" name=\"slave\"",
+        ),
+        RIG_LABEL,
+    )
+    .expect("20 N / 25 N seal friction");
+}
+
+#[test]
+fn an_extra_volume_of_1e30_m3_was_accepted() {
+    // Regression: a node's extra volume was only ">= 0". Bound [0, 1] m³ (params::MAX_VOLUME,
+    // a 1000-litre receiver).
+    let e = rig_error(&rig_with(
+        "<node name=\"s1\"/>",
+        "<node name=\"s1\" extra_volume=\"1e30\"/>",
+    ));
+    assert_eq!(
+        (e.element(), e.name(), e.attribute()),
+        (Some("node"), Some("s1"), Some("extra_volume")),
+        "{e}"
+    );
+    assert!(e.to_string().contains("1e0]"), "{e}");
+    let (key, shown) = scenario_key(&with_override("cylinder.*.dead_volume", "2.0"));
+    assert_eq!(key, "parameters", "{shown}");
+    assert!(shown.contains("dead_volume"), "{shown}");
+    // Control: 100 cm³ of manifold at the node loads.
+    load_rig_str(
+        &rig_with(
+            "<node name=\"s1\"/>",
+            "<node name=\"s1\" extra_volume=\"1e-4\"/>",
+        ),
+        RIG_LABEL,
+    )
+    .expect("100 cm³");
+}
+
+/// The base scenario with one sensor fault of `kind` on `sensor` with `key = value`.
+fn sensor_fault(kind: &str, sensor: &str, key: &str, value: &str) -> String {
+    format!(
+        "{}\n[[faults]]\nkind = \"{kind}\"\nat = 0.3\nduration = 0.3\nsensor = \"{sensor}\"\n\
+         {key} = {value}\n",
+        base_scenario()
+    )
+}
+
+#[test]
+fn sensor_bias_and_noise_beyond_the_sensors_range_were_accepted() {
+    // Regression: a bias was only finite and a noise std only >= 0. Bound by the sensor's
+    // quantity: a pressure sensor's MAX_PRESSURE (1e8 Pa), a position sensor's stroke
+    // (0.275 m in the default rig).
+    for (kind, sensor, key, value, bound) in [
+        ("sensor_bias", "pm1", "bias", "1e30", "1e8"),
+        ("sensor_bias", "xm", "bias", "1000.0", "2.75e-1"),
+        ("sensor_bias", "xm", "bias", "-0.3", "2.75e-1"),
+        ("sensor_noise", "xs", "std", "1e300", "2.75e-1"),
+        ("sensor_noise", "pm1", "std", "2e8", "1e8"),
+    ] {
+        let (k, shown) = scenario_key(&sensor_fault(kind, sensor, key, value));
+        assert_eq!(k, format!("faults[0].{key}"), "{sensor} {value}: {shown}");
+        assert!(shown.contains(bound), "{sensor} {value}: {shown}");
+    }
+    // Controls: 0.1 bar on a pressure sensor, 1 mm and 0.05 mm noise on a position sensor.
+    for (kind, sensor, key, value) in [
+        ("sensor_bias", "pm1", "bias", "1e4"),
+        ("sensor_bias", "xm", "bias", "0.001"),
+        ("sensor_noise", "xs", "std", "5e-5"),
+        ("sensor_noise", "pm1", "std", "100.0"),
+    ] {
+        Scenario::from_str(
+            &sensor_fault(kind, sensor, key, value),
+            SCENARIO_LABEL,
+            Path::new("."),
+        )
+        .unwrap_or_else(|e| panic!("{sensor} {key} = {value}: {e}"));
+    }
+}
+
+#[test]
+fn rig_numbers_above_1e30_no_longer_blame_rapier_and_rows_name_their_bound() {
+    // Regression: a heat-transfer coefficient or a band of 1e39 was refused "(Rapier computes
+    // in f32)", though neither reaches Rapier. A table row's attribute is now checked against
+    // the row's own bound (max_frequency: (0, 1000] Hz); other numbers against the rig
+    // file's ceiling, 1e30, without mentioning Rapier.
+    let e = rig_error(&rig_with(
+        "<cylinder name=\"slave\"",
+        "<cylinder thermal=\"energy\" heat_transfer=\"1e39\" name=\"slave\"",
+    ));
+    assert_eq!(e.attribute(), Some("heat_transfer"), "{e}");
+    assert!(!e.to_string().contains("Rapier"), "{e}");
+    let e = rig_error(&rig_with(
+        "<line name=\"l1\"",
+        "<line model=\"distributed\" max_frequency=\"1e39\" name=\"l1\"",
+    ));
+    assert_eq!(e.attribute(), Some("max_frequency"), "{e}");
+    let shown = e.to_string();
+    assert!(
+        !shown.contains("Rapier") && shown.contains("1e3]"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn every_table_row_has_a_ceiling() {
+    // The rows that were only "> 0" or ">= 0": each refuses a value beyond its physical
+    // ceiling (a factor 10 to 1e4 above it) and keeps a sane one (from the fpmc2013 set or a
+    // catalogue), through `[parameters]`.
+    for (name, bad, good) in [
+        ("cylinder.master.area", "2.0", "8e-4"),
+        ("cylinder.master.friction", "1e7", "10.0"),
+        ("cylinder.master.piston_leakage", "1e-5", "2.5e-14"),
+        ("cylinder.master.stribeck_velocity", "10.0", "0.005"),
+        ("valve.v1.sonic_conductance", "1e-5", "3e-9"),
+        ("valve.v1.natural_frequency", "1e6", "3000.0"),
+        ("valve.v1.damping_ratio", "1e3", "1.0"),
+        ("valve.v1.gain", "1e3", "0.1"),
+        ("valve.v1.max_voltage", "1e3", "10.0"),
+        ("controller.stiffness.kp", "1e3", "5e-5"),
+        ("controller.stiffness.ks", "1e9", "5000.0"),
+        ("controller.stiffness.period", "10.0", "5e-4"),
+        ("gas.rho0", "1e3", "1.2"),
+        ("gas.prandtl", "7.0", "0.7"),
+        ("hand.damping", "1e6", "20.0"),
+    ] {
+        let (key, shown) = scenario_key(&with_override(name, bad));
+        assert_eq!(key, "parameters", "{name} = {bad}: {shown}");
+        assert!(shown.contains(name), "{name} = {bad}: {shown}");
+        Scenario::from_str(&with_override(name, good), SCENARIO_LABEL, Path::new("."))
+            .unwrap_or_else(|e| panic!("{name} = {good}: {e}"));
+    }
+}

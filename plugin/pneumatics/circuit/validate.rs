@@ -12,6 +12,7 @@ use super::{
     MAX_LINE_SEGMENTS,
 };
 use crate::pneumatics::params::{BoundChecker, BoundViolation, PRESSURE};
+use crate::pneumatics::seal_friction::SEAL_FORCE;
 
 /// The first name of `names` that repeats, as a [`CircuitError::Duplicate`] of `kind`.
 fn check_unique<'a>(
@@ -168,14 +169,18 @@ impl CircuitSpec {
                 )));
             }
             // The largest force the circuit's air can put on the piston: its highest reservoir
-            // pressure on the whole area against vacuum. A seal that holds more is seized.
+            // pressure on the whole area against vacuum. A seal that holds more is seized. (A force
+            // beyond the row's own bound is left to the bound check, which names the parameter.)
             let p_max = self
                 .reservoirs
                 .iter()
                 .map(|r| r.pressure.value)
                 .fold(0.0, f64::max);
             let f_max = p_max * c.area.value;
-            if !self.reservoirs.is_empty() && f.breakaway.value > f_max {
+            if SEAL_FORCE.admits(f.breakaway.value)
+                && !self.reservoirs.is_empty()
+                && f.breakaway.value > f_max
+            {
                 return Err(me.inconsistent(format!(
                     "`breakaway_friction` {} N exceeds {f_max} N, the highest reservoir \
                      pressure ({p_max} Pa) on the piston area ({} m²): the air could never \
