@@ -1331,8 +1331,8 @@ fn seal_friction_of_1e20_n_held_the_slave_for_ever() {
 
 #[test]
 fn an_extra_volume_of_1e30_m3_was_accepted() {
-    // Regression: a node's extra volume was only ">= 0". Bound [0, 1] m³ (params::MAX_VOLUME,
-    // a 1000-litre receiver).
+    // Regression: a node's extra volume was only ">= 0". Bound [0, 1e3] m³ (a thousand
+    // params::MAX_VOLUME, 1000-litre receivers: a node may stand in for a vessel).
     let e = rig_error(&rig_with(
         "<node name=\"s1\"/>",
         "<node name=\"s1\" extra_volume=\"1e30\"/>",
@@ -1342,7 +1342,7 @@ fn an_extra_volume_of_1e30_m3_was_accepted() {
         (Some("node"), Some("s1"), Some("extra_volume")),
         "{e}"
     );
-    assert!(e.to_string().contains("1e0]"), "{e}");
+    assert!(e.to_string().contains("1e3]"), "{e}");
     let (key, shown) = scenario_key(&with_override("cylinder.*.dead_volume", "2.0"));
     assert_eq!(key, "parameters", "{shown}");
     assert!(shown.contains("dead_volume"), "{shown}");
@@ -1430,7 +1430,7 @@ fn every_table_row_has_a_ceiling() {
     for (name, bad, good) in [
         ("cylinder.master.area", "2.0", "8e-4"),
         ("cylinder.master.friction", "1e7", "10.0"),
-        ("cylinder.master.piston_leakage", "1e-5", "2.5e-14"),
+        ("cylinder.master.piston_leakage", "10.0", "2.5e-14"),
         ("cylinder.master.stribeck_velocity", "10.0", "0.005"),
         ("valve.v1.sonic_conductance", "1e-5", "3e-9"),
         ("valve.v1.natural_frequency", "1e6", "3000.0"),

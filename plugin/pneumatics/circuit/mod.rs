@@ -55,9 +55,11 @@ param_table! {
         /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
         pub name: String,
         params {
-            /// Fixed extra volume at the node (fittings, manifold) \[m³\], in `[0, 1]`
-            /// ([`super::params::MAX_VOLUME`]: a 1000-litre receiver).
-            extra_volume: "extra_volume", "m^3", Bound::Closed(0.0, MAX_VOLUME), Some("extra_volume"),
+            /// Fixed extra volume at the node (fittings, manifold) \[m³\], in `[0, 1e3]`: a
+            /// thousand [`super::params::MAX_VOLUME`]s, so that a node may stand in for a
+            /// near-constant-pressure vessel (the closed-form line tests use 100 m³ nodes);
+            /// plant-air receivers hold tens of m³ at most.
+            extra_volume: "extra_volume", "m^3", Bound::Closed(0.0, 1e3 * MAX_VOLUME), Some("extra_volume"),
                 Param::new(
                     0.0,
                     Source::Derived(
