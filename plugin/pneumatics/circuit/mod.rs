@@ -22,7 +22,8 @@
 use super::controller::{MAX_KP, MAX_KS};
 use super::leakage::{CylinderLeakage, ValveImperfections};
 use super::params::{param_table, visit_table, Bound, Param, ParamDef, ParamVisitor, Source};
-use super::params::{MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MIN_STROKE, PRESSURE};
+use super::params::{MAX_AREA, MAX_LINE_DIAMETER, MAX_LINE_LENGTH, MAX_STROKE, MAX_VOLUME};
+use super::params::{MIN_STROKE, PRESSURE};
 use super::seal_friction::SealFriction;
 use super::thermal::ChamberThermal;
 use super::{Gas, SpoolParams, ValveParams};
@@ -55,8 +56,11 @@ param_table! {
         /// Unique name, referenced by cylinders, valves, lines and pressure sensors.
         pub name: String,
         params {
-            /// Fixed extra volume at the node (fittings, manifold) \[m³\], ≥ 0.
-            extra_volume: "extra_volume", "m^3", Bound::NonNegative, Some("extra_volume"),
+            /// Fixed extra volume at the node (fittings, manifold) \[m³\], in `[0, 1e3]`: a
+            /// thousand [`super::params::MAX_VOLUME`]s, so that a node may stand in for a
+            /// near-constant-pressure vessel (the closed-form line tests use 100 m³ nodes);
+            /// plant-air receivers hold tens of m³ at most.
+            extra_volume: "extra_volume", "m^3", Bound::Closed(0.0, 1e3 * MAX_VOLUME), Some("extra_volume"),
                 Param::new(
                     0.0,
                     Source::Derived(
@@ -86,11 +90,13 @@ param_table! {
         /// Node of chamber 2 (the `x = stroke` end).
         pub chamber2: String,
         params {
-            /// Piston area `A_p` \[m²\], > 0.
-            area: "area", "m^2", Bound::Positive, Some("area"),
+            /// Piston area `A_p` \[m²\], in `[1e-6, 1]`: from 1 mm² (a 1.1 mm bore, below the
+            /// smallest catalogue cylinder's 2.5 mm) to [`super::params::MAX_AREA`].
+            area: "area", "m^2", Bound::Closed(1e-6, MAX_AREA), Some("area"),
                 Param::new(420e-6, Source::Paper("§6: piston surface 420 mm²"));
-            /// Dead volume per chamber `V_d` \[m³\], > 0.
-            dead_volume: "dead_volume", "m^3", Bound::Positive, Some("dead_volume"),
+            /// Dead volume per chamber `V_d` \[m³\], in `[1e-9, 1]`: from 1 mm³ (less than
+            /// the port bore of the smallest cylinder holds) to [`super::params::MAX_VOLUME`].
+            dead_volume: "dead_volume", "m^3", Bound::Closed(1e-9, MAX_VOLUME), Some("dead_volume"),
                 Param::new(
                     5e-6,
                     Source::Assumption(
@@ -98,8 +104,9 @@ param_table! {
                          low-friction cylinder (≈ 12 mm of equivalent stroke); the paper gives none",
                     ),
                 );
-            /// Viscous friction coefficient `β` [N·s/m], ≥ 0.
-            friction: "friction", "N*s/m", Bound::NonNegative, Some("friction"),
+            /// Viscous friction coefficient `β` [N·s/m], in `[0, 1e6]`: a hundred times a car's
+            /// shock absorber (1e3–1e4 N·s/m); pneumatic cylinders have 0.1–100 (the paper 0.33).
+            friction: "friction", "N*s/m", Bound::Closed(0.0, 1e6), Some("friction"),
                 Param::new(
                     0.33,
                     Source::Paper("§6: viscous friction 0.33e-3 N·s/mm, identified by experiment"),
@@ -283,8 +290,10 @@ param_table! {
             /// ([`super::controller::MAX_KS`]: stiffer than any element of the rig).
             ks: "ks", "N/m", Bound::Closed(0.0, MAX_KS), Some("ks"),
                 Param::new(2400.0, Source::Paper("§5: K_s = 2.4 N/mm (phase margin ≈ 80°)"));
-            /// Sampling period of the zero-order-hold controller \[s\], > 0.
-            period: "period", "s", Bound::Positive, Some("period"),
+            /// Sampling period of the zero-order-hold controller \[s\], in `[1e-6, 1]`: from
+            /// 1 MHz (beyond any data-acquisition loop) to 1 Hz (slower is no teleoperation
+            /// loop: the hand moves within a second); the paper's is 1 ms.
+            period: "period", "s", Bound::Closed(1e-6, 1.0), Some("period"),
                 Param::new(1e-3, Source::Paper("§6: control cycle 1 kHz"));
         }
         /// Bias pressure `P_eq` \[Pa\], in `[1e3, 1e8]` ([`super::params::PRESSURE`]); `None` = solve paper eq. 17 from valve
