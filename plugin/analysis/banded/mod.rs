@@ -28,7 +28,7 @@
 //! resonance on the axis. The rig's interior (lines and chambers with the pistons held) is
 //! damped by the lines' friction and the valves' flow, except for each side's trapped gas
 //! mass at `v = 0`, which the pistons' columns do not excite (a piston changes volumes, not
-//! masses); the solve is tested against the plain band LU on the 15 m rig's check grid.
+//! masses); the solve is tested against a dense LU on the 5 m rig (1e-4 to 1e5 Hz).
 //!
 //! # Limitations
 //! Only a win for sparse matrices: [`BandedEvaluator::new`] refuses (returns `None`) when the
