@@ -199,14 +199,10 @@ impl StiffnessLoop {
                 {
                     // The pistons' states join the lines' ends: the band solve's border.
                     let p = &self.plant;
-                    let border: Vec<usize> = (0..p.masses.len())
-                        .filter_map(|c| p.state_position(c))
-                        .flat_map(|x| [x, x + 1])
-                        .collect();
                     reduce_ports(
                         &p.lti,
                         self.plant_io().ports(),
-                        &border,
+                        &p.piston_states(),
                         f_hi,
                         REDUCTION_TOL,
                     )

@@ -317,6 +317,15 @@ impl RigPlant {
     pub fn state_position(&self, c: usize) -> Option<usize> {
         self.cyl_state[c]
     }
+    /// Indices of the free pistons' states `x`, `v` (each free cylinder's pair): the states
+    /// that join the lines' ends, offered to the band solve as its border.
+    pub fn piston_states(&self) -> Vec<usize> {
+        self.cyl_state
+            .iter()
+            .flatten()
+            .flat_map(|&x| [x, x + 1])
+            .collect()
+    }
     /// Offset of the network states in `z`.
     pub fn network_offset(&self) -> usize {
         self.net_offset

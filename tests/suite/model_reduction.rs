@@ -170,10 +170,7 @@ fn the_bordered_band_solve_equals_a_dense_lu_on_the_5m_rig() {
     .expect("rig loads");
     let l = analysis::stiffness_loop(&sc).unwrap();
     let p = &l.plant;
-    let border: Vec<usize> = (0..p.masses.len())
-        .filter_map(|c| p.state_position(c))
-        .flat_map(|x| [x, x + 1])
-        .collect();
+    let border = p.piston_states();
     assert_eq!(border.len(), 4, "two free pistons, x and v each");
     let (a, b, c) = p.lti.balanced();
     let plain = BandedEvaluator::new(&a, &b, &c).expect("sparse");

@@ -274,12 +274,9 @@ fn map_shard(rig: &Path, out: &Path, k: usize, n: usize) -> (bool, String) {
     ])
 }
 
-#[test]
-fn edited_shard_fields_are_typed_errors_naming_file_and_field() {
-    // Two shards of a small map, then the index or count field of one edited (to an index past
-    // the count, a huge count, another shard's index, a missing field): merge must fail with an
-    // error naming the file and the field, never panic (exit 101).
-    let tmp = fresh("shard_edit");
+/// Both shards of a 2-shard map of a copy of the 5 m rig in `tmp/out`: the folder, shard 1's
+/// part file and its text.
+fn two_map_shards(tmp: &Path) -> (PathBuf, PathBuf, String) {
     let rig = tmp.join("rig.urdf");
     std::fs::copy(root().join("urdf/teleop_5m.urdf"), &rig).unwrap();
     let out = tmp.join("out");
@@ -289,6 +286,16 @@ fn edited_shard_fields_are_typed_errors_naming_file_and_field() {
     }
     let part = out.join("stability-shard-1-of-2.toml");
     let text = std::fs::read_to_string(&part).unwrap();
+    (out, part, text)
+}
+
+#[test]
+fn edited_shard_fields_are_typed_errors_naming_file_and_field() {
+    // Two shards of a small map, then the index or count field of one edited (to an index past
+    // the count, a huge count, another shard's index, a missing field): merge must fail with an
+    // error naming the file and the field, never panic (exit 101).
+    let tmp = fresh("shard_edit");
+    let (out, part, text) = two_map_shards(&tmp);
     assert!(text.contains("shard = 1\n") && text.contains("count = 2\n"));
     let cases = [
         ("shard = 1\n", "shard = 7\n", "field `shard`"),
@@ -433,15 +440,7 @@ fn edited_results_in_a_map_part_are_refused_and_nothing_is_written() {
     // checked against the grid, and a digest over the whole part catches any other edit; the
     // merge writes nothing.
     let tmp = fresh("shard_results");
-    let rig = tmp.join("rig.urdf");
-    std::fs::copy(root().join("urdf/teleop_5m.urdf"), &rig).unwrap();
-    let out = tmp.join("out");
-    for k in 0..2 {
-        let (ok, e) = map_shard(&rig, &out, k, 2);
-        assert!(ok, "{e}");
-    }
-    let part = out.join("stability-shard-1-of-2.toml");
-    let text = std::fs::read_to_string(&part).unwrap();
+    let (out, part, text) = two_map_shards(&tmp);
     // The control: the parts as written merge (then the merged files are removed again).
     let (ok, e) = cli(&["merge", "--out", out.to_str().unwrap()]);
     assert!(ok, "{e}");
