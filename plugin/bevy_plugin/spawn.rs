@@ -24,6 +24,7 @@ use super::components::*;
 use super::multirate::RigWorld;
 use crate::coupling::multirate::ProxySet;
 use crate::pneumatics::{CircuitSpec, Network};
+use crate::rig::axis_lock::{world_axis, AxisLock};
 use crate::rig::build::{build_rig, build_rig_at, JointMode};
 use crate::rig::urdf::{load_rig_file, load_rig_str, RigDescription, DEFAULT_RIG_URDF};
 use crate::rig::RigError;
@@ -234,6 +235,7 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         .id();
     let root_pose = spec.transform;
     let mut link_entities: Vec<(String, Entity)> = Vec::new();
+    let mut locked_joints: Vec<rp::ImpulseJointHandle> = Vec::new();
     let mut by_handle: HashMap<rp::RigidBodyHandle, Entity> = HashMap::new();
     let mut ee_colliders: HashMap<String, Vec<Entity>> = HashMap::new();
     for link in &spec.rig.links {
@@ -248,6 +250,12 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
         } else {
             RigidBody::Dynamic
         };
+        let lock = inst.axis_locks.iter().find(|l| l.body == h && !multirate);
+        let posed_lock = lock.and_then(|l| {
+            let mut e_k = rp::Vector::ZERO;
+            e_k[l.axis] = 1.0;
+            world_axis(root_pose.rotation * e_k).map(|k| (l.joint, AxisLock::locks_for_axis(k)))
+        });
         let mut e = commands.spawn((
             Name::new(link.name.clone()),
             RigLink {
@@ -268,6 +276,10 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
                 e.insert(AdditionalMassProperties::Mass(*m));
             }
             None => {}
+        }
+        if let Some((joint, locked)) = posed_lock {
+            e.insert(LockedAxes::from_bits_truncate(locked.bits()));
+            locked_joints.push(joint);
         }
         let link_entity = e.id();
         let is_ee = ee_links.contains(&link.name);
@@ -323,7 +335,10 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
     }
     // Joints: each URDF joint as an ImpulseJoint on its child link, parent = the parent link
     // (multirate: the joints are in the rig's own world).
-    for (_, j) in impulse_joints.iter().filter(|_| !multirate) {
+    // The build holds world-mounted prismatic joints by world-frame body locks (rig::axis_lock);
+    // the game's copy is posed by `spec.transform`: where the posed axis is again a world axis
+    // the body carries the locks (`locked_joints`), elsewhere the joint gets its rows back.
+    for (jh, j) in impulse_joints.iter().filter(|_| !multirate) {
         let (Some(&parent), Some(&child)) = (by_handle.get(&j.body1()), by_handle.get(&j.body2()))
         else {
             return Err(invalid(
@@ -333,7 +348,12 @@ pub fn spawn_teleop_rig(commands: &mut Commands, spec: &TeleopRigSpec) -> Result
                 "joint between unknown bodies".into(),
             ));
         };
-        let data = GenericJoint { raw: j.data };
+        let raw = if inst.axis_locks.iter().any(|l| l.joint == jh) && !locked_joints.contains(&jh) {
+            AxisLock::restore_joint(&j.data)
+        } else {
+            j.data
+        };
+        let data = GenericJoint { raw };
         commands
             .entity(child)
             .insert(ImpulseJoint::new(parent, TypedJoint::GenericJoint(data)));

@@ -7,6 +7,7 @@
 //! panic on. Each circuit cylinder becomes a [`PrismaticForceGenerator`] on its joint, and the
 //! whole circuit a [`PneumaticSystem`].
 
+use super::axis_lock::{lock_world_mounted, AxisLock};
 use super::error::RigError;
 use super::urdf::{ChannelSpec, JointKind, RigDescription};
 use crate::coupling::{
@@ -67,6 +68,9 @@ pub struct RigInstance {
     pub channels: Vec<ChannelInstance>,
     /// Joint representation used.
     pub mode: JointMode,
+    /// The world-mounted prismatic joints held by locked body axes instead of locked joint rows
+    /// (impulse joints; [`super::axis_lock`]).
+    pub axis_locks: Vec<AxisLock>,
 }
 
 fn invalid(
@@ -146,7 +150,7 @@ pub fn build_rig_at(
         file: desc.file.clone(),
         source: Box::new(source),
     })?;
-    let (links, link_colliders, joint_handles) = insert_robot(
+    let (links, link_colliders, joint_handles, axis_locks) = insert_robot(
         desc,
         origin,
         mode,
@@ -196,6 +200,7 @@ pub fn build_rig_at(
         system,
         channels,
         mode,
+        axis_locks,
     })
 }
 
@@ -235,11 +240,13 @@ fn fix_world_mounted_links(
     }
 }
 
-/// Link name → body, link name → colliders, joint name → prismatic joint handle.
+/// Link name → body, link name → colliders, joint name → prismatic joint handle, the axis
+/// locks made.
 type Inserted = (
     HashMap<String, RigidBodyHandle>,
     HashMap<String, Vec<ColliderHandle>>,
     HashMap<String, PrismaticJointHandle>,
+    Vec<AxisLock>,
 );
 
 /// Inserts the robot's links and joints (impulse or multibody) and maps them by name.
@@ -281,6 +288,7 @@ fn insert_robot(
     let mut links = HashMap::new();
     let mut link_colliders = HashMap::new();
     let mut joint_handles: HashMap<String, PrismaticJointHandle> = HashMap::new();
+    let mut axis_locks = Vec::new();
     match mode {
         JointMode::Impulse => {
             let h = robot.insert_using_impulse_joints(bodies, colliders, impulse_joints);
@@ -289,6 +297,14 @@ fn insert_robot(
                 joint_handles.insert(j.name.clone(), PrismaticJointHandle::Impulse(jh.joint));
             }
             fix_world_mounted_links(desc, &links, bodies);
+            let prismatic: Vec<ImpulseJointHandle> = desc
+                .joints
+                .iter()
+                .zip(&h.joints)
+                .filter(|(j, _)| j.kind == JointKind::Prismatic)
+                .map(|(_, jh)| jh.joint)
+                .collect();
+            axis_locks = lock_world_mounted(&prismatic, bodies, impulse_joints);
         }
         JointMode::Multibody => {
             let h = robot.insert_using_multibody_joints(
@@ -306,7 +322,7 @@ fn insert_robot(
         }
     }
 
-    Ok((links, link_colliders, joint_handles))
+    Ok((links, link_colliders, joint_handles, axis_locks))
 }
 
 /// The force generator of cylinder `c`, its rod moved to `initial_x[c.name]` \[m\] (default

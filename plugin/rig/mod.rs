@@ -11,6 +11,7 @@
 //! Shipped rigs: `urdf/teleop_5m.urdf` (the paper's rig, embedded as
 //! [`urdf::DEFAULT_RIG_URDF`]) and `urdf/teleop_15m.urdf` (the same with 15 m lines).
 
+pub mod axis_lock;
 pub mod build;
 pub mod error;
 pub mod gate;

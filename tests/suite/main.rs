@@ -5,6 +5,7 @@
 
 mod common;
 
+mod axis_locks;
 mod calibration;
 mod cli;
 #[cfg(feature = "parallel")]
