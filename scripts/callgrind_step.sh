@@ -34,7 +34,7 @@ n = int(sys.argv[3])
 per = (tb - ta) / n
 print(f"{per:.0f} instructions per step")
 diff = {k: (b.get(k, 0) - a.get(k, 0)) / n for k in b}
-for k, v in sorted(diff.items(), key=lambda x: -x[1])[:20]:
+for k, v in sorted(diff.items(), key=lambda x: -x[1])[:int(__import__("os").environ.get("TOP","20"))]:
     name = re.sub(r"<[^<>]*>", "", k).split(" [")[0][-90:]
     print(f"{v:9.0f} {100 * v / per:5.1f}%  {name}")
 PY
