@@ -24,7 +24,16 @@
 //! ([`crate::analysis::loops`]). From the master rod's equation (paper eq. 2),
 //! `F_hand = m_p·jω·V_m + β·V_m − A_p·(P_m1 − P_m2)`, so
 //! `Z_t = m_p·jω + β − A_p·G_ΔP,X(jω)/(jω)` with `G_ΔP,X` the closed-loop response of the master
-//! pressure difference to the master coordinate.
+//! pressure difference to the master coordinate. With the sampled controller
+//! (`Timing::Sampled`) the master still moves continuously between the controller's samples:
+//! `G_ΔP,X` is then the sampled-data response at the fundamental,
+//! [`crate::analysis::StiffnessLoop::sampled_motion_response`] (the plant's continuous response
+//! to the motion, plus the continuous plant's response to the held valve command's
+//! fundamental `U·(1 − e^{−jωT})/(jωT)`, with `U` from the controller closed on the sampled
+//! outputs; derivation in [`crate::analysis::loops::hybrid`], docs/transparency.md). That is
+//! what the DFT line of the measurement picks; the plant's ZOH equivalent, which would hold the
+//! master's motion as well, overstated the felt damping (by 1.5 N·s/m on the free 5 m slave
+//! at 0.25 Hz and 1 kHz: 7.25 against 5.75 N·s/m).
 //!
 //! # The matrix of a multi-axis rig
 //! With `N` channels, `Z_t(jω)` is the `N×N` matrix of `F_hand = Z_t·V_m` (forces and master
@@ -47,7 +56,6 @@
 
 use super::environment::{environment_loop, Environment};
 use crate::analysis::loops::Timing;
-use crate::analysis::lti::Domain;
 use crate::analysis::plant::Load;
 use crate::analysis::StiffnessLoop;
 use crate::scenario::TraceRow;
@@ -68,24 +76,37 @@ pub fn predicted_zt(
     let Some(l) = environment_loop(template, Load::Fixed, env) else {
         return vec![nan; freqs.len()];
     };
-    let cl = l.closed(kp, ks, timing);
     let m = l.plant.masses[l.master];
     let beta = l.plant.network.cylinder_friction(l.master);
     let area = l.plant.network.cylinder_area(l.master);
+    // The master pressure difference per unit master coordinate, G_ΔP,X.
+    let dp: Vec<Complex<f64>> = match timing {
+        Timing::Continuous => {
+            let cl = l.closed(kp, ks, timing);
+            freqs
+                .iter()
+                .map(|&f| {
+                    // V = s·X.
+                    let jw = Complex::new(0.0, 2.0 * PI * f);
+                    let v = cl.freq_var(f);
+                    (cl.eval_at(v, 3, 2) - cl.eval_at(v, 4, 2))
+                        + (cl.eval_at(v, 3, 3) - cl.eval_at(v, 4, 3)) * jw
+                })
+                .collect()
+        }
+        // The master moves continuously between the controller's samples: the sampled-data
+        // response at the fundamental (what the DFT line of a measurement picks).
+        Timing::Sampled => l
+            .sampled_motion_response(kp, ks, freqs)
+            .iter()
+            .map(|g| g[3] - g[4])
+            .collect(),
+    };
     freqs
         .iter()
-        .map(|&f| {
-            let w = 2.0 * PI * f;
-            let jw = Complex::new(0.0, w);
-            let v = cl.freq_var(f);
-            // The velocity input as the model sees it: V = s·X, or for the sampled model the
-            // backward difference of the held samples, V = (1 − z⁻¹)/T·X.
-            let sv = match cl.domain {
-                Domain::Continuous => jw,
-                Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
-            };
-            let dp = (cl.eval_at(v, 3, 2) - cl.eval_at(v, 4, 2))
-                + (cl.eval_at(v, 3, 3) - cl.eval_at(v, 4, 3)) * sv;
+        .zip(dp)
+        .map(|(&f, dp)| {
+            let jw = Complex::new(0.0, 2.0 * PI * f);
             jw * m + beta - dp * area / jw
         })
         .collect()

@@ -25,6 +25,7 @@ mod multirate;
 mod pneumatics_models;
 mod rapier_coupling;
 mod rig_loading;
+mod sampled_data;
 mod scenario_loading;
 mod seal_friction;
 mod shard_merge;

@@ -797,9 +797,9 @@ fn the_gantrys_transmitted_impedance_is_a_diagonal_matrix_of_its_axes_impedances
     // diagonal entry (no coupling in the model; Rapier's carried masses are exact with
     // multibody joints); each diagonal against the continuous-time model; the y axis against
     // the one-axis rig measured the same way. (The sampled-controller model, Timing::Sampled,
-    // puts 1.5 N·s/m more damping into the free-slave Z_t than the runs and the Rapier-free
-    // reference show — 7.25 against 5.75 N·s/m at 0.25 Hz; the continuous model agrees with both
-    // to 0.1 % there. See the closing note of this stop.)
+    // once put 1.5 N·s/m more damping into the free-slave Z_t than the runs and the Rapier-free
+    // reference show — 7.25 against 5.75 N·s/m at 0.25 Hz — by holding the master's motion
+    // between samples; it is now the sampled-data response, tests/suite/sampled_data.rs.)
     use pneumatic_teleop::analysis::loops::Timing;
     use pneumatic_teleop::transparency::impedance::{predicted_zt, ImpedanceMatrix};
     use pneumatic_teleop::transparency::zwidth::Environment;

@@ -10,7 +10,12 @@
 //!
 //! Sampled controller (the experiment's 1 kHz): the plant is discretised by zero-order hold at
 //! the control period `T` and the same algebra is done on `Φ`, `Γ`. This matches the simulation,
-//! where the controller reads its sensors at `t_k` and holds its voltages over `[t_k, t_k + T)`.
+//! where the controller reads its sensors at `t_k` and holds its voltages over `[t_k, t_k + T)`,
+//! for everything the loop itself decides: margins, poles, responses to held inputs. A
+//! prescribed master, though, moves continuously between samples; the ZOH model would hold its
+//! motion too. Responses to the master's motion of the sampled loop (tracking, transmitted
+//! impedance) are the sampled-data response at the fundamental instead
+//! ([`StiffnessLoop::sampled_motion_response`], derivation in [`hybrid`]).
 //!
 //! Derived figures:
 //! - transmission stiffness `F/x_m` [N/m] with the slave held and a force on the free master
@@ -26,6 +31,10 @@
 //! Linear about the operating point: spool and voltage saturation, flow nonlinearity at large
 //! openings and end stops are absent. The sampled model has no computation delay (as the
 //! simulation).
+
+pub mod hybrid;
+
+pub use hybrid::MotionResponse;
 
 use super::lti::{
     log_grid, margins_from_samples, unstable_count, Domain, FreqEvaluator, Lti, Margins,
@@ -234,13 +243,19 @@ impl StiffnessLoop {
     /// The plant with the inner pressure loops closed at gain `kp` [V/Pa]. Inputs
     /// `[ΔP_ref \[Pa\], F_master \[N\], X_master \[m\], V_master [m/s]]` (the last two are zero
     /// columns unless the master is prescribed); outputs
-    /// `[x_m − x_s, x_m, x_s \[m\], P_m1, P_m2 \[Pa\]]`.
+    /// `[x_m − x_s, x_m, x_s \[m\], P_m1, P_m2 \[Pa\]]`. Sampled, every input is held over the
+    /// period: the motion columns then describe a master moving in steps, not a continuously
+    /// moving one (for that: [`Self::sampled_motion_response`]).
     pub fn inner(&self, kp: f64, timing: Timing) -> Lti {
-        let io = match self.reduction() {
+        self.inner_of(self.base(timing), &self.model_io(), kp)
+    }
+
+    /// Where the loops' signals sit among [`Self::model`]'s inputs and outputs.
+    fn model_io(&self) -> LoopIo {
+        match self.reduction() {
             Some(_) => self.plant_io().selected(),
             None => self.plant_io(),
-        };
-        self.inner_of(self.base(timing), &io, kp)
+        }
     }
 
     /// Inner and outer loops closed at `kp` [V/Pa], `ks` [N/m] around the full continuous
@@ -485,28 +500,26 @@ pub fn tracking_response(
     let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {
         return Complex::new(f64::NAN, f64::NAN);
     };
-    // One frequency: the full continuous model's band solve is exact and cheap; the sampled
-    // one needs the ZOH, of the reduced plant when there is one.
-    let cl = match timing {
-        Timing::Continuous => l.closed_full(kp, ks),
-        Timing::Sampled => l.closed(kp, ks, timing),
-    };
-    tracking_gain(&cl, &cl.evaluator(), f)
+    match timing {
+        // One frequency: the full continuous model's band solve is exact and cheap.
+        Timing::Continuous => {
+            let cl = l.closed_full(kp, ks);
+            tracking_gain(&cl, &cl.evaluator(), f)
+        }
+        // The master moves continuously between the controller's samples: the sampled-data
+        // response (of the reduced plant when there is one).
+        Timing::Sampled => l.sampled_motion_response(kp, ks, &[f])[0][2],
+    }
 }
 
-/// `x_s/x_m` at `f` \[Hz\] of a closed loop built with the master fixed (prescribed), `ev` its
-/// [`Lti::evaluator`] (O(n²) per frequency).
+/// `x_s/x_m` at `f` \[Hz\] of a continuous closed loop built with the master fixed
+/// (prescribed), `ev` its [`Lti::evaluator`] (O(n²) per frequency).
 fn tracking_gain(cl: &Lti, ev: &FreqEvaluator, f: f64) -> Complex<f64> {
     let v = cl.freq_var(f);
     let w = 2.0 * std::f64::consts::PI * f;
-    // Prescribed motion X with V = s·X (continuous) — for the sampled model use the
-    // backward difference the held samples imply: V = (1 − z⁻¹)/T·X.
-    let sv = match cl.domain {
-        Domain::Continuous => Complex::new(0.0, w),
-        Domain::Sampled(t) => (Complex::new(1.0, 0.0) - v.inv()) / t,
-    };
+    // Prescribed motion X with V = s·X.
     let g = ev.eval_inputs_at(v, 2, &[2, 3]);
-    g[0] + g[1] * sv
+    g[0] + g[1] * Complex::new(0.0, w)
 }
 
 /// Tracking bandwidth \[Hz\]: the master prescribed, the lowest frequency where
@@ -515,19 +528,30 @@ pub fn tracking_bandwidth(template: &StiffnessLoop, kp: f64, ks: f64, timing: Ti
     let Some(l) = template.with_loads(Load::Fixed, Load::Free) else {
         return f64::NAN;
     };
-    let cl = l.closed(kp, ks, timing);
     let grid = l.default_grid(timing);
-    let ev = cl.evaluator();
-    let gain = |&f: &f64| tracking_gain(&cl, &ev, f).norm();
     // The whole grid at once, in parallel (the crossing is usually in its upper part, so an
     // early exit saves less than the second core gives).
-    #[cfg(feature = "parallel")]
-    let mags: Vec<f64> = {
-        use rayon::prelude::*;
-        grid.par_iter().map(gain).collect()
+    let mags: Vec<f64> = match timing {
+        Timing::Continuous => {
+            let cl = l.closed(kp, ks, timing);
+            let ev = cl.evaluator();
+            let gain = |&f: &f64| tracking_gain(&cl, &ev, f).norm();
+            #[cfg(feature = "parallel")]
+            {
+                use rayon::prelude::*;
+                grid.par_iter().map(gain).collect()
+            }
+            #[cfg(not(feature = "parallel"))]
+            {
+                grid.iter().map(gain).collect()
+            }
+        }
+        Timing::Sampled => l
+            .sampled_motion_response(kp, ks, &grid)
+            .iter()
+            .map(|g| g[2].norm())
+            .collect(),
     };
-    #[cfg(not(feature = "parallel"))]
-    let mags: Vec<f64> = grid.iter().map(gain).collect();
     let target = mags[0] / 2f64.sqrt();
     for k in 1..grid.len() {
         if mags[k] < target {
