@@ -95,25 +95,7 @@ fn simulate(l: &StiffnessLoop, kp: f64, ks: f64, f: f64) -> LockIn {
         (per as f64 * t * f - 1.0).abs() < 1e-12,
         "{f} Hz: P/T not whole"
     );
-    let mc = &phi_t + &gam_t * &ky;
-    let mut psi = DMatrix::<f64>::identity(n + 2, n + 2);
-    let (mut sq, mut e) = (mc, per);
-    while e > 0 {
-        if e & 1 == 1 {
-            psi = &psi * &sq;
-        }
-        sq = &sq * &sq;
-        e >>= 1;
-    }
-    let xi0 = nalgebra::Vector2::new(0.0, 1.0);
-    let lhs = DMatrix::<f64>::identity(n, n) - psi.view((0, 0), (n, n));
-    let x0 = lhs
-        .lu()
-        .solve(&(psi.view((0, n), (n, 2)) * xi0))
-        .expect("closed loop has no mode returning to itself over P");
-    let mut q = DVector::<f64>::zeros(n + 2);
-    q.rows_mut(0, n).copy_from(&x0);
-    q.rows_mut(n, 2).copy_from(&xi0);
+    let mut q = periodic_start(&phi_t + &gam_t * &ky, per, n);
     let q_start = q.clone();
     let (phi, gam) = hold(h);
     let mut u = DVector::<f64>::zeros(2);
@@ -148,6 +130,31 @@ fn simulate(l: &StiffnessLoop, kp: f64, ks: f64, f: f64) -> LockIn {
         zt: fh / (Complex::new(0.0, w) * xmh),
         tracking: xsh / xmh,
     }
+}
+
+/// The augmented state `[x₀, ξ₀ = (0, 1)]` on the periodic orbit of the closed loop whose
+/// one-period map is `mc` (order `n + 2`, the oscillator last), over `per` periods: `Ψ = mc^per`
+/// (by squaring), `x₀ = (I − Ψ_xx)⁻¹·Ψ_xξ·ξ₀`.
+fn periodic_start(mc: DMatrix<f64>, per: usize, n: usize) -> DVector<f64> {
+    let mut psi = DMatrix::<f64>::identity(n + 2, n + 2);
+    let (mut sq, mut e) = (mc, per);
+    while e > 0 {
+        if e & 1 == 1 {
+            psi = &psi * &sq;
+        }
+        sq = &sq * &sq;
+        e >>= 1;
+    }
+    let xi0 = nalgebra::Vector2::new(0.0, 1.0);
+    let lhs = DMatrix::<f64>::identity(n, n) - psi.view((0, 0), (n, n));
+    let x0 = lhs
+        .lu()
+        .solve(&(psi.view((0, n), (n, 2)) * xi0))
+        .expect("closed loop has no mode returning to itself over P");
+    let mut q = DVector::<f64>::zeros(n + 2);
+    q.rows_mut(0, n).copy_from(&x0);
+    q.rows_mut(n, 2).copy_from(&xi0);
+    q
 }
 
 #[test]

@@ -129,9 +129,9 @@ impl StiffnessLoop {
         let mut lhs = Matrix2::<Complex<f64>>::identity();
         let mut rhs = Vector2::<Complex<f64>>::zeros();
         for n in 0..2 {
-            for i in 0..4 {
+            for (i, gi) in gyw.iter().enumerate() {
                 let kni = Complex::new(ky(n, i), 0.0);
-                rhs[n] += kni * gyw[i];
+                rhs[n] += kni * gi;
                 for j in 0..2 {
                     lhs[(n, j)] -= kni * gyu_d(i, j);
                 }
