@@ -22,7 +22,11 @@ pub struct Linearization {
     /// State matrix, row-major (`A`, or `Φ` when sampled); empty unless asked for
     /// ([`linearization_with`]'s `matrices`: `Φ` of a large plant is a dense matrix exponential).
     pub a: Vec<Vec<f64>>,
-    /// Input matrix, row-major (`B`, or `Γ`).
+    /// Input matrix, row-major (`B`, or `Γ`). `Γ` holds every input over the period: exact for
+    /// the valve voltages (the controller holds them), a model of a stepwise force or motion
+    /// for the others; the library's responses to a continuously moving prescribed master are
+    /// the sampled-data response instead (`StiffnessLoop::sampled_motion_response`,
+    /// docs/analysis.md).
     pub b: Vec<Vec<f64>>,
     /// Output matrix, row-major.
     pub c: Vec<Vec<f64>>,
