@@ -67,7 +67,7 @@ impl StiffnessLoop {
     /// The sampled controller's (`Timing::Sampled`) closed-loop response to a continuous
     /// master motion `X·e^{jωt}` at each of `freqs` \[Hz\] (below Nyquist), gains `kp` [V/Pa],
     /// `ks` [N/m]: the fundamentals of the continuous outputs (module docs). The master must
-    /// be prescribed ([`super::Load::Fixed`]); otherwise, and at a closed-loop pole on the
+    /// be prescribed ([`crate::analysis::Load::Fixed`]); otherwise, and at a closed-loop pole on the
     /// unit circle, NaN.
     pub fn sampled_motion_response(&self, kp: f64, ks: f64, freqs: &[f64]) -> Vec<MotionResponse> {
         let nan = [Complex::new(f64::NAN, f64::NAN); 5];
