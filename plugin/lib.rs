@@ -9,7 +9,8 @@
 //! Layers, each importing only from those above it in this list:
 //! 1. [`pneumatics`] — pure f64 component models and the network integrator (no Rapier), and
 //!    [`reference`](mod@reference), the whole rig as one ODE (the coupling tests' oracle), and
-//!    [`numeric`] (the RK4 stepper and bisection they share);
+//!    [`numeric`] (the RK4 stepper and bisection they share) and [`optimize`] (NSGA-II, hypervolume,
+//!    Morris and Sobol sensitivity: pure numerics);
 //! 2. [`coupling`] — force generators on Rapier prismatic joints, contact-force measurement;
 //! 3. [`rig`] (URDF + `<pneumatic_circuit>` loading), [`scenario`] (TOML scenarios, the
 //!    headless runner, traces and summaries), [`analysis`] (linearisation, margins, the
@@ -28,6 +29,7 @@ pub mod analysis;
 pub mod bevy_plugin;
 pub mod coupling;
 pub mod numeric;
+pub mod optimize;
 pub mod output;
 pub mod pneumatics;
 pub mod prelude;
