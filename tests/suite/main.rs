@@ -22,6 +22,7 @@ mod model_extensions;
 mod model_reduction;
 mod multi_axis;
 mod multirate;
+mod optimize_core;
 mod pneumatics_models;
 mod rapier_coupling;
 mod rig_loading;
