@@ -50,7 +50,7 @@ fn check(bounds: &Bounds, trajectories: usize, levels: usize) -> Result<(), Opti
             min: 2,
         });
     }
-    if levels < 2 || levels % 2 != 0 {
+    if levels < 2 || !levels.is_multiple_of(2) {
         return Err(OptimizeError::Levels(levels));
     }
     Ok(())
@@ -118,7 +118,7 @@ pub fn morris_from_values(
     bounds.validate()?;
     let k = bounds.len();
     let r = design.len() / (k + 1);
-    if r < 2 || design.len() % (k + 1) != 0 {
+    if r < 2 || !design.len().is_multiple_of(k + 1) {
         return Err(OptimizeError::DesignLength {
             what: "morris design",
             expected: r.max(2) * (k + 1),

@@ -74,7 +74,7 @@ impl Nsga2Config {
         if self.population == 0 {
             return Err(OptimizeError::ZeroPopulation);
         }
-        if self.population < 4 || self.population % 2 != 0 {
+        if self.population < 4 || !self.population.is_multiple_of(2) {
             return Err(OptimizeError::Population(self.population));
         }
         let settings = [
@@ -243,9 +243,10 @@ mod tests {
         }
     }
 
-    /// Schaffer's SCH (Deb et al. 2002, Table I): the Pareto set is x ∈ [0, 2]; after 50
-    /// generations every member is within 0.05 of it (mutation's spread, η_m = 20, on a
-    /// 20-wide box, is ≈ 0.05·20/21 per step and selection removes what it adds).
+    /// Schaffer's SCH (Deb et al. 2002, Table I): the Pareto set is x ∈ [0, 2]; a point
+    /// `2 + ε` (or `−ε`) is dominated by any point in `[2 − ε, 2]` (`[0, ε]`). With 40 members
+    /// spread over [0, 2] (spacing ≈ 2/39 ≈ 0.051) an extreme member can stay outside by at most
+    /// about one spacing, so after 50 generations all are rank 0 and within 0.06 of [0, 2].
     #[test]
     fn schaffer_converges_to_its_pareto_set() {
         let p = Schaffer(Bounds::new(&[(-10.0, 10.0)]));
@@ -257,7 +258,8 @@ mod tests {
         let pop = nsga2(&p, &config, &|_, _| {}).unwrap();
         assert_eq!(pop.len(), 40);
         for ind in &pop {
-            assert!((-0.05..=2.05).contains(&ind.x[0]), "{:?}", ind.x);
+            assert!((-0.06..=2.06).contains(&ind.x[0]), "{:?}", ind.x);
+            assert_eq!(ind.rank, 0);
         }
     }
 

@@ -167,8 +167,20 @@ pub fn sobol(
 
 #[cfg(test)]
 mod tests {
-    use super::sobol_design;
+    use super::{sobol, sobol_design};
     use crate::optimize::Bounds;
+
+    /// A constant output has zero variance: every index is 0 (documented), not NaN.
+    #[test]
+    fn constant_output_gets_zero_indices() {
+        let b = Bounds::new(&[(0.0, 1.0); 2]);
+        let r = sobol(&b, 50, 1, &|x: &[f64]| vec![3.0, x[0]]).unwrap();
+        assert_eq!(r.first_order[0], vec![0.0, 0.0]);
+        assert_eq!(r.total[0], vec![0.0, 0.0]);
+        assert_eq!(r.variance[0], 0.0);
+        // The second output depends on x₀ alone: x₁'s indices are exactly 0.
+        assert_eq!((r.first_order[1][1], r.total[1][1]), (0.0, 0.0));
+    }
 
     /// The A_B⁽ⁱ⁾ rows equal A but in column i, which is B's.
     #[test]

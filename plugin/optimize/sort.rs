@@ -89,10 +89,12 @@ pub fn crowding_distance(objectives: &[&[f64]], front: &[usize]) -> Vec<f64> {
     if n == 0 {
         return distance;
     }
-    let n_obj = objectives[front[0]].len();
+    let columns: Vec<Vec<f64>> = (0..objectives[front[0]].len())
+        .map(|m| front.iter().map(|&i| objectives[i][m]).collect())
+        .collect();
     let mut order: Vec<usize> = (0..n).collect();
-    for m in 0..n_obj {
-        let value = |k: usize| objectives[front[k]][m];
+    for column in &columns {
+        let value = |k: usize| column[k];
         // Stable sort: equal values keep index order (determinism).
         order.sort_by(|&a, &b| value(a).total_cmp(&value(b)));
         let (lo, hi) = (value(order[0]), value(order[n - 1]));
@@ -102,8 +104,8 @@ pub fn crowding_distance(objectives: &[&[f64]], front: &[usize]) -> Vec<f64> {
         if span <= 0.0 {
             continue;
         }
-        for k in 1..n.saturating_sub(1) {
-            distance[order[k]] += (value(order[k + 1]) - value(order[k - 1])) / span;
+        for w in order.windows(3) {
+            distance[w[1]] += (value(w[2]) - value(w[0])) / span;
         }
     }
     distance

@@ -363,8 +363,8 @@ fn sobol_additive_linear_function() {
     let total: f64 = var.iter().sum();
     let f = move |x: &[f64]| vec![x.iter().zip(&a).map(|(x, a)| x * a).sum()];
     let r = sobol(&bounds, 20_000, 4, &f).unwrap();
-    for i in 0..4 {
-        let s = var[i] / total;
+    for (i, v) in var.iter().enumerate() {
+        let s = v / total;
         let (e1, et) = (r.first_order_se[0][i], r.total_se[0][i]);
         assert!((r.first_order[0][i] - s).abs() <= 4.0 * e1 + 1e-12, "S{i}");
         assert!((r.total[0][i] - s).abs() <= 4.0 * et + 1e-12, "ST{i}");
