@@ -1,14 +1,14 @@
 //! Design-optimisation numerics (layer 1, no physics): a multi-objective search and global
 //! sensitivity analysis over box-bounded real variables.
 //!
-//! - [`nsga2`] — NSGA-II (Deb, Pratap, Agarwal & Meyarivan 2002) with Deb's constraint
+//! - [`nsga2()`] — NSGA-II (Deb, Pratap, Agarwal & Meyarivan 2002) with Deb's constraint
 //!   domination, simulated binary crossover and polynomial mutation (`variation`), the fast
 //!   non-dominated sort and crowding distance (`sort`);
-//! - [`hypervolume`] — the exact dominated hypervolume (any number of objectives, by slicing;
+//! - [`hypervolume()`] — the exact dominated hypervolume (any number of objectives, by slicing;
 //!   meant for 2 and 3);
-//! - [`morris`] — Morris (1991) elementary effects on a `p`-level grid, with Campolongo, Cariboni
+//! - [`morris()`] — Morris (1991) elementary effects on a `p`-level grid, with Campolongo, Cariboni
 //!   & Saltelli (2007)'s `μ*`;
-//! - [`sobol`] — Sobol' first-order and total indices from Saltelli sampling with the Saltelli
+//! - [`sobol()`] — Sobol' first-order and total indices from Saltelli sampling with the Saltelli
 //!   et al. (2010) first-order and Jansen (1999) total estimators;
 //! - [`Rng`] — the one seeded generator (xoshiro256** seeded by SplitMix64, `rng`).
 //!
@@ -259,7 +259,10 @@ pub enum OptimizeError {
         got: usize,
     },
     /// Two consecutive points of a Morris trajectory do not differ in exactly one variable.
-    #[error("morris design: trajectory {trajectory}, step {step}: the points do not differ in exactly one variable")]
+    #[error(
+        "morris design: trajectory {trajectory}, step {step}: the points do not differ in \
+         exactly one variable"
+    )]
     NotATrajectory {
         /// The trajectory's index.
         trajectory: usize,

@@ -21,8 +21,8 @@
 //! `σᵢ = 0`; `σᵢ > 0` flags non-linearity or interaction, `μ*` ranks influence.
 //!
 //! # Limitations
-//! A screening method: `μ*` ranks variables but is not a variance share (use [`crate::optimize::sobol`]
-//! for that). Random trajectories, not Campolongo's optimised spread (maximum-distance
+//! A screening method: `μ*` ranks variables but is not a variance share (use
+//! [`sobol()`](crate::optimize::sobol()) for that). Random trajectories, not Campolongo's optimised spread (maximum-distance
 //! selection among many candidates), nor the radial design (Campolongo, Saltelli & Cariboni
 //! 2011). Effects are finite differences of step `Δ` (≈ half the range), not derivatives.
 

@@ -23,7 +23,7 @@ use crate::optimize::sort::{crowding_distance, fast_non_dominated_sort};
 use crate::optimize::variation::{polynomial_mutation, sbx};
 use crate::optimize::{check_outputs, evaluate_all, Evaluation, OptimizeError, Problem, Rng};
 
-/// The settings of [`nsga2`].
+/// The settings of [`nsga2()`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Nsga2Config {
     /// Population size `N` (even, ≥ 4).
