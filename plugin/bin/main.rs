@@ -12,6 +12,8 @@
 //!   the phase-margin map (paper Fig. 7): `stability.csv` and `stability.png`;
 //! - `pneumatic-teleop calibrate RIG_OR_SCENARIO [--fit ..] [--target METRIC=VALUE]` — least
 //!   squares fit of unknown parameters to reported figures, with sensitivities;
+//! - `pneumatic-teleop optimize SPEC.toml [--out DIR] [--shard K/N]` — Pareto front, sensitivity
+//!   and nonlinear verification of a design spec (docs/optimization.md);
 //! - `pneumatic-teleop reproduce [--out DIR]` — `DIR/reproduction.md` with its figures.
 //! - `pneumatic-teleop suite` — every contact scenario with the transparency report;
 //! - `pneumatic-teleop accuracy` — error against a converged run versus cost;
@@ -20,7 +22,6 @@
 
 use clap::{Parser, Subcommand};
 use pneumatic_teleop::analysis::Timing;
-use pneumatic_teleop::rig::urdf::load_rig_file;
 use pneumatic_teleop::scenario::Scenario;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -33,6 +34,7 @@ use commands::{
     coupling::coupling,
     linearize::linearize,
     merge::merge,
+    optimize::optimize,
     params::params,
     reproduce::reproduce,
     run::{run_default, run_file},
@@ -154,6 +156,23 @@ enum Command {
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
     },
+    /// Design optimisation (docs/optimization.md): NSGA-II over a spec's variables on the
+    /// linear model, global sensitivity, the best designs verified on Rapier; writes
+    /// pareto.csv, pareto.png, sensitivity.csv, sensitivity.png and report.md.
+    Optimize {
+        /// The spec (TOML).
+        spec: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Run island K of N (NSGA-II seeded for K, every N-th sensitivity point) and write
+        /// OUT/optimize-shard-K-of-N.toml; `merge` then takes the union's front and verifies.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Skip the nonlinear verification on Rapier.
+        #[arg(long)]
+        no_verify: bool,
+    },
     /// Fit model parameters to target figures (Levenberg–Marquardt) and print the report.
     Calibrate {
         /// A rig (.urdf) or a scenario (.toml).
@@ -237,6 +256,12 @@ fn main() -> ExitCode {
             timing,
             shard,
         }) => stability(&file, &kp, &ks, &out, timing.into(), shard.as_deref()),
+        Some(Command::Optimize {
+            spec,
+            out,
+            shard,
+            no_verify,
+        }) => optimize(&spec, &out, shard.as_deref(), !no_verify),
         Some(Command::Calibrate {
             file,
             fit,
@@ -312,24 +337,10 @@ fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
 }
 
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so
-/// that the hand parameters resolve too.
+/// that the hand parameters resolve too
+/// ([`pneumatic_teleop::report::optimize::spec::scenario_or_rig`]).
 fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
-    let is_urdf = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
-    if is_urdf {
-        load_rig_file(path)?;
-        let text = format!(
-            "rig = {:?}\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n",
-            path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()
-        );
-        let base = path.parent().unwrap_or(Path::new("."));
-        Ok(Scenario::from_str(
-            &text,
-            &path.display().to_string(),
-            base,
-        )?)
-    } else {
-        Ok(Scenario::from_file(path)?)
-    }
+    Ok(pneumatic_teleop::report::optimize::spec::scenario_or_rig(
+        path,
+    )?)
 }

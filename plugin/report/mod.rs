@@ -32,6 +32,7 @@
 
 pub mod coupling;
 pub mod map_figure;
+pub mod optimize;
 pub mod performance;
 mod plot;
 pub mod reproduce;

@@ -22,6 +22,8 @@ mod model_extensions;
 mod model_reduction;
 mod multi_axis;
 mod multirate;
+#[cfg(feature = "report")]
+mod optimize;
 mod pneumatics_models;
 mod rapier_coupling;
 mod rig_loading;

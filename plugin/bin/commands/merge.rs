@@ -1,4 +1,4 @@
-//! `merge`: the shards' parts of a suite, map or accuracy study assembled.
+//! `merge`: the shards' parts of a suite, map, accuracy study or optimisation assembled.
 
 use super::stability::write_map;
 use super::suite::print_suite;
@@ -25,8 +25,14 @@ pub(crate) fn merge(out: &Path) -> Res {
     } else {
         Vec::new()
     };
+    use pneumatic_teleop::report::optimize::part::OptimizePart;
+    let opt: Vec<OptimizePart> = if has("optimize-") {
+        read_parts(out)?
+    } else {
+        Vec::new()
+    };
     let suite = has("");
-    if !suite && map.is_empty() && acc.is_empty() {
+    if !suite && map.is_empty() && acc.is_empty() && opt.is_empty() {
         return Err(format!("{}: no shard parts to merge", out.display()).into());
     }
     // Every kind of part assembled and checked before any file is written.
@@ -58,6 +64,9 @@ pub(crate) fn merge(out: &Path) -> Res {
             Timing::Continuous
         };
         write_map(out, &whole, p.operating_point, &p.source, timing)?;
+    }
+    if !opt.is_empty() {
+        super::optimize::merge_parts(out, &opt)?;
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ pub(crate) mod calibrate;
 pub(crate) mod coupling;
 pub(crate) mod linearize;
 pub(crate) mod merge;
+pub(crate) mod optimize;
 pub(crate) mod params;
 pub(crate) mod reproduce;
 pub(crate) mod run;
