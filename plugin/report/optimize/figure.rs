@@ -5,6 +5,7 @@
 use crate::report::plot::{render, Area, Failure};
 use crate::report::FONT_FAMILY;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// Blue (low) to yellow (high) through green: a short viridis-like ramp, `t ∈ [0, 1]`.
@@ -63,10 +64,11 @@ pub fn pareto_png(
     let xr = range(points.iter().map(|p| p.0));
     let yr = range(points.iter().map(|p| p.1));
     let (c_lo, c_hi) = range(points.iter().map(|p| p.2));
-    render(path, (900, 650), |root: &Area| {
-        let (main, bar) = root.split_horizontally(800);
+    render(path, (920, 650), |root: &Area| {
+        let (main, bar) = root.split_horizontally(790);
+        let caption = format!("{title}; colour: {}", labels.2);
         let mut chart = ChartBuilder::on(&main)
-            .caption(title, (FONT_FAMILY, 22))
+            .caption(caption, (FONT_FAMILY, 18))
             .margin(12)
             .x_label_area_size(50)
             .y_label_area_size(70)
@@ -86,15 +88,16 @@ pub fn pareto_png(
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(50)
             .margin_bottom(60)
-            .margin_right(45)
+            .margin_right(5)
             .y_label_area_size(0)
-            .right_y_label_area_size(40)
+            .right_y_label_area_size(70)
             .build_cartesian_2d(0.0..1.0, c_lo..c_hi)?;
         cb.configure_mesh()
             .disable_x_mesh()
             .disable_y_mesh()
             .disable_x_axis()
-            .label_style((FONT_FAMILY, 13))
+            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .label_style((FONT_FAMILY, 12))
             .draw()?;
         let n = 60;
         cb.draw_series((0..n).map(|i| {
@@ -102,11 +105,6 @@ pub fn pareto_png(
             let b = c_lo + (c_hi - c_lo) * (i + 1) as f64 / n as f64;
             Rectangle::new([(0.0, a), (1.0, b)], ramp(i as f64 / n as f64).filled())
         }))?;
-        bar.draw(&Text::new(
-            labels.2.to_string(),
-            (0, 20),
-            (FONT_FAMILY, 14).into_font(),
-        ))?;
         Ok::<(), Failure>(())
     })
 }
@@ -128,33 +126,35 @@ pub fn sensitivity_png(
     }
     let (no, nv) = (outputs.len(), variables.len());
     let h = (140 + 60 * no as u32).clamp(300, 4000);
-    let w = (320 + 150 * nv as u32).clamp(700, 4000);
+    let w = (420 + 170 * nv as u32).clamp(700, 4000);
+    // Data coordinates: cells `[j, j+1] × [y, y+1]`; the output names left of `x = 0`
+    // (`LEFT` cells wide), the variable names below `y = 0`.
+    const LEFT: f64 = 2.2;
     render(path, (w, h), |root: &Area| {
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_FAMILY, 20))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(260)
-            .build_cartesian_2d(0.0..nv as f64, 0.0..no as f64)?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .disable_y_mesh()
-            .x_labels(nv)
-            .y_labels(no)
-            .x_label_formatter(&|x| {
-                let i = x.floor() as usize;
-                variables.get(i).cloned().unwrap_or_default()
-            })
-            .y_label_formatter(&|y| {
-                let i = y.floor() as usize;
-                outputs
-                    .get(no.saturating_sub(i + 1))
-                    .cloned()
-                    .unwrap_or_default()
-            })
-            .label_style((FONT_FAMILY, 13))
-            .draw()?;
+            .build_cartesian_2d(-LEFT..nv as f64, -0.6..no as f64)?;
+        let label = |t: &str, x: f64, y: f64, pos: Pos| {
+            Text::new(
+                t.to_string(),
+                (x, y),
+                TextStyle::from((FONT_FAMILY, 13).into_font()).pos(pos),
+            )
+        };
+        let centre = Pos::new(HPos::Center, VPos::Center);
+        for (o, name) in outputs.iter().enumerate() {
+            let y = (no - 1 - o) as f64 + 0.5;
+            chart.draw_series(std::iter::once(label(
+                name,
+                -0.05,
+                y,
+                Pos::new(HPos::Right, VPos::Center),
+            )))?;
+        }
+        for (j, name) in variables.iter().enumerate() {
+            chart.draw_series(std::iter::once(label(name, j as f64 + 0.5, -0.3, centre)))?;
+        }
         for (o, row) in values.iter().enumerate() {
             let top = row.iter().map(|v| v.abs()).fold(0.0, f64::max);
             let y = (no - 1 - o) as f64;

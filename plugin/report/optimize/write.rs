@@ -110,7 +110,7 @@ fn draw_pareto(spec: &Spec, outcome: &Outcome, path: &Path) -> Result<(), Optimi
     let colour = if spec.objectives.len() > 2 {
         name(2)
     } else {
-        format!("colour: {}", spec.variables[0].name)
+        spec.variables[0].name.clone()
     };
     let y = if spec.objectives.len() > 1 {
         name(1)
@@ -118,7 +118,7 @@ fn draw_pareto(spec: &Spec, outcome: &Outcome, path: &Path) -> Result<(), Optimi
         spec.variables[0].name.clone()
     };
     let title = format!(
-        "Pareto front ({} designs): {}",
+        "Pareto front ({}): {}",
         outcome.front.len(),
         spec.file.rsplit('/').next().unwrap_or(&spec.file)
     );
@@ -194,7 +194,10 @@ fn front_table(s: &mut String, spec: &Spec, outcome: &Outcome) {
     for i in picks {
         let d = &outcome.front[i];
         let mut row = format!("| {i} |");
-        for v in d.values.iter().chain(&d.metrics) {
+        for v in &d.values {
+            let _ = write!(row, " {v:.4e} |");
+        }
+        for v in &d.metrics {
             let _ = write!(row, " {v:.4} |");
         }
         let _ = writeln!(s, "{row}");
