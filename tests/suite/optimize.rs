@@ -198,7 +198,11 @@ fn two_variable_front_matches_a_brute_force_grid() {
         .collect();
     let grid_front: Vec<Vec<f64>> = feasible
         .iter()
-        .filter(|p| !feasible.iter().any(|q| covers(q, p, &[0.0, 0.0]) && q != p))
+        .filter(|p| {
+            !feasible
+                .iter()
+                .any(|q| covers(q, p, &[0.0, 0.0]) && q != *p)
+        })
         .map(|p| p.to_vec())
         .collect();
     assert!(grid_front.len() >= 5, "grid front of {}", grid_front.len());
@@ -303,6 +307,10 @@ fn morris_matches_finite_differences_and_calibration_elasticities() {
         );
         // Calibration's elasticity ∂ln m/∂ln θ at 2400 N/m, times m/θ·range.
         let e = cal.sensitivities.elasticity[o][0] * centre[o] / 2400.0 * range;
+        eprintln!(
+            "output {o}: Morris mu {} sigma {}, FD {fd}, calibration {e}",
+            m.mu[o][0], m.sigma[o][0]
+        );
         // Both are differences of one model at the centre: to the FD's step (1e-4 relative).
         assert!(
             (e - fd).abs() <= 1e-3 * fd.abs(),
@@ -342,6 +350,11 @@ fn rapier_verification_agrees_with_the_linear_model_and_an_unstable_design_grows
     );
     let (r, rp) = (v.tracking_ratio.unwrap(), v.predicted_ratio.unwrap());
     assert!((r - rp).abs() <= RATIO_TOLERANCE * rp, "{v:?}");
+    // Measured: 5e-7 and 4e-5 apart at these gains (the runs reach their steady state and
+    // sinusoidal regime); the test holds them to 0.1 %, well inside the stated tolerances.
+    assert!((felt - v.predicted_felt_n_per_m).abs() <= 1e-3 * v.predicted_felt_n_per_m);
+    assert!((r - rp).abs() <= 1e-3 * rp);
+    eprintln!("stable: {v:?}");
     assert!(!v.grows && v.agrees(), "{v:?}");
     // K_s = 20 N/mm: gain margin about −6 dB at 2.9 V/bar (the stability map), unstable.
     let u = verify_design(
@@ -353,6 +366,7 @@ fn rapier_verification_agrees_with_the_linear_model_and_an_unstable_design_grows
     )
     .unwrap();
     assert!(!u.linear_stable, "{u:?}");
+    eprintln!("unstable: {u:?}");
     assert!(u.grows && u.agrees(), "{u:?}");
 }
 

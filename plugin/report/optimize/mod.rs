@@ -25,6 +25,7 @@
 mod figure;
 pub mod metrics;
 pub mod part;
+mod settings;
 pub mod spec;
 pub mod verify;
 pub mod write;

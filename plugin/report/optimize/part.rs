@@ -68,9 +68,10 @@ pub fn provenance(spec: &Spec, path: &std::path::Path) -> Result<Provenance, Opt
     Ok(p)
 }
 
-/// The seed of island `k` of a search seeded `seed` (`seed` itself for `k = 0`).
+/// The seed of island `k` of a search seeded `seed` (`seed` itself for `k = 0` and a seed
+/// below 2⁶³), kept to 63 bits: TOML's integers, in which the part records it, are `i64`.
 pub fn island_seed(seed: u64, k: usize) -> u64 {
-    seed.wrapping_add((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    seed.wrapping_add((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)) & (u64::MAX >> 1)
 }
 
 /// The sensitivity design of `spec` in search coordinates (empty for `method = "none"`).
