@@ -251,6 +251,11 @@ fn two_variable_front_matches_a_brute_force_grid() {
     let hv = pneumatic_teleop::optimize::hypervolume(&front, &refp);
     // The NSGA-II front is continuous where the grid's is a staircase: it may exceed the grid's
     // hypervolume; it must not fall more than 2 % below it.
+    eprintln!(
+        "front {} points, grid front {}, hypervolume {hv} against the grid's {hv_grid}",
+        front.len(),
+        grid_front.len()
+    );
     assert!(
         hv >= 0.98 * hv_grid,
         "hypervolume {hv} against the grid's {hv_grid}"

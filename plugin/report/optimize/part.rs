@@ -92,7 +92,7 @@ pub fn sensitivity_design(
 fn map_all<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     #[cfg(feature = "parallel")]
     {
-        items.par_iter().map(|x| f(x)).collect()
+        items.par_iter().map(&f).collect()
     }
     #[cfg(not(feature = "parallel"))]
     {

@@ -160,7 +160,7 @@ pub(super) fn check_settings(
             format!("{f}: must be in (0, 1000] Hz"),
         ));
     }
-    if !(4..=10_000).contains(&s.population) || s.population % 2 != 0 {
+    if !(4..=10_000).contains(&s.population) || !s.population.is_multiple_of(2) {
         return Err(value(
             "search.population",
             format!("{}: must be even, 4 ..= 10000", s.population),
@@ -178,7 +178,7 @@ pub(super) fn check_settings(
             format!("{}: must be in 2 ..= 10000", z.trajectories),
         ));
     }
-    if !(2..=100).contains(&z.levels) || z.levels % 2 != 0 {
+    if !(2..=100).contains(&z.levels) || !z.levels.is_multiple_of(2) {
         return Err(value(
             "sensitivity.levels",
             format!("{}: must be even, 2 ..= 100", z.levels),

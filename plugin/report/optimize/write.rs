@@ -211,11 +211,14 @@ fn sensitivity_section(s: &mut String, spec: &Spec, outcome: &Outcome) {
     let _ = writeln!(
         s,
         "\n## Sensitivity ({:?}, {} design points)\n\nPer output the variables by the ranking \
-         statistic (`{}`, output units per variable range in search coordinates); full table \
-         `sensitivity.csv`, figure `sensitivity.png`.\n",
+         statistic (`{}`, {}); full table `sensitivity.csv`, figure `sensitivity.png`.\n",
         z.method,
         z.points,
-        z.statistics.first().map_or("-", |t| t.0.as_str())
+        z.statistics.first().map_or("-", |t| t.0.as_str()),
+        match z.method {
+            super::spec::Method::Sobol => "the share of the output's variance",
+            _ => "output units per variable range in search coordinates",
+        }
     );
     if let Some((_, table)) = z.statistics.first() {
         for (o, row) in table.iter().enumerate() {
