@@ -24,6 +24,7 @@ mod multi_axis;
 mod multirate;
 #[cfg(feature = "report")]
 mod optimize;
+mod optimize_core;
 mod pneumatics_models;
 mod rapier_coupling;
 mod rig_loading;
