@@ -57,13 +57,13 @@ fn key_of(e: &SpecError) -> String {
     }
 }
 
-#[test]
-fn every_bad_spec_gets_its_typed_error_naming_the_key() {
+/// Bad specs: `(variables, the rest, the key the error must name)`.
+fn bad_cases() -> Vec<(String, String, &'static str)> {
     let var = |name: &str, lo: &str, hi: &str, extra: &str| {
         format!("[[variable]]\nname = \"{name}\"\nlower = {lo}\nupper = {hi}\n{extra}")
     };
     let kp = |lo: &str, hi: &str| var("controller.stiffness.kp", lo, hi, "");
-    let cases: Vec<(String, String, &str)> = vec![
+    vec![
         (
             var("cylinder.*.aera", "1e-4", "1e-3", ""),
             TRADE_OFF.into(),
@@ -142,7 +142,12 @@ fn every_bad_spec_gets_its_typed_error_naming_the_key() {
         ),
         (String::new(), TRADE_OFF.into(), "variable"),
         (kp("1e-5", "3e-5"), String::new(), "objective"),
-    ];
+    ]
+}
+
+#[test]
+fn every_bad_spec_gets_its_typed_error_naming_the_key() {
+    let cases = bad_cases();
     for (vars, rest, key) in &cases {
         let e = spec(vars, rest).expect_err(key);
         assert!(key_of(&e).contains(key), "{key}: got {e}");
