@@ -90,7 +90,7 @@ pub enum ShardError {
     },
 }
 
-/// A kind of shard part (suite, stability map, accuracy study).
+/// A kind of shard part (suite, stability map, accuracy study, optimisation).
 pub trait ShardPart: serde::de::DeserializeOwned {
     /// File-name prefix before `shard-K-of-N.toml`.
     const PREFIX: &'static str;
@@ -389,5 +389,6 @@ pub fn parse_any_part(text: &str) -> bool {
     let suite = parse_part::<super::suite::SuitePart>(text, "shard-0-of-2.toml").is_ok();
     let map = parse_part::<crate::analysis::map::MapPart>(text, "stability-shard-0-of-2.toml");
     let acc = parse_part::<super::performance::AccuracyPart>(text, "accuracy-shard-0-of-2.toml");
-    suite || map.is_ok() || acc.is_ok()
+    let opt = parse_part::<super::optimize::part::OptimizePart>(text, "optimize-shard-0-of-2.toml");
+    suite || map.is_ok() || acc.is_ok() || opt.is_ok()
 }

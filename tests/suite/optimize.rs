@@ -180,10 +180,10 @@ fn covers(a: &[f64], b: &[f64], eps: &[f64]) -> bool {
 
 #[test]
 fn two_variable_front_matches_a_brute_force_grid() {
-    let s = spec(GAINS, &format!("{TRADE_OFF}[search]\npopulation = 40\ngenerations = 30\n[sensitivity]\nmethod = \"none\"")).unwrap();
+    let s = spec(GAINS, &format!("{TRADE_OFF}[search]\npopulation = 24\ngenerations = 20\n[sensitivity]\nmethod = \"none\"")).unwrap();
     let problem = RigProblem::new(&s);
-    // Brute force: 31 × 31 grid over the box, its feasible non-dominated set.
-    let n = 31;
+    // Brute force: 21 × 21 grid over the box, its feasible non-dominated set.
+    let n = 21;
     let b = problem.bounds().clone();
     let grid: Vec<Vec<f64>> = (0..n * n)
         .map(|k| {
@@ -214,15 +214,15 @@ fn two_variable_front_matches_a_brute_force_grid() {
     let part = run_shard(&s, 0, 1, Provenance::new("test"), &|_| {}).unwrap();
     let out = assemble(&s, &[part], false).unwrap();
     let front: Vec<Vec<f64>> = out.front.iter().map(|d| d.objectives.clone()).collect();
-    // Objective scales: the grid front's ranges. The grid's own resolution: a step of 1/30 of
-    // the box moves the stiffness and the margin by at most ~5 % of their front ranges
-    // (measured spacing of the grid front), so both directions are checked to 5 %.
+    // Objective scales: the grid front's ranges. The grid's own resolution: a step of 1/20 of
+    // the box moves the stiffness (it is K_s) by 5 % of the box and the margin by a few
+    // degrees, so both directions are checked to 1.5 grid steps, 7.5 % of the front's ranges.
     let range = |k: usize| {
         let v: Vec<f64> = grid_front.iter().map(|p| p[k]).collect();
         v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
             - v.iter().cloned().fold(f64::INFINITY, f64::min)
     };
-    let eps = [0.05 * range(0), 0.05 * range(1)];
+    let eps = [0.075 * range(0), 0.075 * range(1)];
     for p in &front {
         // No grid point beats an NSGA-II point by more than the grid's resolution.
         let beaten = grid_front

@@ -77,7 +77,10 @@ pub fn write_outputs(
             )?;
         }
     }
-    draw_pareto(spec, outcome, &out.join("pareto.png"))?;
+    // No feasible design: the CSV (its header) and the report say so; there is no front to draw.
+    if !outcome.front.is_empty() {
+        draw_pareto(spec, outcome, &out.join("pareto.png"))?;
+    }
     let md = report_markdown(spec, outcome, seconds);
     batch.write(&out.join("report.md"), |w| w.write_all(md.as_bytes()))?;
     batch.commit()?;
@@ -179,6 +182,14 @@ fn front_table(s: &mut String, spec: &Spec, outcome: &Outcome) {
          metrics: `pareto.csv`.\n",
         outcome.front.len()
     );
+    if outcome.front.is_empty() {
+        let _ = writeln!(
+            s,
+            "No design of the search is feasible: no figure. Widen the bounds or relax the \
+             constraints.\n"
+        );
+        return;
+    }
     let mut head = String::from("| # |");
     let mut rule = String::from("|---|");
     for v in &spec.variables {
