@@ -23,6 +23,8 @@ mod model_extensions;
 mod model_reduction;
 mod multi_axis;
 mod multirate;
+#[cfg(feature = "report")]
+mod optimize;
 mod optimize_core;
 mod pneumatics_models;
 mod rapier_coupling;
