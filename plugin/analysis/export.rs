@@ -219,3 +219,36 @@ pub fn write_map_csv_to<W: Write>(w: W, map: &[Vec<MapPoint>]) -> std::io::Resul
     }
     w.flush()
 }
+
+/// Writes the located contours of a map ([`super::map::map_contours`]) as CSV: one row per
+/// polyline point, `curve` (`stability_boundary`, `phase_margin_<level>deg` for an iso-line,
+/// `phase_margin_jump_<level>deg` where the margin jumps past the level), `line` (the polyline's
+/// index within its curve; a closed one repeats its first point), `kp_v_per_bar`,
+/// `ks_n_per_mm` (the units of `stability.csv`, 9 decimals: the points are located to `2⁻²⁰`
+/// of a cell).
+pub fn write_contours_csv_to<W: Write>(
+    w: W,
+    contours: &super::map::MapContours,
+) -> std::io::Result<()> {
+    let mut w = crate::output::csv_writer(w);
+    w.write_record(["curve", "line", "kp_v_per_bar", "ks_n_per_mm"])?;
+    let mut curves: Vec<(String, &[Vec<super::contour::Point>])> =
+        vec![("stability_boundary".into(), &contours.boundary.lines)];
+    for (level, c) in &contours.iso {
+        curves.push((format!("phase_margin_{level}deg"), &c.lines));
+        curves.push((format!("phase_margin_jump_{level}deg"), &c.jumps));
+    }
+    for (name, lines) in curves {
+        for (k, line) in lines.iter().enumerate() {
+            for (kp, ks) in line {
+                w.write_record([
+                    name.clone(),
+                    k.to_string(),
+                    format!("{:.9}", kp * 1e5),
+                    format!("{:.9}", ks * 1e-3),
+                ])?;
+            }
+        }
+    }
+    w.flush()
+}

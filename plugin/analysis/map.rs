@@ -4,12 +4,24 @@
 //! the frequency grid; every `K_s` then only rescales it (`L = −(K_s/A_p)·H`), refines its
 //! crossings and checks the closed-loop poles. Rows of `K_p` run in parallel (rayon, cargo feature
 //! `parallel`, on by default; sequential without it).
+//!
+//! [`map_contours`] then locates the map's stability boundary and phase-margin iso-lines on the
+//! grid edges ([`super::contour`]): the boundary by bisection of "the closed loop is stable" (one
+//! eigenvalue decomposition of the closed loop per step, [`STABILITY_TOL`]), the iso-lines by
+//! bisection of the phase margin with its continuity checked. The phase margin (the smallest
+//! over the gain crossovers, [`super::margins`]) is continuous only while the set of crossovers
+//! does not change: where a resonance of `|L|` rises through 1 a new crossover appears and the
+//! margin jumps (on the 5 m rig from about 66° to below −30°, at the 15 Hz resonance, just
+//! inside the stability boundary). Those edges are refused as jumps and drawn as such, not as
+//! iso-lines; an iso-line point is also kept only where the closed loop is stable.
 
+use super::contour::{boundary_contour, level_contour, Contour, ContourError, Refine};
 use super::crossing;
 use super::loops::{StiffnessLoop, Timing, STABILITY_TOL};
 use nalgebra::Complex;
 #[cfg(feature = "parallel")]
 use rayon::prelude::*;
+use std::collections::HashMap;
 
 /// One grid point of the map.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -205,4 +217,160 @@ pub fn assemble_map(parts: &[MapPart]) -> Result<Vec<Vec<MapPoint>>, String> {
         .enumerate()
         .map(|(i, r)| r.ok_or_else(|| format!("no shard holds K_p row {i}")))
         .collect()
+}
+
+/// The phase-margin levels of the map figure \[deg\].
+pub const MAP_LEVELS_DEG: [f64; 6] = [20.0, 40.0, 60.0, 70.0, 80.0, 85.0];
+
+/// Bisection halvings per crossed grid edge of [`map_contours`] (the `stability` command's and
+/// the reproduction's): the points lie within `2⁻²⁰` of a cell of the located crossing, far
+/// below a pixel, at 20 evaluations per crossed edge.
+pub const MAP_HALVINGS: usize = 20;
+
+/// The stability boundary and the phase-margin iso-lines of a map, located on its grid edges
+/// (coordinates `(K_p [V/Pa], K_s [N/m])`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MapContours {
+    /// Where a closed-loop pole crosses the stability boundary; its regions are the unstable
+    /// part of the map.
+    pub boundary: Contour,
+    /// Per level \[deg\], the phase margin's iso-line where the closed loop is stable (and where
+    /// the margin jumps past the level).
+    pub iso: Vec<(f64, Contour)>,
+}
+
+impl MapContours {
+    /// Evaluations of the closed loop the refinement took (besides the map's own).
+    pub fn evaluations(&self) -> usize {
+        self.boundary.evaluations + self.iso.iter().map(|(_, c)| c.evaluations).sum::<usize>()
+    }
+}
+
+/// The grid and the node fields of `map`: `K_p`, `K_s`, stability, phase margin (undefined only
+/// without a gain crossover: unstable nodes keep theirs, so that a margin falling through a
+/// level just before the boundary is still bracketed).
+fn map_nodes(map: &[Vec<MapPoint>]) -> (Vec<f64>, Vec<f64>, Vec<Vec<bool>>, Vec<Vec<f64>>) {
+    let kps = map.iter().filter_map(|r| r.first()).map(|p| p.kp).collect();
+    let kss = map
+        .first()
+        .map(|r| r.iter().map(|p| p.ks).collect())
+        .unwrap_or_default();
+    let stable = map
+        .iter()
+        .map(|r| r.iter().map(|p| p.closed_loop_stable).collect())
+        .collect();
+    let pm = map
+        .iter()
+        .map(|r| r.iter().map(|p| p.phase_margin_deg).collect())
+        .collect();
+    (kps, kss, stable, pm)
+}
+
+/// The boundary and the `levels` \[deg\] iso-lines of `map` (from [`phase_margin_map`] of `l`
+/// with `timing`), each crossed edge bisected `halvings` times (0: linear interpolation of the
+/// node values, no evaluations; what `merge` draws without the rig). `progress` gets the
+/// fraction done.
+///
+/// # Errors
+/// [`ContourError`] if `map` is not a grid (rows of different lengths, non-increasing gains).
+pub fn map_contours(
+    l: &StiffnessLoop,
+    map: &[Vec<MapPoint>],
+    timing: Timing,
+    levels: &[f64],
+    halvings: usize,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<MapContours, ContourError> {
+    let freqs = l.default_grid(timing);
+    let is_stable = |kp: f64, ks: f64| l.closed(kp, ks, timing).is_stable(STABILITY_TOL);
+    // Memoised: the levels a margin jumps past bisect the same edge through the same points,
+    // and an edge along K_s keeps its row's inner loop and H.
+    type Row = std::sync::Arc<(super::lti::FreqEvaluator, Vec<Complex<f64>>)>;
+    let rows = std::sync::Mutex::new(HashMap::<u64, Row>::new());
+    let memo = std::sync::Mutex::new(HashMap::<(u64, u64), f64>::new());
+    let margin = |kp: f64, ks: f64| {
+        let key = (kp.to_bits(), ks.to_bits());
+        if let Some(v) = memo.lock().ok().and_then(|m| m.get(&key).copied()) {
+            return v;
+        }
+        let cached = rows.lock().ok().and_then(|r| r.get(&key.0).cloned());
+        let row = cached.unwrap_or_else(|| {
+            let ev = l.inner(kp, timing).evaluator();
+            let h = ev.freq_responses(&freqs, 0, 0);
+            let row: Row = std::sync::Arc::new((ev, h));
+            if let Ok(mut r) = rows.lock() {
+                r.insert(key.0, row.clone());
+            }
+            row
+        });
+        let v = l.margins_with(&row.0, &row.1, ks, &freqs).phase_margin_deg;
+        if let Ok(mut m) = memo.lock() {
+            m.insert(key, v);
+        }
+        v
+    };
+    contours_with(map, levels, halvings, (&is_stable, &margin), progress)
+}
+
+/// [`map_contours`] without the loop: linear interpolation of the grid's node values (`merge`
+/// has the shards' grids, not the rig).
+///
+/// # Errors
+/// As [`map_contours`].
+pub fn map_contours_unrefined(
+    map: &[Vec<MapPoint>],
+    levels: &[f64],
+) -> Result<MapContours, ContourError> {
+    let never = |_: f64, _: f64| f64::NAN;
+    contours_with(map, levels, 0, (&|_, _| false, &never), &|_| {})
+}
+
+/// The stability field and the margin field.
+type Fields<'a> = (
+    &'a (dyn Fn(f64, f64) -> bool + Sync),
+    &'a (dyn Fn(f64, f64) -> f64 + Sync),
+);
+
+fn contours_with(
+    map: &[Vec<MapPoint>],
+    levels: &[f64],
+    halvings: usize,
+    (is_stable, margin): Fields,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<MapContours, ContourError> {
+    let (kps, kss, stable, pm) = map_nodes(map);
+    let parts = (levels.len() + 1) as f64;
+    let stage = |k: usize| move |f: f64| progress((k as f64 + f) / parts);
+    let first = stage(0);
+    let boundary = boundary_contour(
+        &kps,
+        &kss,
+        &stable,
+        is_stable,
+        Refine {
+            halvings,
+            progress: &first,
+            accept: None,
+        },
+    )?;
+    let iso = levels
+        .iter()
+        .enumerate()
+        .map(|(k, &level)| {
+            let report = stage(k + 1);
+            let refine = Refine {
+                halvings,
+                progress: &report,
+                accept: (halvings > 0).then_some(is_stable),
+            };
+            // Without refinement, the map's own rule: margins only at stable nodes.
+            let nodes = if halvings == 0 {
+                stable_margin_grid(map)
+            } else {
+                pm.clone()
+            };
+            level_contour(&kps, &kss, &nodes, margin, level, refine).map(|c| (level, c))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(MapContours { boundary, iso })
 }

@@ -9,7 +9,10 @@
 //! - [`reduce`]: large sparse plants reduced by rational Krylov projection, error checked;
 //! - [`loops`]: the inner/outer loops, stiffness, bandwidth;
 //! - [`margins`]: phase and gain margins of a sampled loop gain;
-//! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel;
+//! - [`map`]: the `(K_p, K_s)` phase-margin map, in parallel, and its contours located on the
+//!   grid edges;
+//! - [`contour`]: contour lines of any field over a parameter grid, by bisection along the grid
+//!   edges and marching squares (polylines and region polygons, no plotting);
 //! - [`crossing`]: the gains where a closed-loop pole crosses the stability boundary (a map
 //!   row's stability from two eigenvalue decompositions);
 //! - [`line_band`]: the band of distributed lines a rig leaves unset, chosen from the margins;
@@ -19,6 +22,7 @@
 pub mod banded;
 pub mod calibrate;
 mod channel;
+pub mod contour;
 pub mod crossing;
 pub mod export;
 pub mod line_band;

@@ -133,7 +133,7 @@ enum Command {
     /// Coupling accuracy against the Rapier-free reference: every scheme, joint kind, physics
     /// step (1/60 s … 0.5 ms) and drive; prints the markdown table of docs/coupling.md.
     Coupling,
-    /// Phase-margin map over (K_p, K_s): stability.csv and stability.png.
+    /// Phase-margin map over (K_p, K_s): stability.csv, stability.png and contours.csv.
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
         file: PathBuf,
@@ -153,6 +153,11 @@ enum Command {
         /// `merge` then writes stability.csv and stability.png.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
+        /// Bisection halvings per crossed grid edge locating the stability boundary and the
+        /// phase-margin iso-lines of stability.png and contours.csv (0 to 40; each costs one
+        /// closed-loop evaluation per crossed edge, 0: linear interpolation of the grid).
+        #[arg(long, default_value_t = pneumatic_teleop::analysis::map::MAP_HALVINGS as u8, value_parser = clap::value_parser!(u8).range(0..=40))]
+        refine: u8,
     },
     /// Fit model parameters to target figures (Levenberg–Marquardt) and print the report.
     Calibrate {
@@ -236,7 +241,15 @@ fn main() -> ExitCode {
             out,
             timing,
             shard,
-        }) => stability(&file, &kp, &ks, &out, timing.into(), shard.as_deref()),
+            refine,
+        }) => stability(
+            &file,
+            &kp,
+            &ks,
+            &out,
+            (timing.into(), usize::from(refine)),
+            shard.as_deref(),
+        ),
         Some(Command::Calibrate {
             file,
             fit,

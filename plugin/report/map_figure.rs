@@ -1,16 +1,46 @@
 //! The phase-margin map figure of the linear analysis (paper Fig. 7 analogue), a PNG drawn with
 //! [`super::contour_plot`].
 
+use crate::analysis::contour::Point;
 use crate::analysis::loops::Timing;
-use crate::analysis::map::MapPoint;
+use crate::analysis::map::{MapContours, MapPoint, MAP_LEVELS_DEG};
 use std::path::Path;
+
+/// `lines` from `(K_p [V/Pa], K_s [N/m])` to the figure's `(V/bar, N/mm)`.
+fn to_figure(lines: &[Vec<Point>]) -> Vec<super::Polyline> {
+    lines
+        .iter()
+        .map(|l| l.iter().map(|&(kp, ks)| (kp * 1e5, ks * 1e-3)).collect())
+        .collect()
+}
+
+/// The located contours of the map in the figure's units.
+fn located(c: &MapContours) -> super::LocatedContours {
+    super::LocatedContours {
+        iso: c
+            .iso
+            .iter()
+            .map(|(l, c)| (*l, to_figure(&c.lines)))
+            .collect(),
+        jumps: c
+            .iso
+            .iter()
+            .map(|(l, c)| (*l, to_figure(&c.jumps)))
+            .collect(),
+        boundary: to_figure(&c.boundary.lines),
+        unstable: to_figure(&c.boundary.regions),
+    }
+}
 
 /// The Fig. 7 analogue: lines of constant phase margin over `(K_p [V/bar], K_s [N/mm])`, the
 /// stability boundary, the operating point `(kp [V/Pa], ks [N/m])`, and reference hyperbolas
 /// `K_p·K_s = const` through points of the 60° line (to show whether margin follows the product).
+/// The boundary and the iso-lines are `contours` ([`crate::analysis::map::map_contours`] at
+/// [`MAP_LEVELS_DEG`]), drawn as polylines, with the lines where the margin jumps past a level.
 pub fn plot_map(
     path: &Path,
     map: &[Vec<MapPoint>],
+    contours: &MapContours,
     op: (f64, f64),
     source: &str,
     timing: Timing,
@@ -55,7 +85,7 @@ pub fn plot_map(
         xs,
         ys,
         z,
-        levels: vec![20.0, 40.0, 60.0, 70.0, 80.0, 85.0],
+        levels: MAP_LEVELS_DEG.to_vec(),
         level_unit: "°".into(),
         stable,
         marker: Some((
@@ -68,6 +98,7 @@ pub fn plot_map(
             points: hyper,
             dashed: true,
         }],
+        located: Some(located(contours)),
     };
     contour_plot(path, &plot, (1000, 750))
 }

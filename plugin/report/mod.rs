@@ -40,7 +40,7 @@ pub mod suite;
 
 pub use plot::{
     bode_plot, contour_plot, iso_segments, line_plot, panels, BodeCurve, ContourPlot, LinePlot,
-    PlotError, Series,
+    LocatedContours, PlotError, Polyline, Series,
 };
 
 use std::sync::OnceLock;
@@ -57,6 +57,9 @@ pub enum ReportError {
     /// The linear analysis failed.
     #[error(transparent)]
     Analysis(#[from] crate::analysis::AnalysisError),
+    /// A map's contours could not be located (the map is not a grid).
+    #[error(transparent)]
+    Contour(#[from] crate::analysis::contour::ContourError),
     /// The calibration failed.
     #[error(transparent)]
     Calibration(#[from] crate::analysis::calibrate::CalibrationError),

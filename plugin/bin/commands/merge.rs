@@ -57,7 +57,12 @@ pub(crate) fn merge(out: &Path) -> Res {
         } else {
             Timing::Continuous
         };
-        write_map(out, &whole, p.operating_point, &p.source, timing)?;
+        // The parts hold the grid only: the contours are the grid's (linear interpolation, as
+        // `stability --refine 0`); the refined ones need the rig (an unsharded `stability`).
+        let contours =
+            analysis::map::map_contours_unrefined(&whole, &analysis::map::MAP_LEVELS_DEG)?;
+        println!("contours              from the grid (linear interpolation; `stability` without --shard locates them by bisection)");
+        write_map(out, &whole, &contours, p.operating_point, &p.source, timing)?;
     }
     Ok(())
 }

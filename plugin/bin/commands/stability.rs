@@ -50,7 +50,7 @@ pub(crate) fn stability(
     kp: &str,
     ks: &str,
     out: &Path,
-    timing: Timing,
+    (timing, refine): (Timing, usize),
     shard: Option<&str>,
 ) -> Res {
     let shard = parse_shard(shard)?;
@@ -122,34 +122,69 @@ pub(crate) fn stability(
         println!("wrote                 {}", path.display());
         return Ok(());
     }
-    write_map(out, &map, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
     let stable = analysis::map::stable_count(&map);
     println!(
         "map                   {} x {} points in {:.3} s ({} stable)",
         kp_n, ks_n, wall, stable
     );
+    let bar = std::sync::Mutex::new(progress_bar());
+    let t0 = std::time::Instant::now();
+    let contours = analysis::map::map_contours(
+        &l,
+        &map,
+        timing,
+        &analysis::map::MAP_LEVELS_DEG,
+        refine,
+        &|f| {
+            if let Ok(mut b) = bar.lock() {
+                b(f)
+            }
+        },
+    )?;
+    print_contours(&contours, refine, t0.elapsed().as_secs_f64());
+    write_map(out, &map, &contours, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
     Ok(())
 }
 
-/// Writes `stability.csv` and `stability.png` of `map` into `out`.
+/// One line on what locating the contours cost.
+pub(crate) fn print_contours(c: &analysis::map::MapContours, refine: usize, wall: f64) {
+    let crossed = |c: &analysis::contour::Contour| c.lines.len();
+    println!(
+        "contours              {} halvings per crossed edge: {} evaluations in {wall:.3} s \
+         ({} boundary lines, {} iso-lines, {} edges refused as jumps or undefined)",
+        refine,
+        c.evaluations(),
+        crossed(&c.boundary),
+        c.iso.iter().map(|(_, c)| crossed(c)).sum::<usize>(),
+        c.iso.iter().map(|(_, c)| c.refused).sum::<usize>(),
+    );
+}
+
+/// Writes `stability.csv`, `contours.csv` and `stability.png` of `map` into `out`.
 pub(crate) fn write_map(
     out: &Path,
     map: &[Vec<analysis::map::MapPoint>],
+    contours: &analysis::map::MapContours,
     op: (f64, f64),
     source: &str,
     timing: Timing,
 ) -> Res {
-    // The CSV staged, the figure drawn (its errors before either file is in place), then the
-    // CSV renamed.
+    // The CSVs staged, the figure drawn (its errors before any file is in place), then the
+    // CSVs renamed.
     let csv = out.join("stability.csv");
+    let lines = out.join("contours.csv");
     let mut batch = pneumatic_teleop::output::Batch::new();
     batch.write(&csv, |w| analysis::export::write_map_csv_to(w, map))?;
+    batch.write(&lines, |w| {
+        analysis::export::write_contours_csv_to(w, contours)
+    })?;
     let png = out.join("stability.png");
-    pneumatic_teleop::report::map_figure::plot_map(&png, map, op, source, timing)?;
+    pneumatic_teleop::report::map_figure::plot_map(&png, map, contours, op, source, timing)?;
     batch.commit()?;
     println!(
-        "wrote                 {} and {}",
+        "wrote                 {}, {} and {}",
         csv.display(),
+        lines.display(),
         png.display()
     );
     Ok(())

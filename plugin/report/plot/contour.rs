@@ -7,8 +7,8 @@ use super::mesh::{build_chart, draw_mesh, Chart, Frame, Grid};
 use super::style::{viridis, Style, EXTRA_PALETTE, LABEL_PX, UNDEFINED_FILL};
 use super::{
     check_size, clip_polyline, fmt_num, fmt_tick, render, Area, ContourPlot, DashedLineSeries,
-    Failure, HPos, Path, PathElement, PendingLabel, PlotError, Pos, RGBColor, Rectangle, Segment,
-    Text, VPos, BLACK, UNSTABLE_FILL, WHITE,
+    Failure, HPos, Path, PathElement, PendingLabel, PlotError, Polygon, Pos, RGBColor, Rectangle,
+    Segment, Text, VPos, BLACK, UNSTABLE_FILL, WHITE,
 };
 use plotters::coord::types::RangedCoordf64;
 use plotters::style::Color;
@@ -138,7 +138,9 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
         unit: &plot.level_unit,
     };
     let cells = CellClasses { plot };
-    let boundary = if plot.stable.is_empty() {
+    let boundary = if let Some(loc) = &plot.located {
+        polyline_segments(&loc.boundary)
+    } else if plot.stable.is_empty() {
         Vec::new()
     } else {
         let indicator: Vec<Vec<f64>> = plot
@@ -154,7 +156,28 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
         .filter(|(x, y, _)| x.is_finite() && y.is_finite());
     let marker_inside =
         marker.is_some_and(|(x, y, _)| (gx0..=gx1).contains(x) && (gy0..=gy1).contains(y));
-    let entries = contour_legend(plot, &levels, &cells, &boundary, marker_inside, st);
+    let level_segments: Vec<Vec<Segment>> = levels
+        .values
+        .iter()
+        .map(|&l| match &plot.located {
+            Some(loc) => loc
+                .iso
+                .iter()
+                .filter(|(v, _)| *v == l)
+                .flat_map(|(_, p)| polyline_segments(p))
+                .collect(),
+            None => iso_segments(&plot.xs, &plot.ys, &plot.z, l),
+        })
+        .collect();
+    let entries = contour_legend(
+        plot,
+        &levels,
+        &level_segments,
+        &cells,
+        &boundary,
+        marker_inside,
+        st,
+    );
 
     let (w, _) = root.dim_in_pixel();
     let legend_w = if entries.is_empty() {
@@ -182,12 +205,10 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
     draw_mesh(&mut chart, &frame, (&fx, &fy), Grid::Coarse, st)?;
 
     let lw = st.px(2.0).max(1) as u32;
+    if let Some(loc) = &plot.located {
+        draw_jumps(&mut chart, loc, st)?;
+    }
     // Iso-lines.
-    let level_segments: Vec<Vec<Segment>> = levels
-        .values
-        .iter()
-        .map(|&l| iso_segments(&plot.xs, &plot.ys, &plot.z, l))
-        .collect();
     for (k, segs) in level_segments.iter().enumerate() {
         let style = levels.color(k).stroke_width(lw);
         chart.draw_series(
@@ -243,6 +264,7 @@ pub(super) fn draw_contour(root: &Area, plot: &ContourPlot, st: &Style) -> Resul
 fn contour_legend(
     plot: &ContourPlot,
     levels: &Levels,
+    level_segments: &[Vec<Segment>],
     cells: &CellClasses,
     boundary: &[Segment],
     marker_inside: bool,
@@ -254,10 +276,13 @@ fn contour_legend(
         width,
         dashed,
     };
+    // Located contours: only the levels that have a line (the others are named by the jump
+    // entry, or absent from the map).
     let mut entries: Vec<LegendEntry> = levels
         .values
         .iter()
         .enumerate()
+        .filter(|(k, _)| plot.located.is_none() || !level_segments[*k].is_empty())
         .map(|(k, &l)| LegendEntry {
             label: format!("iso-line {}", levels.text(l)),
             swatch: line(levels.color(k), lw, false),
@@ -287,6 +312,19 @@ fn contour_legend(
         "stability boundary",
         line(BLACK, st.px(3.5) as u32, false),
     );
+    if let Some(loc) = &plot.located {
+        let jumped: Vec<String> = levels
+            .values
+            .iter()
+            .filter(|&&l| loc.jumps.iter().any(|(v, p)| *v == l && !p.is_empty()))
+            .map(|&l| levels.text(l))
+            .collect();
+        push(
+            !jumped.is_empty(),
+            &format!("jumps past {}", jumped.join(", ")),
+            line(JUMP_COLOR, lw, true),
+        );
+    }
     push(
         cells.any(|i, j| cells.undefined(i, j)),
         "value undefined",
@@ -335,6 +373,8 @@ fn shade_cells(
                 j += 1;
             }
             let fill = match class {
+                // Located contours shade the unstable region with their own polygons.
+                (true, _) if plot.located.is_some() => continue,
                 (true, _) => UNSTABLE_FILL,
                 (false, true) => UNDEFINED_FILL,
                 (false, false) => continue,
@@ -345,6 +385,45 @@ fn shade_cells(
                 [(xa, ya), (xb, yb)],
                 fill.filled(),
             )))?;
+        }
+    }
+    if let Some(loc) = &plot.located {
+        chart.draw_series(
+            loc.unstable
+                .iter()
+                .map(|p| Polygon::new(p.clone(), UNSTABLE_FILL.filled())),
+        )?;
+    }
+    Ok(())
+}
+
+/// Colour of the lines where a field jumps past a level.
+const JUMP_COLOR: RGBColor = RGBColor(90, 90, 90);
+
+/// The consecutive segments of `lines`.
+fn polyline_segments(lines: &[super::Polyline]) -> Vec<Segment> {
+    lines
+        .iter()
+        .flat_map(|l| l.windows(2).map(|w| (w[0], w[1])))
+        .collect()
+}
+
+/// The located contours' jump lines, dotted (one line per polyline; the levels' jumps often
+/// coincide, a field skipping several levels at once).
+fn draw_jumps(
+    chart: &mut MapChart,
+    loc: &super::LocatedContours,
+    st: &Style,
+) -> Result<(), Failure> {
+    let style = JUMP_COLOR.stroke_width(st.px(2.0).max(1) as u32);
+    for (_, lines) in &loc.jumps {
+        for l in lines {
+            chart.draw_series(DashedLineSeries::new(
+                l.clone(),
+                st.px(3.0),
+                st.px(4.0),
+                style,
+            ))?;
         }
     }
     Ok(())

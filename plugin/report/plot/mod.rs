@@ -121,6 +121,27 @@ pub struct ContourPlot {
     /// Additional reference curves, always drawn dashed (e.g. hyperbolas `K_p·K_s = const`);
     /// clipped to the grid rectangle.
     pub extra: Vec<Series>,
+    /// Contours located beforehand (e.g. by bisection along the grid edges,
+    /// `analysis::contour`), drawn instead of the marching squares of `z` and `stable`; `None`:
+    /// those.
+    pub located: Option<LocatedContours>,
+}
+
+/// A polyline `(x, y)` in data coordinates.
+pub type Polyline = Vec<(f64, f64)>;
+
+/// Contours of a [`ContourPlot`] computed outside the plot: drawn as they are.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LocatedContours {
+    /// Per level (matched with [`ContourPlot::levels`]), its iso-line polylines.
+    pub iso: Vec<(f64, Vec<Polyline>)>,
+    /// Per level, the polylines where the field jumps past the level (drawn dotted, one legend
+    /// entry naming those levels).
+    pub jumps: Vec<(f64, Vec<Polyline>)>,
+    /// The stability boundary's polylines.
+    pub boundary: Vec<Polyline>,
+    /// Polygons tiling the unstable region, shaded instead of the unstable grid cells.
+    pub unstable: Vec<Polyline>,
 }
 
 /// Why a figure could not be written. Every variant names the output file.

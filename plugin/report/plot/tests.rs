@@ -239,6 +239,7 @@ fn sample_contour() -> ContourPlot {
                 .map(|x| (x, 1.0 / x))
                 .collect(),
         )],
+        located: None,
     }
 }
 

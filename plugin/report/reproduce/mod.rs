@@ -12,7 +12,9 @@
 use super::{bode_plot, line_plot, panels, LinePlot, Series};
 use crate::analysis::loops::{held_stiffness, tracking_bandwidth};
 use crate::analysis::lti::log_grid;
-use crate::analysis::map::{linspace, phase_margin_map};
+use crate::analysis::map::{
+    linspace, map_contours, phase_margin_map, MAP_HALVINGS, MAP_LEVELS_DEG,
+};
 use crate::analysis::{self, Timing};
 use crate::scenario::{self, Scenario};
 use std::collections::BTreeMap;
@@ -236,9 +238,18 @@ fn phase_margin_map_and_product(
     let kps: Vec<f64> = linspace(0.5, 6.0, 45).iter().map(|v| v * 1e-5).collect();
     let kss: Vec<f64> = linspace(0.2, 6.0, 45).iter().map(|v| v * 1e3).collect();
     let map = phase_margin_map(l, &kps, &kss, Timing::Sampled, &|_| {});
+    let contours = map_contours(
+        l,
+        &map,
+        Timing::Sampled,
+        &MAP_LEVELS_DEG,
+        MAP_HALVINGS,
+        &|_| {},
+    )?;
     super::map_figure::plot_map(
         &fig_dir.join(format!("{prefix}fig7_phase_margin_map.png")),
         &map,
+        &contours,
         (c.kp, c.ks),
         name,
         Timing::Sampled,
