@@ -326,7 +326,7 @@ fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
 
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so
 /// that the hand parameters resolve too.
-fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
+pub(crate) fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
     let is_urdf = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));

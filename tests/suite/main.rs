@@ -7,6 +7,7 @@ mod common;
 
 mod calibration;
 mod cli;
+mod contour_lines;
 #[cfg(feature = "parallel")]
 mod coupling_accuracy;
 mod determinism;

@@ -57,12 +57,46 @@ pub(crate) fn merge(out: &Path) -> Res {
         } else {
             Timing::Continuous
         };
-        // The parts hold the grid only: the contours are the grid's (linear interpolation, as
-        // `stability --refine 0`); the refined ones need the rig (an unsharded `stability`).
-        let contours =
-            analysis::map::map_contours_unrefined(&whole, &analysis::map::MAP_LEVELS_DEG)?;
-        println!("contours              from the grid (linear interpolation; `stability` without --shard locates them by bisection)");
+        let contours = merged_contours(p, &whole, timing)?;
         write_map(out, &whole, &contours, p.operating_point, &p.source, timing)?;
     }
     Ok(())
+}
+
+/// The contours of a merged map: located by bisection on the rig the shards read (as an
+/// unsharded `stability` does, so the figure is the same) when its files are still what the
+/// parts' provenance records; else from the grid alone (linear interpolation, as
+/// `stability --refine 0`), with a note.
+fn merged_contours(
+    p: &analysis::map::MapPart,
+    map: &[Vec<analysis::map::MapPoint>],
+    timing: Timing,
+) -> Result<analysis::map::MapContours, Box<dyn std::error::Error>> {
+    use pneumatic_teleop::scenario::provenance::Provenance;
+    let levels = &analysis::map::MAP_LEVELS_DEG;
+    let rig = || -> Result<analysis::StiffnessLoop, String> {
+        let path = Path::new(&p.source);
+        let sc = crate::scenario_or_rig(path).map_err(|e| e.to_string())?;
+        let mut now = Provenance::new(p.provenance.options.clone());
+        now.add_scenario(&p.source, path, &sc)
+            .map_err(|e| e.to_string())?;
+        if let Some((field, values)) = p.provenance.difference(&now) {
+            return Err(format!("{field} changed since the shards ran ({values})"));
+        }
+        let (sc, _) = analysis::line_band::resolve(&sc, timing).map_err(|e| e.to_string())?;
+        analysis::stiffness_loop(&sc).map_err(|e| e.to_string())
+    };
+    let t0 = std::time::Instant::now();
+    Ok(match rig() {
+        Ok(l) => {
+            let halvings = analysis::map::MAP_HALVINGS;
+            let c = analysis::map::map_contours(&l, map, timing, levels, halvings, &|_| {})?;
+            super::stability::print_contours(&c, halvings, t0.elapsed().as_secs_f64());
+            c
+        }
+        Err(why) => {
+            println!("contours              from the grid alone (linear interpolation): {why}");
+            analysis::map::map_contours_unrefined(map, levels)?
+        }
+    })
 }
