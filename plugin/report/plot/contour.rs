@@ -321,7 +321,7 @@ fn contour_legend(
             .collect();
         push(
             !jumped.is_empty(),
-            &format!("jumps past {}", jumped.join(", ")),
+            &format!("jumps past {} (new crossover)", jumped.join(", ")),
             line(JUMP_COLOR, lw, true),
         );
     }
