@@ -246,10 +246,13 @@ impl MapContours {
     }
 }
 
+/// Values on a map's grid, rows along `K_p`.
+type Grid = Vec<Vec<f64>>;
+
 /// The grid and the node fields of `map`: `K_p`, `K_s`, stability, phase margin (undefined only
 /// without a gain crossover: unstable nodes keep theirs, so that a margin falling through a
 /// level just before the boundary is still bracketed).
-fn map_nodes(map: &[Vec<MapPoint>]) -> (Vec<f64>, Vec<f64>, Vec<Vec<bool>>, Vec<Vec<f64>>) {
+fn map_nodes(map: &[Vec<MapPoint>]) -> (Vec<f64>, Vec<f64>, Vec<Vec<bool>>, Grid) {
     let kps = map.iter().filter_map(|r| r.first()).map(|p| p.kp).collect();
     let kss = map
         .first()
