@@ -135,7 +135,7 @@ enum Command {
     /// Coupling accuracy against the Rapier-free reference: every scheme, joint kind, physics
     /// step (1/60 s … 0.5 ms) and drive; prints the markdown table of docs/coupling.md.
     Coupling,
-    /// Phase-margin map over (K_p, K_s): stability.csv and stability.png.
+    /// Phase-margin map over (K_p, K_s): stability.csv, stability.png and contours.csv.
     Stability {
         /// A rig (.urdf) or a scenario (.toml).
         file: PathBuf,
@@ -155,6 +155,11 @@ enum Command {
         /// `merge` then writes stability.csv and stability.png.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
+        /// Bisection halvings per crossed grid edge locating the stability boundary and the
+        /// phase-margin iso-lines of stability.png and contours.csv (0 to 40; each costs one
+        /// closed-loop evaluation per crossed edge, 0: linear interpolation of the grid).
+        #[arg(long, default_value_t = pneumatic_teleop::analysis::map::MAP_HALVINGS as u8, value_parser = clap::value_parser!(u8).range(0..=40))]
+        refine: u8,
     },
     /// Design optimisation (docs/optimization.md): NSGA-II over a spec's variables on the
     /// linear model, global sensitivity, the best designs verified on Rapier; writes
@@ -255,7 +260,15 @@ fn main() -> ExitCode {
             out,
             timing,
             shard,
-        }) => stability(&file, &kp, &ks, &out, timing.into(), shard.as_deref()),
+            refine,
+        }) => stability(
+            &file,
+            &kp,
+            &ks,
+            &out,
+            (timing.into(), usize::from(refine)),
+            shard.as_deref(),
+        ),
         Some(Command::Optimize {
             spec,
             out,
@@ -339,7 +352,7 @@ fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so
 /// that the hand parameters resolve too
 /// ([`pneumatic_teleop::report::optimize::spec::scenario_or_rig`]).
-fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
+pub(crate) fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
     Ok(pneumatic_teleop::report::optimize::spec::scenario_or_rig(
         path,
     )?)

@@ -8,6 +8,7 @@ mod common;
 mod axis_locks;
 mod calibration;
 mod cli;
+mod contour_lines;
 #[cfg(feature = "parallel")]
 mod coupling_accuracy;
 mod determinism;
