@@ -20,7 +20,6 @@
 
 use clap::{Parser, Subcommand};
 use pneumatic_teleop::analysis::Timing;
-use pneumatic_teleop::rig::urdf::load_rig_file;
 use pneumatic_teleop::scenario::Scenario;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -312,24 +311,7 @@ fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
 }
 
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so
-/// that the hand parameters resolve too.
+/// that the hand parameters resolve too ([`Scenario::from_rig_or_scenario_file`]).
 fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
-    let is_urdf = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
-    if is_urdf {
-        load_rig_file(path)?;
-        let text = format!(
-            "rig = {:?}\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n",
-            path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()
-        );
-        let base = path.parent().unwrap_or(Path::new("."));
-        Ok(Scenario::from_str(
-            &text,
-            &path.display().to_string(),
-            base,
-        )?)
-    } else {
-        Ok(Scenario::from_file(path)?)
-    }
+    Ok(Scenario::from_rig_or_scenario_file(path)?)
 }

@@ -93,6 +93,33 @@ impl Scenario {
         Self::from_str(&text, &file, &base)
     }
 
+    /// A rig file wrapped in the minimal scenario `params`, `linearize`, `stability` and
+    /// `calibrate` use for a rig (hand-held master holding still, free slave, 1 s), so that
+    /// the hand parameters resolve too; the rig is checked first, its errors as
+    /// [`ScenarioError::Rig`].
+    pub fn from_rig_file(path: &Path) -> Result<Self, ScenarioError> {
+        load_rig_file(path)?;
+        let text = format!(
+            "rig = {:?}\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n",
+            path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default()
+        );
+        let base = path.parent().unwrap_or(Path::new("."));
+        Self::from_str(&text, &path.display().to_string(), base)
+    }
+
+    /// A scenario file, or (extension `.urdf`, any case) a rig file in the minimal scenario of
+    /// [`Self::from_rig_file`]: what every command that takes `RIG_OR_SCENARIO` loads.
+    pub fn from_rig_or_scenario_file(path: &Path) -> Result<Self, ScenarioError> {
+        let is_urdf = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        if is_urdf {
+            Self::from_rig_file(path)
+        } else {
+            Self::from_file(path)
+        }
+    }
+
     /// The embedded default scenario on the embedded default rig.
     pub fn default_wall() -> Result<Self, ScenarioError> {
         let text = DEFAULT_SCENARIO_TOML.replace(
