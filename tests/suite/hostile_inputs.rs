@@ -531,6 +531,43 @@ fn the_unedited_bases_load() {
     load_rig_str(&ok, RIG_LABEL).expect("nesting at the limit");
 }
 
+/// Where [`the_corpus_is_exported_for_the_python_tests`] writes the corpus: the target
+/// folder's `tmp/hostile_corpus.json` (`python/tests/test_hostile.py` reads it there).
+const CORPUS_JSON: &str = "hostile_corpus.json";
+
+/// The corpus as JSON, every input text generated: `[{name, kind, text, expect, element,
+/// field, label}]`, `kind` `rig`/`scenario`, `expect` the [`Variant`]'s name. The Python tests
+/// load each text through the Python API and check the exception's class and fields against
+/// the same expectations (issue 29: one corpus, two front ends).
+#[test]
+fn the_corpus_is_exported_for_the_python_tests() {
+    let cases: Vec<serde_json::Value> = CASES
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "name": c.name,
+                "kind": match c.kind { Kind::Rig => "rig", Kind::Scenario => "scenario" },
+                "label": match c.kind { Kind::Rig => RIG_LABEL, Kind::Scenario => SCENARIO_LABEL },
+                "text": text_of(c),
+                "expect": format!("{:?}", c.expect),
+                "element": c.element,
+                "field": c.field,
+            })
+        })
+        .collect();
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join(CORPUS_JSON);
+    let text = serde_json::to_string(&cases).expect("corpus JSON");
+    std::fs::write(&path, &text).expect("corpus written");
+    // Read back: every case, in table order, with its text unchanged.
+    let back: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("corpus read")).expect("JSON");
+    assert_eq!(back.len(), CASES.len());
+    for (b, c) in back.iter().zip(CASES) {
+        assert_eq!(b["name"], c.name);
+        assert_eq!(b["text"].as_str(), Some(text_of(c).as_str()), "{}", c.name);
+    }
+}
+
 // ---- regression tests, one per bug found ------------------------------------------------------
 
 fn rig_error(text: &str) -> RigError {
