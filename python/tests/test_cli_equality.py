@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import pathlib
+import subprocess
 
 import numpy as np
 import pytest
@@ -51,10 +52,15 @@ def assert_trace_equal(csv_path: pathlib.Path, trace: pt.Trace) -> None:
 @pytest.mark.parametrize("scenario", SHIPPED)
 def test_run_equals_cli(cli, tmp_path, scenario):
     out = tmp_path / "out"
-    p = run_cli(cli, "run", scenario, "--out", str(out))
-    # A scenario that diverges still writes its files and exits non-zero: compare either way.
-    assert (out / "summary.json").is_file(), p.stderr
+    # The CLI in its own process while the Python run (GIL released) goes on in this one.
+    cli_run = subprocess.Popen(
+        [str(cli), "run", scenario, "--out", str(out)],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )
     r = pt.run(pt.load_scenario(scenario), progress=False)
+    _, stderr = cli_run.communicate()
+    # A scenario that diverges still writes its files and exits non-zero: compare either way.
+    assert (out / "summary.json").is_file(), stderr
     assert untimed(r.summary) == untimed(json.loads((out / "summary.json").read_text()))
     assert_trace_equal(out / "trace.csv", r.trace)
     for name, ch in r.channels.items():
