@@ -116,3 +116,25 @@ def test_calibration_reports_as_the_cli_does():
     assert t["after"] == pytest.approx(4.0, abs=1e-3)
     with pytest.raises(pt.CalibrationError):
         pt.calibrate(sc, targets=["no_such_metric=1"], progress=False)
+
+
+def test_suite_reports_what_the_run_gives(tmp_path):
+    # A one-scenario suite without sweeps: its scenario's summary is the run's (but the wall
+    # clock), and suite.md is written.
+    d = tmp_path / "scenarios"
+    d.mkdir()
+    rig = os.path.abspath("urdf/teleop_5m.urdf")
+    text = open(WALL).read().replace('rig = "../../urdf/teleop_5m.urdf"', f"rig = {rig!r}")
+    text = re.sub(r"(?m)^duration = .*$", "duration = 0.5", text, count=1)
+    (d / "wall.toml").write_text(text)
+    rep = pt.suite(d, tmp_path / "out", traces=False, sweeps=False, progress=False)
+    (s,) = rep["scenarios"]
+    run = pt.run(pt.load_scenario(d / "wall.toml"), progress=False)
+    untimed = lambda x: {k: v for k, v in x.items() if k not in ("wall_time_s", "real_time_factor")}  # noqa: E731
+    assert s["name"] == "wall" and untimed(s["summary"]) == untimed(run.summary)
+    assert (tmp_path / "out" / "suite.md").is_file()
+    # An output folder that is a file: an OutputError naming it, nothing run.
+    (tmp_path / "file").write_text("")
+    with pytest.raises(pt.OutputError) as ei:
+        pt.suite(d, tmp_path / "file" / "out", traces=False, sweeps=False, progress=False)
+    assert ei.value.file == str(tmp_path / "file" / "out") and ei.value.path == ei.value.file

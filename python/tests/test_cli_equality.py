@@ -105,3 +105,14 @@ def test_linearize_equals_cli_json(cli, source, timing):
         assert np.array_equal(m, np.array(want[key], dtype=float).reshape(m.shape)), key
     assert lin.states == [(s["name"], s["unit"]) for s in want["states"]]
     assert lin.margins == want["margins"]
+
+
+def test_calibrate_equals_cli_json(cli):
+    # One parameter, one target: a fit of a few Levenberg–Marquardt steps on the lumped 5 m rig.
+    args = ["--fit", "reservoir.supply.pressure", "--target", "p_eq_bar=4.0"]
+    p = run_cli(cli, "calibrate", "urdf/teleop_5m.urdf", *args, "--json")
+    assert p.returncode == 0, p.stderr
+    rep = pt.calibrate(pt.load_scenario("urdf/teleop_5m.urdf"),
+                       fit=["reservoir.supply.pressure"], targets=["p_eq_bar=4.0"],
+                       progress=False)
+    assert rep == json.loads(p.stdout)
