@@ -350,10 +350,7 @@ fn check_out(flag: &str, dir: &Path) -> Result<(), String> {
 }
 
 /// A scenario file, or a rig wrapped in a minimal scenario (hand-held master, free slave) so
-/// that the hand parameters resolve too
-/// ([`pneumatic_teleop::report::optimize::spec::scenario_or_rig`]).
+/// that the hand parameters resolve too ([`Scenario::from_rig_or_scenario_file`]).
 pub(crate) fn scenario_or_rig(path: &Path) -> Result<Scenario, Box<dyn std::error::Error>> {
-    Ok(pneumatic_teleop::report::optimize::spec::scenario_or_rig(
-        path,
-    )?)
+    Ok(Scenario::from_rig_or_scenario_file(path)?)
 }

@@ -285,7 +285,7 @@ fn morris_matches_finite_differences_and_calibration_elasticities() {
     let f = |ks: f64| p.metric_values(&[ks]);
     let (hi, lo) = (f(2401.0), f(2399.0));
     let range = 192.0;
-    let base = pneumatic_teleop::report::optimize::spec::scenario_or_rig(
+    let base = pneumatic_teleop::scenario::Scenario::from_rig_or_scenario_file(
         &root().join("urdf/teleop_5m.urdf"),
     )
     .unwrap();
@@ -335,7 +335,7 @@ fn scenario(name: &str) -> Scenario {
 
 #[test]
 fn rapier_verification_agrees_with_the_linear_model_and_an_unstable_design_grows() {
-    let base = pneumatic_teleop::report::optimize::spec::scenario_or_rig(
+    let base = pneumatic_teleop::scenario::Scenario::from_rig_or_scenario_file(
         &root().join("urdf/teleop_5m.urdf"),
     )
     .unwrap();

@@ -259,26 +259,6 @@ pub struct Spec {
     pub verify: Verify,
 }
 
-/// A rig file wrapped in a minimal scenario (master held by the hand at mid-stroke, free
-/// slave), so that the hand's parameters resolve too; a `.toml` path is loaded as a scenario.
-pub fn scenario_or_rig(path: &Path) -> Result<Scenario, crate::scenario::ScenarioError> {
-    let is_urdf = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
-    if !is_urdf {
-        return Scenario::from_file(path);
-    }
-    crate::rig::urdf::load_rig_file(path)?;
-    let text = format!(
-        "rig = {:?}\nduration = 1.0\n[operator]\ndrive = \"hand_position\"\nprofile = {{ kind = \"hold\" }}\n",
-        path.file_name()
-            .map(|f| f.to_string_lossy().to_string())
-            .unwrap_or_default()
-    );
-    let base = path.parent().unwrap_or(Path::new("."));
-    Scenario::from_str(&text, &path.display().to_string(), base)
-}
-
 /// The first match of `pattern` among the scenario's parameters: `(value, unit, every match
 /// starts equal)`.
 struct FirstMatch<'a> {
@@ -328,7 +308,7 @@ impl Spec {
         };
         let load = |key: &str, rel: &str| {
             let p = dir.join(rel);
-            scenario_or_rig(&p)
+            Scenario::from_rig_or_scenario_file(&p)
                 .map(|s| (p, s))
                 .map_err(|e| SpecError::Scenario {
                     file: file.to_string(),
