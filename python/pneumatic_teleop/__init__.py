@@ -15,10 +15,10 @@ attributes (``file``, ``element``, ``field``, ``line``, ``column``, ``message``)
     ├── RigError: RigIoError, RigXmlError, RigTooDeepError, RigInvalidError, RigCircuitError
     ├── ScenarioError: ScenarioIoError, ScenarioTomlError, ScenarioKeyError,
     │                  ScenarioCircuitError, ScenarioReferenceError, TraceError
-    ├── OutputError, AnalysisError, CalibrationError, ReportError
+    ├── OutputError, AnalysisError, CalibrationError, ReportError, OptimizeError
     └── ParameterError (a dotted name that matches nothing, a refused argument)
 
-The optimiser (issue 28) has no binding yet.
+The design optimiser (:func:`optimize`) writes the same files as ``pneumatic-teleop optimize``.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from . import _native
 from ._native import (  # noqa: F401  (re-exported)
     AnalysisError,
     CalibrationError,
+    OptimizeError,
     OutputError,
     ParameterError,
     PneumaticTeleopError,
@@ -370,6 +371,22 @@ def suite(
     return _json.loads(text)
 
 
+def optimize(
+    spec: PathLike,
+    out: PathLike = "out/optimize",
+    verify: bool = True,
+    progress: Progress = True,
+) -> str:
+    """The design optimisation of the spec file ``spec`` (``pneumatic-teleop optimize SPEC --out
+    OUT``, docs/optimization.md): NSGA-II over the spec's variables on the linear model, the
+    sensitivity study and, with ``verify``, the best designs re-simulated on Rapier. Writes
+    ``pareto.csv``, ``pareto.png``, ``sensitivity.csv``/``.png`` and ``report.md`` into ``out``
+    and returns the report's markdown text. A bad spec raises :class:`OptimizeError` whose
+    ``field`` is the spec key (``variable[0].name``, ``objective[1].metric``, …)."""
+    with _Bar(progress, "optimize") as bar:
+        return _native.optimize(_os.fspath(spec), _os.fspath(out), verify, bar.callback())
+
+
 __all__ = [
     "TRACE_COLUMNS",
     "Rig",
@@ -390,6 +407,7 @@ __all__ = [
     "stability_map",
     "calibrate",
     "suite",
+    "optimize",
     "PneumaticTeleopError",
     "RigError",
     "RigIoError",
@@ -405,6 +423,7 @@ __all__ = [
     "ScenarioReferenceError",
     "TraceError",
     "OutputError",
+    "OptimizeError",
     "AnalysisError",
     "CalibrationError",
     "ReportError",

@@ -68,6 +68,9 @@ class ReportError(PneumaticTeleopError): ...
 class ParameterError(PneumaticTeleopError):
     """``field``: the dotted name or argument refused."""
 
+class OptimizeError(PneumaticTeleopError):
+    """``file``: the spec; ``field``: the spec key refused (``variable[0].name``, …)."""
+
 class Scenario:
     """A loaded and checked scenario (configuration, rig, resolved parameters)."""
 
@@ -173,4 +176,7 @@ def suite(
     dir: str, out: str, traces: bool = True, sweeps: bool = True, progress: Callback = None
 ) -> str:
     """Runs the suite into ``out``; the report's JSON text."""
+
+def optimize(spec: str, out: str, verify: bool = True, progress: Callback = None) -> str:
+    """Runs the optimisation of the spec file into ``out``; the report's markdown text."""
 

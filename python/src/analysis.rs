@@ -180,3 +180,35 @@ pub fn suite(
         .map_err(|e| errors::report(&e))?;
     json(&report)
 }
+
+/// The design optimisation of the spec at `spec` (the code of `optimize SPEC --out DIR`):
+/// NSGA-II on the linear model, the sensitivity study, the Rapier verification of the best
+/// designs when `verify`, every output (pareto.csv, pareto.png, sensitivity.csv/png,
+/// report.md) written into `out`. Returns the report's markdown text; `progress(fraction)` as
+/// the search goes.
+#[pyfunction]
+#[pyo3(signature = (spec, out, verify = true, progress = None))]
+pub fn optimize(
+    py: Python<'_>,
+    spec: PathBuf,
+    out: PathBuf,
+    verify: bool,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<String> {
+    use pneumatic_teleop::report::optimize::part::{assemble, provenance, run_shard};
+    use pneumatic_teleop::report::optimize::write::write_outputs;
+    use pneumatic_teleop::report::optimize::{OptimizeError, Spec};
+    let bar = Progress::new(progress);
+    let text = py
+        .allow_threads(|| -> Result<String, OptimizeError> {
+            let t0 = std::time::Instant::now();
+            let s = Spec::from_file(&spec)?;
+            let prov = provenance(&s, &spec)?;
+            pneumatic_teleop::output::check_dir(&out)?;
+            let part = run_shard(&s, 0, 1, prov, &|f| bar.report(f))?;
+            let outcome = assemble(&s, &[part], verify)?;
+            write_outputs(&s, &outcome, &out, t0.elapsed().as_secs_f64())
+        })
+        .map_err(|e| errors::optimize(&e))?;
+    Ok(text)
+}

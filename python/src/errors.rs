@@ -7,6 +7,8 @@
 use pneumatic_teleop::analysis::calibrate::CalibrationError;
 use pneumatic_teleop::analysis::AnalysisError;
 use pneumatic_teleop::output::OutputError;
+use pneumatic_teleop::report::optimize::spec::SpecError;
+use pneumatic_teleop::report::optimize::OptimizeError;
 use pneumatic_teleop::report::ReportError;
 use pneumatic_teleop::rig::RigError;
 use pneumatic_teleop::scenario::ScenarioError;
@@ -129,6 +131,12 @@ pub mod exc {
     );
     create_exception!(
         pneumatic_teleop,
+        OptimizeError,
+        PneumaticTeleopError,
+        "A design-optimisation spec or run refused (file, field = the spec key, message)."
+    );
+    create_exception!(
+        pneumatic_teleop,
         ParameterError,
         PneumaticTeleopError,
         "A dotted parameter name matches nothing, or a value is refused (field = the name, message)."
@@ -166,6 +174,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CalibrationError", py.get_type::<exc::CalibrationError>())?;
     m.add("ReportError", py.get_type::<exc::ReportError>())?;
     m.add("ParameterError", py.get_type::<exc::ParameterError>())?;
+    m.add("OptimizeError", py.get_type::<exc::OptimizeError>())?;
     Ok(())
 }
 
@@ -468,4 +477,43 @@ pub fn parameter(field: &str, message: String) -> PyErr {
             ..Fields::default()
         },
     )
+}
+
+/// An optimisation error: the scenario's, analysis', calibration's or output's own exception
+/// where it wraps one, else `OptimizeError` with the spec file and key where the spec names
+/// them.
+pub fn optimize(e: &OptimizeError) -> PyErr {
+    let shown = e.to_string();
+    let spec = |file: &str, key: Option<&str>| {
+        raise::<exc::OptimizeError>(
+            shown.clone(),
+            Fields {
+                file: Some(file.to_string()),
+                field: key.map(String::from),
+                message: Some(shown.clone()),
+                ..Fields::default()
+            },
+        )
+    };
+    match e {
+        OptimizeError::Spec(s) => match s {
+            SpecError::Read { file, .. } => spec(file, None),
+            SpecError::UnknownParameter { file, key, .. }
+            | SpecError::UnknownMetric { file, key, .. }
+            | SpecError::Bounds { file, key, .. }
+            | SpecError::Value { file, key, .. }
+            | SpecError::Scenario { file, key, .. } => spec(file, Some(key)),
+        },
+        OptimizeError::Calibration(c) => calibration(c),
+        OptimizeError::Analysis(a) => analysis(a),
+        OptimizeError::Scenario(s) => scenario(s),
+        OptimizeError::Output(o) => output(o),
+        _ => raise::<exc::OptimizeError>(
+            shown.clone(),
+            Fields {
+                message: Some(shown.clone()),
+                ..Fields::default()
+            },
+        ),
+    }
 }

@@ -198,5 +198,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::stability_map, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::suite, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::optimize, m)?)?;
     Ok(())
 }
