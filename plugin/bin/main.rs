@@ -158,8 +158,10 @@ enum Command {
         /// Bisection halvings per crossed grid edge locating the stability boundary and the
         /// phase-margin iso-lines of stability.png and contours.csv (0 to 40; each costs one
         /// closed-loop evaluation per crossed edge, 0: linear interpolation of the grid).
-        #[arg(long, default_value_t = pneumatic_teleop::analysis::map::MAP_HALVINGS as u8, value_parser = clap::value_parser!(u8).range(0..=40))]
-        refine: u8,
+        /// Default: 20 where a map point costs under 5 ms (lumped lines), else 0 (the
+        /// distributed rigs, where 20 would cost several times the map); the command says which.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(0..=40))]
+        refine: Option<u8>,
     },
     /// Design optimisation (docs/optimization.md): NSGA-II over a spec's variables on the
     /// linear model, global sensitivity, the best designs verified on Rapier; writes
@@ -266,7 +268,7 @@ fn main() -> ExitCode {
             &kp,
             &ks,
             &out,
-            (timing.into(), usize::from(refine)),
+            (timing.into(), refine.map(usize::from)),
             shard.as_deref(),
         ),
         Some(Command::Optimize {

@@ -98,7 +98,11 @@ fn merged_contours(
     let t0 = std::time::Instant::now();
     Ok(match rig() {
         Ok(l) => {
-            let halvings = analysis::map::MAP_HALVINGS;
+            // The unsharded run's default: one map point timed at the parts' operating point.
+            let t1 = std::time::Instant::now();
+            let (kp, ks) = p.operating_point;
+            analysis::map::phase_margin_map(&l, &[kp], &[ks], timing, &|_| {});
+            let halvings = super::stability::default_refine(t1.elapsed().as_secs_f64());
             let c = analysis::map::map_contours(&l, map, timing, levels, halvings, &|_| {})?;
             super::stability::print_contours(&c, halvings, t0.elapsed().as_secs_f64());
             c

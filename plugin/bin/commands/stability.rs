@@ -50,7 +50,7 @@ pub(crate) fn stability(
     kp: &str,
     ks: &str,
     out: &Path,
-    (timing, refine): (Timing, usize),
+    (timing, refine): (Timing, Option<usize>),
     shard: Option<&str>,
 ) -> Res {
     let shard = parse_shard(shard)?;
@@ -127,6 +127,7 @@ pub(crate) fn stability(
         "map                   {} x {} points in {:.3} s ({} stable)",
         kp_n, ks_n, wall, stable
     );
+    let refine = refine.unwrap_or_else(|| default_refine(wall / (kp_n * ks_n) as f64));
     let bar = std::sync::Mutex::new(progress_bar());
     let t0 = std::time::Instant::now();
     let contours = analysis::map::map_contours(
@@ -144,6 +145,26 @@ pub(crate) fn stability(
     print_contours(&contours, refine, t0.elapsed().as_secs_f64());
     write_map(out, &map, &contours, (ctrl.kp, ctrl.ks), &sc.file, timing)?;
     Ok(())
+}
+
+/// Map points costlier than this \[s\] get no contour refinement unless `--refine` asks: the
+/// refinement costs ≈ 5× the map's evaluations at 20 halvings (12 336 on the default 50×50
+/// lumped map), minutes on a distributed rig's 36 ms points.
+const REFINE_POINT_COST_S: f64 = 5e-3;
+
+/// The halvings when `--refine` is not given, for map points of `per_point` \[s\] each;
+/// prints which it chose.
+pub(crate) fn default_refine(per_point: f64) -> usize {
+    if per_point < REFINE_POINT_COST_S {
+        analysis::map::MAP_HALVINGS
+    } else {
+        println!(
+            "contours              interpolated on the grid: a map point costs {:.1} ms \
+             (`--refine N` locates them with N closed-loop evaluations per crossed edge)",
+            per_point * 1e3
+        );
+        0
+    }
 }
 
 /// One line on what locating the contours cost.
