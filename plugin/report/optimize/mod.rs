@@ -10,7 +10,7 @@
 //! - [`verify`]: the best designs re-simulated on Rapier next to the linear predictions;
 //! - [`part`]: a shard's part (`--shard K/N`: an island of the search with its own seed and
 //!   every `N`-th point of the sensitivity design) and the merge of parts;
-//! - [`write`]: pareto.csv, pareto.png, sensitivity.csv, sensitivity.png, report.md.
+//! - [`mod@write`]: pareto.csv, pareto.png, sensitivity.csv, sensitivity.png, report.md.
 //!
 //! The search runs in *search coordinates*: a variable's value, or its `log10` for
 //! `scale = "log"` ([`spec::Variable::to_search`]). Objectives are minimised (a maximised metric
@@ -132,7 +132,7 @@ impl<'a> RigProblem<'a> {
         self.evaluations.load(Ordering::Relaxed)
     }
 
-    /// The variable values [SI] of search point `u`.
+    /// The variable values \[SI\] of search point `u`.
     pub fn values(&self, u: &[f64]) -> Vec<f64> {
         self.spec
             .variables
@@ -142,7 +142,7 @@ impl<'a> RigProblem<'a> {
             .collect()
     }
 
-    /// The metric values of the design with variable values `values` [SI] (NaN where undefined
+    /// The metric values of the design with variable values `values` \[SI\] (NaN where undefined
     /// or the model cannot be built).
     pub fn metric_values(&self, values: &[f64]) -> Vec<f64> {
         self.evaluations.fetch_add(1, Ordering::Relaxed);

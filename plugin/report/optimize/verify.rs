@@ -40,7 +40,7 @@ use crate::scenario::{run, Scenario, TraceRow};
 pub const FELT_TOLERANCE: f64 = 0.2;
 /// Relative tolerance of the tracking amplitude ratio against `|G(f)|` (5 %).
 pub const RATIO_TOLERANCE: f64 = 0.05;
-/// Smallest late residual RMS [m] that counts as growth: 0.2 mm, 1.6 % of the tracking
+/// Smallest late residual RMS \[m\] that counts as growth: 0.2 mm, 1.6 % of the tracking
 /// scenario's 12.5 mm amplitude and far above a stable run's µm-level harmonics.
 pub const GROWTH_FLOOR_M: f64 = 2e-4;
 
@@ -59,9 +59,9 @@ pub struct Verification {
     pub predicted_ratio: Option<f64>,
     /// Rapier tracking run's amplitude ratio.
     pub tracking_ratio: Option<f64>,
-    /// Tracking run: `(early, late)` residual RMS [m].
+    /// Tracking run: `(early, late)` residual RMS \[m\].
     pub tracking_residual_m: Option<(f64, f64)>,
-    /// Impact run: `(early, late)` residual RMS [m].
+    /// Impact run: `(early, late)` residual RMS \[m\].
     pub impact_residual_m: Option<(f64, f64)>,
     /// Whether any Rapier run grew (see the module doc).
     pub grows: bool,
@@ -147,7 +147,7 @@ fn growth(rows: &[TraceRow], f: f64) -> (f64, f64) {
     (early, late)
 }
 
-/// RMS of `x_s` about its mean over `[t0, t1]` [m] (0 without rows).
+/// RMS of `x_s` about its mean over `[t0, t1]` \[m\] (0 without rows).
 fn rms_about_mean(rows: &[TraceRow], t0: f64, t1: f64) -> f64 {
     let xs: Vec<f64> = rows
         .iter()
