@@ -59,21 +59,30 @@ impl Rk4 {
         let n = y.len();
         let Rk4 { k, tmp } = self;
         let [k1, k2, k3, k4] = k;
-        f(0, t, y, &mut k1[..n]);
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k1[i];
+        // Slices of exactly `n`, so the loops below carry no bounds checks.
+        let (k1, k2, k3, k4, tmp) = (
+            &mut k1[..n],
+            &mut k2[..n],
+            &mut k3[..n],
+            &mut k4[..n],
+            &mut tmp[..n],
+        );
+        let (half, sixth) = (0.5 * h, h / 6.0);
+        f(0, t, y, k1);
+        for ((s, &yi), &ki) in tmp.iter_mut().zip(y.iter()).zip(k1.iter()) {
+            *s = yi + half * ki;
         }
-        f(1, t + 0.5 * h, &tmp[..n], &mut k2[..n]);
-        for i in 0..n {
-            tmp[i] = y[i] + 0.5 * h * k2[i];
+        f(1, t + half, tmp, k2);
+        for ((s, &yi), &ki) in tmp.iter_mut().zip(y.iter()).zip(k2.iter()) {
+            *s = yi + half * ki;
         }
-        f(2, t + 0.5 * h, &tmp[..n], &mut k3[..n]);
-        for i in 0..n {
-            tmp[i] = y[i] + h * k3[i];
+        f(2, t + half, tmp, k3);
+        for ((s, &yi), &ki) in tmp.iter_mut().zip(y.iter()).zip(k3.iter()) {
+            *s = yi + h * ki;
         }
-        f(3, t + h, &tmp[..n], &mut k4[..n]);
+        f(3, t + h, tmp, k4);
         for (i, yi) in y.iter_mut().enumerate() {
-            *yi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            *yi += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
 }

@@ -142,8 +142,12 @@ impl PrismaticForceGenerator {
         if let Some(rb) = bodies.get_mut(self.rod) {
             rb.add_force_at_point(force, s.anchor, true);
         }
-        if let Some(rb) = bodies.get_mut(self.barrel) {
-            rb.add_force_at_point(-force, s.anchor, true);
+        // Rapier ignores forces on a body that is not dynamic (a barrel fixed to the world); not
+        // asking for it mutably spares its next step the re-processing of a user-modified body.
+        if bodies.get(self.barrel).is_some_and(|rb| rb.is_dynamic()) {
+            if let Some(rb) = bodies.get_mut(self.barrel) {
+                rb.add_force_at_point(-force, s.anchor, true);
+            }
         }
     }
 

@@ -103,9 +103,17 @@ impl Scalar for f64 {
     fn min_c(self, c: f64) -> Self {
         self.min(c)
     }
+    /// `f64::clamp` without its `lo ≤ hi` assertion (every caller passes constant bounds in
+    /// order): the same value for every input, NaN included.
     #[inline]
     fn clamp_c(self, lo: f64, hi: f64) -> Self {
-        self.clamp(lo, hi)
+        if self < lo {
+            lo
+        } else if self > hi {
+            hi
+        } else {
+            self
+        }
     }
 }
 

@@ -141,14 +141,32 @@ pub fn port_mass_flow<S: Scalar>(
     p_exhaust: f64,
     (rho0, t0, t): (f64, f64, f64),
 ) -> S {
+    let k = law.gain(rho0, t0, t);
+    port_mass_flow_with_gain(law, x_v, x0, eps, p_supply, p_port, p_exhaust, k)
+}
+
+/// [`port_mass_flow`] with the flow law's [`FlowLaw::gain`] `k` \[kg/(s·Pa)\] given (the same
+/// number to the last bit; a network computes `k` once).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn port_mass_flow_with_gain<S: Scalar>(
+    law: &FlowLaw,
+    x_v: S,
+    x0: f64,
+    eps: f64,
+    p_supply: f64,
+    p_port: S,
+    p_exhaust: f64,
+    k: f64,
+) -> S {
     let x = x_v + x0;
     if eps == 0.0 {
-        return valve::port_mass_flow(law, x, p_supply, p_port, p_exhaust, rho0, t0, t);
+        return valve::port_mass_flow_with_gain(law, x, p_supply, p_port, p_exhaust, k);
     }
     let a_s = (x + eps).clamp_c(0.0, 1.0);
     let a_e = (-x + eps).clamp_c(0.0, 1.0);
-    a_s * law.mass_flow(S::cst(p_supply), p_port, rho0, t0, t)
-        - a_e * law.mass_flow(p_port, S::cst(p_exhaust), rho0, t0, t)
+    a_s * law.mass_flow_with_gain(S::cst(p_supply), p_port, k)
+        - a_e * law.mass_flow_with_gain(p_port, S::cst(p_exhaust), k)
 }
 
 #[cfg(test)]

@@ -145,6 +145,19 @@ impl FlowLaw {
     /// Signed mass flow [kg/s] from `p_a` to `p_b` (absolute Pa) at full opening, gas at
     /// temperature `t` \[K\], reference `rho0` [kg/m³], `t0` \[K\]. Negative when `p_b > p_a`.
     pub fn mass_flow<S: Scalar>(&self, p_a: S, p_b: S, rho0: f64, t0: f64, t: f64) -> S {
+        self.mass_flow_with_gain(p_a, p_b, self.gain(rho0, t0, t))
+    }
+
+    /// `C·ρ_0·√(T_0/T)` \[kg/(s·Pa)\]: the factor of `P_u·ψ` in [`Self::mass_flow`] for gas at
+    /// temperature `t` \[K\], reference `rho0` [kg/m³], `t0` \[K\] (a network computes it once).
+    pub fn gain(&self, rho0: f64, t0: f64, t: f64) -> f64 {
+        self.c * rho0 * (t0 / t).sqrt()
+    }
+
+    /// [`Self::mass_flow`] with its [`Self::gain`] `k` \[kg/(s·Pa)\] given: the same number to
+    /// the last bit (the flow's sign is applied to `k` as an exact `±1` factor).
+    #[inline]
+    pub fn mass_flow_with_gain<S: Scalar>(&self, p_a: S, p_b: S, k: f64) -> S {
         let (pu, pd, sign) = if p_a.re() >= p_b.re() {
             (p_a, p_b, 1.0)
         } else {
@@ -154,7 +167,7 @@ impl FlowLaw {
             return S::cst(0.0);
         }
         let s = (-(pd / pu) + 1.0) / (1.0 - self.b);
-        pu * self.psi_s(s) * (sign * self.c * rho0 * (t0 / t).sqrt())
+        pu * self.psi_s(s) * (sign * k)
     }
 }
 
@@ -172,17 +185,31 @@ pub fn port_mass_flow<S: Scalar>(
     t0: f64,
     t: f64,
 ) -> S {
+    port_mass_flow_with_gain(law, x_v, p_supply, p_port, p_exhaust, law.gain(rho0, t0, t))
+}
+
+/// [`port_mass_flow`] with the flow law's [`FlowLaw::gain`] `k` \[kg/(s·Pa)\] given (the same
+/// number to the last bit).
+#[inline]
+pub fn port_mass_flow_with_gain<S: Scalar>(
+    law: &FlowLaw,
+    x_v: S,
+    p_supply: f64,
+    p_port: S,
+    p_exhaust: f64,
+    k: f64,
+) -> S {
     let x = x_v.clamp_c(-1.0, 1.0);
     if x.re() > 0.0 {
-        x * law.mass_flow(S::cst(p_supply), p_port, rho0, t0, t)
+        x * law.mass_flow_with_gain(S::cst(p_supply), p_port, k)
     } else if x.re() < 0.0 {
         // −|x|·ṁ(port → exhaust)
-        x * law.mass_flow(p_port, S::cst(p_exhaust), rho0, t0, t)
+        x * law.mass_flow_with_gain(p_port, S::cst(p_exhaust), k)
     } else {
         // Centred spool: the flow is zero and its derivative along x_v is one-sided. Use the
         // mean of both sides (at the bias pressure of eq. 17 they are equal by definition).
-        let fill = law.mass_flow(S::cst(p_supply), p_port, rho0, t0, t);
-        let vent = law.mass_flow(p_port, S::cst(p_exhaust), rho0, t0, t);
+        let fill = law.mass_flow_with_gain(S::cst(p_supply), p_port, k);
+        let vent = law.mass_flow_with_gain(p_port, S::cst(p_exhaust), k);
         x * ((fill + vent) * 0.5)
     }
 }

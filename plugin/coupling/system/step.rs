@@ -4,7 +4,8 @@
 use super::{CouplingScheme, Parts, PneumaticSystem};
 use crate::pneumatics::network::CylinderMotion;
 use rapier3d::prelude::{
-    ImpulseJointSet, IntegrationParameters, MultibodyJointSet, Real, RigidBodySet,
+    AngVector, ImpulseJointSet, IntegrationParameters, MultibodyJointSet, Real, RigidBodySet,
+    Vector,
 };
 
 impl PneumaticSystem {
@@ -45,8 +46,19 @@ impl PneumaticSystem {
             self.x_buf[i] = self.start[i].q - g.q_min;
         }
         for b in &self.touched {
-            if let Some(rb) = bodies.get_mut(*b) {
-                rb.reset_forces(true);
+            // Forces and torques both: `add_force_at_point` adds a torque about the body's centre
+            // of mass, which `reset_forces` leaves (an off-axis centre of mass would otherwise
+            // keep every earlier step's torque). A body with nothing to reset (a fixed barrel,
+            // whose user forces Rapier ignores) is not touched: `get_mut` would make Rapier
+            // re-process it as modified by the user in its next step.
+            let loaded = bodies.get(*b).is_some_and(|rb| {
+                rb.user_force() != Vector::ZERO || rb.user_torque() != AngVector::ZERO
+            });
+            if loaded {
+                if let Some(rb) = bodies.get_mut(*b) {
+                    rb.reset_forces(true);
+                    rb.reset_torques(true);
+                }
             }
         }
         if self.scheme == CouplingScheme::Predicted {

@@ -6,9 +6,10 @@ use super::super::line_distributed::{self, Design, LineGas};
 use super::super::thermal::{self, ThermalGas};
 use super::{
     controller, line, ChamberSide, CircuitError, CircuitSpec, ControllerRes, CylRes, LineLump,
-    LineModel, LineRes, LinkRes, Network, NetworkFaults, ThermalRes, ValveRes,
+    LineModel, LineRes, LinkRes, Network, NetworkFaults, NodeChamber, ThermalRes, ValveRes,
 };
 use crate::pneumatics::circuit::{LineSpec, ResolvedCircuit, SensorTarget};
+use crate::pneumatics::Gas;
 
 /// The network's nodes as they are compiled: the spec's, then the internal nodes of lines.
 struct Nodes {
@@ -104,6 +105,9 @@ impl LineAt<'_> {
             tau_scale: 1.0,
             group: self.group,
             inlet,
+            // Set by `finish_lines` once the element is complete.
+            flow_gain: 0.0,
+            tau_per_pa: 0.0,
         }
     }
 }
@@ -158,7 +162,7 @@ impl Network {
             };
             compile_line(&ctx, &at, &mut nodes, &mut lines);
         }
-        let valves = compile_valves(spec, resolved);
+        let valves = compile_valves(spec, resolved, &gas);
         let sensors = resolved.sensors.clone();
         let controllers = compile_controllers(spec, resolved, &cyl, &valves)?;
         nodes.check_volumes()?;
@@ -182,6 +186,8 @@ impl Network {
                 .any(|c| c.leak_piston != 0.0 || c.leak_ambient != 0.0);
         let mut line_res = lines.first;
         line_res.extend(lines.further);
+        finish_lines(&mut line_res, rt, gas.viscosity.value);
+        let (node_chamber_start, node_chambers) = flatten_chambers(&nodes.chambers, &cyl);
         let mut line_names: Vec<String> = spec.lines.iter().map(|l| l.name.clone()).collect();
         line_names.extend(lines.further_names);
         Ok(Self {
@@ -200,7 +206,8 @@ impl Network {
             sensors,
             controllers,
             node_fixed_volume: nodes.fixed_volume,
-            node_chambers: nodes.chambers,
+            node_chamber_start,
+            node_chambers,
             node_names: nodes.names,
             line_names,
             p_ambient: if p_ambient.is_finite() {
@@ -355,8 +362,42 @@ fn distributed_line(
     lines.h_limit = lines.h_limit.min(2.0 / lambda);
 }
 
+/// The constant factors of every line element's momentum equation (paper eq. 13–14), once its
+/// length, diameter, weight and time-constant factor are final: `A·w/L` and `D²/(32·μ·R·T)`,
+/// evaluated exactly as [`line::area`] and [`line::friction_time_constant`] do, so the
+/// right-hand side gives the same numbers as when it computed them per evaluation.
+fn finish_lines(lines: &mut [LineRes], rt: f64, mu: f64) {
+    for l in lines {
+        l.flow_gain = line::area(l.d) * l.gain / l.l;
+        l.tau_per_pa = line::friction_time_constant(l.d, 1.0, rt, mu);
+    }
+}
+
+/// Every node's chambers in one array, node by node in registration order (the order the
+/// volumes are summed in), with their cylinder's geometry; and where each node's run starts.
+fn flatten_chambers(
+    chambers: &[Vec<(usize, ChamberSide)>],
+    cyl: &[CylRes],
+) -> (Vec<usize>, Vec<NodeChamber>) {
+    let mut start = Vec::with_capacity(chambers.len() + 1);
+    let mut flat = Vec::new();
+    for (n, node) in chambers.iter().enumerate() {
+        start.push(flat.len());
+        flat.extend(node.iter().map(|&(c, side)| NodeChamber {
+            node: n,
+            cyl: c,
+            side,
+            area: cyl[c].area,
+            dead_volume: cyl[c].dead_volume,
+            stroke: cyl[c].stroke,
+        }));
+    }
+    start.push(flat.len());
+    (start, flat)
+}
+
 /// The valves with their port node and reservoir pressures.
-fn compile_valves(spec: &CircuitSpec, r: &ResolvedCircuit) -> Vec<ValveRes> {
+fn compile_valves(spec: &CircuitSpec, r: &ResolvedCircuit, gas: &Gas) -> Vec<ValveRes> {
     let p_res = |i: usize| spec.reservoirs[i].pressure.value;
     spec.valves
         .iter()
@@ -370,6 +411,10 @@ fn compile_valves(spec: &CircuitSpec, r: &ResolvedCircuit) -> Vec<ValveRes> {
             spool: v.spool.clone(),
             null_offset: v.imperfections.null_offset.value,
             underlap: v.imperfections.underlap.value,
+            flow_gain: v
+                .flow
+                .flow_law()
+                .gain(gas.rho0.value, gas.t0.value, gas.temperature.value),
         })
         .collect()
 }

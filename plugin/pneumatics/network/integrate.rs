@@ -258,7 +258,7 @@ pub struct Workspace {
     pub(super) x: Vec<f64>,
     /// Cylinder velocities over the step [m/s].
     pub(super) v: Vec<f64>,
-    /// Node pressures of networks above 64 nodes \[Pa\].
+    /// Node pressures of the right-hand side \[Pa\] (one per node).
     pub(super) p: Vec<f64>,
     /// Whether [`Network::advance_with`] integrates the reservoirs' exergy delivery.
     pub track_exergy: bool,
@@ -285,7 +285,7 @@ impl Workspace {
             rk: Rk4::new(n),
             x: vec![0.0; net.cyl.len()],
             v: vec![0.0; net.cyl.len()],
-            p: if nn > 64 { vec![0.0; nn] } else { Vec::new() },
+            p: vec![0.0; nn],
             track_exergy: false,
             exergy_in: 0.0,
         }

@@ -84,6 +84,24 @@ struct ValveRes {
     /// Null offset and underlap [-] ([`super::leakage`]).
     null_offset: f64,
     underlap: f64,
+    /// `C·ρ_0·√(T_0/T)` \[kg/(s·Pa)\] of the flow law in this network's gas
+    /// ([`FlowLaw::gain`]), computed once.
+    flow_gain: f64,
+}
+
+/// A chamber's share of its node's volume, flattened (with its cylinder's geometry) so that
+/// the right-hand side reads node volumes from one contiguous array.
+#[derive(Clone, Copy, Debug)]
+struct NodeChamber {
+    node: usize,
+    cyl: usize,
+    side: ChamberSide,
+    /// Piston area \[m²\].
+    area: f64,
+    /// Dead volume \[m³\].
+    dead_volume: f64,
+    /// Stroke \[m\].
+    stroke: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -101,6 +119,11 @@ struct LineRes {
     group: usize,
     /// Whether the element leaves the spec line's `from` node (its flow is the line's inlet flow).
     inlet: bool,
+    /// `A·w/L` \[m\] of the momentum equation, set once the element is complete
+    /// ([`Network::new`]), so the right-hand side does not recompute it per evaluation.
+    flow_gain: f64,
+    /// `D²/(32·μ·R·T)` \[s/Pa\]: `τ_f` per pascal of mean pressure ([`line::friction_time_constant`]).
+    tau_per_pa: f64,
 }
 
 /// A heat-exchange link of a distributed line: mass flow `G(P̄)·(P_a − P_b)` from the main node
@@ -174,7 +197,9 @@ pub struct Network {
     sensors: Vec<SensorTarget>,
     controllers: Vec<ControllerRes>,
     node_fixed_volume: Vec<f64>,
-    node_chambers: Vec<Vec<(usize, ChamberSide)>>,
+    /// The chambers of node `n` are `node_chambers[node_chamber_start[n]..node_chamber_start[n + 1]]`.
+    node_chamber_start: Vec<usize>,
+    node_chambers: Vec<NodeChamber>,
     /// Node names: the spec's, then the internal nodes of segmented lines (`line#k`).
     node_names: Vec<String>,
     /// Line-element names: the spec's, then the further segments (`line#k`).
@@ -272,12 +297,7 @@ impl Network {
 
     /// Volume of node `n` \[m³\] at cylinder coordinates `x` \[m\].
     pub fn node_volume(&self, n: usize, x: &[f64]) -> f64 {
-        let mut v = self.node_fixed_volume[n];
-        for &(c, side) in &self.node_chambers[n] {
-            let cy = &self.cyl[c];
-            v += chamber::volume(side, cy.area, cy.dead_volume, cy.stroke, x[c]);
-        }
-        v
+        self.node_volume_s(n, x)
     }
 
     /// Pressure of node `n` \[Pa\] in `state` at cylinder coordinates `x` \[m\].

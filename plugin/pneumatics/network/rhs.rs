@@ -1,8 +1,6 @@
 //! The right-hand side of the network ODE, generic over the scalar (f64 or dual numbers).
 
-use super::{
-    chamber, leakage, line, valve, ChamberSide, Network, NetworkState, Scalar, ThermalRes,
-};
+use super::{chamber, leakage, valve, ChamberSide, Network, NetworkState, Scalar, ThermalRes};
 
 /// Energy flows of a thermal chamber ([`Network::chamber_energy_flows`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,29 +61,28 @@ impl Network {
         let (dq, drest) = drest.split_at_mut(nl);
         let (dxv, drest) = drest.split_at_mut(nv);
         let (dvv, dtemps) = drest.split_at_mut(nv);
-        // Pressures.
-        let mut p = [S::cst(0.0); 64];
-        let p: &mut [S] = if nn <= 64 {
-            &mut p[..nn]
-        } else {
-            p_heap.resize(nn, S::cst(0.0));
-            &mut p_heap[..]
-        };
+        // Pressures (a caller-owned buffer: no allocation once it has grown to `nn`).
+        p_heap.resize(nn, S::cst(0.0));
+        let p: &mut [S] = &mut p_heap[..nn];
+        // Node volumes first (in `p`), chamber by chamber in the order node_volume_s sums them,
+        // then the pressures: one pass over a flat array instead of a call per node.
         for n in 0..nn {
-            p[n] = chamber::pressure(m[n].max_c(0.0), self.node_volume_s(n, x), self.rt);
+            p[n] = S::cst(self.node_fixed_volume[n]);
             dm[n] = S::cst(0.0);
+        }
+        for ch in &self.node_chambers {
+            p[ch.node] = p[ch.node]
+                + chamber::volume(ch.side, ch.area, ch.dead_volume, ch.stroke, x[ch.cyl]);
+        }
+        for n in 0..nn {
+            p[n] = chamber::pressure(m[n].max_c(0.0), p[n], self.rt);
         }
         for (k, th) in self.thermal.iter().enumerate() {
             p[th.node] = self.pressure_of(th.node, m[th.node].max_c(0.0), Some(temps[k]), x);
         }
-        let gas_ref = (
-            self.gas.rho0.value,
-            self.gas.t0.value,
-            self.gas.temperature.value,
-        );
         for (i, v) in self.valves.iter().enumerate() {
             // The ideal valve (no offset, zero-lap) is paper eq. 8 itself there.
-            let flow = leakage::port_mass_flow(
+            let flow = leakage::port_mass_flow_with_gain(
                 &v.law,
                 xv[i],
                 v.null_offset,
@@ -93,7 +90,7 @@ impl Network {
                 v.p_supply,
                 p[v.port],
                 v.p_exhaust,
-                gas_ref,
+                v.flow_gain,
             );
             dm[v.port] = dm[v.port] + flow;
             if let Some(e) = exergy.as_deref_mut() {
@@ -138,15 +135,15 @@ impl Network {
                 }
             }
         }
-        let mu = self.gas.viscosity.value;
         for (i, l) in self.lines.iter().enumerate() {
             dm[l.from] = dm[l.from] - q[i];
             dm[l.to] = dm[l.to] + q[i];
             // Paper eq. 13 (line.rs) with the element's inertance weight and time-constant
-            // factor (both 1 for a lumped element: bit-for-bit eq. 13).
-            let tau = line::friction_time_constant(l.d, (p[l.from] + p[l.to]) * 0.5, self.rt, mu)
-                * l.tau_scale;
-            dq[i] = (p[l.from] - p[l.to]) * (line::area(l.d) * l.gain / l.l) - q[i] / tau;
+            // factor (both 1 for a lumped element: bit-for-bit eq. 13); `τ_f` and `A·w/L` from
+            // the factors compiled once (the same numbers as line::friction_time_constant and
+            // line::area give).
+            let tau = (p[l.from] + p[l.to]) * 0.5 * l.tau_per_pa * l.tau_scale;
+            dq[i] = (p[l.from] - p[l.to]) * l.flow_gain - q[i] / tau;
         }
         for k in &self.links {
             let g = crate::pneumatics::line_distributed::heat_conductance(
@@ -255,11 +252,13 @@ impl Network {
     }
 
     /// [`Self::node_volume`], generic over the scalar.
+    #[inline]
     pub fn node_volume_s<S: Scalar>(&self, n: usize, x: &[S]) -> S {
         let mut v = S::cst(self.node_fixed_volume[n]);
-        for &(c, side) in &self.node_chambers[n] {
-            let cy = &self.cyl[c];
-            v = v + chamber::volume(side, cy.area, cy.dead_volume, cy.stroke, x[c]);
+        let chambers =
+            &self.node_chambers[self.node_chamber_start[n]..self.node_chamber_start[n + 1]];
+        for ch in chambers {
+            v = v + chamber::volume(ch.side, ch.area, ch.dead_volume, ch.stroke, x[ch.cyl]);
         }
         v
     }
