@@ -536,3 +536,55 @@ fn world_mounted_barrels_are_fixed_bodies_and_carried_ones_stay_dynamic() {
         "slave barrel still world-mounted"
     );
 }
+
+/// Regression (found by issue 25's trim of the step): `add_force_at_point` adds a torque about
+/// the body's centre of mass as well as the force, and `PneumaticSystem::pre_step` cleared the
+/// forces alone (`reset_forces`), so on a rod whose centre of mass is off its axis every step's
+/// torque stayed on the body and the user torque grew step after step. Now the user torque of
+/// every rod, after any number of steps, is the moment of that step's forces alone: all of them
+/// act along the axis at the rod's joint anchor, so it is `(anchor − com) × F_user`.
+#[test]
+fn rod_user_torque_was_never_reset_and_accumulated_over_steps() {
+    let mut sc = Scenario::default_wall().unwrap();
+    // The master rod's centre of mass 3 cm off its axis (its inertial origin is the rig's first
+    // `0.2 0 0` origin); everything else as shipped.
+    let rod_com = r#"<origin xyz="0.2 0 0" rpy="0 0 0"/>"#;
+    assert!(pneumatic_teleop::rig::DEFAULT_RIG_URDF.contains(rod_com));
+    let text = pneumatic_teleop::rig::DEFAULT_RIG_URDF.replacen(
+        rod_com,
+        r#"<origin xyz="0.2 0.03 0" rpy="0 0 0"/>"#,
+        1,
+    );
+    sc.rig = pneumatic_teleop::rig::load_rig_str(&text, "off_axis_com.urdf").unwrap();
+    let mut sim = scenario::Simulation::new(&sc).unwrap();
+    let mut checked = 0;
+    for step in 1..=400 {
+        sim.step();
+        if step % 100 != 0 {
+            continue;
+        }
+        let w = &sim.world;
+        for g in &sim.rig.system.generators {
+            let s = g
+                .sample(&w.bodies, &w.impulse_joints, &w.multibody_joints)
+                .unwrap();
+            let rb = &w.bodies[g.rod];
+            let (f, t) = (rb.user_force(), rb.user_torque());
+            let expected = (s.anchor - rb.center_of_mass()).cross(f);
+            // f32 sums of a few force increments per step: round-off of order 1e-6·|r|·|F|;
+            // 1e-4·|r|·|F| + 1e-9 N·m bounds it with room. One accumulated earlier step (the bug)
+            // would be an error of order |r × F| itself.
+            let r = (s.anchor - rb.center_of_mass()).length();
+            let tol = 1e-4 * r * f.length() + 1e-9;
+            assert!(
+                (t - expected).length() <= tol,
+                "step {step}: user torque {t:?}, moment of this step's forces {expected:?}"
+            );
+            if (s.anchor - rb.center_of_mass()).cross(s.axis).length() > 1e-3 {
+                checked += 1;
+            }
+        }
+    }
+    // The off-axis rod was among those checked (4 checkpoints).
+    assert!(checked >= 4, "off-axis rod checked {checked} times");
+}

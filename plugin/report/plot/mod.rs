@@ -200,7 +200,7 @@ pub enum PlotError {
         path: PathBuf,
         /// The underlying encoder or I/O error.
         #[source]
-        source: image::ImageError,
+        source: png::EncodingError,
     },
     /// The complete PNG could not be renamed over its file.
     #[error(transparent)]
@@ -273,19 +273,27 @@ where
     }
     // Encoded to a temporary beside `path`, renamed when complete (`crate::output`).
     let staged = crate::output::Staged::new(path);
-    image::save_buffer_with_format(
-        staged.temp_path(),
-        &buf,
-        w,
-        h,
-        image::ColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|source| PlotError::Write {
+    write_png(staged.temp_path(), &buf, size).map_err(|source| PlotError::Write {
         path: path.to_owned(),
         source,
     })?;
     Ok(staged.commit()?)
+}
+
+/// Encodes an 8-bit RGB buffer of `(width, height)` as PNG into `path`: fast deflate with the
+/// adaptive per-row filter (what `image`'s PNG encoder chose by default, which this replaced,
+/// so the files are the same bytes).
+fn write_png(path: &Path, rgb: &[u8], (w, h): (u32, u32)) -> Result<(), png::EncodingError> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut encoder = png::Encoder::new(file, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()
 }
 
 #[cfg(test)]

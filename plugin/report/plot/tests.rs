@@ -31,17 +31,27 @@ impl Drop for TempPng {
 fn inspect(path: &Path, size: (u32, u32), color: RGBColor) -> (usize, bool) {
     let bytes = std::fs::read(path).expect("PNG written");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
-    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
-        .expect("PNG decodes")
-        .to_rgb8();
-    assert_eq!(img.dimensions(), size);
-    let near = |p: &image::Rgb<u8>| {
-        p.0.iter()
+    let mut reader = png::Decoder::new(std::io::Cursor::new(&bytes))
+        .read_info()
+        .expect("PNG header decodes");
+    let mut rgb = vec![0; reader.output_buffer_size()];
+    let frame = reader.next_frame(&mut rgb).expect("PNG decodes");
+    assert_eq!((frame.width, frame.height), size);
+    assert_eq!(
+        (frame.color_type, frame.bit_depth),
+        (png::ColorType::Rgb, png::BitDepth::Eight)
+    );
+    let pixels: Vec<[u8; 3]> = rgb[..frame.buffer_size()]
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let near = |p: &[u8; 3]| {
+        p.iter()
             .zip([color.0, color.1, color.2])
             .all(|(&a, b)| (i32::from(a) - i32::from(b)).abs() <= 8)
     };
-    let ink = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
-    (ink, img.pixels().any(near))
+    let ink = pixels.iter().filter(|p| **p != [255, 255, 255]).count();
+    (ink, pixels.iter().any(near))
 }
 
 fn linear_grid(n: usize, lo: f64, hi: f64) -> Vec<f64> {
