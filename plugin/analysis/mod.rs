@@ -17,6 +17,8 @@
 //!   row's stability from two eigenvalue decompositions);
 //! - [`line_band`]: the band of distributed lines a rig leaves unset, chosen from the margins;
 //! - [`export`]: JSON/CSV export (the phase-margin map's PNG is [`crate::report`]'s).
+//! - [`metrics`]: the named figures of a design (stiffness, margins, bandwidth, Z-width, …) and
+//!   their one evaluator, for the optimiser and the calibration;
 //! - [`calibrate`]: parameters fitted to target figures by Levenberg–Marquardt.
 
 pub mod banded;
@@ -30,6 +32,7 @@ pub mod loops;
 pub mod lti;
 pub mod map;
 pub mod margins;
+pub mod metrics;
 pub mod plant;
 pub mod reduce;
 

@@ -243,9 +243,18 @@ fn bad_names_and_targets_are_typed_errors() {
     ));
     // Unknown metric, as a name and as a target string.
     assert!(matches!(
-        Metric::parse("stiffness"),
+        Metric::parse_calibration("stiffness"),
         Err(CalibrationError::UnknownMetric { ref name, .. }) if name == "stiffness"
     ));
+    // A design metric of the optimiser's list that a fit cannot aim at (a 0/1 flag, a
+    // grid-quantised Z-width): known to `Metric::parse`, refused by the calibration.
+    for design_only in ["stable", "z_width_n_per_mm", "tracking_error"] {
+        assert!(Metric::parse(design_only).is_some());
+        assert!(matches!(
+            Metric::parse_calibration(design_only),
+            Err(CalibrationError::UnknownMetric { .. })
+        ));
+    }
     assert!(matches!(
         Target::parse("stiffness_n_per_mm=0.29"),
         Err(CalibrationError::UnknownMetric { .. })

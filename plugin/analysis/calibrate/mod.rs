@@ -69,7 +69,7 @@
 //!
 //! [`Network::new`]: crate::pneumatics::Network::new
 
-use super::loops::{held_stiffness, tracking_bandwidth, Timing};
+use super::loops::Timing;
 use super::AnalysisError;
 use crate::pneumatics::params::Source;
 use crate::pneumatics::params::{name_matches, Bound, Param, ParamVisitor};
@@ -127,7 +127,7 @@ pub enum CalibrationError {
         /// What is wrong.
         message: String,
     },
-    /// A metric name that is not one of [`Metric::ALL`].
+    /// A metric name that is not one of [`Metric::CALIBRATION`].
     #[error("unknown metric `{name}` (known: {known})")]
     UnknownMetric {
         /// The name given.
@@ -234,11 +234,11 @@ mod tests {
 
     #[test]
     fn metric_names_round_trip_and_unknown_is_an_error() {
-        for m in Metric::ALL {
-            assert_eq!(Metric::parse(m.name()), Ok(m));
+        for m in Metric::CALIBRATION {
+            assert_eq!(Metric::parse_calibration(m.name()), Ok(m));
         }
         assert!(matches!(
-            Metric::parse("stiffness"),
+            Metric::parse_calibration("stiffness"),
             Err(CalibrationError::UnknownMetric { .. })
         ));
     }

@@ -1,73 +1,22 @@
 //! Calibration targets: the metrics of the linear model a fit can aim at, and the paper's figures.
 
-use super::{held_stiffness, tracking_bandwidth, CalibrationError, Scenario, Timing};
+use super::{CalibrationError, Scenario, Timing};
 
-/// A figure of the linear analysis, in the unit its name states.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Metric {
-    /// Held-slave transmission stiffness with spools centred (`K_p = 0`) [N/mm].
-    PassiveStiffness,
-    /// Held-slave transmission stiffness at the scenario's `K_p`, `K_s` [N/mm].
-    ClosedLoopStiffness,
-    /// Phase margin of `L = −(K_s/A_p)·H` \[deg\].
-    PhaseMargin,
-    /// Gain margin of `L` \[dB\] (undefined when the phase never crosses −180°).
-    GainMargin,
-    /// Gain crossover frequency of the reported phase margin \[Hz\].
-    CrossoverHz,
-    /// Tracking bandwidth, `|x_s/x_m|` −3 dB with the master prescribed \[Hz\].
-    BandwidthHz,
-    /// Bias pressure `P_eq` \[bar\] absolute (paper eq. 17 unless the circuit sets it).
-    BiasPressure,
-}
+/// A figure of the linear analysis, in the unit its name states (one list with the design
+/// optimiser's: [`crate::analysis::metrics`]; a calibration takes [`Metric::CALIBRATION`]).
+pub use crate::analysis::metrics::Metric;
 
 impl Metric {
-    /// Every metric, in the order of [`Self::name`]'s list.
-    pub const ALL: [Metric; 7] = [
-        Metric::PassiveStiffness,
-        Metric::ClosedLoopStiffness,
-        Metric::PhaseMargin,
-        Metric::GainMargin,
-        Metric::CrossoverHz,
-        Metric::BandwidthHz,
-        Metric::BiasPressure,
-    ];
-
-    /// The command-line name, with the unit: `passive_stiffness_n_per_mm`,
-    /// `closed_loop_stiffness_n_per_mm`, `phase_margin_deg`, `gain_margin_db`,
-    /// `crossover_hz`, `bandwidth_hz`, `p_eq_bar`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Metric::PassiveStiffness => "passive_stiffness_n_per_mm",
-            Metric::ClosedLoopStiffness => "closed_loop_stiffness_n_per_mm",
-            Metric::PhaseMargin => "phase_margin_deg",
-            Metric::GainMargin => "gain_margin_db",
-            Metric::CrossoverHz => "crossover_hz",
-            Metric::BandwidthHz => "bandwidth_hz",
-            Metric::BiasPressure => "p_eq_bar",
-        }
-    }
-
-    /// The unit of the metric's values: `N/mm`, `deg`, `dB`, `Hz` or `bar`.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Metric::PassiveStiffness | Metric::ClosedLoopStiffness => "N/mm",
-            Metric::PhaseMargin => "deg",
-            Metric::GainMargin => "dB",
-            Metric::CrossoverHz | Metric::BandwidthHz => "Hz",
-            Metric::BiasPressure => "bar",
-        }
-    }
-
-    /// The metric named `name` (exactly one of [`Self::name`]'s strings).
-    pub fn parse(name: &str) -> Result<Self, CalibrationError> {
+    /// The calibration metric named `name` (exactly one of [`Self::name`]'s strings among
+    /// [`Self::CALIBRATION`]).
+    pub fn parse_calibration(name: &str) -> Result<Self, CalibrationError> {
         let n = name.trim();
-        Self::ALL
+        Self::CALIBRATION
             .into_iter()
             .find(|m| m.name() == n)
             .ok_or_else(|| CalibrationError::UnknownMetric {
                 name: n.to_string(),
-                known: Self::ALL.map(Metric::name).join(", "),
+                known: Self::CALIBRATION.map(Metric::name).join(", "),
             })
     }
 
@@ -79,18 +28,6 @@ impl Metric {
     }
 }
 
-impl std::fmt::Display for Metric {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl serde::Serialize for Metric {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
-    }
-}
-
 /// Every metric of `metrics` from one build of the linear model, in their units.
 pub(super) fn eval_metrics(
     scenario: &Scenario,
@@ -98,30 +35,14 @@ pub(super) fn eval_metrics(
     timing: Timing,
 ) -> Result<Vec<f64>, CalibrationError> {
     let l = crate::analysis::stiffness_loop(scenario)?;
-    let ctrl = &l.plant.network.controllers()[l.controller];
-    let (kp, ks, p_eq) = (ctrl.kp, ctrl.ks, ctrl.p_eq);
-    let needs_margins = metrics.iter().any(|m| {
-        matches!(
-            m,
-            Metric::PhaseMargin | Metric::GainMargin | Metric::CrossoverHz
-        )
-    });
-    let margins = needs_margins.then(|| {
-        let freqs = l.default_grid(timing);
-        l.analyse(kp, ks, timing, &freqs).margins
-    });
-    let mut out = Vec::with_capacity(metrics.len());
-    for &m in metrics {
-        let v = match (m, &margins) {
-            (Metric::PassiveStiffness, _) => held_stiffness(&l, 0.0, ks) * 1e-3,
-            (Metric::ClosedLoopStiffness, _) => held_stiffness(&l, kp, ks) * 1e-3,
-            (Metric::PhaseMargin, Some(g)) => g.phase_margin_deg,
-            (Metric::GainMargin, Some(g)) => g.gain_margin_db,
-            (Metric::CrossoverHz, Some(g)) => g.crossover_hz,
-            (Metric::BandwidthHz, _) => tracking_bandwidth(&l, kp, ks, timing),
-            (Metric::BiasPressure, _) => p_eq * 1e-5,
-            (_, None) => f64::NAN, // unreachable: margins computed whenever needed
-        };
+    let ctx = crate::analysis::metrics::MetricContext {
+        timing,
+        // Neither is read by the calibration's metrics (`Metric::CALIBRATION`).
+        environments_n_per_m: Vec::new(),
+        tracking_frequency_hz: 0.0,
+    };
+    let values = crate::analysis::metrics::evaluate_on(scenario, &l, metrics, &ctx);
+    for (&m, &v) in metrics.iter().zip(&values) {
         if !v.is_finite() {
             return Err(CalibrationError::MetricUndefined {
                 file: scenario.file.clone(),
@@ -130,9 +51,8 @@ pub(super) fn eval_metrics(
                 at: "the scenario's parameter values".into(),
             });
         }
-        out.push(v);
     }
-    Ok(out)
+    Ok(values)
 }
 
 /// A value a metric should take.
@@ -157,7 +77,7 @@ impl Target {
         let (name, rest) = text
             .split_once('=')
             .ok_or_else(|| bad("expected METRIC=VALUE[@SIGMA]"))?;
-        let metric = Metric::parse(name)?;
+        let metric = Metric::parse_calibration(name)?;
         let (v, s) = match rest.split_once('@') {
             Some((v, s)) => (v, Some(s)),
             None => (rest, None),
