@@ -31,8 +31,8 @@ impl Network {
         self.rhs_with(y, voltage, x, v, dy, &mut p_heap, None);
     }
 
-    /// [`Self::rhs`] with a caller-owned pressure buffer for networks of more than 64 nodes
-    /// (distributed lines), so the integrator does not allocate per evaluation; with `exergy`,
+    /// [`Self::rhs`] with a caller-owned pressure buffer (grown to the node count on the first
+    /// call, then reused: the integrator does not allocate per evaluation); with `exergy`,
     /// also the rate \[W\] at which the reservoirs deliver exergy ([`Self::boundary_exergy_rate`],
     /// from the same flows).
     #[allow(clippy::too_many_arguments)]
