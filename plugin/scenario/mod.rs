@@ -4,6 +4,7 @@ pub mod config;
 pub mod divergence;
 pub mod energy;
 pub mod error;
+mod exp_format;
 pub mod operator;
 pub mod path;
 pub mod provenance;

@@ -105,18 +105,21 @@ impl TraceRow {
 
 /// Writes `x` as `{x:.9e}` (the traces' float format) into the reused buffer `buf` and returns
 /// it as one field.
-pub(crate) fn float_field(buf: &mut String, x: f64) -> &[u8] {
-    use std::fmt::Write as _;
+pub(crate) fn float_field(buf: &mut Vec<u8>, x: f64) -> &[u8] {
     buf.clear();
-    let _ = write!(buf, "{x:.9e}");
-    buf.as_bytes()
+    // The same text as `core::fmt` (super::exp_format), in integers where it can be.
+    if !super::exp_format::push_exp9(buf, x) {
+        // Writing into a Vec cannot fail.
+        let _ = write!(buf, "{x:.9e}");
+    }
+    buf
 }
 
 /// A trace written as CSV row by row as the run goes, with the [`TRACE_COLUMNS`] header (the
 /// `csv` crate; each float formatted into one reused buffer: no per-value allocation).
 pub struct TraceCsv<W: Write> {
     w: csv::Writer<W>,
-    buf: String,
+    buf: Vec<u8>,
 }
 
 impl<W: Write> TraceCsv<W> {
@@ -124,10 +127,7 @@ impl<W: Write> TraceCsv<W> {
     pub fn new(w: W) -> std::io::Result<Self> {
         let mut w = crate::output::csv_writer(w);
         w.write_record(TRACE_COLUMNS)?;
-        Ok(Self {
-            w,
-            buf: String::new(),
-        })
+        Ok(Self { w, buf: Vec::new() })
     }
 
     /// Writes one row.

@@ -215,7 +215,7 @@ pub fn summarize(ch: &[ChannelTrace]) -> VectorSummary {
 pub struct VectorCsv<W: Write> {
     w: csv::Writer<W>,
     axes: Vec<Axes>,
-    buf: String,
+    buf: Vec<u8>,
 }
 
 impl<W: Write> VectorCsv<W> {
@@ -239,7 +239,7 @@ impl<W: Write> VectorCsv<W> {
         Ok(Self {
             w,
             axes,
-            buf: String::new(),
+            buf: Vec::new(),
         })
     }
 
