@@ -128,28 +128,12 @@ pub fn gap_mass_flow<S: Scalar>(c_l: f64, p_a: S, p_b: S, mu: f64, rt: f64) -> S
 }
 
 /// Mass flow [kg/s] into the port node of a valve with null offset `x0` and underlap `eps`
-/// (module docs) at spool `x_v`; the other arguments as [`valve::port_mass_flow`]. With
-/// `eps = 0` it is [`valve::port_mass_flow`] at `x_v + x0`.
-#[allow(clippy::too_many_arguments)]
-pub fn port_mass_flow<S: Scalar>(
-    law: &FlowLaw,
-    x_v: S,
-    x0: f64,
-    eps: f64,
-    p_supply: f64,
-    p_port: S,
-    p_exhaust: f64,
-    (rho0, t0, t): (f64, f64, f64),
-) -> S {
-    let k = law.gain(rho0, t0, t);
-    port_mass_flow_with_gain(law, x_v, x0, eps, p_supply, p_port, p_exhaust, k)
-}
-
-/// [`port_mass_flow`] with the flow law's [`FlowLaw::gain`] `k` \[kg/(s·Pa)\] given (the same
-/// number to the last bit; a network computes `k` once).
+/// (module docs) at spool `x_v`, with the flow law's [`FlowLaw::gain`] `k` \[kg/(s·Pa)\] (a
+/// network computes it once for its gas); the other arguments as [`valve::port_mass_flow`].
+/// With `eps = 0` it is [`valve::port_mass_flow_with_gain`] at `x_v + x0`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn port_mass_flow_with_gain<S: Scalar>(
+pub fn port_mass_flow<S: Scalar>(
     law: &FlowLaw,
     x_v: S,
     x0: f64,

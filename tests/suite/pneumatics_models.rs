@@ -1217,7 +1217,8 @@ fn underlapped_centred_spool_holds_the_eq17_pressure_and_bleeds_through_both_edg
     // The edges alone, at the ends of the range (one edge passes nothing there): the flow
     // into the port at P = P_T is ε·ṁ(P_s → P_T), at P = P_s it is −ε·ṁ(P_s → P_T).
     let law = ValveParams::fpmc2013().flow_law();
-    let at = |p: f64| leakage::port_mass_flow(&law, 0.0, 0.0, eps, P_S, p, P_T, (rho0, t0, t));
+    let at =
+        |p: f64| leakage::port_mass_flow(&law, 0.0, 0.0, eps, P_S, p, P_T, law.gain(rho0, t0, t));
     // Pure ISO 6358 (no laminar region at these ratios): the same formula, a few roundings.
     assert!(rel(at(P_T), eps * fill(P_T)) < 1e-12);
     assert!(rel(at(P_S), -eps * vent(P_S)) < 1e-12);
@@ -1243,7 +1244,8 @@ fn null_offset_shifts_the_flow_null_of_a_centred_spool() {
     let law = ValveParams::fpmc2013().flow_law();
     let x0 = 0.03;
     let p = 2.0e5;
-    let with_offset = leakage::port_mass_flow(&law, 0.0, x0, 0.0, P_S, p, P_T, (rho0, t0, t));
+    let with_offset =
+        leakage::port_mass_flow(&law, 0.0, x0, 0.0, P_S, p, P_T, law.gain(rho0, t0, t));
     let expect = x0
         * my_iso_flow(
             d.sonic_conductance.value,
@@ -1257,7 +1259,7 @@ fn null_offset_shifts_the_flow_null_of_a_centred_spool() {
     assert!(rel(with_offset, expect) < 1e-12);
     // The spool at −x_0 passes nothing.
     assert_eq!(
-        leakage::port_mass_flow(&law, -x0, x0, 0.0, P_S, p, P_T, (rho0, t0, t)),
+        leakage::port_mass_flow(&law, -x0, x0, 0.0, P_S, p, P_T, law.gain(rho0, t0, t)),
         0.0
     );
 }

@@ -533,11 +533,7 @@ impl Network {
             v.p_supply,
             p,
             v.p_exhaust,
-            (
-                self.gas.rho0.value,
-                self.gas.t0.value,
-                self.gas.temperature.value,
-            ),
+            v.flow_gain,
         )
     }
 

@@ -82,7 +82,7 @@ impl Network {
         }
         for (i, v) in self.valves.iter().enumerate() {
             // The ideal valve (no offset, zero-lap) is paper eq. 8 itself there.
-            let flow = leakage::port_mass_flow_with_gain(
+            let flow = leakage::port_mass_flow(
                 &v.law,
                 xv[i],
                 v.null_offset,
