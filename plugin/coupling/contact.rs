@@ -14,8 +14,20 @@
 //! against a resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
 //!
 //! # Limitations
-//! Normal impulses only (friction impulses on the end-effector face are not included); during
-//! impacts the impulse per step is an average over the step.
+//! Normal impulses only (friction impulses on the end-effector face are not included).
+//!
+//! The `n/(n + 1)` correction is exact for a load that is steady from one step to the next,
+//! not for transients. Rapier's accumulated impulse is the warm-start seed (the previous step's
+//! last sub-step impulse, which the solver re-applies and counts again) plus this step's `n`
+//! sub-step impulses, so the step's true impulse is `Σλ − seed`, which a stateless reading
+//! cannot form. Measured (2026-12-25, a free 0.5 kg box, no gravity or friction, hitting a fixed
+//! wall at 0.5 m/s, `dt` = 1 ms, `n` = 4, against the box's momentum change): the step the
+//! contact starts (seed 0) reads 20 % low (0.195 against 0.244 N·s), the next step, whose seed
+//! is the large impact impulse, reads 11× high (0.210 against 0.019 N·s), and the impact's total
+//! reads 54 % high; `Σλ` minus the previous step's sum of `warmstart_impulse` matched the momentum
+//! change to 1e-6 in every step, impact and steady push alike. So during impacts and fast load
+//! changes this sensor's per-step force is biased, not just averaged over the step; steady
+//! contact (the transparency figures) is exact.
 
 use rapier3d::prelude::*;
 
