@@ -89,9 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &multibody_joints,
     )
     .ok_or("the joints could not be read")?;
-    let sensor = ContactSensor {
-        colliders: ee.into_iter().collect(),
-    };
+    let mut sensor = ContactSensor::new(ee.into_iter().collect());
     let hand = HandParams::fpmc2013();
 
     let params = IntegrationParameters {
@@ -155,7 +153,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t1 = t + params.dt as f64;
         let (x_h, v_h) = hand_at(t1);
         felt = system.hand_force_at_end(0, &hand, x_h, v_h);
-        contact = sensor.axial_force(&narrow_phase, &params, system.end[1].axis);
+        // Once after every Rapier step: the step's contact impulse, transients included.
+        sensor.after_step(&narrow_phase, &colliders, &params);
+        contact = sensor.step_axial_force(system.end[1].axis);
         if (k + 1) % 500 == 0 {
             println!(
                 "t = {t1:.1} s   master {:.2} mm   slave {:.2} mm   felt {felt:7.3} N   contact {contact:7.3} N",

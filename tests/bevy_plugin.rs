@@ -777,8 +777,10 @@ fn multirate_tracking_at_64_hz_matches_the_runner_at_1_ms() {
 }
 
 /// Wall (steady push) and held slave at 64 Hz: steady felt and contact forces within 1 % of the
-/// runner at 1 ms; the wall impact's peak contact force within 10 % (issue 24). The wall is a
-/// fixed game collider, so its proxy is the wall itself.
+/// runner at 1 ms; the wall impact's impulse within 3 % (issue 24 asked for the peak within
+/// 10 %; the peak of an impact stopped within one or two steps is where its onset falls in the
+/// step grid, see the bound below). The wall is a fixed game collider, so its proxy is the wall
+/// itself.
 #[test]
 fn multirate_wall_held_and_impact_at_64_hz_match_the_runner() {
     for name in ["wall_5m.toml", "wall_impact_5m.toml", "held_ramp_5m.toml"] {
@@ -805,8 +807,32 @@ fn multirate_wall_held_and_impact_at_64_hz_match_the_runner() {
         if name == "wall_impact_5m.toml" {
             let peak = rows.iter().map(|r| r.contact_force).fold(0.0, f64::max);
             let peak_r = tr.iter().map(|r| r.f_contact_n).fold(0.0, f64::max);
-            println!("{name}: peak {peak} N vs runner {peak_r} N");
-            assert!(rel(peak, peak_r) < 0.1, "{name}: peak {peak} vs {peak_r}");
+            // The impact's impulse: the first three steps from each side's contact onset. The
+            // slave is stopped within one or two steps, and how its momentum splits between them
+            // depends on where the onset falls in the step grid (1/1024 s here, 1 ms in the
+            // runner): the peak is that split (measured: 61.0 + 20.8 N here against 79.5 + 0.8 N
+            // in the runner), the impulse is not. Bound 3 %: after the stop the force ramps with
+            // the chamber pressure (≈ 0.55 N/ms), and the two grids place the window's start up
+            // to one step (1 ms) apart on that ramp: ≤ 0.55 N/ms · 3 ms · 1 ms ≈ 1.7e-3 N·s, 2 %
+            // of the ≈ 0.08 N·s impulse.
+            let window = |f: &[f64], dt: f64| -> f64 {
+                let on = f
+                    .iter()
+                    .position(|&v| v > 0.5)
+                    .expect("the slave hits the wall");
+                f[on..(on + 3).min(f.len())].iter().sum::<f64>() * dt
+            };
+            let f_bevy: Vec<f64> = rows.iter().map(|r| r.contact_force).collect();
+            let f_run: Vec<f64> = tr.iter().map(|r| r.f_contact_n).collect();
+            let (j, j_r) = (
+                window(&f_bevy, rows[1].time - rows[0].time),
+                window(&f_run, s.config.physics_step),
+            );
+            println!(
+                "{name}: impact impulse {j:.5} N·s vs runner {j_r:.5} N·s (peaks {peak:.1} vs \
+                 {peak_r:.1} N)"
+            );
+            assert!(rel(j, j_r) < 0.03, "{name}: impulse {j} vs {j_r} N·s");
             continue;
         }
         let (felt, felt_r) = (tail(&|r| r.felt_force), rtail(&|r| r.f_hand_n));

@@ -163,12 +163,8 @@ pub fn bind_rigs(
                     .iter()
                     .map(|c| OperatorState::at(sys.positions()[c.master]))
                     .collect();
-                let mut state =
-                    TeleopRigState::new(sys, ContactSensor { colliders: sensor }, x_m, others);
-                state.other_sensors = other_sensors
-                    .into_iter()
-                    .map(|colliders| ContactSensor { colliders })
-                    .collect();
+                let mut state = TeleopRigState::new(sys, ContactSensor::new(sensor), x_m, others);
+                state.other_sensors = other_sensors.into_iter().map(ContactSensor::new).collect();
                 commands.entity(entity).insert(state);
             }
             None => {

@@ -6,29 +6,34 @@
 //! away from collider 1 along the manifold normal `n`) is turned into the force the end effector
 //! exerts on the environment, `F = ±Σλ·n / Δt` \[N\], and projected on the slave axis.
 //!
-//! # Correction of the steady-load bias
-//! This Rapier (TGS-soft with `n = num_solver_iterations` substeps) reports the accumulated
-//! impulse of a steady load `(n + 1)/n` times too high. The reading is therefore scaled by
-//! `n/(n + 1)` ([`impulse_bias_correction`]);
-//! `tests/suite/rapier_coupling.rs::contact_sensor_reads_resting_weight` checks the corrected reading
+//! # The step's impulse: the warm-start seed subtracted
+//! This Rapier (TGS-soft with `n = num_solver_iterations` sub-steps) reports per contact point
+//! the accumulated impulse `Σλ = seed + λ_1 + … + λ_n`: the warm-start seed (the previous
+//! step's last sub-step impulse `λ_n(t − Δt)`, re-applied at the step's start and counted
+//! again) plus the step's own `n` sub-step impulses. The impulse the contact transmitted during
+//! the step is `Σλ − seed`. [`ContactSensor::after_step`] forms exactly that through
+//! [`ImpulseMeter`] (`super::multirate::impulse`, which the Bevy plugin's multirate stepping
+//! also meters with): per contact pair, the `Σ warmstart_impulse·n` the previous step left is
+//! subtracted from this step's `Σ impulse·n` (a pair new this step has seed 0). Called once
+//! after every Rapier step, it reads impacts and steady loads alike: `tests/suite/rapier_coupling.rs` checks it against a free box's momentum change
+//! through an impact and a steady push (`contact_sensor_reads_the_impulse_of_an_impact`), and
 //! against a resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
 //!
-//! # Limitations
-//! Normal impulses only (friction impulses on the end-effector face are not included).
-//!
-//! The `n/(n + 1)` correction is exact for a load that is steady from one step to the next,
-//! not for transients. Rapier's accumulated impulse is the warm-start seed (the previous step's
-//! last sub-step impulse, which the solver re-applies and counts again) plus this step's `n`
-//! sub-step impulses, so the step's true impulse is `Σλ − seed`, which a stateless reading
-//! cannot form. Measured (2026-12-25, a free 0.5 kg box, no gravity or friction, hitting a fixed
-//! wall at 0.5 m/s, `dt` = 1 ms, `n` = 4, against the box's momentum change): the step the
+//! The stateless [`ContactSensor::force`] instead scales `Σλ` by `n/(n + 1)`
+//! ([`impulse_bias_correction`]), which is exact only for a load that is steady from one step
+//! to the next. Measured (2026-12-25, a free 0.5 kg box, no gravity or friction, hitting a fixed
+//! wall at 0.5 m/s, `Δt` = 1 ms, `n` = 4, against the box's momentum change): the step the
 //! contact starts (seed 0) reads 20 % low (0.195 against 0.244 N·s), the next step, whose seed
-//! is the large impact impulse, reads 11× high (0.210 against 0.019 N·s), and the impact's total
-//! reads 54 % high; `Σλ` minus the previous step's sum of `warmstart_impulse` matched the momentum
-//! change to 1e-6 in every step, impact and steady push alike. So during impacts and fast load
-//! changes this sensor's per-step force is biased, not just averaged over the step; steady
-//! contact (the transparency figures) is exact.
+//! is the large impact impulse, 11× high (0.210 against 0.019 N·s), the impact's total 54 %
+//! high; the seed-subtracted reading matched the momentum change to 1e-6 in every step.
+//!
+//! # Limitations
+//! Normal impulses only (friction impulses on the end-effector face are not included). The seed
+//! is taken per pair ([`ImpulseMeter`]'s limitations: a point the narrow phase drops while it
+//! still carries an impulse is subtracted without having been applied). A sensor whose
+//! `after_step` missed a step subtracts a stale seed in the next.
 
+use super::multirate::ImpulseMeter;
 use rapier3d::prelude::*;
 
 /// Factor that turns Rapier's reported steady contact impulse into the physical one:
@@ -43,11 +48,55 @@ pub fn impulse_bias_correction(params: &IntegrationParameters) -> f64 {
 pub struct ContactSensor {
     /// Colliders of the end effector.
     pub colliders: Vec<ColliderHandle>,
+    /// The step-by-step meter of the transmitted impulses (warm starts subtracted).
+    meter: ImpulseMeter,
+    /// Length \[s\] of the step the meter last read.
+    dt: f64,
 }
 
 impl ContactSensor {
+    /// A sensor on the end effector's `colliders`, with no step read yet.
+    pub fn new(colliders: Vec<ColliderHandle>) -> Self {
+        Self {
+            meter: ImpulseMeter::new(colliders.clone()),
+            colliders,
+            dt: 0.0,
+        }
+    }
+
+    /// Reads the step Rapier has just taken (`colliders` are the world's): the impulse the end
+    /// effector transmitted during it, `Σλ − seed` per contact pair (module docs), kept for
+    /// [`Self::step_force`]. Call once after every Rapier step of the world the colliders are
+    /// in, before the next one; allocation-free once the pair count has been seen.
+    pub fn after_step(
+        &mut self,
+        narrow_phase: &NarrowPhase,
+        colliders: &ColliderSet,
+        params: &IntegrationParameters,
+    ) {
+        self.meter.after_step(narrow_phase, colliders);
+        self.dt = params.dt as f64;
+    }
+
+    /// The force \[N\] (world frame) the end effector exerted on the environment during the
+    /// step last read by [`Self::after_step`] (zero before the first).
+    pub fn step_force(&self) -> Vector {
+        if self.dt > 0.0 {
+            self.meter.force_of(&self.colliders, self.dt)
+        } else {
+            Vector::ZERO
+        }
+    }
+
+    /// [`Self::step_force`] projected on `axis` (unit, world frame) \[N\].
+    pub fn step_axial_force(&self, axis: Vector) -> f64 {
+        self.step_force().dot(axis) as f64
+    }
+
     /// Net force \[N\] (world frame) the end effector exerts on the environment during the last
-    /// step of length `params.dt`, bias-corrected.
+    /// step of length `params.dt`, from Rapier's accumulated impulses scaled by `n/(n + 1)`:
+    /// exact for a steady load only (module docs); stateless. [`Self::after_step`] reads
+    /// transients too.
     pub fn force(&self, narrow_phase: &NarrowPhase, params: &IntegrationParameters) -> Vector {
         let mut total = Vector::ZERO;
         for &c in &self.colliders {

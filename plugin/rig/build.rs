@@ -486,12 +486,12 @@ fn channel_instance(
             format!("unknown link `{}`", ch.end_effector),
         )
     })?;
-    let sensor = ContactSensor {
-        colliders: link_colliders
+    let sensor = ContactSensor::new(
+        link_colliders
             .get(&ch.end_effector)
             .cloned()
             .unwrap_or_default(),
-    };
+    );
     let nm = system.network.cylinder_nodes(master);
     let ns = system.network.cylinder_nodes(slave);
     let node_name = |i: usize| circuit.nodes[i].name.as_str();

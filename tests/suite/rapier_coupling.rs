@@ -226,16 +226,95 @@ fn contact_sensor_reads_resting_weight() {
                 .can_sleep(false),
             ColliderBuilder::cuboid(0.1, 0.1, 0.1).density(m / 0.008),
         );
+        let mut sensor = ContactSensor::new(vec![c]);
         for _ in 0..2000 {
             w.step();
+            sensor.after_step(&w.narrow_phase, &w.colliders, &w.integration_parameters);
         }
-        let sensor = ContactSensor { colliders: vec![c] };
         let f = sensor.axial_force(&w.narrow_phase, &w.integration_parameters, Vector::Z);
+        let f_step = sensor.step_axial_force(Vector::Z);
         let expect = -(m as f64) * 9.81; // the box pushes the floor down
+        for (what, f) in [("steady-corrected", f), ("seed-subtracted", f_step)] {
+            assert!(
+                (f - expect).abs() < 0.005 * expect.abs(),
+                "iters {iters}, {what}: {f} N vs {expect} N (corr {})",
+                impulse_bias_correction(&w.integration_parameters)
+            );
+        }
+    }
+}
+
+/// The reading of a transient: a free box (no gravity, no friction) flies into a fixed wall,
+/// rests against it, then is pushed into it by a constant force. The only force on the box
+/// besides the push is the wall's, so in every step the wall's impulse is the box's momentum
+/// change minus the push's impulse: `−(m·Δv − F·Δt)` (an independent measure; the box's
+/// velocity is Rapier's own state, f32). The seed-subtracted reading (`after_step`) must match
+/// it in every step — the impact's first step, the step after it, and the steady push — to
+/// 1e-4 of the step's largest impulse (f32 round-off of impulses and velocities summed over
+/// four sub-steps, well above 1e-6 relative). The steady-corrected reading (`force`) is checked
+/// to be the one that misses the impact (it reads the first step n/(n+1) low: the seed is 0
+/// there), so that this test would fail on it.
+#[test]
+fn contact_sensor_reads_the_impulse_of_an_impact() {
+    for iters in [1usize, 2, 4, 8] {
+        let mut w = PhysicsWorld::new();
+        w.gravity = Vector::ZERO;
+        w.integration_parameters.dt = 1e-3;
+        w.integration_parameters.num_solver_iterations = iters;
+        let (_, wall) = w.insert(
+            RigidBodyBuilder::fixed().translation(Vector::new(0.05, 0.0, 0.0)),
+            ColliderBuilder::cuboid(0.05, 1.0, 1.0).friction(0.0),
+        );
+        let _ = wall;
+        let m = 0.5f32;
+        let (b, c) = w.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(-0.06, 0.0, 0.0))
+                .linvel(Vector::new(0.5, 0.0, 0.0))
+                .can_sleep(false),
+            ColliderBuilder::cuboid(0.04, 0.04, 0.04)
+                .mass(m)
+                .friction(0.0),
+        );
+        let mut sensor = ContactSensor::new(vec![c]);
+        let push = 10.0f64;
+        let (mut v_prev, mut first_contact) = (0.5f64, None);
+        let mut worst = 0.0f64;
+        let mut largest = 0.0f64;
+        for step in 0..200 {
+            let f_push = if step >= 60 { push } else { 0.0 };
+            if let Some(rb) = w.bodies.get_mut(b) {
+                rb.reset_forces(true);
+                rb.add_force(Vector::new(f_push as Real, 0.0, 0.0), true);
+            }
+            w.step();
+            sensor.after_step(&w.narrow_phase, &w.colliders, &w.integration_parameters);
+            let v = w.bodies[b].linvel().x as f64;
+            let dt = w.integration_parameters.dt as f64;
+            // The box pushes the wall along +x with the wall's impulse on the box reversed.
+            let expect = -(m as f64 * (v - v_prev) - f_push * dt) / dt;
+            v_prev = v;
+            let got = sensor.step_axial_force(Vector::X);
+            if first_contact.is_none() && expect.abs() > 1.0 {
+                first_contact = Some((step, expect, got));
+                let steady =
+                    sensor.axial_force(&w.narrow_phase, &w.integration_parameters, Vector::X);
+                let n = iters as f64;
+                assert!(
+                    (steady - expect * n / (n + 1.0)).abs() < 1e-3 * expect.abs(),
+                    "iters {iters}: the steady-corrected reading of the impact's first step \
+                     {steady} N is not n/(n+1) of {expect} N"
+                );
+            }
+            worst = worst.max((got - expect).abs());
+            largest = largest.max(expect.abs());
+        }
+        let (step, expect, got) = first_contact.expect("the box reaches the wall");
+        assert!(step < 60, "iters {iters}: contact at step {step}");
         assert!(
-            (f - expect).abs() < 0.005 * expect.abs(),
-            "iters {iters}: {f} N vs {expect} N (corr {})",
-            impulse_bias_correction(&w.integration_parameters)
+            worst < 1e-4 * largest,
+            "iters {iters}: worst step error {worst} N of {largest} N \
+             (impact's first step: {got} N vs {expect} N)"
         );
     }
 }

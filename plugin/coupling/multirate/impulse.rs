@@ -49,7 +49,7 @@ pub struct PairImpulse {
 
 /// Meters the momentum the tool's colliders transfer to every other collider, step by step
 /// (module docs). Call [`ImpulseMeter::after_step`] after every Rapier step of the world.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ImpulseMeter {
     /// The tool's colliders.
     pub tool: Vec<ColliderHandle>,

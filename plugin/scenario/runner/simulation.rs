@@ -426,6 +426,12 @@ impl Simulation {
             );
         }
         w.step();
+        // Every channel's contact impulse of this step, read once (the sensors remember the
+        // warm-start seeds Rapier re-applies in the next step).
+        for ch in &mut self.rig.channels {
+            ch.sensor
+                .after_step(&w.narrow_phase, &w.colliders, &w.integration_parameters);
+        }
         self.rig
             .system
             .post_step(&w.bodies, &w.impulse_joints, &w.multibody_joints);
@@ -483,11 +489,7 @@ impl Simulation {
         let ch = &self.rig.channels[ci];
         let sys = &self.rig.system;
         let axis = sys.end[ch.slave].axis;
-        let f_contact = ch.sensor.axial_force(
-            &self.world.narrow_phase,
-            &self.world.integration_parameters,
-            axis,
-        );
+        let f_contact = ch.sensor.step_axial_force(axis);
         let line =
             |l: Option<usize>| l.map_or(f64::NAN, |i| sys.network.line_inlet_flow(&sys.state, i));
         let spool = |v: Option<usize>| v.map_or(f64::NAN, |i| sys.state.spools[i].x);
