@@ -15,9 +15,10 @@
 //! [`ImpulseMeter`] (`super::multirate::impulse`, which the Bevy plugin's multirate stepping
 //! also meters with): per contact pair, the `Σ warmstart_impulse·n` the previous step left is
 //! subtracted from this step's `Σ impulse·n` (a pair new this step has seed 0). Called once
-//! after every Rapier step, it reads impacts and steady loads alike: `tests/suite/rapier_coupling.rs` checks it against a free box's momentum change
-//! through an impact and a steady push (`contact_sensor_reads_the_impulse_of_an_impact`), and
-//! against a resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
+//! after every Rapier step, it reads impacts and steady loads alike:
+//! `tests/suite/rapier_coupling.rs` checks it against a free box's momentum change through an
+//! impact and a steady push (`contact_sensor_reads_the_impulse_of_an_impact`), and against a
+//! resting body of known weight `m·g` for `n` = 1, 2, 4, 8.
 //!
 //! The stateless [`ContactSensor::force`] instead scales `Σλ` by `n/(n + 1)`
 //! ([`impulse_bias_correction`]), which is exact only for a load that is steady from one step
@@ -50,6 +51,8 @@ pub struct ContactSensor {
     pub colliders: Vec<ColliderHandle>,
     /// The step-by-step meter of the transmitted impulses (warm starts subtracted).
     meter: ImpulseMeter,
+    /// The colliders the meter was made for (a changed [`Self::colliders`] makes a new meter).
+    metered: Vec<ColliderHandle>,
     /// Length \[s\] of the step the meter last read.
     dt: f64,
 }
@@ -59,6 +62,7 @@ impl ContactSensor {
     pub fn new(colliders: Vec<ColliderHandle>) -> Self {
         Self {
             meter: ImpulseMeter::new(colliders.clone()),
+            metered: colliders.clone(),
             colliders,
             dt: 0.0,
         }
@@ -74,6 +78,10 @@ impl ContactSensor {
         colliders: &ColliderSet,
         params: &IntegrationParameters,
     ) {
+        if self.metered != self.colliders {
+            // Colliders set or changed after `new` (or a `Default` sensor): meter those.
+            *self = Self::new(std::mem::take(&mut self.colliders));
+        }
         self.meter.after_step(narrow_phase, colliders);
         self.dt = params.dt as f64;
     }

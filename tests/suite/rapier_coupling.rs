@@ -227,10 +227,19 @@ fn contact_sensor_reads_resting_weight() {
             ColliderBuilder::cuboid(0.1, 0.1, 0.1).density(m / 0.008),
         );
         let mut sensor = ContactSensor::new(vec![c]);
+        // The same sensor made by filling the public field of a default one reads the same.
+        let mut filled = ContactSensor::default();
+        filled.colliders.push(c);
         for _ in 0..2000 {
             w.step();
             sensor.after_step(&w.narrow_phase, &w.colliders, &w.integration_parameters);
+            filled.after_step(&w.narrow_phase, &w.colliders, &w.integration_parameters);
         }
+        assert_eq!(
+            sensor.step_force(),
+            filled.step_force(),
+            "iters {iters}: a sensor whose colliders were set after construction"
+        );
         let f = sensor.axial_force(&w.narrow_phase, &w.integration_parameters, Vector::Z);
         let f_step = sensor.step_axial_force(Vector::Z);
         let expect = -(m as f64) * 9.81; // the box pushes the floor down
