@@ -49,10 +49,9 @@ pub fn impulse_bias_correction(params: &IntegrationParameters) -> f64 {
 pub struct ContactSensor {
     /// Colliders of the end effector.
     pub colliders: Vec<ColliderHandle>,
-    /// The step-by-step meter of the transmitted impulses (warm starts subtracted).
+    /// The step-by-step meter of the transmitted impulses (warm starts subtracted); its `tool`
+    /// is [`Self::colliders`] without repeats (a changed list makes a new meter).
     meter: ImpulseMeter,
-    /// The colliders the meter was made for (a changed [`Self::colliders`] makes a new meter).
-    metered: Vec<ColliderHandle>,
     /// Length \[s\] of the step the meter last read.
     dt: f64,
 }
@@ -62,7 +61,6 @@ impl ContactSensor {
     pub fn new(colliders: Vec<ColliderHandle>) -> Self {
         Self {
             meter: ImpulseMeter::new(colliders.clone()),
-            metered: colliders.clone(),
             colliders,
             dt: 0.0,
         }
@@ -78,7 +76,11 @@ impl ContactSensor {
         colliders: &ColliderSet,
         params: &IntegrationParameters,
     ) {
-        if self.metered != self.colliders {
+        // The meter's list and ours hold the same colliders (as sets: the meter drops repeats).
+        let tool = &self.meter.tool;
+        let same = self.colliders.iter().all(|c| tool.contains(c))
+            && tool.iter().all(|c| self.colliders.contains(c));
+        if !same {
             // Colliders set or changed after `new` (or a `Default` sensor): meter those.
             *self = Self::new(std::mem::take(&mut self.colliders));
         }

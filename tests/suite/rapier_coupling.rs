@@ -270,11 +270,10 @@ fn contact_sensor_reads_the_impulse_of_an_impact() {
         w.gravity = Vector::ZERO;
         w.integration_parameters.dt = 1e-3;
         w.integration_parameters.num_solver_iterations = iters;
-        let (_, wall) = w.insert(
+        let _wall = w.insert(
             RigidBodyBuilder::fixed().translation(Vector::new(0.05, 0.0, 0.0)),
             ColliderBuilder::cuboid(0.05, 1.0, 1.0).friction(0.0),
         );
-        let _ = wall;
         let m = 0.5f32;
         let (b, c) = w.insert(
             RigidBodyBuilder::dynamic()
